@@ -1,0 +1,32 @@
+"""QP safety filters: project an EDSM/DSM (or nominal) reference onto what the system can do.
+
+* :class:`SafetyFilter` — state-space systems (MATH §6): upper-part equality, input box or rate
+  limit, one slackened obstacle row per obstacle ("edsm" or "cbf" rows).
+* :class:`UAVSafetyFilter` — the UAV's normal acceleration with the overload cap.
+* :class:`CvxpyFilter` — the same projection QP in cvxpy (DPP), the test reference.
+* :class:`OSQPCore` — the OSQP problem with fixed sparsity that both filters use.
+"""
+
+from __future__ import annotations
+
+from edsm_qp.qp.backends import QpsolversBackend, available_solvers, make_backend
+from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS, OSQPCore
+from edsm_qp.qp.cvxpy_ref import CvxpyFilter
+from edsm_qp.qp.filter import SafetyFilter
+from edsm_qp.qp.projection import ProjectionSpec, RawSolution
+from edsm_qp.qp.result import FilterResult
+from edsm_qp.qp.uav import UAVSafetyFilter
+
+__all__ = [
+    "DEFAULT_OSQP_SETTINGS",
+    "CvxpyFilter",
+    "FilterResult",
+    "OSQPCore",
+    "ProjectionSpec",
+    "QpsolversBackend",
+    "RawSolution",
+    "SafetyFilter",
+    "UAVSafetyFilter",
+    "available_solvers",
+    "make_backend",
+]

@@ -1,0 +1,185 @@
+"""Solver choice for the projection QP: OSQP core (default), cvxpy, or any qpsolvers backend.
+
+``solver="osqp"`` is :class:`~edsm_qp.qp.core.OSQPCore` (fixed sparsity, update + warm start);
+``"cvxpy"`` is :class:`~edsm_qp.qp.cvxpy_ref.CvxpyFilter` (DPP reference, Clarabel);
+any other name goes through qpsolvers (Caron et al., *qpsolvers: Quadratic Programming Solvers
+in Python*), which rebuilds the problem on every call — a comparison path, not a real-time one.
+Optional solvers are in the ``solvers`` extra: ``pip install "edsm_qp[solvers]"``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from edsm_qp.errors import InputError, SolverNotFoundError
+from edsm_qp.qp.projection import INACTIVE, ProjectionBackend, ProjectionSpec, RawSolution
+
+__all__ = [
+    "PIP_NAMES",
+    "QpsolversBackend",
+    "available_solvers",
+    "make_backend",
+]
+
+#: pip distribution to install for each qpsolvers backend name.
+PIP_NAMES: dict[str, str] = {
+    "clarabel": "clarabel",
+    "copt": "coptpy",
+    "cvxopt": "cvxopt",
+    "daqp": "daqp",
+    "ecos": "ecos",
+    "gurobi": "gurobipy",
+    "highs": "highspy",
+    "hpipm": "hpipm_python",
+    "jaxopt_osqp": "jaxopt",
+    "kvxopt": "kvxopt",
+    "mosek": "mosek",
+    "osqp": "osqp",
+    "piqp": "piqp",
+    "proxqp": "proxsuite",
+    "qpalm": "qpalm",
+    "qpoases": "qpoases",
+    "qpswift": "qpSWIFT",
+    "quadprog": "quadprog",
+    "scs": "scs",
+}
+
+#: Finite stand-in for an infinite bound, for backends that reject ``inf``.
+_BIG = 1e9
+
+
+def available_solvers() -> list[str]:
+    """Names accepted by ``solver=``: ``"osqp"``, ``"cvxpy"`` and installed qpsolvers backends."""
+    import qpsolvers
+
+    return sorted({"osqp", "cvxpy", *qpsolvers.available_solvers})
+
+
+def _known_qpsolvers() -> set[str]:
+    from qpsolvers import solvers
+
+    names = {n[: -len("_solve_qp")] for n in solvers.__all__ if n.endswith("_solve_qp")}
+    return names | set(PIP_NAMES)
+
+
+def _require(name: str) -> None:
+    import qpsolvers
+
+    if name in qpsolvers.available_solvers:
+        return
+    if name not in _known_qpsolvers():
+        raise InputError(
+            f"unknown solver {name!r}; expected 'osqp', 'cvxpy' or a qpsolvers backend "
+            f"(installed: {sorted(qpsolvers.available_solvers)})"
+        )
+    pip = PIP_NAMES.get(name, name)
+    raise SolverNotFoundError(
+        f"QP solver {name!r} is not installed: run `pip install {pip}` "
+        f"(or `pip install \"edsm_qp[solvers]\"`); installed: {sorted(qpsolvers.available_solvers)}"
+    )
+
+
+class QpsolversBackend:
+    """The projection QP solved through :func:`qpsolvers.solve_problem` (rebuilt every call).
+
+    Parameters
+    ----------
+    spec : ProjectionSpec
+        Sizes, weights and fixed components.
+    solver : str
+        qpsolvers backend name (``"clarabel"``, ``"daqp"``, ``"quadprog"``, ``"highs"``, ...).
+    **options
+        Passed to the backend.
+
+    Raises
+    ------
+    SolverNotFoundError
+        The backend is known to qpsolvers but not installed (the message names the
+        ``pip install``).
+    InputError
+        Unknown name.
+    """
+
+    def __init__(self, spec: ProjectionSpec, solver: str, **options: Any) -> None:
+        _require(solver)
+        import qpsolvers
+
+        self.spec = spec
+        self.name = solver
+        self.options = options
+        self._dense = solver in qpsolvers.dense_solvers
+        nz, N = spec.nz, spec.n_rows
+        nv = nz + N
+        self._P = np.diag(np.concatenate([spec.w, np.full(N, spec.slack_weight)]))
+        self._q = np.zeros(nv)
+        self._q[nz:] = spec.slack_linear
+        self._fixed = np.asarray(spec.fixed, dtype=int)
+        self._free = np.asarray(spec.free, dtype=int)
+        self._A = np.zeros((self._fixed.size, nv))
+        self._A[np.arange(self._fixed.size), self._fixed] = 1.0
+        self._Gfull = np.zeros((N, nv))
+        self._Gfull[:, nz:] = -np.eye(N)
+
+    def solve(
+        self, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray, b: np.ndarray
+    ) -> RawSolution:
+        """Solve once; see :meth:`edsm_qp.qp.core.OSQPCore.solve` for the arguments."""
+        import qpsolvers
+
+        nz, N = self.spec.nz, self.spec.n_rows
+        q = self._q.copy()
+        q[:nz] = -self.spec.w * r
+        inactive = b <= INACTIVE
+        Gf = self._Gfull.copy()
+        Gf[:, :nz] = np.where(inactive[:, None], 0.0, -G)
+        h = np.where(inactive, 0.0, -b)
+        lb = np.concatenate([np.maximum(zl, -_BIG), np.zeros(N)])
+        ub = np.concatenate([np.minimum(zu, _BIG), np.full(N, _BIG)])
+        lb[self._fixed] = -_BIG  # fixed components go through the equality rows
+        ub[self._fixed] = _BIG
+        A = self._A if self._fixed.size else None
+        beq = zl[self._fixed] if self._fixed.size else None
+        P, Gm, Am = self._P, Gf, A
+        if not self._dense:
+            import scipy.sparse as sp
+
+            P = sp.csc_matrix(P)
+            Gm = sp.csc_matrix(Gf)
+            Am = sp.csc_matrix(A) if A is not None else None
+        problem = qpsolvers.Problem(P, q, Gm if N else None, h if N else None, Am, beq, lb, ub)
+        try:
+            sol = qpsolvers.solve_problem(problem, solver=self.name, **self.options)
+        except Exception as exc:  # any backend failure is a status
+            return RawSolution(None, f"solver_error: {type(exc).__name__}", False, 0)
+        if not sol.found or sol.x is None:
+            return RawSolution(None, "not_found", False, 0)
+        iters = 0
+        extras = sol.extras or {}
+        for key in ("iter", "iterations", "num_iter", "iter_count"):
+            v = extras.get(key)
+            if isinstance(v, (int, np.integer)):
+                iters = int(v)
+                break
+        return RawSolution(np.asarray(sol.x[:nz], dtype=float), "solved", True, iters)
+
+
+def make_backend(spec: ProjectionSpec, solver: str = "osqp", **settings: Any) -> ProjectionBackend:
+    """The backend named ``solver`` for ``spec``.
+
+    ``settings`` go to OSQP (``solver="osqp"``), to cvxpy's ``solve`` (``"cvxpy"``), or to the
+    qpsolvers backend.
+    """
+    if not isinstance(solver, str):
+        raise InputError(f"solver must be a string, got {solver!r}")
+    name = solver.lower()
+    if name == "osqp":
+        from edsm_qp.qp.core import OSQPCore
+
+        return OSQPCore(spec, **settings)
+    if name == "cvxpy":
+        from edsm_qp.qp.cvxpy_ref import CvxpyFilter
+
+        return CvxpyFilter(spec, **settings)
+    return QpsolversBackend(spec, name, **settings)

@@ -1,0 +1,111 @@
+"""The projection QP in cvxpy with Parameters (DPP): the reference the OSQP path is tested against.
+
+The problem is compiled once per :class:`~edsm_qp.qp.projection.ProjectionSpec`; each
+:meth:`CvxpyFilter.solve` only assigns Parameter values, so cvxpy reuses its canonicalisation
+(Disciplined Parametrized Programming, Agrawal et al., "Differentiable convex optimization
+layers", NeurIPS 2019).  Default solver Clarabel (Goulart & Chen 2024), an interior-point method
+independent of OSQP.  Infinite bounds are replaced by ±1e9 and inactive rows by the trivial row
+``0·z + s >= 0``, which leaves the solution unchanged.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from edsm_qp.errors import SolverNotFoundError
+from edsm_qp.qp.projection import INACTIVE, ProjectionSpec, RawSolution
+
+__all__ = ["CvxpyFilter"]
+
+_BIG = 1e9
+
+
+class CvxpyFilter:
+    """The projection QP as a DPP cvxpy problem.
+
+    Parameters
+    ----------
+    spec : ProjectionSpec
+        Sizes, weights and fixed components.
+    solver : str
+        cvxpy solver name, default ``"CLARABEL"``.
+    **solve_kwargs
+        Passed to ``Problem.solve`` (tolerances etc.).
+
+    Raises
+    ------
+    SolverNotFoundError
+        cvxpy or the named solver is not installed.
+    """
+
+    name = "cvxpy"
+
+    def __init__(self, spec: ProjectionSpec, solver: str = "CLARABEL", **solve_kwargs: Any) -> None:
+        try:
+            import cvxpy as cp
+        except ImportError as exc:  # pragma: no cover - cvxpy is a core dependency
+            raise SolverNotFoundError("cvxpy is not installed: run `pip install cvxpy`") from exc
+        if solver.upper() not in cp.installed_solvers():
+            raise SolverNotFoundError(
+                f"cvxpy solver {solver!r} is not installed: run `pip install {solver.lower()}` "
+                f"(installed: {cp.installed_solvers()})"
+            )
+        self.spec = spec
+        self.solver = solver.upper()
+        self.solve_kwargs = solve_kwargs
+        nz, N = spec.nz, spec.n_rows
+        fixed = list(spec.fixed)
+        free = list(spec.free)
+        self._fixed = np.asarray(fixed, dtype=int)
+        self._free = np.asarray(free, dtype=int)
+        self.z = cp.Variable(nz, name="z")
+        self.r = cp.Parameter(nz, name="z_ref")
+        sw = np.sqrt(spec.w)
+        cost = 0.5 * cp.sum_squares(cp.multiply(sw, self.z - self.r))
+        cons = []
+        if free:
+            self.zl = cp.Parameter(len(free), name="z_lower")
+            self.zu = cp.Parameter(len(free), name="z_upper")
+            cons += [self.z[free] >= self.zl, self.z[free] <= self.zu]
+        if fixed:
+            self.zf = cp.Parameter(len(fixed), name="z_fixed")
+            cons.append(self.z[fixed] == self.zf)
+        if N:
+            self.s = cp.Variable(N, name="s")
+            self.G = cp.Parameter((N, nz), name="G")
+            self.b = cp.Parameter(N, name="b")
+            cost = cost + 0.5 * spec.slack_weight * cp.sum_squares(self.s)
+            if spec.slack_linear:
+                cost = cost + spec.slack_linear * cp.sum(self.s)
+            cons += [self.G @ self.z + self.s >= self.b, self.s >= 0]
+        self.problem = cp.Problem(cp.Minimize(cost), cons)
+        assert self.problem.is_dpp()
+
+    def solve(
+        self, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray, b: np.ndarray
+    ) -> RawSolution:
+        """Solve once; see :meth:`edsm_qp.qp.core.OSQPCore.solve` for the arguments."""
+        self.r.value = np.asarray(r, dtype=float)
+        if self._free.size:
+            self.zl.value = np.maximum(zl[self._free], -_BIG)
+            self.zu.value = np.minimum(zu[self._free], _BIG)
+        if self._fixed.size:
+            self.zf.value = np.asarray(zl[self._fixed], dtype=float)
+        if self.spec.n_rows:
+            inactive = b <= INACTIVE
+            self.G.value = np.where(inactive[:, None], 0.0, G)
+            self.b.value = np.where(inactive, 0.0, b)
+        try:
+            self.problem.solve(solver=self.solver, **self.solve_kwargs)
+        except Exception as exc:  # any backend failure is a status
+            return RawSolution(None, f"solver_error: {type(exc).__name__}", False, 0)
+        status = str(self.problem.status)
+        ok = status == "optimal"
+        iters = 0
+        stats = self.problem.solver_stats
+        if stats is not None and stats.num_iters is not None:
+            iters = int(stats.num_iters)
+        z = None if self.z.value is None else np.array(self.z.value, dtype=float)
+        return RawSolution(z, "solved" if ok else status, ok, iters)

@@ -1,0 +1,353 @@
+r"""The QP safety filter for state-space systems (MATH §6).
+
+.. math::
+
+    \min_{z, s}\ \tfrac12 \|z - z_{ref}\|^2_W + \tfrac12 \rho_s \|s\|^2 + \rho_1 \mathbf 1^\top s
+
+    \text{s.t.}\quad S_U z = f_U(x),\qquad lb \le S_L z \le ub,\qquad
+    \dot h_i(z) \ge \beta_i - s_i,\ s_i \ge 0\quad (i = 1 \dots N)
+
+with ``ḣ_i(z) = n_iᵀ z + ∂h_i/∂t`` and the row bound
+
+* ``rows="edsm"`` **[our choice, MATH §6]**: ``β_i = min(ξ_i ḣ_i⁰, −γ h_i)``, ``ḣ_i⁰ = ḣ_i(f)``:
+  approach no faster than EDSM's own modulated rate or the CBF rate, whichever is looser;
+* ``rows="cbf"``: ``β_i = −γ h_i`` (the standard CBF-QP, Ames et al., "Control barrier
+  function based quadratic programs for safety critical systems", IEEE TAC 2017).
+
+``z = ẋ`` and ``z_ref`` is the reference's output (EDSM ``G f``, DSM ``M f``, or ``f`` itself when
+``reference=None`` — "nominal + CBF-QP" with ``rows="cbf"``).  For a first-order (kinematic)
+system a rate limit ``|z − z_prev| ≤ a_max Δt`` bounds the lower part instead of, or besides,
+the box.  Each row is divided by ``|n_i|`` (conditioning; the constraint is unchanged).  The
+linear slack weight ``ρ_1`` is **[our choice]**: it makes the penalty exact (see
+:mod:`edsm_qp.qp.projection`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from typing import Any, NamedTuple, Protocol
+
+import numpy as np
+
+from edsm_qp.errors import InputError, NonFiniteError, ShapeError
+from edsm_qp.qp.backends import make_backend
+from edsm_qp.qp.projection import ProjectionSpec, as_index_tuple, check_vector, finish
+from edsm_qp.qp.result import FilterResult
+
+__all__ = ["ProjectionData", "SafetyFilter"]
+
+_ROWS = ("edsm", "cbf")
+_GRAD_EPS = 1e-12
+
+
+class _Reference(Protocol):
+    def modulate(self, x: Any, f_x: Any, t: float = 0.0) -> np.ndarray: ...
+
+
+class ProjectionData(NamedTuple):
+    """The projection QP of one call (normalised rows), see :mod:`edsm_qp.qp.projection`.
+
+    ``r (n,)`` reference, ``zl, zu (n,)`` box, ``G (N, n)`` unit-normal rows, ``b (N,)`` bounds
+    (``-inf`` = inactive, e.g. a vanishing gradient), ``row_scale (N,)`` the ``|n_i|`` the rows
+    were divided by.
+    """
+
+    r: np.ndarray
+    zl: np.ndarray
+    zu: np.ndarray
+    G: np.ndarray
+    b: np.ndarray
+    row_scale: np.ndarray
+
+
+class SafetyFilter:
+    """Project a reference velocity onto the system's limits and the obstacles' safe rates.
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+        The ``N >= 1`` obstacles (same state dimension ``n``); one slackened row each.
+    upper : sequence of int
+        Indices of the upper-part states (``ż_U = f_U(x)`` enforced exactly).  Default none.
+    input_limits : (array_like, array_like) or None
+        ``(lb, ub)`` bounds on the lower-part components of ``z``, each ``(n - l,)`` or a
+        scalar [state units/s]; ``±inf`` allowed.  Default unbounded.
+    rate_limit : float or array_like or None
+        ``a_max`` [state units/s^2], scalar or ``(n - l,)``: ``|z_L − z_prev,L| ≤ a_max dt``
+        for first-order systems (``z_prev`` = the last output, or ``z_prev=`` of
+        :meth:`filter`; no rate bound before the first call or after :meth:`reset`).
+    dt : float or None
+        [s] control period, required with ``rate_limit``.
+    reference : EDSM, DSM, object with ``modulate(x, f_x, t)``, or None
+        Supplies ``z_ref``; None means the nominal ``f_x``.
+    rows : {"edsm", "cbf"}
+        Row type (see the module docstring).  Default ``"edsm"``.
+    gamma : float
+        ``γ > 0`` [1/s], CBF rate.  Default 1.0.
+    weights : array_like or None
+        ``(n,)`` diagonal of ``W``, each ``> 0``.  Default ones.
+    slack_weight : float
+        ``ρ_s > 0`` [(s/state unit)^2] quadratic slack weight.  Default 1e4.
+    slack_linear : float
+        ``ρ_1 >= 0`` [s/state unit] linear slack weight **[our choice]**.  Default 1e3.
+    slack_tol : float
+        Shortfall of a normalised row above which the row is ``violated`` [state units/s].
+        Default 1e-5.
+    scaling : ScaleFactors or None
+        ``ξ`` for the "edsm" rows.  Default: the reference's ``scaling``, else ``power(1.0)``.
+    solver : str
+        ``"osqp"`` (default; fixed sparsity, warm start), ``"cvxpy"`` (the DPP reference) or a
+        qpsolvers backend (``"clarabel"``, ``"daqp"``, ``"quadprog"``, ``"highs"``, ...).
+    **solver_settings
+        For OSQP: overrides of :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS` (``eps_abs``,
+        ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``, ``time_limit``...).
+
+    Examples
+    --------
+    >>> obs = [Sphere([-2.0, 1.0], 1.0)]
+    >>> flt = SafetyFilter(obs, upper=[0], input_limits=([-1.5], [1.5]),
+    ...                    reference=EDSM(obs, upper=[0]), rows="edsm", gamma=1.0)
+    >>> res = flt.filter(x, f_x, t=0.0)   # res.velocity (n,), res.status, res.slack (N,)
+    """
+
+    def __init__(
+        self,
+        obstacles: Sequence[Any],
+        upper: Sequence[int] = (),
+        input_limits: tuple[Any, Any] | None = None,
+        *,
+        rate_limit: float | Sequence[float] | np.ndarray | None = None,
+        dt: float | None = None,
+        reference: _Reference | None = None,
+        rows: str = "edsm",
+        gamma: float = 1.0,
+        weights: Sequence[float] | np.ndarray | None = None,
+        slack_weight: float = 1e4,
+        slack_linear: float = 1e3,
+        slack_tol: float = 1e-5,
+        scaling: Any = None,
+        solver: str = "osqp",
+        **solver_settings: Any,
+    ) -> None:
+        from edsm_qp.obstacles import Obstacle, ObstacleSet
+
+        if isinstance(obstacles, Obstacle):
+            obstacles = [obstacles]
+        self._oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+        if len(self._oset) == 0:
+            raise InputError("obstacles must hold at least one Obstacle, got an empty list")
+        self.obstacles = self._oset.obstacles
+        n = self.dim = int(self._oset.dim)
+        N = self.n_obstacles = len(self._oset)
+        self.upper = as_index_tuple("upper", list(upper), n)
+        self.lower = tuple(j for j in range(n) if j not in set(self.upper))
+        if not self.lower:
+            raise InputError(f"upper lists all {n} states: at least one lower-part state needed")
+        nl = len(self.lower)
+        if rows not in _ROWS:
+            raise InputError(f"rows must be one of {_ROWS}, got {rows!r}")
+        self.rows = rows
+        gamma = float(gamma)
+        if not np.isfinite(gamma) or gamma <= 0:
+            raise InputError(f"gamma must be finite and > 0 [1/s], got {gamma!r}")
+        self.gamma = gamma
+        if not (np.isfinite(slack_tol) and slack_tol > 0):
+            raise InputError(f"slack_tol must be finite and > 0, got {slack_tol!r}")
+        self.slack_tol = float(slack_tol)
+        if input_limits is None:
+            lb, ub = np.full(nl, -np.inf), np.full(nl, np.inf)
+        else:
+            try:
+                lo, hi = input_limits
+            except (TypeError, ValueError) as exc:
+                raise InputError(
+                    f"input_limits must be a pair (lb, ub), got {input_limits!r}"
+                ) from exc
+            lb = check_vector("input_limits[0]", lo, nl)
+            ub = check_vector("input_limits[1]", hi, nl)
+            if np.isnan(lb).any() or np.isnan(ub).any() or np.any(lb > ub):
+                raise InputError(
+                    f"input_limits need lb <= ub without NaN, got lb={lb.tolist()}, "
+                    f"ub={ub.tolist()}"
+                )
+        self.input_limits = (lb, ub)
+        self._rate: np.ndarray | None
+        if rate_limit is None:
+            self._rate = None
+            self.dt = None if dt is None else float(dt)
+        else:
+            a = check_vector("rate_limit", rate_limit, nl)
+            if not np.all(np.isfinite(a)) or np.any(a <= 0):
+                raise InputError(f"rate_limit must be finite and > 0, got {a.tolist()}")
+            if dt is None or not np.isfinite(dt) or dt <= 0:
+                raise InputError(f"rate_limit needs dt > 0 [s], got dt={dt!r}")
+            self.dt = float(dt)
+            self._rate = a * self.dt
+        self.rate_limit = None if self._rate is None else self._rate / self.dt  # type: ignore[operator]
+        w = np.ones(n) if weights is None else check_vector("weights", weights, n)
+        if reference is not None and not callable(getattr(reference, "modulate", None)):
+            raise InputError(
+                f"reference must be None or have modulate(x, f_x, t), got {type(reference)}"
+            )
+        ref_dim = getattr(reference, "dim", n)
+        if ref_dim != n:
+            raise ShapeError(f"reference has state dimension {ref_dim}, obstacles have {n}")
+        self.reference = reference
+        if scaling is None:
+            scaling = getattr(reference, "scaling", None)
+        if scaling is None:
+            from edsm_qp.scaling import power
+
+            scaling = power(1.0)
+        if not callable(getattr(scaling, "xi", None)):
+            raise InputError(f"scaling must have a vectorised xi(h), got {scaling!r}")
+        self.scaling = scaling
+        self.spec = ProjectionSpec(
+            nz=n,
+            n_rows=N,
+            weights=tuple(float(v) for v in w),
+            slack_weight=float(slack_weight),
+            slack_linear=float(slack_linear),
+            fixed=self.upper,
+        )
+        self.solver = solver
+        self.backend = make_backend(self.spec, solver, **solver_settings)
+        eps = float(solver_settings.get("eps_abs", 1e-6))
+        self._active_tol = max(10.0 * eps, 1e-7)
+        self._up = np.asarray(self.upper, dtype=int)
+        self._lo = np.asarray(self.lower, dtype=int)
+        self._zl = np.empty(n)
+        self._zu = np.empty(n)
+        self._zl[self._lo] = lb
+        self._zu[self._lo] = ub
+        self._z_prev: np.ndarray | None = None
+
+    # ------------------------------------------------------------------------------------------
+    def _check(self, x: Any, f_x: Any, t: float) -> tuple[np.ndarray, np.ndarray, float]:
+        n = self.dim
+        xa = np.asarray(x, dtype=float)
+        fa = np.asarray(f_x, dtype=float)
+        if xa.shape != (n,):
+            raise ShapeError(f"x must have shape ({n},), got {xa.shape}")
+        if fa.shape != (n,):
+            raise ShapeError(f"f_x must have shape ({n},), got {fa.shape}")
+        if not (np.isfinite(xa).all() and np.isfinite(fa).all()):
+            raise NonFiniteError(
+                f"x and f_x must be finite, got x={xa.tolist()}, f_x={fa.tolist()}"
+            )
+        tf = float(t)
+        if not np.isfinite(tf):
+            raise NonFiniteError(f"t must be finite [s], got {t!r}")
+        return xa, fa, tf
+
+    def _reference(self, x: np.ndarray, f: np.ndarray, t: float) -> np.ndarray:
+        if self.reference is None:
+            return f.copy()
+        r = np.asarray(self.reference.modulate(x, f, t), dtype=float).reshape(-1)
+        if r.shape != (self.dim,) or not np.isfinite(r).all():
+            raise NonFiniteError(f"reference returned {r.tolist()}, expected finite ({self.dim},)")
+        return r
+
+    def _data(
+        self, x: np.ndarray, f: np.ndarray, t: float, r: np.ndarray, z_prev: np.ndarray | None
+    ) -> ProjectionData:
+        H, Gr, Ht = self._oset.evaluate_one(x, t)
+        norm = np.sqrt(np.einsum("ij,ij->i", Gr, Gr))
+        ok = norm > _GRAD_EPS
+        inv = 1.0 / np.where(ok, norm, 1.0)
+        if self.rows == "edsm":
+            hdot0 = Gr @ f + Ht
+            target = np.minimum(self.scaling.xi(H) * hdot0, -self.gamma * H)
+        else:
+            target = -self.gamma * H
+        b = (target - Ht) * inv
+        b[~ok] = -np.inf
+        G = Gr * inv[:, None]
+        zl, zu = self._zl.copy(), self._zu.copy()
+        if self._up.size:
+            zl[self._up] = f[self._up]
+            zu[self._up] = f[self._up]
+        if self._rate is not None and z_prev is not None:
+            lb, ub = self.input_limits
+            zp = z_prev[self._lo]
+            zl[self._lo] = np.clip(zp - self._rate, lb, ub)
+            zu[self._lo] = np.clip(zp + self._rate, lb, ub)
+        return ProjectionData(r, zl, zu, G, b, norm)
+
+    def problem_data(
+        self, x: Any, f_x: Any, t: float = 0.0, *, z_prev: Any = None
+    ) -> ProjectionData:
+        """The projection QP that :meth:`filter` would solve at ``(x, f_x, t)`` (no solve).
+
+        Uses the stored ``z_prev`` unless one is given; does not change the filter's state.
+        """
+        xa, fa, tf = self._check(x, f_x, t)
+        zp = self._prev(z_prev)
+        return self._data(xa, fa, tf, self._reference(xa, fa, tf), zp)
+
+    def _prev(self, z_prev: Any) -> np.ndarray | None:
+        if z_prev is None:
+            return self._z_prev
+        zp = np.asarray(z_prev, dtype=float)
+        if zp.shape != (self.dim,):
+            raise ShapeError(f"z_prev must have shape ({self.dim},), got {zp.shape}")
+        if not np.isfinite(zp).all():
+            raise NonFiniteError(f"z_prev must be finite, got {zp.tolist()}")
+        return zp
+
+    def filter(self, x: Any, f_x: Any, t: float = 0.0, *, z_prev: Any = None) -> FilterResult:
+        """Filter the reference at state ``x``.
+
+        Parameters
+        ----------
+        x : array_like
+            ``(n,)`` state.
+        f_x : array_like
+            ``(n,)`` nominal velocity ``f(x, t)`` [state units/s].
+        t : float
+            [s] time (moving obstacles).
+        z_prev : array_like or None
+            ``(n,)`` previous output for the rate limit; default the last returned value.
+
+        Returns
+        -------
+        FilterResult
+            ``velocity (n,)``, status, slack ``(N,)`` in ``ḣ`` units, timings.
+
+        Raises
+        ------
+        NonFiniteError, ShapeError
+            NaN/inf or wrong shapes in ``x``, ``f_x``, ``t`` or ``z_prev``.
+        """
+        t0 = time.perf_counter()
+        xa, fa, tf = self._check(x, f_x, t)
+        zp = self._prev(z_prev)
+        t1 = time.perf_counter()
+        r = self._reference(xa, fa, tf)
+        t2 = time.perf_counter()
+        d = self._data(xa, fa, tf, r, zp)
+        raw = self.backend.solve(d.r, d.zl, d.zu, d.G, d.b)
+        t3 = time.perf_counter()
+        res = finish(
+            raw, d.r, d.zl, d.zu, d.G, d.b,
+            slack_tol=self.slack_tol,
+            active_tol=self._active_tol,
+            row_scale=d.row_scale,
+            solve_time=(t1 - t0) + (t3 - t2),
+            total_time=t3 - t0,
+        )
+        if self._rate is not None:
+            self._z_prev = res.value
+        return res
+
+    def __call__(self, x: Any, f_x: Any, t: float = 0.0) -> np.ndarray:
+        """The filtered velocity only (``filter(x, f_x, t).velocity``), ``(n,)``."""
+        return self.filter(x, f_x, t).value
+
+    def reset(self) -> None:
+        """Forget ``z_prev`` (rate limit) and the solver's warm start."""
+        self._z_prev = None
+        reset = getattr(self.backend, "reset", None)
+        if reset is not None:
+            reset()

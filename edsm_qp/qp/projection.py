@@ -1,0 +1,205 @@
+r"""The projection QP that every safety filter in :mod:`edsm_qp.qp` reduces to.
+
+With the decision variable ``z`` (``nz`` components) and one slack ``s_i`` per obstacle row:
+
+.. math::
+
+    \min_{z, s}\ \tfrac12 (z - r)^\top W (z - r) + \tfrac12 \rho_s \|s\|^2 + \rho_1 \mathbf 1^\top s
+    \quad\text{s.t.}\quad z_l \le z \le z_u,\quad G z + s \ge b,\quad s \ge 0,
+
+``W = diag(w)``.  Components listed in ``fixed`` have ``z_l = z_u`` (the upper-part equality
+``S_U z = f_U(x)`` of MATH §6); a row with ``b_i = -inf`` (or ``<= -1e20``) is inactive.  The
+linear slack term ``ρ_1`` is **[our choice]** beside MATH §6's quadratic one: it makes the penalty
+exact, so a row that the limits allow to be met is met exactly (slack 0) and slack appears only
+where a row is unreachable; ``ρ_1 = 0`` gives MATH §6's objective.
+
+Every backend (OSQP core, qpsolvers, cvxpy) solves this and returns a :class:`RawSolution`;
+:func:`finish` turns it into a :class:`~edsm_qp.qp.result.FilterResult`, using the fallback
+(``r`` clipped to the box) whenever the solver did not report success.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
+
+import numpy as np
+
+from edsm_qp.errors import InputError, ShapeError
+from edsm_qp.qp.result import FilterResult
+
+__all__ = [
+    "INACTIVE",
+    "ProjectionBackend",
+    "ProjectionSpec",
+    "RawSolution",
+    "finish",
+]
+
+#: A row bound at or below this is treated as inactive (``-inf``).
+INACTIVE = -1e20
+
+
+class RawSolution(NamedTuple):
+    """What a backend returns: ``z`` (nz,) or None, snake_case status, success flag, iterations."""
+
+    z: np.ndarray | None
+    status: str
+    ok: bool
+    iterations: int
+
+
+@dataclass(frozen=True)
+class ProjectionSpec:
+    """Static structure of the projection QP.
+
+    Parameters
+    ----------
+    nz : int
+        Number of decision variables ``z``.
+    n_rows : int
+        Number of obstacle rows ``N`` (one slack each), ``>= 0``.
+    weights : tuple of float
+        ``(nz,)`` diagonal of ``W``, each ``> 0``.
+    slack_weight : float
+        ``ρ_s > 0``, quadratic slack weight.
+    slack_linear : float
+        ``ρ_1 >= 0``, linear (exact-penalty) slack weight.
+    fixed : tuple of int
+        Components with ``z_l = z_u`` enforced as equalities (the upper part).
+    """
+
+    nz: int
+    n_rows: int
+    weights: tuple[float, ...]
+    slack_weight: float
+    slack_linear: float = 0.0
+    fixed: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        if int(self.nz) != self.nz or self.nz < 1:
+            raise InputError(f"nz must be an integer >= 1, got {self.nz!r}")
+        if int(self.n_rows) != self.n_rows or self.n_rows < 0:
+            raise InputError(f"n_rows must be an integer >= 0, got {self.n_rows!r}")
+        w = np.asarray(self.weights, dtype=float)
+        if w.shape != (self.nz,):
+            raise ShapeError(f"weights must have shape ({self.nz},), got {w.shape}")
+        if not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise InputError(f"weights must be finite and > 0, got {w.tolist()}")
+        if not np.isfinite(self.slack_weight) or self.slack_weight <= 0:
+            raise InputError(f"slack_weight must be finite and > 0, got {self.slack_weight!r}")
+        if not np.isfinite(self.slack_linear) or self.slack_linear < 0:
+            raise InputError(f"slack_linear must be finite and >= 0, got {self.slack_linear!r}")
+        for j in self.fixed:
+            if not 0 <= j < self.nz:
+                raise InputError(f"fixed index {j} out of range 0..{self.nz - 1}")
+        if len(set(self.fixed)) != len(self.fixed):
+            raise InputError(f"fixed indices must be distinct, got {self.fixed}")
+
+    @property
+    def w(self) -> np.ndarray:
+        """``(nz,)`` the weights as an array."""
+        return np.asarray(self.weights, dtype=float)
+
+    @property
+    def free(self) -> tuple[int, ...]:
+        """Components that are not fixed."""
+        fx = set(self.fixed)
+        return tuple(j for j in range(self.nz) if j not in fx)
+
+
+class ProjectionBackend(Protocol):
+    """A solver of the projection QP."""
+
+    spec: ProjectionSpec
+    name: str
+
+    def solve(
+        self, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray, b: np.ndarray
+    ) -> RawSolution:
+        """Solve for ``z``; see :mod:`edsm_qp.qp.projection`."""
+        ...
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+def finish(
+    raw: RawSolution,
+    r: np.ndarray,
+    zl: np.ndarray,
+    zu: np.ndarray,
+    G: np.ndarray,
+    b: np.ndarray,
+    *,
+    slack_tol: float,
+    active_tol: float,
+    row_scale: np.ndarray | None = None,
+    solve_time: float = 0.0,
+    total_time: float | None = None,
+) -> FilterResult:
+    """Build the :class:`FilterResult` of one call.
+
+    The reported slack is the shortfall of the returned value, ``max(0, b - G z)`` per row
+    (exactly what "row ``i`` holds up to its slack" means), multiplied by ``row_scale`` (to
+    undo a row normalisation) if given.  ``violated`` compares the unscaled shortfall with
+    ``slack_tol``; ``active`` flags rows with ``G z + shortfall - b <= active_tol (1 + |b|)``.
+    A backend that did not succeed, or returned non-finite numbers, is replaced by the fallback
+    ``clip(r, zl, zu)``.
+    """
+    z = raw.z
+    status = raw.status
+    ok = raw.ok
+    if ok and (z is None or not np.all(np.isfinite(z))):
+        ok = False
+        status = "non_finite_solution"
+    if ok and z is not None:
+        value = np.minimum(np.maximum(z, zl), zu)  # remove solver round-off outside the box
+        fallback = False
+    else:
+        value = np.minimum(np.maximum(r, zl), zu)
+        fallback = True
+    rows = G @ value
+    short = np.maximum(b - rows, 0.0)
+    violated = short > slack_tol
+    active = (b > INACTIVE) & (rows + short - b <= active_tol * (1.0 + np.abs(b)))
+    slack = short * row_scale if row_scale is not None else short
+    if not fallback:
+        status = "solved_with_slack" if violated.any() else "solved"
+    return FilterResult(
+        value=_readonly(value),
+        reference=_readonly(np.array(r, dtype=float)),
+        status=status,
+        solved=not fallback,
+        iterations=int(raw.iterations),
+        solve_time=float(solve_time),
+        slack=_readonly(slack),
+        active=_readonly(active),
+        violated=_readonly(violated),
+        fallback=fallback,
+        total_time=float(solve_time if total_time is None else total_time),
+    )
+
+
+def check_vector(name: str, v: object, size: int) -> np.ndarray:
+    """``v`` as a float array of shape ``(size,)`` (a scalar broadcasts); raises on bad shape."""
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 0:
+        return np.full(size, float(a))
+    if a.shape != (size,):
+        raise ShapeError(f"{name} must have shape ({size},) or be a scalar, got {a.shape}")
+    return a
+
+
+def as_index_tuple(name: str, idx: Sequence[int] | np.ndarray, n: int) -> tuple[int, ...]:
+    """Validate a list of distinct indices into ``range(n)``."""
+    out = tuple(int(i) for i in np.asarray(idx, dtype=int).reshape(-1))
+    for i in out:
+        if not 0 <= i < n:
+            raise InputError(f"{name} index {i} out of range 0..{n - 1}")
+    if len(set(out)) != len(out):
+        raise InputError(f"{name} indices must be distinct, got {out}")
+    return out

@@ -1,0 +1,79 @@
+"""The result of one safety-filter call (shared by every filter in :mod:`edsm_qp.qp`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["FilterResult", "SOLVED_STATUSES"]
+
+#: Statuses for which :attr:`FilterResult.value` is the QP solution (not the fallback).
+SOLVED_STATUSES = ("solved", "solved_with_slack")
+
+
+@dataclass(frozen=True)
+class FilterResult:
+    """Outcome of one safety-filter call.
+
+    Attributes
+    ----------
+    value : numpy.ndarray
+        ``(nz,)`` the filtered quantity: a velocity ``z = ẋ`` for :class:`SafetyFilter`, a normal
+        acceleration ``a`` [m/s^2] for :class:`UAVSafetyFilter`.  :attr:`velocity` and
+        :attr:`input` alias it.
+    reference : numpy.ndarray
+        ``(nz,)`` what was asked (``z_ref``).
+    status : str
+        ``"solved"``; ``"solved_with_slack"`` (solved, but at least one obstacle row needed slack
+        above tolerance, see :attr:`violated`); or the solver's failure status
+        (``"solved_inaccurate"``, ``"max_iter_reached"``, ``"primal_infeasible"``,
+        ``"time_limit_reached"``, ``"solver_error"``, ``"non_finite_solution"``, ...), in which
+        case the fallback was returned.
+    solved : bool
+        ``status`` is ``"solved"`` or ``"solved_with_slack"``.
+    iterations : int
+        Solver iterations (0 where a backend does not report them).
+    solve_time : float
+        [s] wall time of the QP part of the call (row assembly, solver update and solve,
+        post-processing); the reference computation is excluded.
+    slack : numpy.ndarray
+        ``(N,)`` slack per obstacle row, ``>= 0``, in the row's units: row ``i`` holds as
+        ``row_i(value) >= bound_i - slack[i]``.
+    active : numpy.ndarray
+        ``(N,)`` bool, obstacle rows at their bound (within tolerance).
+    violated : numpy.ndarray
+        ``(N,)`` bool, rows whose slack is above tolerance: the constraint is not met.
+    fallback : bool
+        True if the solver failed and the reference clipped to the box was returned.
+    total_time : float
+        [s] wall time of the whole call, reference included (equals ``solve_time`` where the
+        reference is given by the caller).
+    """
+
+    value: np.ndarray
+    reference: np.ndarray
+    status: str
+    solved: bool
+    iterations: int
+    solve_time: float
+    slack: np.ndarray
+    active: np.ndarray
+    violated: np.ndarray
+    fallback: bool
+    total_time: float = 0.0
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The filtered velocity ``z`` (alias of :attr:`value`), ``(nz,)``."""
+        return self.value
+
+    @property
+    def input(self) -> np.ndarray:
+        """The filtered input (alias of :attr:`value`), ``(nz,)``."""
+        return self.value
+
+    @property
+    def any_violated(self) -> bool:
+        """True if any obstacle row is not met (slack above tolerance)."""
+        return bool(self.violated.any())
