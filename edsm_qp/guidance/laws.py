@@ -1,0 +1,491 @@
+"""Guidance laws: proportional navigation, the EDSM avoidance law and two QP safety filters.
+
+Every law is a callable object ``law(snapshot) -> a`` returning the UAV normal acceleration
+[m/s^2] (positive turns left) from a :class:`Snapshot` of the engagement.  Build them by name
+with :func:`make_law` (``"pn"``, ``"tpn"``, ``"pn+edsm"``, ``"tpn+edsm"``, ``"pn+edsm+qp"``,
+``"pn+cbf-qp"``) or directly from the classes.
+
+The EDSM avoidance law (MATH.md section 5, **our derivation** of the paper's Eq. (36), whose
+displayed form is lost) treats each obstacle ``i`` as an expanded obstacle in the state
+``(d_i, d_dot_i)``::
+
+    Gamma_i     = k_i (d_i - R_i - alpha) + d_dot_i                 [m/s]
+    Gamma_dot_i = k_i d_dot_i + b_i + g_i a = c_i + g_i a
+    xi_i        = 1 - exp(-tau max(Gamma_i, 0))                     (our choice of Eq. (33))
+    a           = a0 + sum_{i active} (xi_i - 1) Gamma_dot0_i / g_i,  Gamma_dot0_i = c_i + g_i a0
+
+so that, with one active obstacle and no saturation, ``Gamma_dot_i = xi_i Gamma_dot0_i``: the
+EDSM modulation ``d_ddot* = xi (k d_dot + d_ddot0) - k d_dot`` of MATH.md section 4, which keeps
+``Gamma_i >= 0`` invariant and hence ``d_i - R_i - alpha >= (d_i(0) - R_i - alpha) e^(-k t)``.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import InputError
+from .engagement import body_terms
+
+if TYPE_CHECKING:
+    from .scenarios import GuidanceScenario
+
+__all__ = [
+    "G0",
+    "LAW_NAMES",
+    "EDSMGuidance",
+    "GuidanceLaw",
+    "ProportionalNavigation",
+    "QPGuidance",
+    "Snapshot",
+    "law_parameters",
+    "make_law",
+]
+
+#: standard gravity [m/s^2], the unit of overload ("g")
+G0 = 9.80665
+
+#: names accepted by :func:`make_law`
+LAW_NAMES = ("pn", "tpn", "pn+edsm", "tpn+edsm", "pn+edsm+qp", "pn+cbf-qp")
+
+_SIDES = ("auto", "left", "right")
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What a guidance law sees at one control instant.
+
+    Attributes
+    ----------
+    t : float
+        Time [s].
+    uav_pos : (2,) ndarray
+        UAV position [m].
+    heading : float
+        UAV heading ``sigma`` [rad].
+    speed : float
+        UAV speed ``v`` [m/s].
+    target_pos, target_vel : (2,) ndarray
+        Target position [m] and velocity [m/s].
+    obstacle_pos, obstacle_vel, obstacle_acc : (N, 2) ndarray
+        Obstacle centre positions [m], velocities [m/s] and accelerations [m/s^2].
+    """
+
+    t: float
+    uav_pos: np.ndarray
+    heading: float
+    speed: float
+    target_pos: np.ndarray
+    target_vel: np.ndarray
+    obstacle_pos: np.ndarray
+    obstacle_vel: np.ndarray
+    obstacle_acc: np.ndarray
+
+
+def _per_obstacle(value: float | Sequence[float], n: int, name: str, unit: str,
+                  minimum: float, strict: bool) -> tuple[float, ...]:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1 or arr.shape[0] not in (1, n):
+        raise InputError(f"{name} must be a number or {n} numbers{unit}, got {value!r}")
+    if n and arr.shape[0] == 1:
+        arr = np.full(n, arr[0])
+    bad = ~np.isfinite(arr) | ((arr <= minimum) if strict else (arr < minimum))
+    if np.any(bad):
+        rel = ">" if strict else ">="
+        raise InputError(f"{name} must be finite and {rel} {minimum}{unit}, got {value!r}")
+    return tuple(float(x) for x in arr)
+
+
+def _positive(value: float, name: str, unit: str, allow_inf: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be a number > 0{unit}, got {value!r}") from exc
+    if math.isnan(v) or v <= 0.0 or (math.isinf(v) and not allow_inf):
+        raise InputError(f"{name} must be a {'' if allow_inf else 'finite '}number > 0{unit}, "
+                         f"got {value!r}")
+    return v
+
+
+class GuidanceLaw:
+    """Base class of the guidance laws.
+
+    Attributes
+    ----------
+    name : str
+        Short name (as in :data:`LAW_NAMES`).
+    n_max : float
+        Overload cap [g]; the command is clipped to ``|a| <= n_max * G0``.
+    solver_failures : int
+        QP calls that did not return a solved problem since :meth:`reset` (0 for closed forms).
+    max_slack : float
+        Largest QP slack since :meth:`reset` [m/s^2] (0 for closed forms).
+    """
+
+    name = "law"
+
+    def __init__(self, n_max: float = 2.5) -> None:
+        self.n_max = _positive(n_max, "n_max", " [g]", allow_inf=True)
+        self._a_max = self.n_max * G0
+        self.solver_failures = 0
+        self.max_slack = 0.0
+
+    def reset(self) -> None:
+        """Forget the statistics of previous runs (called by the simulation at its start)."""
+        self.solver_failures = 0
+        self.max_slack = 0.0
+
+    def __call__(self, s: Snapshot) -> float:
+        """Return the commanded normal acceleration [m/s^2]."""
+        raise NotImplementedError
+
+    def _clip(self, a: float) -> float:
+        am = self._a_max
+        return am if a > am else (-am if a < -am else a)
+
+
+class ProportionalNavigation(GuidanceLaw):
+    """Proportional navigation ``a0 = N v q_dot`` (pure) or ``a0 = N V_c q_dot`` (true).
+
+    Parameters
+    ----------
+    N : float
+        Navigation constant [-], > 0 (3-5 is usual); default 4.
+    variant : {"pure", "true"}
+        Pure PN uses the UAV speed ``v``; true PN the closing speed ``V_c = -r_dot`` [m/s].
+    n_max : float
+        Overload cap [g]; default 2.5 (``inf`` for none).
+    """
+
+    def __init__(self, N: float = 4.0, variant: str = "pure", n_max: float = 2.5) -> None:
+        super().__init__(n_max)
+        self.N = _positive(N, "N", " [-]")
+        if variant not in ("pure", "true"):
+            raise InputError(f"variant must be 'pure' or 'true', got {variant!r}")
+        self.variant = variant
+        self.name = "pn" if variant == "pure" else "tpn"
+
+    def nominal(self, px: float, py: float, cs: float, sn: float, v: float,
+                tp: list[float], tv: list[float]) -> float:
+        """Unsaturated PN command [m/s^2] from scalar UAV state and target position/velocity."""
+        r, r_dot, q_dot, _, _ = body_terms(px, py, cs, sn, v, tp[0], tp[1], tv[0], tv[1])
+        if self.variant == "pure":
+            return self.N * v * q_dot
+        return self.N * (-r_dot) * q_dot
+
+    def __call__(self, s: Snapshot) -> float:
+        """Return the PN command clipped to the overload cap [m/s^2]."""
+        px, py = s.uav_pos.tolist()
+        h = s.heading
+        a0 = self.nominal(px, py, math.cos(h), math.sin(h), s.speed,
+                          s.target_pos.tolist(), s.target_vel.tolist())
+        return self._clip(a0)
+
+
+class EDSMGuidance(ProportionalNavigation):
+    """PN with the EDSM obstacle-avoidance term (MATH.md section 5).
+
+    Parameters
+    ----------
+    radii : sequence of float
+        Safety radius ``R_i`` of every obstacle [m], > 0; fixes the obstacle count N.
+    N : float
+        Navigation constant of the nominal PN [-]; default 4.
+    variant : {"pure", "true"}
+        Nominal PN variant; default pure.
+    k : float or sequence of float
+        Slope ``k_i`` of the expanded surface ``Gamma_i = k_i (d - R - alpha) + d_dot`` [1/s],
+        > 0; default 1.
+    alpha : float or sequence of float
+        Expansion (safety) parameter ``alpha`` [m], >= 0; larger gives a larger minimum
+        distance.  Default 0.
+    tau : float
+        Sensitivity ``tau`` of ``xi = 1 - exp(-tau max(Gamma, 0))`` [s/m], > 0; smaller reacts
+        earlier.  Default 0.5.  The exponential form is **our choice** (the paper's Eq. (33)
+        is lost).
+    m : int or None
+        Number of obstacles used: the ``m`` approaching obstacles with the smallest ``Gamma_i``
+        (ties by index) **[our choice of "nearest"]**; ``None`` (default) uses every
+        approaching obstacle.
+    g_min : float
+        Smallest ``|g_i|`` used in the division [-], in (0, 1]; default 0.05.  Where
+        ``|g_i| < g_min`` (flying almost straight at the centre) ``g_min`` is used with the
+        sign given by ``side`` **[our choice]**.
+    side : {"auto", "left", "right"}
+        Side rule for ``|g_i| < g_min``: ``"auto"`` (default) keeps the sign of ``g_i``
+        (obstacle right of the heading: turn left) and, for ``g_i == 0`` exactly, turns to the
+        side of the target LOS (left if that is also exactly aligned); ``"left"``/``"right"``
+        always turn that way.
+    n_max : float
+        Overload cap [g]; default 2.5 (``inf`` for none).
+
+    Notes
+    -----
+    Tail effect: only obstacles with ``Gamma_dot0_i < 0`` (approaching under the nominal
+    command) act.  An obstacle already entered (``Gamma_i < 0``) gets ``xi_i = 0``: the law
+    then holds ``Gamma_i`` instead of driving it back.
+    """
+
+    def __init__(
+        self,
+        radii: Sequence[float],
+        N: float = 4.0,
+        variant: str = "pure",
+        k: float | Sequence[float] = 1.0,
+        alpha: float | Sequence[float] = 0.0,
+        tau: float = 0.5,
+        m: int | None = None,
+        g_min: float = 0.05,
+        side: str = "auto",
+        n_max: float = 2.5,
+    ) -> None:
+        super().__init__(N=N, variant=variant, n_max=n_max)
+        r = np.atleast_1d(np.asarray(radii, dtype=float))
+        if r.ndim != 1 or not np.all(np.isfinite(r)) or np.any(r <= 0):
+            raise InputError(f"radii must be finite numbers > 0 [m], got {radii!r}")
+        n = r.shape[0]
+        self.n_obstacles = n
+        self.radii = tuple(float(x) for x in r)
+        self.k = _per_obstacle(k, n, "k", " [1/s]", 0.0, True)
+        self.alpha = _per_obstacle(alpha, n, "alpha", " [m]", 0.0, False)
+        self.tau = _positive(tau, "tau", " [s/m]")
+        if m is not None:
+            if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
+                raise InputError(f"m must be a positive integer or None, got {m!r}")
+            m = int(m)
+        self.m = m
+        g_min = float(g_min)
+        if not (0.0 < g_min <= 1.0):
+            raise InputError(f"g_min must be in (0, 1] [-], got {g_min!r}")
+        self.g_min = g_min
+        if side not in _SIDES:
+            raise InputError(f"side must be one of {_SIDES}, got {side!r}")
+        self.side = side
+        self.name = "pn+edsm" if variant == "pure" else "tpn+edsm"
+        self._rk = tuple(ki * (ri + ai)
+                         for ki, ri, ai in zip(self.k, self.radii, self.alpha, strict=True))
+
+    def _rows(self, s: Snapshot) -> tuple[float, list[tuple[float, float, float, float, int]]]:
+        """Nominal command and per-obstacle ``(Gamma, c, g, g_eff, index)`` rows."""
+        px, py = s.uav_pos.tolist()
+        h = s.heading
+        cs = math.cos(h)
+        sn = math.sin(h)
+        v = s.speed
+        tp = s.target_pos.tolist()
+        a0 = self.nominal(px, py, cs, sn, v, tp, s.target_vel.tolist())
+        rows = []
+        g_min = self.g_min
+        for i, ((ox, oy), (vx, vy), (ax, ay), ki, rki) in enumerate(zip(
+            s.obstacle_pos.tolist(), s.obstacle_vel.tolist(), s.obstacle_acc.tolist(),
+            self.k, self._rk, strict=True,
+        )):
+            d, dd, _, b, g = body_terms(px, py, cs, sn, v, ox, oy, vx, vy, ax, ay)
+            gam = ki * d - rki + dd
+            c = ki * dd + b
+            if abs(g) >= g_min:
+                ge = g
+            else:
+                ge = g_min * self._side_sign(g, px, py, cs, sn, tp, ox, oy)
+            rows.append((gam, c, g, ge, i))
+        return a0, rows
+
+    def _side_sign(self, g: float, px: float, py: float, cs: float, sn: float,
+                   tp: list[float], ox: float, oy: float) -> float:
+        if self.side == "left":
+            return 1.0
+        if self.side == "right":
+            return -1.0
+        if g != 0.0:
+            return 1.0 if g > 0.0 else -1.0
+        # heading exactly at the centre: turn towards the target's side of the obstacle LOS
+        cross = (ox - px) * (tp[1] - py) - (oy - py) * (tp[0] - px)
+        return -1.0 if cross < 0.0 else 1.0
+
+    def _avoid(self, a0: float, rows: list[tuple[float, float, float, float, int]]) -> float:
+        """Unsaturated EDSM command [m/s^2]."""
+        tau = self.tau
+        act = [(gam, c, g, ge, i) for gam, c, g, ge, i in rows if c + g * a0 < 0.0]
+        m = self.m
+        if m is not None and len(act) > m:
+            act.sort()
+            del act[m:]
+        a = a0
+        for gam, c, g, ge, _ in act:
+            a -= math.exp(-tau * gam if gam > 0.0 else 0.0) * (c + g * a0) / ge
+        return a
+
+    def __call__(self, s: Snapshot) -> float:
+        """Return the EDSM avoidance command clipped to the overload cap [m/s^2]."""
+        a0, rows = self._rows(s)
+        return self._clip(self._avoid(a0, rows))
+
+
+class QPGuidance(EDSMGuidance):
+    """PN plus a QP safety filter on the normal acceleration (MATH.md section 6).
+
+    Solves, with :class:`edsm_qp.qp.UAVSafetyFilter` (OSQP, warm-started), ::
+
+        min 1/2 (a - a_ref)^2 + 1/2 slack_weight |s|^2
+        s.t. g_i a >= lower_i - s_i,  s_i >= 0,  |a| <= n_max G0
+
+    * ``rows="edsm"`` ("pn+edsm+qp"): ``a_ref`` is the closed-form EDSM command and
+      ``lower_i = min(xi_i Gamma_dot0_i, -gamma Gamma_i) - c_i`` for the active obstacles
+      (the others inactive) **[our choice]**;
+    * ``rows="cbf"`` ("pn+cbf-qp"): ``a_ref = a0`` (PN) and ``lower_i = -gamma Gamma_i - c_i``
+      for every obstacle: the standard CBF-QP safety filter.
+
+    Parameters
+    ----------
+    radii, N, variant, k, alpha, tau, m, g_min, side, n_max
+        As for :class:`EDSMGuidance` (``tau``, ``m``, ``g_min``, ``side`` only matter for
+        ``rows="edsm"``).
+    rows : {"edsm", "cbf"}
+        Constraint rows; default "edsm".
+    gamma : float
+        CBF rate ``gamma`` [1/s], > 0; default 1.
+    slack_weight : float
+        Weight of the squared slack [-], > 0; default 1e4.
+
+    Notes
+    -----
+    Solver trouble is counted in :attr:`solver_failures` (the filter then returns the reference
+    clipped to the box); the largest slack is kept in :attr:`max_slack`.
+    """
+
+    def __init__(
+        self,
+        radii: Sequence[float],
+        rows: str = "edsm",
+        N: float = 4.0,
+        variant: str = "pure",
+        k: float | Sequence[float] = 1.0,
+        alpha: float | Sequence[float] = 0.0,
+        tau: float = 0.5,
+        m: int | None = None,
+        g_min: float = 0.05,
+        side: str = "auto",
+        n_max: float = 2.5,
+        gamma: float = 1.0,
+        slack_weight: float = 1e4,
+    ) -> None:
+        super().__init__(radii, N=N, variant=variant, k=k, alpha=alpha, tau=tau, m=m,
+                         g_min=g_min, side=side, n_max=n_max)
+        if rows not in ("edsm", "cbf"):
+            raise InputError(f"rows must be 'edsm' or 'cbf', got {rows!r}")
+        if math.isinf(self.n_max):
+            raise InputError("n_max must be finite for a QP law (it is the box) [g], got inf")
+        self.rows = rows
+        self.gamma = _positive(gamma, "gamma", " [1/s]")
+        self.slack_weight = _positive(slack_weight, "slack_weight", " [-]")
+        self.name = ("pn" if variant == "pure" else "tpn") + (
+            "+edsm+qp" if rows == "edsm" else "+cbf-qp")
+        from ..qp import UAVSafetyFilter  # lazy: osqp only when a QP law is built
+
+        self._filter = UAVSafetyFilter(self.n_obstacles, self._a_max, dims=1,
+                                       slack_weight=self.slack_weight)
+        self._G = np.zeros((self.n_obstacles, 1))
+        self._lower = np.full(self.n_obstacles, -np.inf)
+        self.last_result: Any = None
+
+    def reset(self) -> None:
+        """Forget statistics and the last result (the filter keeps its warm start)."""
+        super().reset()
+        self.last_result = None
+
+    def __call__(self, s: Snapshot) -> float:
+        """Return the filtered command [m/s^2]."""
+        a0, rows = self._rows(s)
+        G = self._G
+        lower = self._lower
+        gamma = self.gamma
+        if self.rows == "cbf":
+            a_ref = a0
+            for gam, c, g, _, i in rows:
+                G[i, 0] = g
+                lower[i] = -gamma * gam - c
+        else:
+            a_ref = self._avoid(a0, rows)
+            act = {i for gam, c, g, _, i in rows if c + g * a0 < 0.0}
+            if self.m is not None and len(act) > self.m:
+                act = {r[4] for r in sorted(r for r in rows if r[4] in act)[: self.m]}
+            tau = self.tau
+            for gam, c, g, _, i in rows:
+                G[i, 0] = g
+                if i in act:
+                    xi = 1.0 - math.exp(-tau * gam if gam > 0.0 else 0.0)
+                    lower[i] = min(xi * (c + g * a0), -gamma * gam) - c
+                else:
+                    lower[i] = -np.inf
+        res = self._filter.filter(a_ref, G, lower)
+        self.last_result = res
+        if not res.solved or res.fallback:
+            self.solver_failures += 1
+        if res.slack.size:
+            self.max_slack = max(self.max_slack, float(np.max(res.slack)))
+        a = float(np.asarray(res.value).reshape(-1)[0])
+        return self._clip(a) if math.isfinite(a) else self._clip(a_ref)
+
+
+_LAWS: dict[str, tuple[type[GuidanceLaw], dict[str, Any]]] = {
+    "pn": (ProportionalNavigation, {"variant": "pure"}),
+    "tpn": (ProportionalNavigation, {"variant": "true"}),
+    "pn+edsm": (EDSMGuidance, {"variant": "pure"}),
+    "tpn+edsm": (EDSMGuidance, {"variant": "true"}),
+    "pn+edsm+qp": (QPGuidance, {"variant": "pure", "rows": "edsm"}),
+    "pn+cbf-qp": (QPGuidance, {"variant": "pure", "rows": "cbf"}),
+}
+
+
+def law_parameters(name: str) -> tuple[str, ...]:
+    """Names of the parameters a law accepts (besides ``radii``)."""
+    if name not in _LAWS:
+        raise InputError(f"unknown guidance law {name!r}; expected one of {LAW_NAMES}")
+    cls, fixed = _LAWS[name]
+    sig = inspect.signature(cls.__init__)
+    return tuple(p for p in sig.parameters if p not in ("self", "radii") and p not in fixed)
+
+
+def make_law(name: str, scenario: GuidanceScenario | None = None,
+             **params: Any) -> GuidanceLaw:
+    """Build a guidance law by name.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`LAW_NAMES`.
+    scenario : GuidanceScenario, optional
+        Gives the obstacle radii and default parameters (its ``[guidance]`` table); parameters
+        it sets that the law does not use are ignored.
+    **params
+        Law parameters overriding the scenario's (see the law classes); an unknown name raises
+        :class:`~edsm_qp.errors.InputError`.  ``radii`` [m] is needed if no scenario is given.
+
+    Returns
+    -------
+    GuidanceLaw
+    """
+    accepted = law_parameters(name)
+    cls, fixed = _LAWS[name]
+    unknown = sorted(set(params) - set(accepted) - {"radii"})
+    if unknown:
+        raise InputError(f"law {name!r} has no parameter(s) {unknown}; it accepts {accepted}")
+    kwargs: dict[str, Any] = {}
+    radii = params.pop("radii", None)
+    if scenario is not None:
+        base: Mapping[str, Any] = scenario.guidance
+        kwargs.update({k: v for k, v in base.items() if k in accepted})
+        if radii is None:
+            radii = [o.radius for o in scenario.obstacles]
+    kwargs.update(params)
+    kwargs.update(fixed)
+    if cls is ProportionalNavigation:
+        return cls(**kwargs)
+    if radii is None:
+        raise InputError(f"law {name!r} needs a scenario or radii=[...] [m]")
+    return cls(radii, **kwargs)  # type: ignore[call-arg]

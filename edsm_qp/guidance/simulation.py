@@ -1,0 +1,421 @@
+"""Closed-loop simulation of the planar engagement.
+
+The guidance law is called at ``control_rate`` [Hz] (default 100 Hz, the paper's) and its
+command is held (zero-order hold) while the kinematics of every body (UAV, target, obstacles:
+``p_dot = s [cos h, sin h]``, ``h_dot`` = turn rate; the UAV's is ``a / v``) are integrated by
+RK4 at ``substeps`` steps per control period.  The run stops
+
+* at interception: the range, tracked on every RK4 step with the relative motion taken as
+  linear within the step, falls to ``hit_radius`` (default 1 m);
+* at closest approach past the target: the range grows while the target is behind the UAV;
+* at the time limit ``t_max``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from .engagement import Engagement, engagement
+from .laws import G0, GuidanceLaw, Snapshot, make_law
+from .scenarios import GuidanceScenario
+
+__all__ = ["GuidanceMetrics", "GuidanceResult", "run_sweep", "simulate"]
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True)
+class GuidanceMetrics:
+    """Summary of one run.
+
+    Attributes
+    ----------
+    intercepted : bool
+        The range fell to the hit radius.
+    intercept_time : float or None
+        Time of interception [s] (``None`` if not intercepted).
+    miss_distance : float
+        Smallest range to the target over the run [m].
+    min_clearance : (N,) ndarray
+        Smallest ``d_i - R_i`` per obstacle [m] (negative: the safety circle was entered).
+    collided : bool
+        Some ``min_clearance`` is negative.
+    peak_overload_g : float
+        ``max |a| / G0`` over the commands applied [g].
+    effort : float
+        Control effort ``integral a^2 dt`` [m^2/s^3].
+    path_length : float
+        UAV path length [m].
+    flight_time : float
+        Duration of the run [s].
+    stop_reason : str
+        ``"intercepted"``, ``"passed"`` (closest approach past the target) or ``"time_limit"``.
+    compute_time_median, compute_time_p95, compute_time_max : float
+        Wall time of one law call [s].
+    law_calls : int
+        Number of law calls.
+    solver_failures : int
+        QP calls that did not solve (0 for closed-form laws).
+    max_slack : float
+        Largest QP slack [m/s^2] (0 for closed-form laws).
+    """
+
+    intercepted: bool
+    intercept_time: float | None
+    miss_distance: float
+    min_clearance: np.ndarray
+    collided: bool
+    peak_overload_g: float
+    effort: float
+    path_length: float
+    flight_time: float
+    stop_reason: str
+    compute_time_median: float
+    compute_time_p95: float
+    compute_time_max: float
+    law_calls: int
+    solver_failures: int
+    max_slack: float
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain-Python form (lists and floats), e.g. for JSON."""
+        out: dict[str, Any] = {}
+        for k, v in self.__dict__.items():
+            out[k] = v.tolist() if isinstance(v, np.ndarray) else v
+        return out
+
+
+@dataclass(frozen=True)
+class GuidanceResult:
+    """Time histories of one run, sampled at the control instants (plus the stop instant).
+
+    Attributes
+    ----------
+    t : (T,) ndarray
+        Time [s].
+    uav : (T, 2) ndarray
+        UAV position [m].
+    heading : (T,) ndarray
+        UAV heading [rad].
+    target : (T, 2) ndarray
+        Target position [m].
+    target_heading : (T,) ndarray
+        Target heading [rad].
+    obstacles : (T, N, 2) ndarray
+        Obstacle centres [m].
+    obstacle_heading : (T, N) ndarray
+        Obstacle headings [rad].
+    accel : (T,) ndarray
+        Command held on ``[t_k, t_{k+1})`` [m/s^2] (the last one repeated at the end).
+    range_ : (T,) ndarray
+        Range to the target [m].
+    obstacle_distance : (T, N) ndarray
+        Distance to every obstacle centre [m].
+    metrics : GuidanceMetrics
+    law : str
+        Name of the law.
+    scenario : GuidanceScenario
+    notes : tuple of str
+        Flags raised on the way (target inside an obstacle, start inside an obstacle, ...).
+    """
+
+    t: np.ndarray
+    uav: np.ndarray
+    heading: np.ndarray
+    target: np.ndarray
+    target_heading: np.ndarray
+    obstacles: np.ndarray
+    obstacle_heading: np.ndarray
+    accel: np.ndarray
+    range_: np.ndarray
+    obstacle_distance: np.ndarray
+    metrics: GuidanceMetrics
+    law: str
+    scenario: GuidanceScenario = field(repr=False)
+    notes: tuple[str, ...] = ()
+
+    def engagement(self) -> Engagement:
+        """Relative kinematics along the run (shapes ``(T,)`` / ``(T, N)``)."""
+        sc = self.scenario
+        tv = sc.target.speed * np.stack(
+            (np.cos(self.target_heading), np.sin(self.target_heading)), axis=-1)
+        spd = np.array([o.speed for o in sc.obstacles])
+        om = np.array([o.turn_rate for o in sc.obstacles])
+        ch, sh = np.cos(self.obstacle_heading), np.sin(self.obstacle_heading)
+        ov = np.stack((spd * ch, spd * sh), axis=-1)
+        oa = np.stack((-spd * om * sh, spd * om * ch), axis=-1)
+        return engagement(self.uav, self.heading, sc.uav.speed, self.target, tv,
+                          self.obstacles, ov, oa)
+
+    def gamma(self, k: float | Sequence[float] | None = None,
+              alpha: float | Sequence[float] | None = None) -> np.ndarray:
+        """``Gamma_i = k (d_i - R_i - alpha) + d_dot_i`` along the run [m/s], ``(T, N)``.
+
+        ``k`` [1/s] and ``alpha`` [m] default to the scenario's ``[guidance]`` values (1, 0).
+        """
+        g = self.scenario.guidance
+        kk = np.asarray(g.get("k", 1.0) if k is None else k, dtype=float)
+        aa = np.asarray(g.get("alpha", 0.0) if alpha is None else alpha, dtype=float)
+        radii = np.array([o.radius for o in self.scenario.obstacles])
+        return self.engagement().gamma(radii, kk, aa)
+
+
+def _segment_min(p0x: float, p0y: float, p1x: float, p1y: float) -> tuple[float, float]:
+    """Smallest norm on the segment p0 -> p1 and its parameter s in [0, 1]."""
+    dx = p1x - p0x
+    dy = p1y - p0y
+    aa = dx * dx + dy * dy
+    s = 0.0 if aa == 0.0 else min(1.0, max(0.0, -(p0x * dx + p0y * dy) / aa))
+    return math.hypot(p0x + s * dx, p0y + s * dy), s
+
+
+def _entry(p0x: float, p0y: float, p1x: float, p1y: float, radius: float) -> float:
+    """First s in [0, 1] with |p0 + s (p1 - p0)| = radius (0 if already inside)."""
+    dx = p1x - p0x
+    dy = p1y - p0y
+    aa = dx * dx + dy * dy
+    bb = p0x * dx + p0y * dy
+    cc = p0x * p0x + p0y * p0y - radius * radius
+    if cc <= 0.0 or aa == 0.0:
+        return 0.0
+    disc = max(bb * bb - aa * cc, 0.0)
+    return min(1.0, max(0.0, (-bb - math.sqrt(disc)) / aa))
+
+
+def simulate(
+    scenario: GuidanceScenario,
+    law: str | GuidanceLaw = "pn+edsm",
+    **law_params: Any,
+) -> GuidanceResult:
+    """Fly one engagement.
+
+    Parameters
+    ----------
+    scenario : GuidanceScenario
+        The engagement (its ``simulation`` table sets rate, substeps, time limit, hit radius).
+    law : str or GuidanceLaw
+        A law object, or a name for :func:`~edsm_qp.guidance.make_law`; default ``"pn+edsm"``.
+    **law_params
+        Parameters for :func:`~edsm_qp.guidance.make_law` (only with a law name).
+
+    Returns
+    -------
+    GuidanceResult
+    """
+    if not isinstance(scenario, GuidanceScenario):
+        raise InputError(f"scenario must be a GuidanceScenario, got {type(scenario).__name__}")
+    if isinstance(law, str):
+        law = make_law(law, scenario, **law_params)
+    elif law_params:
+        raise InputError(f"law parameters {sorted(law_params)} given with a law object; "
+                         "pass them to make_law instead")
+    if not callable(law):
+        raise InputError(f"law must be a law name or a callable GuidanceLaw, got {law!r}")
+    sim = scenario.simulation
+    n_obs = len(scenario.obstacles)
+    nb = n_obs + 2
+    v = scenario.uav.speed
+    tgt = scenario.target
+    dt_c = 1.0 / sim.control_rate
+    n_sub = sim.substeps
+    h = dt_c / n_sub
+    n_steps = max(1, int(math.ceil(sim.t_max / dt_c - 1e-9)))
+    hit = sim.hit_radius
+
+    radii = np.array([o.radius for o in scenario.obstacles], dtype=float)
+    spd = np.array([v, tgt.speed] + [o.speed for o in scenario.obstacles], dtype=float)
+    rates = np.array([0.0, 0.0] + [o.turn_rate for o in scenario.obstacles], dtype=float)
+    o_spd = spd[2:]
+    o_acc_gain = spd[2:] * rates[2:]
+    S = np.empty((nb, 3))
+    S[0] = (*scenario.uav.position, scenario.uav.heading)
+    S[1] = (*tgt.position, tgt.heading)
+    for j, o in enumerate(scenario.obstacles):
+        S[2 + j] = (*o.position, o.heading)
+
+    def deriv(X: np.ndarray, tt: float, a: float) -> np.ndarray:
+        hd = X[:, 2]
+        out = np.empty((nb, 3))
+        out[:, 0] = spd * np.cos(hd)
+        out[:, 1] = spd * np.sin(hd)
+        out[:, 2] = rates
+        out[0, 2] = a / v
+        out[1, 2] = tgt.heading_rate(tt)
+        return out
+
+    cap = n_steps + 2
+    t_hist = np.empty(cap)
+    s_hist = np.empty((cap, nb, 3))
+    a_hist = np.zeros(cap)
+    times = np.empty(n_steps + 1)
+
+    notes: list[str] = []
+    t = 0.0
+    rel0 = S[1:, :2] - S[0, :2]
+    dist0 = np.hypot(rel0[:, 0], rel0[:, 1])
+    dmin = dist0[1:].copy()
+    for jj in np.flatnonzero(dist0[1:] < radii).tolist():
+        notes.append(f"UAV starts inside obstacle {jj}'s safety circle "
+                     f"(distance {dist0[1 + jj]:.3g} m < R = {radii[jj]:.3g} m)")
+    tgt_in = np.hypot(*(S[2:, :2] - S[1, :2]).T) < radii if n_obs else np.zeros(0, bool)
+    for jj in np.flatnonzero(tgt_in).tolist():
+        notes.append(f"target starts inside obstacle {jj}'s safety circle: interception and "
+                     "avoidance conflict")
+    rx, ry = float(rel0[0, 0]), float(rel0[0, 1])
+    r_prev = math.hypot(rx, ry)
+    miss = r_prev
+    intercept_time: float | None = None
+    stop = "time_limit"
+    if r_prev <= hit:
+        intercept_time = 0.0
+        stop = "intercepted"
+        notes.append(f"zero-range start: range {r_prev:.3g} m <= hit radius {hit:.3g} m at t = 0")
+
+    if hasattr(law, "reset"):
+        law.reset()
+    k = 0
+    a = 0.0
+    n_calls = 0
+    for i_ctrl in range(n_steps):
+        t_hist[k] = t
+        s_hist[k] = S
+        hd = S[2:, 2]
+        ch, sh = np.cos(hd), np.sin(hd)
+        snap = Snapshot(
+            t=t, uav_pos=S[0, :2].copy(), heading=float(S[0, 2]), speed=v,
+            target_pos=S[1, :2].copy(),
+            target_vel=np.array([tgt.speed * math.cos(S[1, 2]), tgt.speed * math.sin(S[1, 2])]),
+            obstacle_pos=S[2:, :2].copy(),
+            obstacle_vel=np.stack((o_spd * ch, o_spd * sh), axis=-1),
+            obstacle_acc=np.stack((-o_acc_gain * sh, o_acc_gain * ch), axis=-1),
+        )
+        t0 = time.perf_counter()
+        a_new = law(snap)
+        times[n_calls] = time.perf_counter() - t0
+        n_calls += 1
+        a_new = float(a_new)
+        if not math.isfinite(a_new):
+            if not any(n.startswith("law returned") for n in notes):
+                notes.append(f"law returned a non-finite command at t = {t:.3f} s; "
+                             "the previous command was held")
+            a_new = a
+        a = a_new
+        a_hist[k] = a
+        k += 1
+        if stop == "intercepted":
+            break
+        for i_sub in range(n_sub):
+            k1 = deriv(S, t, a)
+            k2 = deriv(S + (0.5 * h) * k1, t + 0.5 * h, a)
+            k3 = deriv(S + (0.5 * h) * k2, t + 0.5 * h, a)
+            k4 = deriv(S + h * k3, t + h, a)
+            S = S + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+            rel = S[1:, :2] - S[0, :2]
+            dist = np.hypot(rel[:, 0], rel[:, 1])
+            np.minimum(dmin, dist[1:], out=dmin)
+            nx, ny = float(rel[0, 0]), float(rel[0, 1])
+            seg, s_par = _segment_min(rx, ry, nx, ny)
+            miss = min(miss, seg)
+            if seg <= hit:
+                intercept_time = t + h * _entry(rx, ry, nx, ny, hit)
+                stop = "intercepted"
+            r_now = math.hypot(nx, ny)
+            if stop != "intercepted" and r_now > r_prev:
+                # the target is behind the UAV and the range grows: closest approach passed
+                if nx * math.cos(S[0, 2]) + ny * math.sin(S[0, 2]) < 0.0:
+                    stop = "passed"
+            t = (i_ctrl * n_sub + i_sub + 1) * h
+            rx, ry, r_prev = nx, ny, r_now
+            if stop != "time_limit":
+                break
+        if stop != "time_limit":
+            break
+    if t > t_hist[k - 1]:
+        t_hist[k] = t
+        s_hist[k] = S
+        a_hist[k] = a
+        k += 1
+    T = k
+    tt = t_hist[:T].copy()
+    sh_ = s_hist[:T]
+    acc = a_hist[:T].copy()
+    uav = sh_[:, 0, :2].copy()
+    target = sh_[:, 1, :2].copy()
+    obst = sh_[:, 2:, :2].copy()
+    rng = np.hypot(*(target - uav).T)
+    odist = np.hypot((obst - uav[:, None, :])[..., 0], (obst - uav[:, None, :])[..., 1])
+    if n_obs:
+        tin = np.hypot(*(obst - target[:, None, :]).transpose(2, 0, 1)) < radii
+        for jj in np.flatnonzero(tin.any(axis=0) & ~tgt_in).tolist():
+            notes.append(f"target enters obstacle {jj}'s safety circle during the run")
+
+    applied = acc[:-1] if T > 1 else acc
+    effort = float(np.sum(acc[:-1] ** 2 * np.diff(tt))) if T > 1 else 0.0
+    ct = times[:n_calls]
+    clearance = dmin - radii
+    metrics = GuidanceMetrics(
+        intercepted=intercept_time is not None,
+        intercept_time=intercept_time,
+        miss_distance=float(miss),
+        min_clearance=_ro(clearance),
+        collided=bool(np.any(clearance < 0.0)),
+        peak_overload_g=float(np.max(np.abs(applied)) / G0),
+        effort=effort,
+        path_length=float(v * tt[-1]),
+        flight_time=float(tt[-1]),
+        stop_reason=stop,
+        compute_time_median=float(np.median(ct)),
+        compute_time_p95=float(np.percentile(ct, 95)),
+        compute_time_max=float(np.max(ct)),
+        law_calls=n_calls,
+        solver_failures=int(getattr(law, "solver_failures", 0)),
+        max_slack=float(getattr(law, "max_slack", 0.0)),
+    )
+    return GuidanceResult(
+        t=_ro(tt), uav=_ro(uav), heading=_ro(sh_[:, 0, 2].copy()), target=_ro(target),
+        target_heading=_ro(sh_[:, 1, 2].copy()), obstacles=_ro(obst),
+        obstacle_heading=_ro(sh_[:, 2:, 2].copy()), accel=_ro(acc), range_=_ro(rng),
+        obstacle_distance=_ro(odist), metrics=metrics,
+        law=str(getattr(law, "name", type(law).__name__)), scenario=scenario,
+        notes=tuple(notes),
+    )
+
+
+def run_sweep(scenario: GuidanceScenario, law: str | None = None,
+              values: Sequence[float] | None = None,
+              parameter: str | None = None) -> tuple[tuple[float, GuidanceResult], ...]:
+    """Run a parameter sweep (the scenario's ``[sweep]`` table unless overridden).
+
+    Parameters
+    ----------
+    scenario : GuidanceScenario
+    law : str, optional
+        Law name; default the sweep's (``"pn+edsm"``).
+    values : sequence of float, optional
+        Parameter values; default the sweep's.
+    parameter : str, optional
+        Law parameter swept (``"alpha"`` [m], ``"tau"`` [s/m], ...); default the sweep's.
+
+    Returns
+    -------
+    tuple of (value, GuidanceResult)
+    """
+    sw = scenario.sweep
+    if sw is None and (parameter is None or values is None):
+        raise InputError(f"scenario {scenario.name!r} has no [sweep] table; give parameter "
+                         "and values")
+    par = parameter if parameter is not None else sw.parameter  # type: ignore[union-attr]
+    vals = tuple(values) if values is not None else sw.values  # type: ignore[union-attr]
+    name = law if law is not None else (sw.law if sw is not None else "pn+edsm")
+    cast = int if par == "m" else float
+    return tuple((float(x), simulate(scenario, name, **{par: cast(x)})) for x in vals)
