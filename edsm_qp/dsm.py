@@ -1,0 +1,147 @@
+r"""Dynamic System Modulation (DSM) — Khansari-Zadeh & Billard, Autonomous Robots 32 (2012).
+
+The baseline EDSM extends. For one obstacle
+
+.. math::
+
+    M = E D E^{-1} = \lambda_e I + (\lambda_n - \lambda_e)\, \hat n \hat n^\top, \quad
+    \lambda_n = 1 - \frac{\omega}{\Gamma^{1/\rho}}, \quad
+    \lambda_e = 1 + \frac{\omega}{\Gamma^{1/\rho}}
+
+(``E = [n, e_1 … e_{n-1}]`` with tangent ``e_j``; all tangent eigenvalues are equal, so the
+inverse-free form is exact).  Several obstacles: :math:`M = \prod_k M_k` with the 2012 weights
+
+.. math::  \omega_k = \prod_{i \ne k} \frac{\Gamma_i - 1}{(\Gamma_k - 1) + (\Gamma_i - 1)}
+
+(``ω = 1`` for one obstacle).  Moving obstacles: :math:`\dot x = M (f - \dot x_o) + \dot x_o`,
+:math:`\dot x_o = \sum_k \omega_k \dot x_o^k`.  Tail effect (default on): an obstacle that the
+relative motion leaves (:math:`n_k^\top (f - \dot x_o^k) \ge 0`) gets :math:`M_k = I`.
+
+DSM modulates every state symmetrically, so in a system whose first states are driven by the
+others (``ẋ₁ = x₂``) its output breaks that relation — the weakness EDSM removes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._common import make_set, prepare, unit_normals
+from ._validate import FloatArray, positive
+from .obstacles import Obstacle, ObstacleSet
+from .scaling import power
+
+__all__ = ["DSM", "dsm_weights"]
+
+
+def dsm_weights(h: FloatArray) -> FloatArray:
+    r"""The 2012 weights :math:`\omega_k = \prod_{i\ne k} h_i / (h_k + h_i)` along the last axis.
+
+    ``h`` (``Γ - 1``) is clamped to ``>= 1e-300`` so that a state on a surface gives that
+    obstacle weight 1 and the others 0.
+    """
+    hc = np.maximum(np.asarray(h, dtype=float), 1e-300)
+    N = hc.shape[-1]
+    if N == 1:
+        return np.ones_like(hc)
+    ratio = hc[..., None, :] / (hc[..., :, None] + hc[..., None, :])  # [..., k, i]
+    idx = np.arange(N)
+    ratio[..., idx, idx] = 1.0
+    return np.prod(ratio, axis=-1)
+
+
+class DSM:
+    r"""Dynamic System Modulation (Khansari-Zadeh & Billard 2012).
+
+    Parameters
+    ----------
+    obstacles
+        Convex obstacles (same state dimension).
+    rho
+        Reactivity :math:`\rho > 0` [-] of :math:`\Gamma^{-1/\rho}`. Default 1.
+    tail_effect
+        If True (default), obstacles the state moves away from do not modulate.
+    """
+
+    def __init__(
+        self,
+        obstacles: Sequence[Obstacle] | ObstacleSet | Obstacle,
+        rho: float = 1.0,
+        tail_effect: bool = True,
+    ) -> None:
+        self._set = make_set(obstacles)
+        self.obstacles: tuple[Obstacle, ...] = self._set.obstacles
+        self.rho = positive(rho, "rho", " [-]")
+        self.tail_effect = bool(tail_effect)
+        self.scaling = power(self.rho)
+        self.dim = self._set.dim
+
+    def __repr__(self) -> str:
+        return (
+            f"DSM({len(self.obstacles)} obstacles, n={self.dim}, rho={self.rho:g}, "
+            f"tail_effect={self.tail_effect})"
+        )
+
+    def modulate(self, x: ArrayLike, f_x: ArrayLike, t: float = 0.0) -> FloatArray:
+        """Modulated velocity ``M (f - ẋ_o) + ẋ_o``; ``(n,)`` or ``(K, n)`` like ``x``.
+
+        Parameters
+        ----------
+        x
+            State ``(n,)`` or batch ``(K, n)``.
+        f_x
+            Nominal velocity, same shape as ``x``.
+        t
+            Time [s].
+        """
+        X, F, tt, single = prepare(self._set, x, f_x, t)
+        Y, _ = self._run(X, F, tt, matrix=False)
+        return Y[0] if single else Y
+
+    def matrix(self, x: ArrayLike, f_x: ArrayLike, t: float = 0.0) -> FloatArray:
+        """Modulation matrix ``M = Π_k M_k``, ``(n, n)`` or ``(K, n, n)``."""
+        X, F, tt, single = prepare(self._set, x, f_x, t)
+        _, M = self._run(X, F, tt, matrix=True)
+        assert M is not None
+        return M[0] if single else M
+
+    def _obstacle_velocities(
+        self, nhat: FloatArray, gnorm: FloatArray, Ht: FloatArray, t: float
+    ) -> FloatArray:
+        """``(K, N, n)`` obstacle velocities; the normal projection of ``∂h/∂t`` where the
+        obstacle has no rigid velocity."""
+        V = self._set.velocities(t)
+        if V is not None:
+            return np.broadcast_to(V, nhat.shape)
+        return -(Ht / gnorm)[..., None] * nhat
+
+    def _run(
+        self, X: FloatArray, F: FloatArray, t: float, *, matrix: bool
+    ) -> tuple[FloatArray, FloatArray | None]:
+        K, n = X.shape
+        Hh, Gr, Ht = self._set.evaluate_batch(X, t)
+        nhat, gnorm, _ = unit_normals(self._set, Gr)
+        Vo = self._obstacle_velocities(nhat, gnorm, Ht, t)  # (K, N, n)
+        om = dsm_weights(Hh)
+        inv = 1.0 - self.scaling.xi(Hh)  # 1 / Γ^(1/ρ), Γ clamped to >= 1
+        lam_n = 1.0 - om * inv
+        lam_e = 1.0 + om * inv
+        if self.tail_effect:
+            leaving = np.einsum("kin,kin->ki", nhat, F[:, None, :] - Vo) >= 0.0
+            lam_n = np.where(leaving, 1.0, lam_n)
+            lam_e = np.where(leaving, 1.0, lam_e)
+        xo = np.einsum("ki,kin->kn", om, Vo)
+        v = F - xo
+        N = Hh.shape[1]
+        M = np.broadcast_to(np.eye(n), (K, n, n)).copy() if matrix else None
+        for k in range(N - 1, -1, -1):  # M f = M_1 (M_2 (… (M_N f)))
+            nk = nhat[:, k]
+            v = lam_e[:, k, None] * v + ((lam_n[:, k] - lam_e[:, k]) * np.einsum(
+                "kn,kn->k", nk, v))[:, None] * nk
+            if M is not None:
+                Mk = lam_e[:, k, None, None] * np.eye(n) + (lam_n[:, k] - lam_e[:, k])[
+                    :, None, None] * np.einsum("ka,kb->kab", nk, nk)
+                M = np.einsum("kab,kbc->kac", Mk, M)
+        return v + xo, M

@@ -1,0 +1,551 @@
+r"""Extended Dynamic System Modulation (EDSM) — Zhang, Wang & Yu (2022), Section 3.
+
+For a system :math:`\dot x = f(x)` with state :math:`x = [x_U; x_L]`, where the *upper part*
+:math:`x_U` (``l`` states) has no input, EDSM bends :math:`f` around convex obstacles with
+
+.. math::
+
+    H = [\hat n_1^\top; \dots; \hat n_m^\top;\ \bar e_1^\top; \dots; \bar e_l^\top;\
+         e_1^\top; \dots; e_{n-m-l}^\top], \quad
+    \Lambda = \mathrm{diag}(\xi_1 \dots \xi_m,\ 1 \dots 1,\ \eta \dots \eta), \quad
+    \dot x = H^{-1} (\Lambda H f + c)
+
+* :math:`\hat n_i` — unit normals of the ``m`` nearest obstacles that are approaching and
+  within influence (**[our choice]**: only those may be selected; MATH §3);
+* :math:`\bar e_j` — unit vectors of the upper-part states (**[our reading]** of the paper's
+  "a vector is defined");
+* :math:`e_k` — free vectors: an orthonormal basis of the complement (**[our choice]**,
+  default ``free="orthogonal"``) or the paper's biased ``e = t + \beta \bar n``
+  (``free=("biased", beta)``);
+* :math:`\eta` — evaluated at the nearest selected obstacle (**[our choice]**);
+* :math:`c_i = -(1 - \xi_i)\, \partial_t h_i / |n_i|` on the normal rows for moving obstacles, so
+  that the relative normal rate is scaled (**[our choice]**).
+
+Properties (tested): :math:`n_i^\top \dot x = \xi_i n_i^\top f` (P1), :math:`\dot x_U = f_U`
+exactly (P2), :math:`e_k^\top \dot x = \eta\, e_k^\top f` (P3), :math:`G \to I` far away (P4),
+equilibria kept (P5), and with ``l = 0``, ``m = 1`` and :func:`~edsm_qp.scaling.power` it is
+DSM (P6).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._common import make_set, prepare, unit_normals
+from ._validate import FloatArray, index_tuple
+from .errors import InputError
+from .obstacles import Ellipsoid, Obstacle, ObstacleSet
+from .scaling import ScaleFactors, power
+
+__all__ = ["EDSM", "EDSMDiagnostics"]
+
+
+@dataclass(frozen=True)
+class EDSMDiagnostics:
+    """What EDSM did at one state.
+
+    Attributes
+    ----------
+    selected
+        Indices of the obstacles whose normals are rows of ``H`` (nearest first).
+    h
+        Barrier values of all obstacles ``(N,)``.
+    xi
+        Normal scale factors ``ξ_i`` of all obstacles ``(N,)`` (applied to ``selected`` only).
+    eta
+        Scale factor ``η`` of the free vectors (1 when none is used).
+    approaching, in_influence, inside
+        ``(N,)`` flags: normal rate < 0; ``ξ_i < 1 - ε``; ``h_i < 0`` (state inside).
+    dependent
+        Candidates skipped because their normal was linearly dependent on the rows already
+        chosen (the degenerate-geometry rule).
+    unreachable
+        Candidates whose normal lies in the span of the upper vectors: they cannot be avoided
+        through the lower part at this state (use an :class:`~edsm_qp.ExpandedObstacle`).
+    cond_H
+        Condition number of ``H`` (1 when ``H = I``).
+    degenerate
+        Any vanishing gradient, skipped dependent or unreachable candidate.
+    """
+
+    selected: tuple[int, ...]
+    h: FloatArray
+    xi: FloatArray
+    eta: float
+    approaching: FloatArray
+    in_influence: FloatArray
+    inside: FloatArray
+    dependent: tuple[int, ...]
+    unreachable: tuple[int, ...]
+    cond_H: float
+    degenerate: bool
+
+    @property
+    def m(self) -> int:
+        """Number of obstacle rows used."""
+        return len(self.selected)
+
+    @property
+    def any_inside(self) -> bool:
+        """True if the state is inside at least one obstacle."""
+        return bool(np.any(self.inside))
+
+
+@dataclass
+class _Work:
+    """Intermediate arrays of one batched evaluation (internal)."""
+
+    H: FloatArray
+    xi: FloatArray
+    approaching: FloatArray
+    influence: FloatArray
+    sel: Any
+    nsel: Any
+    dependent: FloatArray
+    unreachable: FloatArray
+    zero_grad: FloatArray
+    eta: FloatArray
+    Y: FloatArray
+    G: FloatArray | None
+    Hm: FloatArray | None
+
+
+class EDSM:
+    r"""Extended Dynamic System Modulation.
+
+    Parameters
+    ----------
+    obstacles
+        Convex obstacles (same state dimension ``n``).
+    upper
+        Indices of the upper-part states (``ẋ_U = f_U`` is kept exactly). Default: none.
+    m
+        Largest number of obstacle rows, ``1 <= m <= min(n - 1, n - l)``. Default ``None``:
+        that maximum.
+    free
+        ``"orthogonal"`` (default, **[our choice]**), or ``("biased", beta)`` — the paper's
+        Case 2 free vectors ``e = t + β n̄`` (``β`` [-] finite; ``"biased"`` alone means β = 1).
+    scaling
+        Scale factors (:func:`~edsm_qp.scaling.power`, :func:`~edsm_qp.scaling.exponential`,
+        :func:`~edsm_qp.scaling.scale_factors`). Default ``power(1.0)``.
+    influence_eps
+        An obstacle is within influence when ``ξ_i < 1 - influence_eps`` [-]. Default 1e-6.
+    indep_tol
+        A candidate normal is accepted when its component orthogonal to the rows already
+        chosen has norm > ``indep_tol`` [-] (bounds ``cond(H)``). Default 1e-6.
+    """
+
+    def __init__(
+        self,
+        obstacles: Sequence[Obstacle] | ObstacleSet | Obstacle,
+        upper: Sequence[int] = (),
+        m: int | None = None,
+        free: str | tuple[str, float] = "orthogonal",
+        scaling: ScaleFactors | None = None,
+        *,
+        influence_eps: float = 1e-6,
+        indep_tol: float = 1e-6,
+    ) -> None:
+        self._set = make_set(obstacles)
+        n = self._set.dim
+        if n < 2:
+            raise InputError(f"EDSM needs a state dimension n >= 2, got n = {n}")
+        self.obstacles: tuple[Obstacle, ...] = self._set.obstacles
+        self.upper: tuple[int, ...] = index_tuple(upper, "upper", n)
+        l = len(self.upper)
+        m_max = min(n - 1, n - l)
+        if m_max < 1:
+            raise InputError(
+                f"upper lists {l} of the {n} states: EDSM needs at least one lower-part state"
+            )
+        if m is None:
+            m = m_max
+        if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or not 1 <= m <= m_max:
+            raise InputError(
+                f"m must be an integer with 1 <= m <= min(n - 1, n - l) = {m_max} "
+                f"(n = {n}, l = {l}), got {m!r}"
+            )
+        self.m = int(m)
+        self.beta: float | None
+        if free == "orthogonal":
+            self.beta = None
+        elif free == "biased":
+            self.beta = 1.0
+        elif (
+            isinstance(free, tuple) and len(free) == 2 and free[0] == "biased"
+            and isinstance(free[1], (int, float)) and np.isfinite(free[1])
+        ):
+            self.beta = float(free[1])
+        else:
+            raise InputError(
+                f"free must be 'orthogonal', 'biased' or ('biased', beta) with finite beta, "
+                f"got {free!r}"
+            )
+        self.free = free
+        if scaling is None:
+            scaling = power(1.0)
+        if not isinstance(scaling, ScaleFactors):
+            raise InputError(
+                f"scaling must be a ScaleFactors (power(rho), exponential(tau), "
+                f"scale_factors(xi, eta)), got {scaling!r}"
+            )
+        self.scaling = scaling
+        if not (0.0 < influence_eps < 1.0):
+            raise InputError(f"influence_eps must lie in (0, 1), got {influence_eps!r}")
+        if not (0.0 < indep_tol < 1.0):
+            raise InputError(f"indep_tol must lie in (0, 1), got {indep_tol!r}")
+        self.influence_eps = float(influence_eps)
+        self.indep_tol = float(indep_tol)
+        self.dim = n
+        self._EU = np.eye(n)[list(self.upper)] if l else np.zeros((0, n))
+        lower = [i for i in range(n) if i not in self.upper]
+        self.lower: tuple[int, ...] = tuple(lower)
+
+    def __repr__(self) -> str:
+        return (
+            f"EDSM({len(self.obstacles)} obstacles, n={self.dim}, upper={list(self.upper)}, "
+            f"m={self.m}, free={self.free!r}, scaling={self.scaling!r})"
+        )
+
+    # -- public API ---------------------------------------------------------------------------
+    def modulate(self, x: ArrayLike, f_x: ArrayLike, t: float = 0.0) -> FloatArray:
+        """Modulated velocity ``ẋ = H⁻¹ (Λ H f + c)``.
+
+        Parameters
+        ----------
+        x
+            State ``(n,)`` or batch ``(K, n)``.
+        f_x
+            Nominal velocity ``f(x, t)``, same shape as ``x``.
+        t
+            Time [s] (moving obstacles).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n,)`` or ``(K, n)``; finite for every finite input.
+        """
+        n = self.dim
+        if (
+            type(x) is np.ndarray and type(f_x) is np.ndarray and x.shape == (n,)
+            and f_x.shape == (n,) and x.dtype == np.float64 and f_x.dtype == np.float64
+            and type(t) is float and math.isfinite(float(x.sum()) + float(f_x.sum()) + t)
+        ):  # fast validation of the common single-state call; anything else is checked fully
+            return self._one(x, f_x, t)
+        X, F, tt, single = prepare(self._set, x, f_x, t)
+        if single:
+            return self._one(X[0], F[0], tt)
+        return self._run(X, F, tt, matrix=False).Y
+
+    def matrix(self, x: ArrayLike, f_x: ArrayLike, t: float = 0.0) -> FloatArray:
+        """Extended modulation matrix ``G = H⁻¹ Λ H``, ``(n, n)`` or ``(K, n, n)``.
+
+        The selection of obstacles depends on ``f_x`` (only approaching ones act). For moving
+        obstacles :meth:`modulate` adds the affine term ``H⁻¹ c``, which ``G`` does not hold.
+        """
+        X, F, tt, single = prepare(self._set, x, f_x, t)
+        w = self._run(X, F, tt, matrix=True)
+        assert w.G is not None
+        return w.G[0] if single else w.G
+
+    def rows(self, x: ArrayLike, f_x: ArrayLike, t: float = 0.0) -> FloatArray:
+        """The matrix ``H`` of :meth:`matrix` (normal, upper and free rows), ``(n, n)``.
+
+        Identity when no obstacle is selected. Takes one state ``(n,)``.
+        """
+        X, F, tt, single = prepare(self._set, x, f_x, t)
+        if not single:
+            raise InputError("rows takes one state of shape (n,), got a batch")
+        w = self._run(X, F, tt, matrix=False, explicit=True)
+        assert w.Hm is not None
+        return w.Hm[0]
+
+    def diagnostics(self, x: ArrayLike, f_x: ArrayLike, t: float = 0.0) -> EDSMDiagnostics:
+        """What the modulation did at one state ``x`` ``(n,)`` (see :class:`EDSMDiagnostics`)."""
+        X, F, tt, single = prepare(self._set, x, f_x, t)
+        if not single:
+            raise InputError("diagnostics takes one state of shape (n,), got a batch")
+        w = self._run(X, F, tt, matrix=False, explicit=True)
+        assert w.Hm is not None
+        k = int(w.nsel[0])
+        sel = tuple(int(i) for i in w.sel[0, :k])
+        dep = tuple(int(i) for i in np.flatnonzero(w.dependent[0]))
+        unr = tuple(int(i) for i in np.flatnonzero(w.unreachable[0]))
+        return EDSMDiagnostics(
+            selected=sel,
+            h=w.H[0].copy(),
+            xi=w.xi[0].copy(),
+            eta=float(w.eta[0]),
+            approaching=w.approaching[0].copy(),
+            in_influence=w.influence[0].copy(),
+            inside=w.H[0] < 0.0,
+            dependent=dep,
+            unreachable=unr,
+            cond_H=float(np.linalg.cond(w.Hm[0])),
+            degenerate=bool(dep or unr or np.any(w.zero_grad[0])),
+        )
+
+    # -- one state: the hot path --------------------------------------------------------------
+    def _one(self, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
+        """Lean single-state path; same mathematics as :meth:`_run` (tested equal)."""
+        if self.beta is not None:
+            return self._run(x[None, :], f[None, :], t, matrix=False).Y[0]
+        oset = self._set
+        h, G, ht = oset.evaluate_one(x, t)
+        gn = np.sqrt((G * G).sum(axis=1))
+        if not gn.min() > 0.0:
+            return self._run(x[None, :], f[None, :], t, matrix=False).Y[0]
+        nh = G / gn[:, None]
+        rate = nh @ f
+        if oset._moving or not oset._all_fast:
+            rate += ht / gn
+        xi = self.scaling.xi_fn(np.maximum(h, 0.0))
+        idx = np.flatnonzero((rate < 0.0) & (xi < 1.0 - self.influence_eps))
+        if idx.size == 0:
+            return f.copy()
+        if idx.size > 1:
+            idx = idx[np.argsort(h[idx], kind="stable")]
+        l = len(self.upper)
+        n = self.dim
+        if l == 0 and self.m == 1:
+            i = int(idx[0])
+            v = nh[i]
+            vf = float(v @ f)
+            xi_i = float(xi[i])
+            b = xi_i * vf - (1.0 - xi_i) * float(ht[i]) / float(gn[i])
+            eta = float(self.scaling.eta_fn(np.array([max(float(h[i]), 0.0)]))[0])
+            y = eta * (f - vf * v) + b * v
+            if ht[i] != 0.0:  # moving: the free rows keep the relative velocity scaled too
+                co = self._obstacle_velocity(i, v, float(ht[i]) / float(gn[i]), t)
+                y += (1.0 - eta) * (co - float(v @ co) * v)
+            return y
+        Q = np.zeros((n, n))
+        A = np.zeros((n, n))
+        bvec = np.zeros(n)
+        if l:
+            Q[:l] = self._EU
+            A[:l] = self._EU
+            bvec[:l] = f[list(self.upper)]
+        q = l
+        first = -1
+        taken = 0
+        for i in idx:
+            v = nh[i]
+            if q:
+                Qq = Q[:q]
+                r = v - (Qq @ v) @ Qq
+                r = r - (Qq @ r) @ Qq
+                rn = float(np.sqrt(r @ r))
+            else:
+                r, rn = v, 1.0
+            if rn <= self.indep_tol:
+                continue
+            Q[q] = r / rn
+            A[q] = v
+            xi_i = float(xi[i])
+            bvec[q] = xi_i * float(v @ f) - (1.0 - xi_i) * float(ht[i]) / float(gn[i])
+            if first < 0:
+                first = int(i)
+            q += 1
+            taken += 1
+            if taken == self.m:
+                break
+        if first < 0:
+            return f.copy()
+        Qq = Q[:q]
+        L = A[:q] @ Qq.T
+        z = np.linalg.solve(L, bvec[:q]) if q > 1 else bvec[:1] / L[0, 0]
+        eta = float(self.scaling.eta_fn(np.array([max(float(h[first]), 0.0)]))[0])
+        y = eta * (f - (Qq @ f) @ Qq) + z @ Qq
+        if ht[first] != 0.0:
+            co = self._obstacle_velocity(first, nh[first], float(ht[first] / gn[first]), t)
+            y += (1.0 - eta) * (co - (Qq @ co) @ Qq)
+        return y
+
+    def _obstacle_velocity(self, i: int, nhat_i: FloatArray, rate_i: float, t: float) -> FloatArray:
+        """Velocity of obstacle ``i``: its centre velocity, or ``-(∂h/∂t / |n|) n̂``."""
+        o = self.obstacles[i]
+        if isinstance(o, Ellipsoid):
+            return o.velocity_at(t)
+        return -rate_i * nhat_i
+
+    # -- batches ------------------------------------------------------------------------------
+    def _run(
+        self, X: FloatArray, F: FloatArray, t: float, *, matrix: bool, explicit: bool = False
+    ) -> _Work:
+        K, n = X.shape
+        l = len(self.upper)
+        Hh, Gr, Ht = self._set.evaluate_batch(X, t)
+        nhat, gnorm, zero_grad = unit_normals(self._set, Gr)
+        rate = np.einsum("kij,kj->ki", nhat, F) + Ht / gnorm
+        xi = self.scaling.xi(Hh)
+        approaching = rate < 0.0
+        influence = xi < 1.0 - self.influence_eps
+        cand = approaching & influence
+
+        w = _Work(
+            H=Hh, xi=xi, approaching=approaching, influence=influence,
+            sel=np.full((K, self.m), -1, dtype=int), nsel=np.zeros(K, dtype=int),
+            dependent=np.zeros(Hh.shape, dtype=bool), unreachable=np.zeros(Hh.shape, dtype=bool),
+            zero_grad=zero_grad, eta=np.ones(K), Y=F.copy(),
+            G=np.broadcast_to(np.eye(n), (K, n, n)).copy() if matrix else None,
+            Hm=np.broadcast_to(np.eye(n), (K, n, n)).copy() if explicit else None,
+        )
+        ncand = cand.sum(axis=1)
+        if not np.any(ncand):
+            return w
+
+        if self.m == 1 and l == 0:
+            # one row, nothing to be independent of: the nearest candidate (ties: lowest index)
+            has = ncand > 0
+            ks = np.flatnonzero(has)
+            i0 = np.argmin(np.where(cand[ks], Hh[ks], np.inf), axis=1)
+            w.sel[ks, 0] = i0
+            w.nsel[ks] = 1
+            Q = np.zeros((K, 1, n))
+            Q[ks, 0] = nhat[ks, i0]
+            self._solve_group(w, ks, 1, Q, Q, gnorm, Ht, F, t, matrix, explicit)
+            return w
+
+        # --- greedy selection, nearest first, with independence (Gram-Schmidt) ------------
+        key = np.where(cand, Hh, np.inf)
+        order = np.argsort(key, axis=1, kind="stable")
+        Q = np.zeros((K, n, n))  # orthonormal rows spanning the chosen rows
+        A = np.zeros((K, n, n))  # the chosen rows themselves (upper vectors, unit normals)
+        if l:
+            Q[:, :l] = self._EU
+            A[:, :l] = self._EU
+        q = np.full(K, l)
+        rows_k = np.arange(K)
+        target = np.minimum(ncand, self.m)
+        for j in range(int(ncand.max())):
+            idx = order[:, j]
+            valid = cand[rows_k, idx] & (w.nsel < self.m)
+            if not np.any(valid):
+                if np.all(w.nsel >= target):
+                    break
+                continue
+            v = nhat[rows_k, idx]
+            if j == 0 and l == 0:
+                r, rn = v, np.ones(K)
+            else:
+                r = v - np.einsum("kq,kqn->kn", np.einsum("kqn,kn->kq", Q, v), Q)
+                r = r - np.einsum("kq,kqn->kn", np.einsum("kqn,kn->kq", Q, r), Q)
+                rn = np.sqrt(np.einsum("kn,kn->k", r, r))
+            acc = valid & (rn > self.indep_tol)
+            rej = valid & ~acc
+            if np.any(rej):
+                w.dependent[rows_k[rej], idx[rej]] = True
+                if l:
+                    vu = v[rej]
+                    ru = vu - (vu @ self._EU.T) @ self._EU
+                    in_upper = np.sqrt(np.einsum("kn,kn->k", ru, ru)) <= self.indep_tol
+                    kr = rows_k[rej][in_upper]
+                    w.unreachable[kr, idx[rej][in_upper]] = True
+                    w.dependent[kr, idx[rej][in_upper]] = False
+            if np.any(acc):
+                ka = rows_k[acc]
+                Q[ka, q[acc]] = r[acc] / rn[acc, None]
+                A[ka, q[acc]] = v[acc]
+                w.sel[ka, w.nsel[acc]] = idx[acc]
+                w.nsel[acc] += 1
+                q[acc] += 1
+
+        # --- solve, grouped by number of selected rows --------------------------------------
+        for s in range(1, self.m + 1):
+            ks = np.flatnonzero(w.nsel == s)
+            if ks.size:
+                self._solve_group(w, ks, s, Q, A, gnorm, Ht, F, t, matrix, explicit)
+        return w
+
+    def _solve_group(
+        self, w: _Work, ks: Any, s: int, Q: FloatArray, A: FloatArray, gnorm: FloatArray,
+        Ht: FloatArray, F: FloatArray, t: float, matrix: bool, explicit: bool,
+    ) -> None:
+        """Rows ``[ē; n̂_sel]`` of ``A`` with orthonormal span ``Q``; free space = complement."""
+        n = self.dim
+        l = len(self.upper)
+        qd = l + s
+        idx = w.sel[ks, :s]
+        kk = ks[:, None]
+        Qk = Q[ks, :qd]  # (Kg, qd, n)
+        Ak = A[ks, :qd]
+        Fk = F[ks]
+        lam = np.ones((ks.size, qd))
+        lam[:, l:] = w.xi[kk, idx]
+        c = np.zeros((ks.size, qd))
+        c[:, l:] = -(1.0 - lam[:, l:]) * Ht[kk, idx] / gnorm[kk, idx]
+        eta = self.scaling.eta(w.H[ks, idx[:, 0]]) if qd < n else np.ones(ks.size)
+        w.eta[ks] = eta
+        i0 = idx[:, 0]
+        rate0 = Ht[ks, i0] / gnorm[ks, i0]
+        moving = bool(np.any(rate0 != 0.0)) and qd < n
+        Co = np.zeros_like(Fk)
+        if moving:  # free rows scale the velocity relative to the nearest selected obstacle
+            V = self._set.velocities(t)
+            Co = V[i0] if V is not None else -rate0[:, None] * A[ks, l]
+        if self.beta is None and not explicit and qd == 1 and not matrix:
+            # l = 0, one obstacle: H is orthonormal, ẋ = η (f - (n̂·f) n̂) + (ξ n̂·f + c) n̂
+            v = Qk[:, 0]
+            vf = np.einsum("kn,kn->k", v, Fk)
+            b = lam[:, 0] * vf + c[:, 0]
+            Yk = eta[:, None] * Fk + (b - eta * vf)[:, None] * v
+            if moving:
+                Yk += (1.0 - eta)[:, None] * (Co - np.einsum("kn,kn->k", v, Co)[:, None] * v)
+        elif self.beta is None and not explicit:
+            # H^{-1}(Λ H f + c) without forming the free basis: the free block is η·I, so
+            # ẋ = η P_T f + Qᵀ z with (A Qᵀ) z = Λ A f + c  (A Qᵀ lower triangular).
+            L = np.einsum("kab,kcb->kac", Ak, Qk)
+            b = lam * np.einsum("kab,kb->ka", Ak, Fk) + c
+            z = b / L[:, 0, :1] if qd == 1 else np.linalg.solve(L, b[..., None])[..., 0]
+            Pf = Fk - np.einsum("kq,kqn->kn", np.einsum("kqn,kn->kq", Qk, Fk), Qk)
+            Yk = eta[:, None] * Pf + np.einsum("kq,kqn->kn", z, Qk)
+            if moving:
+                Pc = Co - np.einsum("kq,kqn->kn", np.einsum("kqn,kn->kq", Qk, Co), Qk)
+                Yk += (1.0 - eta)[:, None] * Pc
+            if matrix:
+                assert w.G is not None
+                Linv_lam_A = np.linalg.solve(L, lam[..., None] * Ak)
+                P = np.eye(n) - np.einsum("kqa,kqb->kab", Qk, Qk)
+                w.G[ks] = eta[:, None, None] * P + np.einsum("kqa,kqb->kab", Qk, Linv_lam_A)
+        else:
+            r = n - qd
+            Nrows = Ak[:, l:]
+            parts = [Nrows, Ak[:, :l]]
+            if r:
+                _, _, Vt = np.linalg.svd(Qk, full_matrices=True)
+                T = Vt[:, qd:, :].copy()
+                # deterministic orientation [our choice]: det H > 0, normals in index order
+                perm = np.argsort(idx, axis=1)
+                Hdet = np.concatenate(
+                    [np.take_along_axis(Nrows, perm[..., None], axis=1), Ak[:, :l], T], axis=1
+                )
+                T[np.linalg.det(Hdet) < 0.0, -1] *= -1.0
+                if self.beta is not None:
+                    nb = Nrows.sum(axis=1)
+                    nb /= np.maximum(np.linalg.norm(nb, axis=1, keepdims=True), 1e-300)
+                    T = T + self.beta * nb[:, None, :]
+                parts.append(T)
+            Hm = np.concatenate(parts, axis=1)
+            lam_full = np.concatenate([lam[:, l:], lam[:, :l], np.repeat(eta[:, None], r, 1)], 1)
+            c_full = np.concatenate([c[:, l:], np.zeros((ks.size, n - s))], axis=1)
+            rhs = lam_full * np.einsum("kij,kj->ki", Hm, Fk) + c_full
+            if moving and r:
+                rhs[:, qd:] += (1.0 - eta)[:, None] * np.einsum("kij,kj->ki", Hm[:, qd:], Co)
+            Yk = np.linalg.solve(Hm, rhs[..., None])[..., 0]
+            if matrix:
+                assert w.G is not None
+                w.G[ks] = np.linalg.solve(Hm, lam_full[..., None] * Hm)
+            if explicit:
+                assert w.Hm is not None
+                w.Hm[ks] = Hm
+        bad = ~np.all(np.isfinite(Yk), axis=1)
+        if np.any(bad):  # cannot happen with indep_tol > 0; keep the nominal, never NaN
+            Yk[bad] = Fk[bad]
+        w.Y[ks] = Yk

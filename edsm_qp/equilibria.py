@@ -1,0 +1,154 @@
+r"""Spurious equilibria of a modulated system (the paper, Section 3).
+
+On an obstacle surface the modulation matrix loses rank (``ξ = 0``); where the nominal field is
+parallel to the normal and points into the obstacle (``f ∥ n``, ``nᵀ f < 0``) the modulated field
+vanishes: ``G f = 0``.  Such points are saddles or local minima of the modulated system and can
+stop a trajectory short of the attractor.  :func:`find_spurious_equilibria` locates them on
+the surfaces of :class:`~edsm_qp.Ellipsoid` obstacles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq, least_squares
+
+from ._validate import FloatArray, positive
+from .errors import InputError
+from .obstacles import Ellipsoid, Obstacle
+
+__all__ = ["SpuriousEquilibrium", "find_spurious_equilibria"]
+
+
+@dataclass(frozen=True)
+class SpuriousEquilibrium:
+    """A surface point where the nominal field points straight into an obstacle.
+
+    Attributes
+    ----------
+    obstacle
+        Index of the obstacle.
+    point
+        The point on its surface ``(n,)``.
+    residual
+        ``|f - (n̂ᵀf) n̂| / |f|`` there: the sine of the angle (0 = exactly parallel).
+    """
+
+    obstacle: int
+    point: FloatArray
+    residual: float
+
+
+def _surface_point(obs: Ellipsoid, u: FloatArray, t: float) -> FloatArray:
+    """Point of the surface in body direction ``u`` (unit), found by a 1-D root solve."""
+    c = obs.center_at(t)
+    R = obs.rotation if obs.rotation is not None else np.eye(obs.dim)
+
+    def h(s: float) -> float:
+        return float(obs._evaluate((c + R @ (s * u))[None, :], t)[0][0])
+
+    hi = float(np.max(obs.axes)) * 2.0
+    while h(hi) < 0:
+        hi *= 2.0
+    s = brentq(h, 0.0, hi, xtol=1e-14 * hi)
+    return c + R @ (s * u)
+
+
+def _residual(obs: Ellipsoid, field: Callable[[FloatArray, float], FloatArray],
+              p: FloatArray, t: float) -> tuple[float, float]:
+    """``(|f - (n̂ᵀf) n̂| / |f|, n̂ᵀf / |f|)`` at ``p``."""
+    _, g, _ = obs._evaluate(p[None, :], t)
+    n = g[0] / max(np.linalg.norm(g[0]), 1e-300)
+    f = np.asarray(field(p, t), dtype=float)
+    fn = np.linalg.norm(f)
+    if fn == 0.0:
+        return 0.0, -1.0
+    cosv = float(n @ f) / fn
+    return float(np.linalg.norm(f - (n @ f) * n) / fn), cosv
+
+
+def find_spurious_equilibria(
+    field: Callable[[FloatArray, float], FloatArray],
+    obstacles: Sequence[Obstacle],
+    t: float = 0.0,
+    samples: int = 720,
+    tol: float = 1e-7,
+    seed: int = 0,
+) -> list[SpuriousEquilibrium]:
+    """Find the surface points where ``f`` points straight into an obstacle (``f ∥ -n``).
+
+    In 2-D the surface is parametrised by angle and every sign change of ``n × f`` is refined
+    with a root solve. In ``n > 2`` dimensions ``samples`` seeded random directions start a local
+    least-squares solve of ``f/|f| + n̂ = 0``.
+
+    Parameters
+    ----------
+    field
+        Nominal field ``f(x, t)``.
+    obstacles
+        Obstacles; each must be an :class:`~edsm_qp.Ellipsoid` (or :class:`~edsm_qp.Sphere`).
+    t
+        Time [s].
+    samples
+        Angle samples (2-D) or random starts (n-D). Default 720.
+    tol
+        Residual (sine of the angle) below which a point is reported. Default 1e-7.
+    seed
+        Seed of the random starts (n-D).
+
+    Returns
+    -------
+    list of SpuriousEquilibrium
+        Deduplicated, sorted by obstacle index.
+    """
+    positive(samples, "samples")
+    out: list[SpuriousEquilibrium] = []
+    for i, obs in enumerate(obstacles):
+        if not isinstance(obs, Ellipsoid):
+            raise InputError(
+                f"obstacles[{i}] is a {type(obs).__name__}: the search needs Ellipsoid/Sphere"
+            )
+        found: list[FloatArray] = []
+        if obs.dim == 2:
+            def cross(a: float) -> float:
+                p = _surface_point(obs, np.array([np.cos(a), np.sin(a)]), t)
+                _, g, _ = obs._evaluate(p[None, :], t)
+                f = np.asarray(field(p, t), dtype=float)
+                return float(g[0, 0] * f[1] - g[0, 1] * f[0])
+
+            angles = np.linspace(0.0, 2 * np.pi, int(samples) + 1)
+            vals = np.array([cross(a) for a in angles])
+            for j in range(len(angles) - 1):
+                if vals[j] == 0.0 or vals[j] * vals[j + 1] < 0:
+                    a = angles[j] if vals[j] == 0.0 else brentq(
+                        cross, angles[j], angles[j + 1], xtol=1e-14)
+                    p = _surface_point(obs, np.array([np.cos(a), np.sin(a)]), t)
+                    res, cosv = _residual(obs, field, p, t)
+                    if cosv < 0 and res < max(tol, 1e-6):
+                        found.append(p)
+        else:
+            rng = np.random.default_rng(seed)
+            n = obs.dim
+
+            def vec(z: FloatArray) -> FloatArray:
+                u = z / max(np.linalg.norm(z), 1e-300)
+                p = _surface_point(obs, u, t)
+                _, g, _ = obs._evaluate(p[None, :], t)
+                nn = g[0] / max(np.linalg.norm(g[0]), 1e-300)
+                f = np.asarray(field(p, t), dtype=float)
+                return f / max(np.linalg.norm(f), 1e-300) + nn  # 0 when f is anti-parallel to n
+
+            for _ in range(max(int(samples) // 20, 8)):
+                r = least_squares(vec, rng.normal(size=n), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+                u = r.x / np.linalg.norm(r.x)
+                p = _surface_point(obs, u, t)
+                res, cosv = _residual(obs, field, p, t)
+                if cosv < 0 and res < max(tol, 1e-6):
+                    found.append(p)
+        scale = float(np.max(obs.axes))
+        for p in found:
+            if all(np.linalg.norm(p - e.point) > 1e-6 * scale for e in out if e.obstacle == i):
+                out.append(SpuriousEquilibrium(i, p, _residual(obs, field, p, t)[0]))
+    return out

@@ -1,0 +1,523 @@
+r"""Obstacles: one small contract shared by the modulation methods and the QP filter.
+
+Every obstacle gives, for a state ``x`` of shape ``(n,)`` (or a batch ``X`` of shape
+``(K, n)``) and a time ``t`` [s]:
+
+* the barrier value :math:`h(x, t)`: 0 on the surface, > 0 outside, < 0 inside
+  (DSM's distance function is :math:`\Gamma = 1 + h`);
+* its gradient :math:`n = \partial h / \partial x` (not necessarily unit);
+* its time rate :math:`\partial h / \partial t` (non-zero for moving obstacles).
+
+:meth:`Obstacle.evaluate` returns all three.  :func:`evaluate_obstacles` evaluates a list at
+once (vectorised over quadric obstacles) and is what the hot paths call.
+
+Numerics: far away (h up to 1e300) nothing overflows — large powers are formed in the log
+domain and clipped below the float range; where the gradient vanishes (at the centre of an
+ellipsoid) :meth:`Obstacle.unit_normal` returns a documented fallback direction, never NaN.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from typing import Union
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._validate import FloatArray, as_states, as_time, as_vector, nonnegative, positive, readonly
+from .errors import InputError, ShapeError
+
+__all__ = [
+    "Ellipsoid",
+    "ExpandedObstacle",
+    "HalfSpace",
+    "Obstacle",
+    "ObstacleSet",
+    "Sphere",
+    "evaluate_obstacles",
+]
+
+CenterSpec = Union[ArrayLike, Callable[[float], ArrayLike]]
+
+#: Largest log of a power term; exp(690) ~ 1e299 keeps sums of a few terms finite.
+_LOG_CAP = 690.0
+#: Step [s] of the central difference used for ``velocity`` of a callable centre.
+_FD_STEP = 1e-6
+
+
+class Obstacle(ABC):
+    """Base class: the obstacle contract (``h``, ``∂h/∂x``, ``∂h/∂t``).
+
+    Subclasses implement :meth:`_evaluate` on a validated ``(K, n)`` batch.
+    """
+
+    dim: int
+
+    @abstractmethod
+    def _evaluate(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Return ``h (K,)``, ``grad (K, n)``, ``dhdt (K,)`` for a finite batch ``X``."""
+
+    def fallback_normal(self) -> FloatArray:
+        """Unit direction used where the gradient vanishes (default: first state axis)."""
+        e = np.zeros(self.dim)
+        e[0] = 1.0
+        return e
+
+    def evaluate(
+        self, x: ArrayLike, t: float = 0.0
+    ) -> tuple[FloatArray, FloatArray, FloatArray] | tuple[float, FloatArray, float]:
+        """Barrier value, gradient and time rate at ``x`` and time ``t`` [s].
+
+        Returns ``(h, grad, dhdt)``: shapes ``()``, ``(n,)``, ``()`` for one state ``(n,)``;
+        ``(K,)``, ``(K, n)``, ``(K,)`` for a batch ``(K, n)``.
+        """
+        X, single = as_states(x, "x", self.dim)
+        h, g, ht = self._evaluate(X, as_time(t))
+        if single:
+            return float(h[0]), g[0], float(ht[0])
+        return h, g, ht
+
+    def h(self, x: ArrayLike, t: float = 0.0) -> FloatArray | float:
+        """Barrier value ``h`` (0 on the surface, > 0 outside, < 0 inside)."""
+        return self.evaluate(x, t)[0]
+
+    def gradient(self, x: ArrayLike, t: float = 0.0) -> FloatArray:
+        """Gradient ``∂h/∂x``, shape ``(n,)`` or ``(K, n)``."""
+        return self.evaluate(x, t)[1]
+
+    def dhdt(self, x: ArrayLike, t: float = 0.0) -> FloatArray | float:
+        """Time rate ``∂h/∂t`` [1/s] (0 for a static obstacle)."""
+        return self.evaluate(x, t)[2]
+
+    def unit_normal(self, x: ArrayLike, t: float = 0.0) -> FloatArray:
+        """``∂h/∂x`` normalised; :meth:`fallback_normal` where the gradient vanishes."""
+        g = np.atleast_2d(np.asarray(self.gradient(x, t), dtype=float))
+        norm = np.linalg.norm(g, axis=1, keepdims=True)
+        out = np.where(norm > 0.0, g / np.where(norm > 0.0, norm, 1.0), self.fallback_normal())
+        return out[0] if np.ndim(x) == 1 else out
+
+
+class Ellipsoid(Obstacle):
+    r"""Superquadric of any dimension, optionally rotated and moving.
+
+    .. math::  h(x, t) = \sum_j \left(\frac{y_j}{a_j}\right)^{2 p_j} - 1,
+               \qquad y = R^\top (x - c(t))
+
+    Parameters
+    ----------
+    center
+        Centre ``c`` [state units], shape ``(n,)``, or a callable ``c(t)``.
+    axes
+        Semi-axes ``a > 0`` [state units], scalar or ``(n,)``.
+    exponents
+        Integer exponents ``p >= 1`` [-], scalar or ``(n,)``; 1 is an ellipsoid. Default 1.
+    rotation
+        Orthogonal matrix ``R`` ``(n, n)`` whose columns are the body axes in the world frame.
+        Default: identity.
+    velocity
+        Centre velocity ``ċ`` [state units/s]: ``(n,)`` constant, or a callable ``ċ(t)``.
+        Default: 0, or a central difference of a callable centre.
+    """
+
+    def __init__(
+        self,
+        center: CenterSpec,
+        axes: ArrayLike,
+        exponents: ArrayLike = 1,
+        rotation: ArrayLike | None = None,
+        velocity: CenterSpec | None = None,
+    ) -> None:
+        if callable(center):
+            self._center_fn: Callable[[float], ArrayLike] | None = center
+            c0 = as_vector(center(0.0), "center(0)")
+        else:
+            self._center_fn = None
+            c0 = as_vector(center, "center")
+        n = c0.shape[0]
+        self.dim = n
+        self._c0 = readonly(c0)
+        ax = np.broadcast_to(np.asarray(axes, dtype=float), (n,)).copy() if np.ndim(axes) == 0 \
+            else as_vector(axes, "axes", n)
+        if not np.all(np.isfinite(ax)) or np.any(ax <= 0):
+            raise InputError(f"axes must be finite and > 0 [state units], got {ax.tolist()}")
+        self.axes = readonly(ax)
+        pe = np.asarray(exponents)
+        pe = np.broadcast_to(pe, (n,)).copy() if pe.ndim == 0 else pe
+        if pe.shape != (n,):
+            raise ShapeError(f"exponents must be a scalar or shape ({n},), got shape {pe.shape}")
+        if not np.all(np.isfinite(pe.astype(float))) or np.any(pe < 1) or np.any(pe != np.round(pe)):
+            raise InputError(f"exponents must be integers >= 1, got {pe.tolist()}")
+        self.exponents = readonly(pe.astype(float))
+        if rotation is None:
+            self.rotation: FloatArray | None = None
+        else:
+            R = np.asarray(rotation, dtype=float)
+            if R.shape != (n, n):
+                raise ShapeError(f"rotation must have shape ({n}, {n}), got shape {R.shape}")
+            if not np.all(np.isfinite(R)) or not np.allclose(R.T @ R, np.eye(n), atol=1e-9):
+                raise InputError("rotation must be an orthogonal matrix (R^T R = I to 1e-9)")
+            self.rotation = readonly(R.copy())
+        if velocity is None:
+            self._vel_fn: Callable[[float], ArrayLike] | None = None
+            self._v0 = readonly(np.zeros(n))
+        elif callable(velocity):
+            if self._center_fn is None:
+                raise InputError(
+                    "a callable velocity needs a callable center(t); for constant velocity "
+                    "pass an array"
+                )
+            self._vel_fn = velocity
+            self._v0 = readonly(as_vector(velocity(0.0), "velocity(0)", n))
+        else:
+            self._vel_fn = None
+            self._v0 = readonly(as_vector(velocity, "velocity", n))
+        self._quadric = bool(np.all(self.exponents == 1.0))
+
+    # -- motion -----------------------------------------------------------------------------
+    @property
+    def is_linear_motion(self) -> bool:
+        """True when the centre is ``c0 + ċ t`` with constant ``ċ`` (vectorisable)."""
+        return self._center_fn is None and self._vel_fn is None
+
+    def center_at(self, t: float = 0.0) -> FloatArray:
+        """Centre ``c(t)`` [state units], shape ``(n,)``."""
+        if self._center_fn is not None:
+            return as_vector(self._center_fn(t), "center(t)", self.dim)
+        return self._c0 + self._v0 * t
+
+    def velocity_at(self, t: float = 0.0) -> FloatArray:
+        """Centre velocity ``ċ(t)`` [state units/s], shape ``(n,)``."""
+        if self._vel_fn is not None:
+            return as_vector(self._vel_fn(t), "velocity(t)", self.dim)
+        if self._center_fn is not None:
+            cp = as_vector(self._center_fn(t + _FD_STEP), "center(t)", self.dim)
+            cm = as_vector(self._center_fn(t - _FD_STEP), "center(t)", self.dim)
+            return (cp - cm) / (2 * _FD_STEP)
+        return self._v0
+
+    @property
+    def center(self) -> FloatArray:
+        """Centre at ``t = 0``."""
+        return self._c0
+
+    def fallback_normal(self) -> FloatArray:
+        """First body axis (where the gradient vanishes, i.e. at the centre)."""
+        return self.rotation[:, 0].copy() if self.rotation is not None else super().fallback_normal()
+
+    # -- contract ---------------------------------------------------------------------------
+    def _evaluate(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        c = self.center_at(t)
+        v = self.velocity_at(t)
+        d = X - c
+        y = d @ self.rotation if self.rotation is not None else d
+        s = y / self.axes
+        if self._quadric:
+            s = np.clip(s, -1e149, 1e149)
+            gamma = np.einsum("kj,kj->k", s, s)
+            gl = 2.0 * s / self.axes
+        else:
+            p = self.exponents
+            with np.errstate(divide="ignore"):
+                ls = np.log(np.abs(s))
+            gamma = np.exp(np.minimum(2.0 * p * ls, _LOG_CAP)).sum(axis=1)
+            gl = (2.0 * p / self.axes) * np.exp(np.minimum((2.0 * p - 1.0) * ls, _LOG_CAP))
+            gl *= np.sign(s)
+        g = gl @ self.rotation.T if self.rotation is not None else gl
+        return gamma - 1.0, g, -(g @ v)
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(center={self._c0.tolist()}, axes={self.axes.tolist()}, "
+            f"exponents={self.exponents.astype(int).tolist()})"
+        )
+
+
+class Sphere(Ellipsoid):
+    r"""Sphere / circle: :math:`h = |x - c(t)|^2 / R^2 - 1`.
+
+    Parameters
+    ----------
+    center
+        Centre [state units], ``(n,)`` or a callable ``c(t)``.
+    radius
+        Radius ``R > 0`` [state units].
+    velocity
+        Centre velocity [state units/s], ``(n,)`` or callable. Default 0.
+    """
+
+    def __init__(
+        self, center: CenterSpec, radius: float, velocity: CenterSpec | None = None
+    ) -> None:
+        self.radius = positive(radius, "radius", " [state units]")
+        super().__init__(center, self.radius, 1, None, velocity)
+
+    def __repr__(self) -> str:
+        return f"Sphere(center={self._c0.tolist()}, radius={self.radius:g})"
+
+
+class HalfSpace(Obstacle):
+    r"""Half-space obstacle :math:`\{x : \hat n^\top x < b\}`: :math:`h = \hat n^\top x - b`.
+
+    ``normal`` and ``offset`` are divided by ``|normal|`` so that ``h`` is the signed distance.
+
+    Parameters
+    ----------
+    normal
+        Outward normal (pointing into free space), shape ``(n,)``, non-zero.
+    offset
+        Offset ``b`` [state units · |normal|]; the surface is ``normal·x = offset``.
+    """
+
+    def __init__(self, normal: ArrayLike, offset: float) -> None:
+        nv = as_vector(normal, "normal")
+        norm = float(np.linalg.norm(nv))
+        if norm == 0.0:
+            raise InputError("normal must be non-zero, got the zero vector")
+        try:
+            off = float(offset)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"offset must be a real number, got {offset!r}") from exc
+        if not np.isfinite(off):
+            raise InputError(f"offset must be finite, got {off}")
+        self.dim = nv.shape[0]
+        self.normal = readonly(nv / norm)
+        self.offset = off / norm
+
+    def fallback_normal(self) -> FloatArray:
+        return self.normal.copy()
+
+    def _evaluate(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        K = X.shape[0]
+        return X @ self.normal - self.offset, np.tile(self.normal, (K, 1)), np.zeros(K)
+
+    def __repr__(self) -> str:
+        return f"HalfSpace(normal={self.normal.tolist()}, offset={self.offset:g})"
+
+
+class ExpandedObstacle(Obstacle):
+    r"""Expanded obstacle for second-order states (the paper's Section 4; MATH §4).
+
+    For a state holding a position ``p`` and a velocity ``v`` and a ball of radius ``R`` with
+    centre ``c(t) = c_0 + ċ t``:
+
+    .. math::  h = k\,(\rho - R - \alpha) + u^\top (v - \dot c),
+               \qquad \rho = |p - c|,\ u = (p - c)/\rho
+
+    i.e. ``h = k (d - R - α) + ḋ``.  ``h >= 0`` for all time implies
+    ``d - R - α >= (d(0) - R - α) e^{-k t}``.  Its normal is never parallel to the upper
+    vectors of ``ṗ = v``, so EDSM can keep ``ṗ = v`` exactly.
+
+    Parameters
+    ----------
+    center
+        Ball centre at ``t = 0`` [m], shape ``(d,)``.
+    radius
+        Ball (safety) radius ``R > 0`` [m].
+    k
+        Convergence rate ``k > 0`` [1/s]. Default 1.
+    alpha
+        Expansion / safety margin ``α >= 0`` [m]. Default 0.
+    velocity
+        Constant centre velocity ``ċ`` [m/s], shape ``(d,)``. Default 0.
+    position, speed
+        State indices of ``p`` and ``v`` (``d`` each). Default ``0..d-1`` and ``d..2d-1``.
+    dim
+        State dimension ``n``. Default: one more than the largest index used.
+    """
+
+    def __init__(
+        self,
+        center: ArrayLike,
+        radius: float,
+        k: float = 1.0,
+        alpha: float = 0.0,
+        velocity: ArrayLike | None = None,
+        position: Sequence[int] | None = None,
+        speed: Sequence[int] | None = None,
+        dim: int | None = None,
+    ) -> None:
+        c = as_vector(center, "center")
+        d = c.shape[0]
+        self.center = readonly(c)
+        self.radius = positive(radius, "radius", " [m]")
+        self.k = positive(k, "k", " [1/s]")
+        self.alpha = nonnegative(alpha, "alpha", " [m]")
+        self.velocity = readonly(
+            np.zeros(d) if velocity is None else as_vector(velocity, "velocity", d)
+        )
+        pos = tuple(range(d)) if position is None else tuple(int(i) for i in position)
+        spd = tuple(range(d, 2 * d)) if speed is None else tuple(int(i) for i in speed)
+        if len(pos) != d or len(spd) != d:
+            raise ShapeError(
+                f"position and speed must list {d} indices each (len(center)), "
+                f"got {len(pos)} and {len(spd)}"
+            )
+        if len(set(pos + spd)) != 2 * d or min(pos + spd) < 0:
+            raise InputError(f"position {pos} and speed {spd} must be distinct indices >= 0")
+        need = max(pos + spd) + 1
+        self.dim = need if dim is None else int(dim)
+        if self.dim < need:
+            raise InputError(f"dim must be >= {need} for indices {pos + spd}, got {dim}")
+        self.position = pos
+        self.speed = spd
+
+    def center_at(self, t: float = 0.0) -> FloatArray:
+        """Ball centre ``c(t)`` [m]."""
+        return self.center + self.velocity * t
+
+    def fallback_normal(self) -> FloatArray:
+        e = np.zeros(self.dim)
+        e[self.speed[0]] = 1.0
+        return e
+
+    def _evaluate(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        cd = self.velocity
+        P = X[:, self.position] - self.center_at(t)
+        W = X[:, self.speed] - cd
+        rho = np.linalg.norm(P, axis=1)
+        tiny = 1e-12 * max(self.radius, 1.0)
+        ok = rho > tiny
+        rho_s = np.where(ok, rho, tiny)
+        e0 = np.zeros(P.shape[1])
+        e0[0] = 1.0
+        U = np.where(ok[:, None], P / rho_s[:, None], e0)
+        uw = np.einsum("kj,kj->k", U, W)
+        h = self.k * (rho - self.radius - self.alpha) + uw
+        # (I - u u^T) w / rho : derivative of u.w with respect to p
+        tang = (W - uw[:, None] * U) / rho_s[:, None]
+        g = np.zeros_like(X)
+        g[:, self.position] = self.k * U + tang
+        g[:, self.speed] = U
+        # d/dt with c(t) = c0 + cd t: drho/dt = -u.cd, du/dt = -(I - u u^T) cd / rho
+        ht = -self.k * (U @ cd) - tang @ cd
+        return h, g, ht
+
+    def __repr__(self) -> str:
+        return (
+            f"ExpandedObstacle(center={self.center.tolist()}, radius={self.radius:g}, "
+            f"k={self.k:g}, alpha={self.alpha:g})"
+        )
+
+
+class ObstacleSet:
+    """A fixed list of obstacles of one state dimension, evaluated together.
+
+    Quadric :class:`Ellipsoid` / :class:`Sphere` obstacles that are axis-aligned and move with
+    constant velocity are stacked and evaluated with one set of numpy operations; the others
+    are evaluated one by one through their own contract.
+    """
+
+    def __init__(self, obstacles: Sequence[Obstacle] | ObstacleSet) -> None:
+        if isinstance(obstacles, ObstacleSet):
+            obstacles = obstacles.obstacles
+        obs = tuple(obstacles)
+        for i, o in enumerate(obs):
+            if not isinstance(o, Obstacle):
+                raise InputError(f"obstacles[{i}] must be an Obstacle, got {type(o).__name__}")
+        dims = {o.dim for o in obs}
+        if len(dims) > 1:
+            raise ShapeError(f"all obstacles must have the same dimension, got {sorted(dims)}")
+        self.obstacles = obs
+        self.dim = dims.pop() if dims else 0
+        fast = [
+            i for i, o in enumerate(obs)
+            if isinstance(o, Ellipsoid) and o._quadric and o.rotation is None
+            and o.is_linear_motion
+        ]
+        self._fast = np.array(fast, dtype=int)
+        self._slow = [i for i in range(len(obs)) if i not in set(fast)]
+        self._moving = False
+        if fast:
+            el = [obs[i] for i in fast]
+            assert all(isinstance(e, Ellipsoid) for e in el)
+            self._C0 = np.array([e._c0 for e in el])  # type: ignore[attr-defined]
+            self._V = np.array([e._v0 for e in el])  # type: ignore[attr-defined]
+            self._inv_a = 1.0 / np.array([e.axes for e in el])  # type: ignore[attr-defined]
+            self._moving = bool(np.any(self._V != 0.0))
+        self._all_fast = len(self._slow) == 0
+
+    def __len__(self) -> int:
+        return len(self.obstacles)
+
+    def evaluate_batch(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``h (K, N)``, ``grad (K, N, n)``, ``dhdt (K, N)`` for a validated batch ``X``."""
+        K, n = X.shape
+        N = len(self.obstacles)
+        if self._all_fast:
+            return self._eval_fast(X, t)
+        H = np.empty((K, N))
+        Gr = np.empty((K, N, n))
+        Ht = np.empty((K, N))
+        if self._fast.size:
+            h, g, ht = self._eval_fast(X, t)
+            H[:, self._fast] = h
+            Gr[:, self._fast] = g
+            Ht[:, self._fast] = ht
+        for i in self._slow:
+            h1, g1, ht1 = self.obstacles[i]._evaluate(X, t)
+            H[:, i] = h1
+            Gr[:, i] = g1
+            Ht[:, i] = ht1
+        return H, Gr, Ht
+
+    def evaluate_one(self, x: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``h (N,)``, ``grad (N, n)``, ``dhdt (N,)`` for one validated state ``x (n,)``."""
+        if self._all_fast:
+            C = self._C0 + self._V * t if self._moving else self._C0
+            S = (x - C) * self._inv_a
+            if not np.all(np.abs(S) < 1e149):
+                S = np.clip(S, -1e149, 1e149)
+            G = (2.0 * self._inv_a) * S
+            H = (S * S).sum(axis=1) - 1.0
+            Ht = -(G * self._V).sum(axis=1) if self._moving else np.zeros(H.shape[0])
+            return H, G, Ht
+        H2, G2, Ht2 = self.evaluate_batch(x[None, :], t)
+        return H2[0], G2[0], Ht2[0]
+
+    def _eval_fast(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        C = self._C0 + self._V * t if self._moving else self._C0
+        S = (X[:, None, :] - C) * self._inv_a
+        H = np.einsum("kij,kij->ki", S, S) - 1.0
+        if not np.isfinite(H).all():  # only for |x| beyond 1e149: keep it finite
+            S = np.clip(S, -1e149, 1e149)
+            H = np.einsum("kij,kij->ki", S, S) - 1.0
+        G = (2.0 * self._inv_a) * S
+        Ht = -np.einsum("kij,ij->ki", G, self._V) if self._moving else np.zeros(H.shape)
+        return H, G, Ht
+
+    def fallback_normals(self) -> FloatArray:
+        """``(N, n)`` unit directions used where a gradient vanishes."""
+        if not self.obstacles:
+            return np.zeros((0, self.dim))
+        return np.array([o.fallback_normal() for o in self.obstacles])
+
+    def velocities(self, t: float) -> FloatArray | None:
+        """``(N, n)`` centre velocities where every obstacle is an :class:`Ellipsoid` or
+        :class:`HalfSpace` (static), else ``None`` (callers then use the normal projection of
+        ``∂h/∂t``)."""
+        out = np.zeros((len(self.obstacles), self.dim))
+        for i, o in enumerate(self.obstacles):
+            if isinstance(o, Ellipsoid):
+                out[i] = o.velocity_at(t)
+            elif not isinstance(o, HalfSpace):
+                return None
+        return out
+
+
+def evaluate_obstacles(
+    obstacles: Sequence[Obstacle] | ObstacleSet, x: ArrayLike, t: float = 0.0
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Evaluate every obstacle at ``x`` (``(n,)``) or a batch ``X`` (``(K, n)``) at time ``t``.
+
+    Returns ``h``, ``grad``, ``dhdt`` of shapes ``(N,)``, ``(N, n)``, ``(N,)`` for one state and
+    ``(K, N)``, ``(K, N, n)``, ``(K, N)`` for a batch.
+    """
+    oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+    if len(oset) == 0:
+        raise InputError("obstacles must hold at least one Obstacle")
+    X, single = as_states(x, "x", oset.dim)
+    H, G, Ht = oset.evaluate_batch(X, as_time(t))
+    if single:
+        return H[0], G[0], Ht[0]
+    return H, G, Ht

@@ -1,0 +1,212 @@
+"""Integrators returning trajectories as arrays.
+
+* :func:`simulate_rk4` — fixed-step RK4; with ``control_dt`` the vector field is evaluated at
+  the control rate and held (zero-order hold) in between, as a real control loop does.
+* :func:`simulate_ivp` — :func:`scipy.integrate.solve_ivp` (adaptive) with one terminal event
+  per obstacle surface (``h = 0``) and an optional convergence event.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._validate import FloatArray, as_vector, positive
+from .errors import InputError
+from .obstacles import Obstacle, ObstacleSet, evaluate_obstacles
+
+__all__ = ["Trajectory", "simulate_ivp", "simulate_rk4"]
+
+Field = Callable[[FloatArray, float], FloatArray]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A simulated trajectory.
+
+    Attributes
+    ----------
+    t
+        Times ``(T,)`` [s].
+    x
+        States ``(T, n)``.
+    xdot
+        The (held) vector field applied on each step ``(T, n)`` (last row repeats).
+    status
+        ``"completed"``, ``"converged"``, ``"surface"`` (an obstacle surface was reached),
+        ``"non-finite"`` (the field returned NaN/inf; the run stopped there) or a solver message.
+    min_h
+        Smallest barrier value along the trajectory per obstacle ``(N,)`` (empty without
+        obstacles).
+    """
+
+    t: FloatArray
+    x: FloatArray
+    xdot: FloatArray
+    status: str
+    min_h: FloatArray
+
+    @property
+    def final(self) -> FloatArray:
+        """Last state ``(n,)``."""
+        return self.x[-1]
+
+
+def _min_h(obstacles: Sequence[Obstacle] | ObstacleSet, t: FloatArray, x: FloatArray) -> FloatArray:
+    oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+    if len(oset) == 0:
+        return np.zeros(0)
+    if not oset._moving and all(getattr(o, "is_linear_motion", True) for o in oset.obstacles):
+        if oset._all_fast:
+            H, _, _ = oset.evaluate_batch(x, 0.0)
+            return H.min(axis=0)
+    return np.array([evaluate_obstacles(oset, xi, ti)[0] for ti, xi in zip(t, x)]).min(axis=0)
+
+
+def simulate_rk4(
+    field: Field,
+    x0: ArrayLike,
+    t_final: float,
+    dt: float,
+    control_dt: float | None = None,
+    obstacles: Sequence[Obstacle] | ObstacleSet = (),
+    goal: ArrayLike | None = None,
+    goal_tol: float = 1e-3,
+) -> Trajectory:
+    """Fixed-step RK4 of ``ẋ = field(x, t)``.
+
+    Parameters
+    ----------
+    field
+        ``field(x, t) -> ẋ`` for one state ``(n,)``.
+    x0
+        Initial state ``(n,)``.
+    t_final
+        Horizon [s].
+    dt
+        Integration step [s].
+    control_dt
+        If given, ``field`` is evaluated every ``control_dt`` [s] (a multiple of ``dt``) and held
+        constant in between (zero-order hold). Default: evaluated at every RK4 stage.
+    obstacles
+        Obstacles for the ``min_h`` report.
+    goal, goal_tol
+        Stop when ``|x - goal| < goal_tol`` ("converged").
+    """
+    x = as_vector(x0, "x0").copy()
+    T = positive(t_final, "t_final", " [s]")
+    h = positive(dt, "dt", " [s]")
+    hold = 1
+    if control_dt is not None:
+        cdt = positive(control_dt, "control_dt", " [s]")
+        hold = int(round(cdt / h))
+        if hold < 1 or abs(hold * h - cdt) > 1e-9 * cdt:
+            raise InputError(f"control_dt must be a multiple of dt={h:g} s, got {cdt:g} s")
+    g = None if goal is None else as_vector(goal, "goal", x.shape[0])
+    steps = int(np.ceil(T / h - 1e-12))
+    ts = np.empty(steps + 1)
+    xs = np.empty((steps + 1, x.shape[0]))
+    vs = np.zeros((steps + 1, x.shape[0]))
+    ts[0], xs[0] = 0.0, x
+    status = "completed"
+    u = np.zeros_like(x)
+    k = 0
+    for k in range(steps):
+        t = k * h
+        if hold > 1:
+            if k % hold == 0:
+                u = np.asarray(field(x, t), dtype=float)
+            k1 = k2 = k3 = k4 = u
+        else:
+            k1 = np.asarray(field(x, t), dtype=float)
+            k2 = np.asarray(field(x + 0.5 * h * k1, t + 0.5 * h), dtype=float)
+            k3 = np.asarray(field(x + 0.5 * h * k2, t + 0.5 * h), dtype=float)
+            k4 = np.asarray(field(x + h * k3, t + h), dtype=float)
+        inc = (k1 + 2 * k2 + 2 * k3 + k4) / 6.0
+        if not np.all(np.isfinite(inc)):
+            status = "non-finite"
+            break
+        vs[k] = k1
+        x = x + h * inc
+        ts[k + 1], xs[k + 1] = t + h, x
+        if g is not None and np.linalg.norm(x - g) < goal_tol:
+            status = "converged"
+            k += 1
+            break
+    else:
+        k = steps
+    end = k + 1 if status != "non-finite" else k + 1
+    vs[end - 1] = vs[max(end - 2, 0)]
+    tt, xx = ts[:end], xs[:end]
+    return Trajectory(tt, xx, vs[:end], status, _min_h(obstacles, tt, xx))
+
+
+def simulate_ivp(
+    field: Field,
+    x0: ArrayLike,
+    t_final: float,
+    obstacles: Sequence[Obstacle] | ObstacleSet = (),
+    goal: ArrayLike | None = None,
+    goal_tol: float = 1e-3,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    max_step: float = np.inf,
+    method: str = "RK45",
+) -> Trajectory:
+    """Adaptive integration with surface-crossing events (:func:`scipy.integrate.solve_ivp`).
+
+    The run stops when a trajectory reaches any obstacle surface ``h = 0`` from outside
+    (status ``"surface"``) or, with ``goal``, comes within ``goal_tol`` of it.
+
+    Parameters
+    ----------
+    field
+        ``field(x, t) -> ẋ``.
+    x0
+        Initial state ``(n,)``.
+    t_final
+        Horizon [s].
+    obstacles
+        Obstacles whose surfaces are terminal events.
+    goal, goal_tol
+        Convergence event.
+    rtol, atol, max_step, method
+        Passed to :func:`scipy.integrate.solve_ivp`.
+    """
+    from scipy.integrate import solve_ivp
+
+    x = as_vector(x0, "x0")
+    T = positive(t_final, "t_final", " [s]")
+    oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+    events = []
+    for i in range(len(oset)):
+        def ev(t: float, y: FloatArray, i: int = i) -> float:
+            return float(oset.obstacles[i]._evaluate(y[None, :], t)[0][0])
+        ev.terminal = True  # type: ignore[attr-defined]
+        ev.direction = -1  # type: ignore[attr-defined]
+        events.append(ev)
+    if goal is not None:
+        gv = as_vector(goal, "goal", x.shape[0])
+
+        def goal_ev(t: float, y: FloatArray) -> float:
+            return float(np.linalg.norm(y - gv) - goal_tol)
+        goal_ev.terminal = True  # type: ignore[attr-defined]
+        goal_ev.direction = -1  # type: ignore[attr-defined]
+        events.append(goal_ev)
+
+    def rhs(t: float, y: FloatArray) -> FloatArray:
+        return np.asarray(field(y, t), dtype=float)
+
+    sol = solve_ivp(rhs, (0.0, T), x, method=method, rtol=rtol, atol=atol,
+                    max_step=max_step, events=events or None)
+    status = "completed" if sol.status == 0 else (sol.message if sol.status < 0 else "")
+    if sol.status == 1:
+        hit_surface = any(len(e) for e in sol.t_events[: len(oset)])
+        status = "surface" if hit_surface else "converged"
+    xs = sol.y.T
+    ts = sol.t
+    vs = np.array([rhs(ti, xi) for ti, xi in zip(ts, xs)])
+    return Trajectory(ts, xs, vs, status, _min_h(oset, ts, xs))
