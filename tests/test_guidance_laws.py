@@ -1,0 +1,197 @@
+"""Guidance laws: the EDSM avoidance law against MATH.md sections 4-5, QP variants, validation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from edsm_qp.errors import InputError
+from edsm_qp.guidance import (
+    G0,
+    LAW_NAMES,
+    EDSMGuidance,
+    Snapshot,
+    engagement,
+    load_scenario,
+    make_law,
+)
+
+
+def _snap(p=(0.0, 0.0), sigma=0.0, v=30.0, tp=(500.0, 0.0), tv=(0.0, 0.0),
+          op=((100.0, 5.0),), ov=None, oa=None) -> Snapshot:
+    op_ = np.asarray(op, dtype=float)
+    return Snapshot(
+        t=0.0, uav_pos=np.asarray(p, float), heading=sigma, speed=v,
+        target_pos=np.asarray(tp, float), target_vel=np.asarray(tv, float),
+        obstacle_pos=op_,
+        obstacle_vel=np.zeros_like(op_) if ov is None else np.asarray(ov, float),
+        obstacle_acc=np.zeros_like(op_) if oa is None else np.asarray(oa, float),
+    )
+
+
+def _eng(s: Snapshot):
+    return engagement(s.uav_pos, s.heading, s.speed, s.target_pos, s.target_vel,
+                      s.obstacle_pos, s.obstacle_vel, s.obstacle_acc)
+
+
+def test_single_obstacle_realises_the_edsm_modulated_distance_acceleration() -> None:
+    # MATH section 4: d_ddot* = xi (k d_dot + d_ddot0) - k d_dot, i.e. Gamma_dot = xi Gamma_dot0
+    rng = np.random.default_rng(0)
+    checked = 0
+    for _ in range(200):
+        k, tau, alpha, R = rng.uniform(0.2, 2), rng.uniform(0.1, 3), rng.uniform(0, 10), 10.0
+        s = _snap(sigma=float(rng.uniform(-0.5, 0.5)), tp=(rng.uniform(300, 600),
+                  rng.uniform(-100, 100)), tv=rng.uniform(-8, 8, 2),
+                  op=[rng.uniform([40, -40], [200, 40])], ov=[rng.uniform(-6, 6, 2)],
+                  oa=[rng.uniform(-1, 1, 2)])
+        law = EDSMGuidance([R], k=k, tau=tau, alpha=alpha, n_max=math.inf)
+        a0 = make_law("pn", n_max=math.inf)(s)
+        e = _eng(s)
+        g = float(e.g[0])
+        if abs(g) < 0.05:
+            continue
+        dd, b, d = float(e.d_dot[0]), float(e.b[0]), float(e.d[0])
+        gam = k * (d - R - alpha) + dd
+        xi = 1.0 - math.exp(-tau * max(gam, 0.0))
+        d_ddot0 = b + g * a0
+        a = law(s)
+        if k * dd + d_ddot0 < 0:  # approaching: modulated
+            want = xi * (k * dd + d_ddot0) - k * dd
+            checked += 1
+        else:  # tail effect: untouched
+            want = d_ddot0
+        assert b + g * a == pytest.approx(want, rel=1e-9, abs=1e-9)
+    assert checked > 50
+
+
+def test_matches_core_edsm_on_the_expanded_obstacle_state() -> None:
+    # the same modulation through the core EDSM on x = [d, d_dot] with upper part d_dot = x_2
+    core = pytest.importorskip("edsm_qp")
+    try:
+        k, tau, R, alpha = 0.5, 0.7, 10.0, 2.0
+        nrm = math.hypot(k, 1.0)
+        # h = (k d + d_dot - k (R + alpha)) / |[k, 1]| = Gamma / |[k, 1]|
+        hs = core.HalfSpace([k, 1.0], k * (R + alpha))
+        mod = core.EDSM([hs], upper=(0,), scaling=core.exponential(tau * nrm))
+        x, f = np.array([60.0, -20.0]), np.array([-20.0, -3.0])
+        got = np.asarray(mod.modulate(x, f))
+    except Exception as exc:  # pragma: no cover - the core is a separate module
+        pytest.skip(f"core EDSM not usable here: {exc!r}")
+    gam = k * (x[0] - R - alpha) + x[1]
+    xi = 1.0 - math.exp(-tau * gam)
+    assert got[0] == pytest.approx(f[0], abs=1e-12)
+    assert got[1] == pytest.approx(xi * (k * x[1] + f[1]) - k * x[1], rel=1e-9)
+
+
+def test_receding_or_far_obstacles_do_not_change_the_pn_command() -> None:
+    pn = make_law("pn", n_max=math.inf)
+    base = _snap(tp=(500.0, 40.0), op=[(-50.0, 0.0)])  # obstacle behind: receding
+    law = EDSMGuidance([10.0], n_max=math.inf)
+    assert law(base) == pn(base)
+    far = _snap(tp=(500.0, 40.0), op=[(1e6, 3.0)])
+    assert law(far) == pn(far)
+
+
+def test_m_uses_only_the_most_critical_obstacles() -> None:
+    s = _snap(tp=(500.0, 40.0), op=[(60.0, 8.0), (150.0, -6.0), (90.0, 30.0)])
+    gam = 1.0 * (_eng(s).d - 10.0) + _eng(s).d_dot
+    first = int(np.argmin(gam))
+    kw = {"tau": 0.02, "n_max": math.inf}
+    one = EDSMGuidance([10.0] * 3, m=1, **kw)(s)
+    only = EDSMGuidance([10.0], **kw)(_snap(tp=(500.0, 40.0), op=[s.obstacle_pos[first]]))
+    assert one == pytest.approx(only, rel=1e-12)
+    every = EDSMGuidance([10.0] * 3, **kw)(s)
+    assert abs(every - one) > 0.1
+
+
+def test_straight_at_the_centre_uses_g_min_and_the_side_rule() -> None:
+    # g = 0 exactly: target above the obstacle LOS -> "auto" turns left (a > 0)
+    s = _snap(tp=(500.0, 50.0), op=[(100.0, 0.0)])
+    s = Snapshot(**{**s.__dict__, "heading": 0.0})
+    assert float(_eng(s).g[0]) == 0.0
+    kw = {"tau": 0.05, "n_max": math.inf}
+    a_auto = EDSMGuidance([10.0], **kw)(s)
+    a_left = EDSMGuidance([10.0], side="left", **kw)(s)
+    a_right = EDSMGuidance([10.0], side="right", **kw)(s)
+    assert np.isfinite([a_auto, a_left, a_right]).all()
+    assert a_auto > 0 and a_left == a_auto and a_right < 0
+    below = _snap(tp=(500.0, -50.0), op=[(100.0, 0.0)])
+    assert EDSMGuidance([10.0], **kw)(below) < 0
+    # the division uses g_min: |a - a0| = e^{-tau Gamma} |Gamma_dot0| / g_min
+    e = _eng(s)
+    a0 = make_law("pn", n_max=math.inf)(s)
+    gam = float(e.d[0] - 10.0 + e.d_dot[0])
+    gd0 = float(e.d_dot[0] + e.b[0])
+    assert a_auto - a0 == pytest.approx(-math.exp(-0.05 * gam) * gd0 / 0.05, rel=1e-9)
+
+
+def test_overload_cap_is_respected() -> None:
+    s = _snap(op=[(40.0, 1.0)])
+    for n_max in (0.5, 2.5, 7.0):
+        a = EDSMGuidance([10.0], tau=0.05, n_max=n_max)(s)
+        assert abs(a) <= n_max * G0 + 1e-12
+    assert abs(EDSMGuidance([10.0], tau=0.05, n_max=0.5)(s)) == pytest.approx(0.5 * G0)
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    ({"tau": 0.0}, "tau"), ({"tau": float("nan")}, "tau"), ({"k": -1.0}, "k"),
+    ({"k": [1.0, 2.0]}, "k"), ({"alpha": -1.0}, "alpha"), ({"m": 0}, "m"),
+    ({"g_min": 0.0}, "g_min"), ({"side": "up"}, "side"), ({"n_max": -2}, "n_max"),
+    ({"N": 0}, "N"), ({"variant": "augmented"}, "variant"),
+])
+def test_bad_parameters_raise_input_error_naming_them(kwargs: dict, word: str) -> None:
+    with pytest.raises(InputError, match=word):
+        EDSMGuidance([10.0], **kwargs)
+
+
+def test_make_law_by_name_uses_scenario_defaults_and_rejects_unknowns() -> None:
+    sc = load_scenario("paper-case1")
+    law = make_law("pn+edsm", sc)
+    assert isinstance(law, EDSMGuidance)
+    assert law.k == (0.5,) * 5 and law.tau == 0.5 and law.n_max == 2.5
+    assert make_law("pn+edsm", sc, tau=2.0).tau == 2.0
+    assert make_law("pn", sc).N == 4.0
+    assert make_law("tpn+edsm", sc).variant == "true"
+    with pytest.raises(InputError, match="unknown guidance law"):
+        make_law("apn", sc)
+    with pytest.raises(InputError, match="tau"):
+        make_law("pn", sc, tau=1.0)
+    with pytest.raises(InputError, match="radii"):
+        make_law("pn+edsm")
+    assert set(LAW_NAMES) >= {"pn", "pn+edsm", "pn+edsm+qp", "pn+cbf-qp"}
+
+
+def test_no_nan_from_a_uav_at_an_obstacle_centre_or_on_the_target() -> None:
+    s = _snap(tp=(0.0, 0.0), op=[(0.0, 0.0)])
+    for name in ("pn", "pn+edsm"):
+        assert math.isfinite(make_law(name, radii=[10.0])(s))
+
+
+# ----------------------------------------------------------------------------- QP laws
+qp = pytest.importorskip("edsm_qp.qp", reason="edsm_qp.qp (UAV safety filter) not available")
+
+
+def test_cbf_qp_projects_pn_onto_the_cbf_row() -> None:
+    s = _snap(tp=(500.0, 30.0), op=[(45.0, 10.0)])
+    gamma, k = 1.0, 1.0
+    law = make_law("pn+cbf-qp", radii=[10.0], k=k, gamma=gamma, n_max=15.0, slack_weight=1e8)
+    a = law(s)
+    e = _eng(s)
+    a0 = make_law("pn", n_max=math.inf)(s)
+    g, c = float(e.g[0]), float(k * e.d_dot[0] + e.b[0])
+    gam = float(k * (e.d[0] - 10.0) + e.d_dot[0])
+    lower = -gamma * gam - c
+    assert g * a0 < lower  # the row is active here ...
+    assert a == pytest.approx(lower / g, rel=1e-4)  # ... and PN is projected onto it
+    assert law.solver_failures == 0
+
+
+def test_edsm_qp_keeps_the_closed_form_when_its_rows_hold() -> None:
+    sc = load_scenario("paper-case1")
+    s = _snap(tp=(500.0, 30.0), op=[(150.0, 6.0)] * 5)
+    law = make_law("pn+edsm+qp", sc)
+    closed = make_law("pn+edsm", sc)(s)
+    assert law(s) == pytest.approx(closed, abs=1e-3)
+    assert law.last_result is not None and law.last_result.solved

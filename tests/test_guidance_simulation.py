@@ -1,0 +1,214 @@
+"""Closed-loop guidance: the paper's claims on our scenarios, the Gamma >= 0 invariant, trends,
+degenerate geometry and the bookkeeping of the results."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+
+import numpy as np
+import pytest
+
+from edsm_qp.errors import InputError, ScenarioError
+from edsm_qp.guidance import (
+    G0,
+    GuidanceResult,
+    GuidanceScenario,
+    load_scenario,
+    make_law,
+    run_sweep,
+    simulate,
+)
+
+HAVE_QP = importlib.util.find_spec("edsm_qp.qp") is not None
+CASES = ("paper-case1", "paper-case2")
+
+
+@pytest.fixture(scope="module")
+def paper_runs() -> dict[tuple[str, str], GuidanceResult]:
+    laws = ["pn", "pn+edsm"] + (["pn+edsm+qp", "pn+cbf-qp"] if HAVE_QP else [])
+    return {(c, law): simulate(load_scenario(c), law) for c in CASES for law in laws}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_pn_alone_collides_in_the_paper_scenarios(paper_runs, case: str) -> None:
+    m = paper_runs[case, "pn"].metrics
+    assert m.collided and np.sum(m.min_clearance < 0) >= 3
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_edsm_law_intercepts_clear_of_every_obstacle_below_2_5_g(paper_runs, case: str) -> None:
+    m = paper_runs[case, "pn+edsm"].metrics
+    assert m.intercepted and m.stop_reason == "intercepted"
+    assert m.miss_distance <= load_scenario(case).simulation.hit_radius
+    assert np.all(m.min_clearance > 0.0) and not m.collided
+    assert m.peak_overload_g < 2.5
+
+
+@pytest.mark.skipif(not HAVE_QP, reason="edsm_qp.qp (UAV safety filter) not available")
+@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("law", ["pn+edsm+qp", "pn+cbf-qp"])
+def test_qp_laws_intercept_clear_of_every_obstacle(paper_runs, case: str, law: str) -> None:
+    m = paper_runs[case, law].metrics
+    assert m.intercepted and np.all(m.min_clearance > 0.0)
+    assert m.peak_overload_g <= 2.5 + 1e-6
+    assert m.solver_failures == 0 and m.law_calls > 100
+
+
+def test_result_bookkeeping(paper_runs) -> None:
+    res = paper_runs["paper-case1", "pn+edsm"]
+    sc = res.scenario
+    T, N = res.t.shape[0], len(sc.obstacles)
+    assert res.uav.shape == (T, 2) and res.target.shape == (T, 2) and res.heading.shape == (T,)
+    assert res.obstacles.shape == (T, N, 2) and res.obstacle_distance.shape == (T, N)
+    assert res.accel.shape == (T,) and res.range_.shape == (T,)
+    for arr in (res.t, res.uav, res.accel, res.obstacle_distance, res.metrics.min_clearance):
+        assert not arr.flags.writeable and np.all(np.isfinite(arr))
+    m = res.metrics
+    dt = np.diff(res.t)
+    assert m.effort == pytest.approx(float(np.sum(res.accel[:-1] ** 2 * dt)))
+    assert m.peak_overload_g == pytest.approx(np.max(np.abs(res.accel)) / G0)
+    # constant speed: the path length is v t and matches the sampled polyline
+    assert m.path_length == pytest.approx(sc.uav.speed * res.t[-1])
+    poly = np.sum(np.hypot(*np.diff(res.uav, axis=0).T))
+    assert poly == pytest.approx(m.path_length, rel=1e-4)
+    # substep tracking is at least as tight as the control-rate samples
+    assert np.all(m.min_clearance <= res.obstacle_distance.min(axis=0) - 10.0 + 1e-12)
+    assert m.miss_distance <= res.range_.min() + 1e-12
+    assert m.intercept_time == pytest.approx(res.t[-1], abs=1.0 / sc.simulation.control_rate)
+    assert 0 < m.compute_time_median <= m.compute_time_p95 <= m.compute_time_max
+    assert m.law_calls == T - 1 and m.as_dict()["min_clearance"] == list(m.min_clearance)
+
+
+def _random_single_obstacle(rng: np.random.Generator) -> GuidanceScenario:
+    k, tau, alpha, R = rng.uniform(0.3, 2.0), rng.uniform(0.2, 2.0), rng.uniform(0, 10), \
+        rng.uniform(5, 20)
+    gap = R + alpha + 30.0 / k
+    D = rng.uniform(gap + 5.0, gap + 120.0)
+    return GuidanceScenario.from_dict({
+        "uav": {"position": [0, 0], "heading_deg": 0, "speed": 30},
+        "target": {"position": [D + rng.uniform(50, 200), rng.uniform(-30, 30)],
+                   "speed": rng.uniform(0, 8), "heading_deg": rng.uniform(0, 360)},
+        "obstacles": [{"position": [D, rng.uniform(-1.2, 1.2) * R], "radius": R,
+                       "speed": rng.uniform(0, 8), "heading_deg": rng.uniform(0, 360),
+                       "turn_rate_deg": rng.uniform(-10, 10)}],
+        "guidance": {"k": k, "tau": tau, "alpha": alpha, "n_max": math.inf},
+        "simulation": {"t_max": D / 30.0 + 1.5, "substeps": 2},
+    })
+
+
+def test_gamma_stays_nonnegative_on_random_single_obstacle_geometries() -> None:
+    # MATH section 4: one active obstacle, no saturation -> Gamma >= 0 is invariant
+    rng = np.random.default_rng(2024)
+    runs = acted = 0
+    worst = math.inf
+    while runs < 100:
+        sc = _random_single_obstacle(rng)
+        res = simulate(sc, "pn+edsm")
+        gam = res.gamma()[:, 0]
+        if gam[0] < 0.0:
+            continue  # the invariant is only claimed where it holds at the start
+        runs += 1
+        worst = min(worst, float(gam.min()))
+        acted += int(gam.min() < 0.5 * gam[0])
+        assert gam.min() >= -1e-3, (sc.to_dict(), float(gam.min()))
+        assert np.all(res.metrics.min_clearance > -1e-3)
+    assert acted > 30  # most geometries actually press against the surface
+    assert worst < 1.0
+
+
+def _reaction_time(res: GuidanceResult, threshold: float = 0.02 * G0) -> float:
+    idx = np.flatnonzero(np.abs(res.accel) > threshold)
+    return float(res.t[idx[0]]) if idx.size else math.inf
+
+
+def test_alpha_sweep_larger_alpha_larger_minimum_distance() -> None:
+    sc = load_scenario("alpha-sweep")
+    out = run_sweep(sc, values=sc.sweep.values[::2])  # 0, 10, 20 m
+    clear = [float(r.metrics.min_clearance[0]) for _, r in out]
+    assert all(b > a + 2.0 for a, b in zip(clear, clear[1:], strict=False))
+    assert all(r.metrics.intercepted for _, r in out)
+    for alpha, r in out:  # Gamma >= 0 means d - R >= alpha once settled
+        assert r.metrics.min_clearance[0] > alpha
+
+
+def test_tau_sweep_smaller_tau_reacts_earlier() -> None:
+    sc = load_scenario("tau-sweep")
+    out = run_sweep(sc, values=(0.1, 0.6, 1.8, 3.0))
+    react = [_reaction_time(r) for _, r in out]
+    assert all(a < b for a, b in zip(react, react[1:], strict=False))
+    assert all(r.metrics.intercepted and r.metrics.min_clearance[0] > 0 for _, r in out)
+
+
+def test_head_on_obstacle_with_zero_gain_is_avoided() -> None:
+    # target straight behind the obstacle centre: g = 0 exactly at the start
+    sc = GuidanceScenario.from_dict({
+        "uav": {"position": [0, 0], "heading_deg": 0, "speed": 30},
+        "target": {"position": [500, 0]},
+        "obstacles": [{"position": [250, 0], "radius": 10}],
+        "guidance": {"k": 0.5, "tau": 0.5, "n_max": 2.5},
+    })
+    pn = simulate(sc, "pn")
+    assert pn.metrics.min_clearance[0] == pytest.approx(-10.0, abs=0.05)  # straight through
+    for side, sign in (("auto", 1.0), ("left", 1.0), ("right", -1.0)):
+        res = simulate(sc, "pn+edsm", side=side)
+        assert res.metrics.intercepted and res.metrics.min_clearance[0] > 0
+        assert np.sign(res.uav[np.argmin(res.obstacle_distance[:, 0]), 1]) == sign
+
+
+def test_target_inside_an_obstacle_is_flagged_and_the_uav_stays_out() -> None:
+    sc = GuidanceScenario.from_dict({
+        "uav": {"position": [0, 0], "speed": 30},
+        "target": {"position": [300, 0]},
+        "obstacles": [{"position": [302, 1], "radius": 15}],
+        "guidance": {"k": 0.5, "tau": 0.5},
+        "simulation": {"t_max": 20},
+    })
+    res = simulate(sc, "pn+edsm")
+    assert any("target starts inside obstacle 0" in n for n in res.notes)
+    assert not res.metrics.intercepted and res.metrics.min_clearance[0] > 0
+    assert res.metrics.miss_distance > 10.0
+    assert np.all(np.isfinite(res.accel))
+
+
+def test_zero_range_start_is_an_immediate_interception() -> None:
+    sc = GuidanceScenario.from_dict({
+        "uav": {"position": [10, 10], "speed": 30}, "target": {"position": [10, 10]},
+        "obstacles": [{"position": [50, 0], "radius": 5}],
+    })
+    res = simulate(sc, "pn+edsm")
+    assert res.metrics.intercepted and res.metrics.intercept_time == 0.0
+    assert res.t.shape == (1,) and res.metrics.stop_reason == "intercepted"
+    assert res.metrics.miss_distance == 0.0 and np.all(np.isfinite(res.accel))
+    assert any("zero-range start" in n for n in res.notes)
+
+
+def test_passing_the_target_stops_the_run_with_its_miss_distance() -> None:
+    sc = GuidanceScenario.from_dict({
+        "uav": {"position": [0, 0], "speed": 30}, "target": {"position": [200, 40]},
+        "obstacles": [], "guidance": {"n_max": 0.01},
+    })
+    res = simulate(sc, "pn")
+    assert res.metrics.stop_reason == "passed" and not res.metrics.intercepted
+    assert res.metrics.intercept_time is None
+    # barely turning: the miss is close to the initial lateral offset
+    assert 30.0 < res.metrics.miss_distance <= 40.0
+    assert res.t[-1] < 8.0
+
+
+def test_time_limit_and_bad_arguments() -> None:
+    sc = GuidanceScenario.from_dict({
+        "uav": {"position": [0, 0], "speed": 30},
+        "target": {"position": [2000, 0], "speed": 40, "heading_deg": 0},
+        "simulation": {"t_max": 1.0},
+    })
+    res = simulate(sc, "pn")
+    assert res.metrics.stop_reason == "time_limit" and res.t[-1] == pytest.approx(1.0)
+    assert res.t.shape == (101,)
+    with pytest.raises(InputError, match="scenario must be"):
+        simulate({"uav": {}}, "pn")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="law parameters"):
+        simulate(sc, make_law("pn"), N=3)
+    with pytest.raises(ScenarioError, match="uav.position"):
+        GuidanceScenario.from_dict({"uav": {"position": [math.nan, 0], "speed": 3},
+                                    "target": {"position": [0, 0]}})
