@@ -14,7 +14,13 @@ from typing import Any
 import numpy as np
 
 from edsm_qp.errors import InputError, SolverNotFoundError
-from edsm_qp.qp.projection import INACTIVE, ProjectionBackend, ProjectionSpec, RawSolution
+from edsm_qp.qp.projection import (
+    INACTIVE,
+    ProjectionBackend,
+    ProjectionSpec,
+    RawSolution,
+    finite_box,
+)
 
 __all__ = [
     "PIP_NAMES",
@@ -46,8 +52,6 @@ PIP_NAMES: dict[str, str] = {
     "scs": "scs",
 }
 
-#: Finite stand-in for an infinite bound, for backends that reject ``inf``.
-_BIG = 1e9
 
 
 def available_solvers() -> list[str]:
@@ -135,10 +139,11 @@ class QpsolversBackend:
         Gf = self._Gfull.copy()
         Gf[:, :nz] = np.where(inactive[:, None], 0.0, -G)
         h = np.where(inactive, 0.0, -b)
-        lb = np.concatenate([np.maximum(zl, -_BIG), np.zeros(N)])
-        ub = np.concatenate([np.minimum(zu, _BIG), np.full(N, _BIG)])
-        lb[self._fixed] = -_BIG  # fixed components go through the equality rows
-        ub[self._fixed] = _BIG
+        lo, hi = finite_box(self.spec, r, zl, zu, G, b)
+        lb = np.concatenate([lo, np.zeros(N)])
+        ub = np.concatenate([hi, np.full(N, np.inf)])
+        lb[self._fixed] = lo[self._fixed] - 1.0  # fixed components go through the equalities
+        ub[self._fixed] = hi[self._fixed] + 1.0
         A = self._A if self._fixed.size else None
         beq = zl[self._fixed] if self._fixed.size else None
         P, Gm, Am = self._P, Gf, A

@@ -1,14 +1,21 @@
 """OSQP core: the projection QP set up once with a fixed sparsity pattern.
 
-Layout (``nz`` variables ``z``, ``N`` slacks ``s``; constraint rows top to bottom)::
+Variables ``[z (nz); s (N); d (1)]``; constraint rows top to bottom::
 
-    [ I_nz  0   ]  zl <= z        <= zu      (box; l = u on the fixed / upper part)
-    [ G     I_N ]  b  <= G z + s  <= +inf    (obstacle rows)
-    [ 0     I_N ]  0  <= s        <= +inf    (slack sign)
+    [ I_nz  0    0 ]  zl <= z        <= zu      (box; l = u on the fixed / upper part)
+    [ G     I_N  0 ]  b  <= G z + s  <= +inf    (obstacle rows)
+    [ 0     I_N  0 ]  0  <= s        <= +inf    (slack sign)
+    [ 0     0    1 ]  -inf <= d      <= 0       (anchor, see below)
 
 ``G`` is stored dense in the CSC pattern (explicit zeros kept), so every call is one
 ``update(q=..., l=..., u=..., Ax=...)`` followed by a warm-started ``solve()`` (Stellato et al.,
 "OSQP: an operator splitting solver for quadratic programs", Math. Prog. Comp. 2020).
+
+The anchor ``d`` (cost ``½ d² − d``, so ``d = 0`` with multiplier 1) is decoupled from the
+problem and changes nothing in ``z`` or ``s``; it keeps one constraint active at every solution,
+because OSQP 1.x prints "Polishing not needed - no active set detected" to stdout, whatever
+``verbose`` says, every time polishing finds no active constraint (the common case of a
+reference that is already safe).
 """
 
 from __future__ import annotations
@@ -22,17 +29,24 @@ from edsm_qp.qp.projection import INACTIVE, ProjectionSpec, RawSolution
 
 __all__ = ["DEFAULT_OSQP_SETTINGS", "OSQPCore", "osqp_status"]
 
-#: Default OSQP settings **[our choice]**, from the sweep in ``benchmarks/bench_qp.py``
-#: (``settings_sweep`` in ``benchmarks/results/qp.json``): eps 1e-6 with polishing matches the
-#: Clarabel reference to ~1e-9 on random and closed-loop instances; eps 1e-4/1e-5 without
-#: polishing is faster but misses the 1e-5 agreement on a fraction of instances.  A fixed
-#: ``adaptive_rho_interval`` keeps the iterations deterministic (OSQP's ``0`` = automatic
-#: interval depends on the measured setup time).
+#: Default OSQP settings **[our choice]**, measured by ``benchmarks/bench_qp.py``
+#: (``settings_sweep`` in ``benchmarks/results/qp.json``) against tight Clarabel solutions:
+#:
+#: * ``polishing=True`` — without it 5-30 % of random instances miss 1e-5 agreement at any eps;
+#:   with it every eps in 1e-4..1e-6 agrees except on rare degenerate instances;
+#: * ``eps_abs = eps_rel = 1e-6`` — a few iterations more than 1e-5, the safest polishing;
+#: * ``scaling=0`` (no Ruiz equilibration) — with the slack weight 1e4 of the UAV filter,
+#:   OSQP's default scaling (10) needed hundreds to thousands of iterations and hit max_iter
+#:   on a few percent of instances; unscaled it needs ~100 and never failed;
+#: * ``adaptive_rho_interval=25`` — fixed, so iterations are deterministic (OSQP's 0 =
+#:   automatic depends on the measured setup time);
+#: * ``check_termination=25`` — OSQP's default; 5 cost more time per call than it saved.
 DEFAULT_OSQP_SETTINGS: dict[str, Any] = {
     "eps_abs": 1e-6,
     "eps_rel": 1e-6,
     "polishing": True,
-    "polish_refine_iter": 3,
+    "polish_refine_iter": 10,
+    "scaling": 0,
     "adaptive_rho": True,
     "adaptive_rho_interval": 25,
     "check_termination": 25,
@@ -62,23 +76,34 @@ def osqp_status(text: str) -> str:
     return _STATUS.get(text, text.strip().lower().replace(" ", "_"))
 
 
-def _osqp_matrices(spec: ProjectionSpec) -> tuple[Any, Any]:
+def osqp_problem(spec: ProjectionSpec) -> tuple[Any, np.ndarray, Any, np.ndarray, np.ndarray]:
+    """``P, q, A, l, u`` of the layout above, with ``G = 1`` placeholders and inactive rows.
+
+    ``A.data`` holds, for each column ``j < nz``, the identity entry followed by ``G[:, j]``.
+    """
     import scipy.sparse as sp
 
     nz, N = spec.nz, spec.n_rows
-    nv = nz + N
-    diag = np.concatenate([spec.w, np.full(N, spec.slack_weight)])
+    nv = nz + N + 1
+    m = nz + 2 * N + 1
+    diag = np.concatenate([spec.w, np.full(N, spec.slack_weight), [1.0]])
     P = sp.csc_matrix((diag, np.arange(nv), np.arange(nv + 1)), shape=(nv, nv))
-    # column j < nz: rows j and nz .. nz+N-1 ; column nz+i: rows nz+i and nz+N+i
-    idx_z = np.concatenate([np.r_[j, nz + np.arange(N)] for j in range(nz)])
-    idx_s = np.concatenate([np.r_[nz + i, nz + N + i] for i in range(N)]) if N else np.zeros(0)
-    indices = np.concatenate([idx_z, idx_s]).astype(np.int64)
+    idx_z = [np.r_[j, nz + np.arange(N)] for j in range(nz)]
+    idx_s = [np.r_[nz + i, nz + N + i] for i in range(N)]
+    indices = np.concatenate([*idx_z, *idx_s, [m - 1]]).astype(np.int64)
     indptr = np.concatenate(
-        [np.arange(nz + 1) * (N + 1), nz * (N + 1) + 2 * np.arange(1, N + 1)]
+        [np.arange(nz + 1) * (N + 1), nz * (N + 1) + 2 * np.arange(1, N + 1), [indices.size]]
     ).astype(np.int64)
-    data = np.ones(indices.size)
-    A = sp.csc_matrix((data, indices, indptr), shape=(nz + 2 * N, nv))
-    return P, A
+    A = sp.csc_matrix((np.ones(indices.size), indices, indptr), shape=(m, nv))
+    q = np.zeros(nv)
+    q[nz : nz + N] = spec.slack_linear
+    q[-1] = -1.0
+    l = np.zeros(m)
+    u = np.full(m, np.inf)
+    l[: nz + N] = -np.inf
+    l[-1] = -np.inf
+    u[-1] = 0.0
+    return P, q, A, l, u
 
 
 class OSQPCore:
@@ -88,6 +113,15 @@ class OSQPCore:
     ----------
     spec : ProjectionSpec
         Sizes, weights and fixed components.
+    refine : bool
+        When polishing is on but fails (a degenerate active set), re-solve once, warm-started,
+        with ``eps`` divided by 1000 **[our choice]**: the unpolished ADMM iterate can be off by
+        ``~sqrt(eps)`` in ``z`` on flat problems.  Rare (counted in :attr:`refinements`).
+    restart : bool
+        When a warm-started solve does not succeed, solve once more from a cold start
+        (zero iterate, initial ``rho``) **[our choice]** before reporting the failure: a warm
+        start from a very different previous problem can stall ADMM (seen on random
+        instances: 4000 iterations warm, 25 cold).  Counted in :attr:`restarts`.
     **settings
         OSQP settings overriding :data:`DEFAULT_OSQP_SETTINGS` (e.g. ``eps_abs=1e-5``,
         ``polishing=False``, ``time_limit=1e-3`` [s]).
@@ -101,25 +135,31 @@ class OSQPCore:
 
     name = "osqp"
 
-    def __init__(self, spec: ProjectionSpec, **settings: Any) -> None:
+    def __init__(
+        self, spec: ProjectionSpec, *, refine: bool = True, restart: bool = True, **settings: Any
+    ) -> None:
         import osqp
 
         self.spec = spec
         self.settings: dict[str, Any] = {**DEFAULT_OSQP_SETTINGS, **settings}
         nz, N = spec.nz, spec.n_rows
         self._nz, self._N = nz, N
-        P, A = _osqp_matrices(spec)
+        P, self._q, A, self._l, self._u = osqp_problem(spec)
         self._w = spec.w
-        self._q = np.zeros(nz + N)
-        self._q[nz:] = spec.slack_linear
-        self._l = np.zeros(nz + 2 * N)
-        self._u = np.full(nz + 2 * N, np.inf)
-        self._l[:nz] = -np.inf
-        self._l[nz : nz + N] = -np.inf
         self._Ax = A.data.copy()
         # (nz, N) view on the G entries of Ax: column j holds G[:, j] after its identity entry
         self._GT = self._Ax[: nz * (N + 1)].reshape(nz, N + 1)[:, 1:]
         self._lb = self._l[nz : nz + N]
+        self._qz = self._q[:nz]
+        self._eps = (float(self.settings["eps_abs"]), float(self.settings["eps_rel"]))
+        self._eps_fine = (max(self._eps[0] * 1e-3, 1e-10), max(self._eps[1] * 1e-3, 1e-10))
+        self._refine = bool(self.settings["polishing"]) and refine
+        self._restart = bool(restart)
+        self._rho0 = float(self.settings.get("rho", 0.1))
+        #: number of calls that needed the cold restart
+        self.restarts = 0
+        #: number of calls that needed the refining solve (polishing failed)
+        self.refinements = 0
         self._solver = osqp.OSQP()
         try:
             self._solver.setup(P, self._q, A, self._l, self._u, **self.settings)
@@ -140,25 +180,45 @@ class OSQPCore:
         G : numpy.ndarray
             ``(N, nz)`` obstacle row coefficients.
         b : numpy.ndarray
-            ``(N,)`` row lower bounds (``-inf`` = inactive).
+            ``(N,)`` row lower bounds (``-inf`` or ``<= -1e20`` = inactive).
         """
         nz = self._nz
-        q, l, u = self._q, self._l, self._u
-        np.multiply(self._w, r, out=q[:nz])
-        np.negative(q[:nz], out=q[:nz])
-        l[:nz] = zl
-        u[:nz] = zu
+        np.multiply(self._w, r, out=self._qz)
+        np.negative(self._qz, out=self._qz)
+        self._l[:nz] = zl
+        self._u[:nz] = zu
         lb = self._lb
         lb[:] = b
         lb[lb <= INACTIVE] = -np.inf
         self._GT[:] = G.T
         s = self._solver
-        s.update(q=q, l=l, u=u, Ax=self._Ax)
+        s.update(q=self._q, l=self._l, u=self._u, Ax=self._Ax)
         res = s.solve(raise_error=False)
         info = res.info
+        iters = int(info.iter)
+        if info.status != "solved" and self._restart:
+            # a warm start (iterate and adapted rho) from a very different previous problem can
+            # stall ADMM; one cold restart from zero with the initial rho usually solves it
+            self.reset()
+            res = s.solve(raise_error=False)
+            info = res.info
+            iters += int(info.iter)
+            self.restarts += 1
+        if self._refine and info.status_polish < 0 and info.status == "solved":
+            # polishing failed (degenerate active set): the ADMM iterate is only eps-accurate,
+            # which can leave z off by ~sqrt(eps); one warm-started solve at 1e-3 eps repairs it
+            s.update_settings(eps_abs=self._eps_fine[0], eps_rel=self._eps_fine[1])
+            res = s.solve(raise_error=False)
+            s.update_settings(eps_abs=self._eps[0], eps_rel=self._eps[1])
+            info = res.info
+            iters += int(info.iter)
+            self.refinements += 1
         status = osqp_status(info.status)
-        return RawSolution(res.x[:nz], status, status == "solved", int(info.iter))
+        return RawSolution(res.x[:nz], status, status == "solved", iters)
 
     def reset(self) -> None:
-        """Forget the warm start (zero primal and dual iterate)."""
-        self._solver.warm_start(x=np.zeros(self._nz + self._N), y=np.zeros(self._nz + 2 * self._N))
+        """Forget the warm start: zero primal and dual iterate, initial ``rho``."""
+        self._solver.update_settings(rho=self._rho0)
+        self._solver.warm_start(
+            x=np.zeros(self._nz + self._N + 1), y=np.zeros(self._nz + 2 * self._N + 1)
+        )

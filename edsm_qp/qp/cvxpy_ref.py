@@ -4,7 +4,8 @@ The problem is compiled once per :class:`~edsm_qp.qp.projection.ProjectionSpec`;
 :meth:`CvxpyFilter.solve` only assigns Parameter values, so cvxpy reuses its canonicalisation
 (Disciplined Parametrized Programming, Agrawal et al., "Differentiable convex optimization
 layers", NeurIPS 2019).  Default solver Clarabel (Goulart & Chen 2024), an interior-point method
-independent of OSQP.  Infinite bounds are replaced by ±1e9 and inactive rows by the trivial row
+independent of OSQP.  Infinite bounds are replaced by finite ones that cannot be active
+(:func:`~edsm_qp.qp.projection.finite_box`) and inactive rows by the trivial row
 ``0·z + s >= 0``, which leaves the solution unchanged.
 """
 
@@ -15,11 +16,25 @@ from typing import Any
 import numpy as np
 
 from edsm_qp.errors import SolverNotFoundError
-from edsm_qp.qp.projection import INACTIVE, ProjectionSpec, RawSolution
+from edsm_qp.qp.projection import INACTIVE, ProjectionSpec, RawSolution, finite_box
 
 __all__ = ["CvxpyFilter"]
 
-_BIG = 1e9
+#: Clarabel tolerances for the reference: its default relative gap (1e-8) on an objective of
+#: a few hundred leaves ``z`` uncertain at the 1e-4 level (cost differences scale with the
+#: square of ``z`` errors), too loose to check OSQP to 1e-5.
+_CLARABEL_TIGHT = {
+    "tol_gap_abs": 1e-10,
+    "tol_gap_rel": 1e-10,
+    "tol_feas": 1e-10,
+    "tol_ktratio": 1e-9,
+    "max_iter": 500,
+}
+_CLARABEL_RETRIES: tuple[dict[str, Any], ...] = (
+    {"max_step_fraction": 0.95},
+    {"equilibrate_enable": False},
+    {"max_step_fraction": 0.9, "tol_gap_abs": 1e-8, "tol_gap_rel": 1e-8, "tol_feas": 1e-8},
+)
 
 
 class CvxpyFilter:
@@ -32,7 +47,8 @@ class CvxpyFilter:
     solver : str
         cvxpy solver name, default ``"CLARABEL"``.
     **solve_kwargs
-        Passed to ``Problem.solve`` (tolerances etc.).
+        Passed to ``Problem.solve``; for Clarabel the defaults are tightened to 1e-10 (gap and
+        feasibility) so that the reference is accurate well below 1e-5.
 
     Raises
     ------
@@ -54,6 +70,8 @@ class CvxpyFilter:
             )
         self.spec = spec
         self.solver = solver.upper()
+        if self.solver == "CLARABEL":
+            solve_kwargs = {**_CLARABEL_TIGHT, **solve_kwargs}
         self.solve_kwargs = solve_kwargs
         nz, N = spec.nz, spec.n_rows
         fixed = list(spec.fixed)
@@ -89,8 +107,9 @@ class CvxpyFilter:
         """Solve once; see :meth:`edsm_qp.qp.core.OSQPCore.solve` for the arguments."""
         self.r.value = np.asarray(r, dtype=float)
         if self._free.size:
-            self.zl.value = np.maximum(zl[self._free], -_BIG)
-            self.zu.value = np.minimum(zu[self._free], _BIG)
+            lo, hi = finite_box(self.spec, r, zl, zu, G, b)
+            self.zl.value = lo[self._free]
+            self.zu.value = hi[self._free]
         if self._fixed.size:
             self.zf.value = np.asarray(zl[self._fixed], dtype=float)
         if self.spec.n_rows:
@@ -99,9 +118,17 @@ class CvxpyFilter:
             self.b.value = np.where(inactive, 0.0, b)
         try:
             self.problem.solve(solver=self.solver, **self.solve_kwargs)
+            status = str(self.problem.status)
+            if self.solver == "CLARABEL":
+                # Clarabel occasionally cycles at full step length (seen on 3-variable
+                # instances); a shorter step or no equilibration then converges
+                for retry in _CLARABEL_RETRIES:
+                    if status == "optimal":
+                        break
+                    self.problem.solve(solver=self.solver, **{**self.solve_kwargs, **retry})
+                    status = str(self.problem.status)
         except Exception as exc:  # any backend failure is a status
             return RawSolution(None, f"solver_error: {type(exc).__name__}", False, 0)
-        status = str(self.problem.status)
         ok = status == "optimal"
         iters = 0
         stats = self.problem.solver_stats

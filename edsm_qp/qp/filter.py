@@ -88,9 +88,13 @@ class SafetyFilter:
     weights : array_like or None
         ``(n,)`` diagonal of ``W``, each ``> 0``.  Default ones.
     slack_weight : float
-        ``ρ_s > 0`` [(s/state unit)^2] quadratic slack weight.  Default 1e4.
+        ``ρ_s > 0`` [(s/state unit)^2] quadratic slack weight.  Default 1e2.
     slack_linear : float
-        ``ρ_1 >= 0`` [s/state unit] linear slack weight **[our choice]**.  Default 1e3.
+        ``ρ_1 >= 0`` [s/state unit] linear slack weight **[our choice]**.  Default 1e2: a row
+        that the limits allow to be met is met exactly while its multiplier (about the size
+        of the correction it asks, in ``W``-weighted state units/s) stays below ``ρ_1``.
+        Much larger weights slow OSQP down (large multipliers; see
+        :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS`).
     slack_tol : float
         Shortfall of a normalised row above which the row is ``violated`` [state units/s].
         Default 1e-5.
@@ -123,8 +127,8 @@ class SafetyFilter:
         rows: str = "edsm",
         gamma: float = 1.0,
         weights: Sequence[float] | np.ndarray | None = None,
-        slack_weight: float = 1e4,
-        slack_linear: float = 1e3,
+        slack_weight: float = 1e2,
+        slack_linear: float = 1e2,
         slack_tol: float = 1e-5,
         scaling: Any = None,
         solver: str = "osqp",

@@ -184,6 +184,31 @@ def finish(
     )
 
 
+def finite_box(
+    spec: ProjectionSpec,
+    r: np.ndarray,
+    zl: np.ndarray,
+    zu: np.ndarray,
+    G: np.ndarray,
+    b: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Replace infinite box bounds by finite ones that cannot be active at the optimum.
+
+    For backends that dislike ``inf`` (or huge stand-ins, which hurt interior-point scaling).
+    The point ``z0 = clip(r, zl, zu)`` with its least slacks is feasible with cost ``C0``; the
+    optimum has ``½ w_min |z - r|^2 <= C0``, so ``|z_j - r_j| < sqrt(2 C0 / w_min) + 1`` and the
+    bounds ``r ± (sqrt(2 C0 / w_min) + 1)`` change nothing.
+    """
+    w = spec.w
+    z0 = np.minimum(np.maximum(r, zl), zu)
+    act = b > INACTIVE
+    s0 = np.maximum(b[act] - G[act] @ z0, 0.0)
+    c0 = 0.5 * float(w @ (z0 - r) ** 2) + 0.5 * spec.slack_weight * float(s0 @ s0)
+    c0 += spec.slack_linear * float(s0.sum())
+    radius = np.sqrt(2.0 * c0 / float(w.min())) + 1.0
+    return np.maximum(zl, r - radius), np.minimum(zu, r + radius)
+
+
 def check_vector(name: str, v: object, size: int) -> np.ndarray:
     """``v`` as a float array of shape ``(size,)`` (a scalar broadcasts); raises on bad shape."""
     a = np.asarray(v, dtype=float)

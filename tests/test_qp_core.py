@@ -1,0 +1,250 @@
+"""Projection QP: OSQP core vs the cvxpy/Clarabel reference, backends, UAV filter, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from edsm_qp.errors import InputError, NonFiniteError, ShapeError, SolverNotFoundError
+from edsm_qp.qp import (
+    CvxpyFilter,
+    FilterResult,
+    OSQPCore,
+    ProjectionSpec,
+    UAVSafetyFilter,
+    available_solvers,
+    make_backend,
+)
+from edsm_qp.qp.projection import RawSolution, finish
+
+TOL = 1e-5
+
+
+def random_instance(rng: np.random.Generator, spec: ProjectionSpec):
+    """Random data for ``spec``: binding box, some inactive and some unreachable rows."""
+    nz, N = spec.nz, spec.n_rows
+    r = 2.0 * rng.standard_normal(nz)
+    half = rng.uniform(0.2, 1.5, nz)
+    centre = 0.5 * rng.standard_normal(nz)
+    zl, zu = centre - half, centre + half
+    unbounded = rng.random(nz) < 0.15
+    zl[unbounded], zu[unbounded] = -np.inf, np.inf
+    fixed = np.asarray(spec.fixed, dtype=int)
+    if fixed.size:
+        fv = rng.uniform(-1.0, 1.0, fixed.size)
+        zl[fixed], zu[fixed] = fv, fv
+    G = rng.standard_normal((N, nz))
+    G /= np.linalg.norm(G, axis=1, keepdims=True)
+    b = G @ r + rng.uniform(-1.0, 2.5, N)  # mostly binding, some beyond reach
+    b[rng.random(N) < 0.15] = -np.inf
+    return r, zl, zu, G, b
+
+
+def shapes():
+    rng = np.random.default_rng(7)
+    out = []
+    for nz in range(2, 7):
+        for N in range(1, 11):
+            k = int(rng.integers(0, min(3, nz - 1) + 1))  # 0..2 fixed (upper) components
+            fixed = tuple(sorted(rng.choice(nz, size=k, replace=False).tolist()))
+            sw, lin = [(1e4, 0.0), (1e2, 1e2), (1.0, 1e2), (1e2, 0.0)][int(rng.integers(0, 4))]
+            out.append((nz, N, fixed, sw, lin))
+    return out
+
+
+@pytest.mark.parametrize("nz,N,fixed,sw,lin", shapes())
+def test_osqp_matches_cvxpy_clarabel(nz, N, fixed, sw, lin):
+    """600 seeded instances (50 shapes x 12): agreement to 1e-5, equality/limits to 1e-6."""
+    spec = ProjectionSpec(nz, N, tuple(np.linspace(0.5, 2.0, nz)), sw, lin, fixed)
+    core = OSQPCore(spec)
+    ref = CvxpyFilter(spec)
+    rng = np.random.default_rng(1000 * nz + N)
+    for _ in range(12):
+        r, zl, zu, G, b = random_instance(rng, spec)
+        raw = core.solve(r, zl, zu, G, b)
+        res = finish(raw, r, zl, zu, G, b, slack_tol=1e-5, active_tol=1e-5)
+        want = ref.solve(r, zl, zu, G, b)
+        assert want.ok and res.solved, (res.status, want.status)
+        assert np.max(np.abs(res.value - want.z)) <= TOL
+        f = list(fixed)
+        assert np.all(np.abs(res.value[f] - zl[f]) <= 1e-6)
+        assert np.all(res.value >= zl - 1e-6) and np.all(res.value <= zu + 1e-6)
+        act = np.isfinite(b)
+        assert np.all((G @ res.value + res.slack)[act] >= b[act] - 1e-9)
+        assert np.all(res.slack >= 0.0) and np.all(res.slack[~act] == 0.0)
+
+
+def test_exact_penalty_leaves_reachable_rows_unslackened():
+    spec = ProjectionSpec(2, 1, (1.0, 1.0), 1e4, 1e3)
+    core = OSQPCore(spec)
+    r = np.array([0.0, 0.0])
+    G = np.array([[1.0, 0.0]])
+    res = finish(core.solve(r, -np.ones(2) * 5, np.ones(2) * 5, G, np.array([1.0])),
+                 r, -np.ones(2) * 5, np.ones(2) * 5, G, np.array([1.0]),
+                 slack_tol=1e-5, active_tol=1e-5)
+    np.testing.assert_allclose(res.value, [1.0, 0.0], atol=1e-6)
+    assert res.status == "solved" and not res.violated[0] and res.active[0]
+
+
+def test_quadratic_penalty_residual_is_correction_over_weight():
+    """Without the linear term the row is missed by d / (1 + rho_s) (known answer)."""
+    spec = ProjectionSpec(1, 1, (1.0,), 100.0, 0.0)
+    r, zl, zu = np.zeros(1), np.full(1, -10.0), np.full(1, 10.0)
+    G, b = np.ones((1, 1)), np.array([1.0])
+    raw = OSQPCore(spec).solve(r, zl, zu, G, b)
+    np.testing.assert_allclose(raw.z, [100.0 / 101.0], atol=1e-7)
+
+
+def test_fallback_on_failure_is_flagged_and_clipped():
+    r, zl, zu = np.array([3.0, -3.0]), -np.ones(2), np.ones(2)
+    G, b = np.array([[1.0, 0.0]]), np.array([2.0])
+    res = finish(RawSolution(None, "max_iter_reached", False, 4000), r, zl, zu, G, b,
+                 slack_tol=1e-5, active_tol=1e-5)
+    assert res.fallback and not res.solved and res.status == "max_iter_reached"
+    np.testing.assert_array_equal(res.value, [1.0, -1.0])
+    np.testing.assert_allclose(res.slack, [1.0])
+    assert res.violated[0]
+    nan = finish(RawSolution(np.array([np.nan, 0.0]), "solved", True, 3), r, zl, zu, G, b,
+                 slack_tol=1e-5, active_tol=1e-5)
+    assert nan.fallback and nan.status == "non_finite_solution" and np.isfinite(nan.value).all()
+
+
+def test_max_iter_status_triggers_fallback():
+    spec = ProjectionSpec(3, 4, (1.0, 1.0, 1.0), 1e4, 1e3)
+    core = OSQPCore(spec, max_iter=1, polishing=False, check_termination=1)
+    rng = np.random.default_rng(3)
+    r, zl, zu, G, b = random_instance(rng, spec)
+    raw = core.solve(r, zl, zu, G, b)
+    res = finish(raw, r, zl, zu, G, b, slack_tol=1e-5, active_tol=1e-5)
+    assert raw.status == "max_iter_reached" and res.fallback and not res.solved
+    np.testing.assert_array_equal(res.value, np.clip(r, zl, zu))
+
+
+def test_result_is_frozen_and_read_only():
+    res = UAVSafetyFilter(1, 10.0).filter(0.0, np.array([[1.0]]), np.array([-np.inf]))
+    assert isinstance(res, FilterResult)
+    with pytest.raises(AttributeError):
+        res.status = "x"  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        res.value[0] = 1.0
+    assert res.velocity is res.value and res.input is res.value
+
+
+@pytest.mark.parametrize("name", ["clarabel", "daqp", "quadprog", "highs"])
+def test_qpsolvers_backends_agree(name):
+    if name not in available_solvers():
+        pytest.skip(f"{name} not installed")
+    rng = np.random.default_rng(11)
+    for nz, N, fixed in [(2, 5, (0,)), (4, 3, ()), (6, 10, (0, 1, 2))]:
+        spec = ProjectionSpec(nz, N, (1.0,) * nz, 1e4, 1e3, fixed)
+        be = make_backend(spec, name)
+        ref = CvxpyFilter(spec)
+        for _ in range(5):
+            r, zl, zu, G, b = random_instance(rng, spec)
+            got, want = be.solve(r, zl, zu, G, b), ref.solve(r, zl, zu, G, b)
+            assert got.ok, got.status
+            assert np.max(np.abs(got.z - want.z)) <= 1e-4  # qpsolvers' default tolerances
+
+
+def test_unknown_and_missing_solvers():
+    spec = ProjectionSpec(2, 1, (1.0, 1.0), 1e4)
+    with pytest.raises(InputError, match="unknown solver"):
+        make_backend(spec, "no-such-solver")
+    missing = [s for s in ("piqp", "proxqp", "qpalm", "ecos", "cvxopt")
+               if s not in available_solvers()]
+    if not missing:
+        pytest.skip("every optional solver is installed")
+    with pytest.raises(SolverNotFoundError, match="pip install"):
+        make_backend(spec, missing[0])
+
+
+def test_spec_validation():
+    with pytest.raises(ShapeError):
+        ProjectionSpec(2, 1, (1.0,), 1.0)
+    with pytest.raises(InputError):
+        ProjectionSpec(2, 1, (1.0, -1.0), 1.0)
+    with pytest.raises(InputError):
+        ProjectionSpec(2, 1, (1.0, 1.0), 0.0)
+    with pytest.raises(InputError):
+        ProjectionSpec(2, 1, (1.0, 1.0), 1.0, fixed=(2,))
+    with pytest.raises(InputError, match="settings"):
+        OSQPCore(ProjectionSpec(2, 1, (1.0, 1.0), 1.0), not_a_setting=1)
+
+
+# ---- UAV filter ------------------------------------------------------------------------------
+@pytest.mark.parametrize("dims", [1, 2])
+def test_uav_filter_matches_cvxpy(dims):
+    rng = np.random.default_rng(20 + dims)
+    N, a_max = 5, 24.5
+    flt = UAVSafetyFilter(N, a_max, dims=dims)
+    ref = CvxpyFilter(flt.spec)
+    box = np.full(dims, a_max)
+    for _ in range(40):
+        a_ref = rng.uniform(-40.0, 40.0, dims)
+        G = rng.uniform(-1.0, 1.0, (N, dims))
+        lower = G @ a_ref + rng.uniform(-20.0, 30.0, N)
+        lower[rng.random(N) < 0.3] = -np.inf
+        if rng.random() < 0.2:
+            lower[0] = -1e20  # the contract's other spelling of "inactive"
+        res = flt.filter(a_ref if dims > 1 else float(a_ref[0]), G, lower)
+        want = ref.solve(a_ref, -box, box, G, lower)
+        assert res.solved and want.ok
+        assert np.max(np.abs(res.value - want.z)) <= TOL
+        assert np.all(np.abs(res.value) <= a_max + 1e-9)
+        act = lower > -1e20
+        assert np.all((G @ res.value + res.slack)[act] >= lower[act] - 1e-9)
+        assert res.solve_time > 0.0 and res.total_time == res.solve_time
+
+
+def test_uav_feasible_reference_unchanged_and_unreachable_row_reported():
+    flt = UAVSafetyFilter(2, 10.0)
+    res = flt.filter(3.0, np.array([[1.0], [0.5]]), np.array([0.0, -np.inf]))
+    np.testing.assert_allclose(res.value, [3.0], atol=1e-7)
+    assert res.status == "solved" and not res.violated.any() and not res.active.any()
+    # row 1 asks a >= 30 with |a| <= 10: unreachable, so slack ~ 20 on that row only
+    bad = flt.filter(0.0, np.array([[1.0], [1.0]]), np.array([-np.inf, 30.0]))
+    np.testing.assert_allclose(bad.value, [10.0], atol=1e-6)
+    assert bad.status == "solved_with_slack" and bad.violated.tolist() == [False, True]
+    np.testing.assert_allclose(bad.slack, [0.0, 20.0], atol=1e-6)
+
+
+def test_uav_input_errors():
+    flt = UAVSafetyFilter(2, 10.0)
+    with pytest.raises(NonFiniteError):
+        flt.filter(np.nan, np.ones((2, 1)), np.zeros(2))
+    with pytest.raises(NonFiniteError):
+        flt.filter(0.0, np.ones((2, 1)), np.array([np.nan, 0.0]))
+    with pytest.raises(ShapeError):
+        flt.filter(0.0, np.ones((3, 1)), np.zeros(2))
+    with pytest.raises(InputError):
+        UAVSafetyFilter(2, -1.0)
+    flat = flt.filter(0.0, np.ones(2), np.array([1.0, -np.inf]))  # (N,) rows for dims = 1
+    np.testing.assert_allclose(flat.value, [1.0], atol=1e-3)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    a_ref=st.floats(-50.0, 50.0),
+    g=st.floats(-1.0, 1.0),
+    lo=st.floats(-60.0, 60.0),
+)
+def test_uav_scalar_known_answer(a_ref, g, lo):
+    """One row, one component: OSQP vs the exact minimiser of the piecewise quadratic."""
+    rho_s, rho_1, a_max = 1e4, 10.0, 25.0
+    flt = UAVSafetyFilter(1, a_max, slack_weight=rho_s, slack_linear=rho_1)
+    res = flt.filter(a_ref, np.array([[g]]), np.array([lo]))
+
+    def phi(a: float) -> float:
+        s = max(lo - g * a, 0.0)
+        return 0.5 * (a - a_ref) ** 2 + 0.5 * rho_s * s * s + rho_1 * s
+
+    # the minimum of a convex piecewise quadratic on [-a_max, a_max] is the clipped stationary
+    # point of one piece, the breakpoint, or an end of the box
+    stat = (a_ref + rho_s * g * lo + rho_1 * g) / (1.0 + rho_s * g * g)
+    cands = [a_ref, stat, -a_max, a_max] + ([lo / g] if g != 0.0 else [])
+    cands = [float(np.clip(c, -a_max, a_max)) for c in cands]
+    want = min(cands, key=phi)
+    assert res.solved
+    assert abs(res.value[0] - want) <= 1e-5 * (1 + abs(want))
