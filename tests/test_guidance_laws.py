@@ -150,7 +150,7 @@ def test_make_law_by_name_uses_scenario_defaults_and_rejects_unknowns() -> None:
     sc = load_scenario("paper-case1")
     law = make_law("pn+edsm", sc)
     assert isinstance(law, EDSMGuidance)
-    assert law.k == (0.5,) * 5 and law.tau == 0.5 and law.n_max == 2.5
+    assert law.k == (1.0,) * 5 and law.tau == 0.15 and law.n_max == 2.5
     assert make_law("pn+edsm", sc, tau=2.0).tau == 2.0
     assert make_law("pn", sc).N == 4.0
     assert make_law("tpn+edsm", sc).variant == "true"

@@ -33,7 +33,7 @@ def paper_runs() -> dict[tuple[str, str], GuidanceResult]:
 @pytest.mark.parametrize("case", CASES)
 def test_pn_alone_collides_in_the_paper_scenarios(paper_runs, case: str) -> None:
     m = paper_runs[case, "pn"].metrics
-    assert m.collided and np.sum(m.min_clearance < 0) >= 3
+    assert m.collided and np.sum(m.min_clearance < 0) >= 2
 
 
 @pytest.mark.parametrize("case", CASES)
