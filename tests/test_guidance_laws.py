@@ -195,3 +195,15 @@ def test_edsm_qp_keeps_the_closed_form_when_its_rows_hold() -> None:
     closed = make_law("pn+edsm", sc)(s)
     assert law(s) == pytest.approx(closed, abs=1e-3)
     assert law.last_result is not None and law.last_result.solved
+
+
+def test_non_finite_or_misshapen_snapshots_raise() -> None:
+    from edsm_qp.errors import NonFiniteError, ShapeError
+
+    law = EDSMGuidance([10.0])
+    with pytest.raises(NonFiniteError, match="finite"):
+        law(_snap(tp=(math.nan, 0.0)))
+    with pytest.raises(NonFiniteError):
+        make_law("pn")(_snap(tv=(math.inf, 0.0)))
+    with pytest.raises(ShapeError, match=r"\(1, 2\)"):
+        law(_snap(op=[(100.0, 5.0), (200.0, 0.0)]))

@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, NonFiniteError, ShapeError
 from .engagement import body_terms
 
 if TYPE_CHECKING:
@@ -112,6 +112,10 @@ def _positive(value: float, name: str, unit: str, allow_inf: bool = False) -> fl
     return v
 
 
+def _gamma_then_index(row: tuple[float, float, float, float, int]) -> tuple[float, int]:
+    return row[0], row[4]
+
+
 class GuidanceLaw:
     """Base class of the guidance laws.
 
@@ -145,6 +149,9 @@ class GuidanceLaw:
         raise NotImplementedError
 
     def _clip(self, a: float) -> float:
+        if not math.isfinite(a):
+            raise NonFiniteError(f"the {self.name} command is {a!r}: the snapshot must hold "
+                                 "finite positions, velocities and accelerations")
         am = self._a_max
         return am if a > am else (-am if a < -am else a)
 
@@ -281,18 +288,24 @@ class EDSMGuidance(ProportionalNavigation):
         a0 = self.nominal(px, py, cs, sn, v, tp, s.target_vel.tolist())
         rows = []
         g_min = self.g_min
-        for i, ((ox, oy), (vx, vy), (ax, ay), ki, rki) in enumerate(zip(
-            s.obstacle_pos.tolist(), s.obstacle_vel.tolist(), s.obstacle_acc.tolist(),
-            self.k, self._rk, strict=True,
-        )):
-            d, dd, _, b, g = body_terms(px, py, cs, sn, v, ox, oy, vx, vy, ax, ay)
-            gam = ki * d - rki + dd
-            c = ki * dd + b
-            if abs(g) >= g_min:
-                ge = g
-            else:
-                ge = g_min * self._side_sign(g, px, py, cs, sn, tp, ox, oy)
-            rows.append((gam, c, g, ge, i))
+        try:
+            for i, ((ox, oy), (vx, vy), (ax, ay), ki, rki) in enumerate(zip(
+                s.obstacle_pos.tolist(), s.obstacle_vel.tolist(), s.obstacle_acc.tolist(),
+                self.k, self._rk, strict=True,
+            )):
+                d, dd, _, b, g = body_terms(px, py, cs, sn, v, ox, oy, vx, vy, ax, ay)
+                gam = ki * d - rki + dd
+                c = ki * dd + b
+                if abs(g) >= g_min:
+                    ge = g
+                else:
+                    ge = g_min * self._side_sign(g, px, py, cs, sn, tp, ox, oy)
+                rows.append((gam, c, g, ge, i))
+        except (ValueError, TypeError) as exc:
+            raise ShapeError(
+                f"snapshot obstacle arrays must have shape ({self.n_obstacles}, 2), got "
+                f"{np.shape(s.obstacle_pos)}, {np.shape(s.obstacle_vel)}, "
+                f"{np.shape(s.obstacle_acc)}") from exc
         return a0, rows
 
     def _side_sign(self, g: float, px: float, py: float, cs: float, sn: float,
@@ -313,7 +326,7 @@ class EDSMGuidance(ProportionalNavigation):
         act = [(gam, c, g, ge, i) for gam, c, g, ge, i in rows if c + g * a0 < 0.0]
         m = self.m
         if m is not None and len(act) > m:
-            act.sort()
+            act.sort(key=_gamma_then_index)
             del act[m:]
         a = a0
         for gam, c, g, ge, _ in act:
@@ -413,7 +426,8 @@ class QPGuidance(EDSMGuidance):
             a_ref = self._avoid(a0, rows)
             act = {i for gam, c, g, _, i in rows if c + g * a0 < 0.0}
             if self.m is not None and len(act) > self.m:
-                act = {r[4] for r in sorted(r for r in rows if r[4] in act)[: self.m]}
+                act = {r[4] for r in sorted((r for r in rows if r[4] in act),
+                                            key=_gamma_then_index)[: self.m]}
             tau = self.tau
             for gam, c, g, _, i in rows:
                 G[i, 0] = g
