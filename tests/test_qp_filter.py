@@ -207,7 +207,7 @@ def test_scaling_argument_and_weights():
     h = float(obs[0].evaluate(x)[0])
     hdot = [float(obs[0].evaluate(x)[1] @ r.velocity) for r in (a, b)]
     # each row is met with equality at its own xi h0dot (the looser of it and -gamma h)
-    for sc, hd in zip((power(0.5), power(2.0)), hdot):
+    for sc, hd in zip((power(0.5), power(2.0)), hdot, strict=True):
         g = obs[0].evaluate(x)[1]
         assert hd == pytest.approx(min(float(sc.xi(np.array([h]))[0]) * float(g @ f), -h),
                                    abs=1e-6)
