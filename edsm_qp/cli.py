@@ -1,0 +1,426 @@
+"""The ``edsm-qp`` command line.
+
+Subcommands::
+
+    edsm-qp compare   every method on every scenario -> report.md/.html, results.csv/.json
+    edsm-qp sweep     a parameter grid x seeds for one method on one scenario
+    edsm-qp bench     latency benchmarks of the library (table + JSON)
+    edsm-qp scenarios list the built-in scenarios, one line each
+
+Bad arguments or files give exit code 2 and a one-line message; Ctrl-C keeps the rows already
+written (exit code 130).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NoReturn
+
+__all__ = ["main"]
+
+PROG = "edsm-qp"
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line (``edsm-qp: error: ...``) and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
+class _Fail(Exception):
+    """A user-facing error: printed as one line, exit code 2."""
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return v
+
+
+def _nonneg_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not v > 0 or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return v
+
+
+def parse_param(text: str) -> tuple[str, list[float]]:
+    """Parse ``NAME=START:STOP:NUM`` (``NUM`` evenly spaced values) or ``NAME=V1,V2,...``.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Naming the bad text and the expected forms.
+    """
+    import numpy as np
+
+    form = "expected NAME=START:STOP:NUM or NAME=V1,V2,..."
+    name, sep, spec = text.partition("=")
+    name = name.strip()
+    if not sep or not name.isidentifier() or not spec:
+        raise argparse.ArgumentTypeError(f"bad --param {text!r}: {form}")
+    try:
+        if ":" in spec:
+            parts = spec.split(":")
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, num = float(parts[0]), float(parts[1]), int(parts[2])
+            if num < 1:
+                raise ValueError
+            values = [float(v) for v in np.linspace(start, stop, num)]
+        else:
+            values = [float(v) for v in spec.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"bad --param {text!r}: {form}") from None
+    if not all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(f"bad --param {text!r}: values must be finite")
+    return name, values
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--workers", type=_nonneg_int, default=None, metavar="N",
+        help="dask LocalCluster worker processes [count]; default: one per CPU when dask is "
+        "installed; 0 = run sequentially in this process",
+    )
+    p.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS",
+        help="address of an existing dask scheduler, e.g. tcp://host:8786 (overrides --workers)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (also used to render ``--help``)."""
+    parser = _Parser(
+        prog=PROG,
+        description="EDSM / DSM / QP safety-filter obstacle avoidance: comparisons, sweeps and "
+        "benchmarks.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    c = sub.add_parser(
+        "compare",
+        help="run every method on every scenario and write a report",
+        description="Run every applicable method on the scenarios (default: all built-ins) "
+        "with the same integrator and step, print a summary table and write DIR/report.md, "
+        "DIR/report.html, DIR/results.csv, DIR/results.json and DIR/figures/. Times are in "
+        "seconds [s], compute times in microseconds [µs], clearances in state units "
+        "(metres [m] for UAV scenarios).",
+    )
+    c.add_argument(
+        "--scenario", action="append", default=None, metavar="NAME|FILE",
+        help="built-in scenario name (see 'edsm-qp scenarios') or a TOML file; repeatable; "
+        "default: every built-in",
+    )
+    c.add_argument(
+        "--method", action="append", default=None, metavar="NAME",
+        help="method to run (nominal, dsm, edsm, dsm+qp, edsm+qp, cbf-qp; pn, pn+edsm, "
+        "pn+edsm+qp, pn+cbf-qp); repeatable; default: every applicable one",
+    )
+    c.add_argument(
+        "--seeds", type=_positive_int, default=2, metavar="N",
+        help="seeds per random-field scenario [count] (seeds 0..N-1; deterministic scenarios "
+        "run once); default 2",
+    )
+    c.add_argument("--out", default="edsm_qp_report", metavar="DIR",
+                   help="output directory [path]; default edsm_qp_report")
+    c.add_argument("--t-final", type=_positive_float, default=None, metavar="SECONDS",
+                   help="override the horizon of DS scenarios [s]")
+    c.add_argument("--dt", type=_positive_float, default=None, metavar="SECONDS",
+                   help="override the integration/control step of DS scenarios [s]")
+    c.add_argument("--no-figures", action="store_true", help="write the report without figures")
+    _add_run_options(c)
+
+    s = sub.add_parser(
+        "sweep",
+        help="parameter grid x seeds for one method on one scenario",
+        description="Run one method on one scenario over a parameter grid (Cartesian product "
+        "of every --param) and seeds; write DIR/sweep.csv, DIR/sweep.json, DIR/sweep.md, "
+        "DIR/sweep.html and a line plot (one parameter) or heat map (two). Parameters and "
+        "units: UAV laws take what make_law takes, e.g. tau [s/m] (sensitivity), alpha [m] "
+        "(expansion), k [1/s], N [-]; DS methods take rho [-], tau [1/state units], beta [-], "
+        "m [-], gamma [1/s].",
+    )
+    s.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                   help="built-in scenario name or TOML file")
+    s.add_argument(
+        "--param", action="append", required=True, type=parse_param, metavar="NAME=SPEC",
+        help="NAME=START:STOP:NUM (NUM evenly spaced values, in the parameter's units) or "
+        "NAME=V1,V2,...; repeatable",
+    )
+    s.add_argument("--method", default=None, metavar="NAME",
+                   help="method to sweep; default pn+edsm (UAV) or edsm (DS)")
+    s.add_argument("--seeds", type=_positive_int, default=1, metavar="N",
+                   help="seeds per grid point for random-field scenarios [count]; default 1")
+    s.add_argument("--out", default="edsm_qp_sweep", metavar="DIR",
+                   help="output directory [path]; default edsm_qp_sweep")
+    s.add_argument("--no-figures", action="store_true", help="write the report without figures")
+    _add_run_options(s)
+
+    b = sub.add_parser(
+        "bench",
+        help="latency benchmarks (table + JSON)",
+        description="Run the library's benchmarks: closed-form modulation call and batch, QP "
+        "filter call, guidance law, and the cost vs number of obstacles (1-100) and state "
+        "dimension (2-10). Times in microseconds per call [µs]. Writes DIR/bench_<area>.json.",
+    )
+    b.add_argument("--quick", action="store_true", help="fewer repetitions and sizes (seconds)")
+    b.add_argument("--area", action="append", default=None, metavar="NAME",
+                   help="benchmark area to run (see the list in the error for an unknown "
+                   "name); repeatable; default: all available")
+    b.add_argument("--out", default="edsm_qp_bench", metavar="DIR",
+                   help="output directory for the JSON files [path]; default edsm_qp_bench")
+
+    sub.add_parser(
+        "scenarios",
+        help="list the built-in scenarios",
+        description="List the built-in scenarios (name, kind, one-line description). DS "
+        "scenarios are in state units and seconds [s], UAV scenarios in metres [m] and [s].",
+    )
+    return parser
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("edsm_qp")
+    except Exception:  # pragma: no cover - not installed
+        return "unknown"
+
+
+# -- subcommands ----------------------------------------------------------------------------
+def _resolve(names: Sequence[str]) -> list[Any]:
+    from .compare.runner import resolve_scenario
+
+    return [resolve_scenario(n) for n in names]
+
+
+def _override(scens: list[Any], t_final: float | None, dt: float | None) -> list[Any]:
+    from dataclasses import replace
+
+    from .compare.scenarios import DSScenario
+
+    out = []
+    for s in scens:
+        if isinstance(s, DSScenario) and (t_final is not None or dt is not None):
+            tf = t_final if t_final is not None else s.t_final
+            step = dt if dt is not None else s.dt
+            if step > tf:
+                raise _Fail(f"--dt {step} must not exceed the horizon {tf} [s]")
+            s = replace(s, t_final=tf, dt=step)
+        out.append(s)
+    return out
+
+
+def _run(tasks: list[Any], writer: Any, args: argparse.Namespace, desc: str) -> tuple[list, str]:
+    from .compare.runner import run_task
+    from .distributed import run_tasks
+
+    traces: dict[int, Any] = {}
+
+    def on_result(i: int, result: Any) -> None:
+        row, trace = result
+        writer.add(tasks[i].index, row)
+        if trace is not None:
+            traces[tasks[i].index] = trace
+
+    try:
+        _, mode = run_tasks(
+            run_task, tasks, workers=args.workers, scheduler=args.scheduler,
+            on_result=on_result, progress=not args.no_progress and sys.stderr.isatty(),
+            desc=desc,
+        )
+    except KeyboardInterrupt:
+        writer.finalize()
+        print(
+            f"\n{PROG}: interrupted; {len(writer.rows)} finished rows kept in {writer.csv_path}",
+            file=sys.stderr,
+        )
+        raise SystemExit(130) from None
+    return [traces[i] for i in sorted(traces)], mode
+
+
+def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .compare.methods import methods_for
+    from .compare.runner import ResultWriter, compare_tasks, default_scenarios, scenario_kind
+    from .report import format_table, run_info, write_report
+
+    scens = _resolve(args.scenario) if args.scenario else default_scenarios()
+    scens = _override(scens, args.t_final, args.dt)
+    tasks = compare_tasks(scens, args.method, seeds=args.seeds, trace=not args.no_figures)
+    if not tasks:
+        kinds = sorted({scenario_kind(s) for s in scens})
+        valid = [m.name for k in kinds for m in methods_for(k)]
+        raise _Fail(f"no method given applies to the scenarios; expected some of {valid}")
+    out = Path(args.out)
+    meta = run_info(
+        [PROG, *argv], seeds=f"0..{args.seeds - 1} for random fields, 0 otherwise",
+        scenarios=", ".join(dict.fromkeys(t.scenario_name for t in tasks)),
+        methods=", ".join(dict.fromkeys(t.method for t in tasks)),
+    )
+    t0 = time.perf_counter()
+    writer = ResultWriter(out, meta=meta)
+    traces, mode = _run(tasks, writer, args, "compare")
+    rows = writer.finalize()
+    wall = time.perf_counter() - t0
+    meta.update(execution=mode, wall_time_s=round(wall, 1))
+    writer.meta = meta
+    writer.finalize()
+    rep = write_report(rows, traces, out, meta, figures=not args.no_figures)
+    print(format_table(rows))
+    errors = sum(1 for r in rows if r.get("status") != "ok")
+    print(f"\n{len(rows)} runs ({mode}) in {wall:.1f} s"
+          + (f", {errors} with errors (see the report)" if errors else ""))
+    if rep["note"]:
+        print(f"note: {rep['note']}")
+    print(f"wrote {rep['markdown']}, {rep['html']}, {writer.csv_path}, {writer.json_path}")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .compare.runner import ResultWriter, scenario_kind, sweep_tasks
+    from .report import run_info, write_sweep_report
+
+    scen = _resolve([args.scenario])[0]
+    kind = scenario_kind(scen)
+    method = args.method or ("edsm" if kind == "ds" else "pn+edsm")
+    grid: dict[str, list[float]] = {}
+    for name, values in args.param:
+        if name in grid:
+            raise _Fail(f"--param {name} given twice")
+        grid[name] = values
+    tasks = sweep_tasks(scen, method, grid, seeds=args.seeds)
+    params = sorted(grid)
+    meta = run_info([PROG, *argv], seeds=f"0..{args.seeds - 1}", grid=json.dumps(grid))
+    writer = ResultWriter(Path(args.out), extra_columns=[f"param_{p}" for p in params],
+                          meta=meta, stem="sweep")
+    t0 = time.perf_counter()
+    _, mode = _run(tasks, writer, args, "sweep")
+    rows = writer.finalize()
+    wall = time.perf_counter() - t0
+    meta.update(execution=mode, wall_time_s=round(wall, 1))
+    writer.meta = meta
+    writer.finalize()
+    rep = write_sweep_report(rows, params, Path(args.out), meta, figures=not args.no_figures)
+    print(Path(rep["markdown"]).read_text(encoding="utf-8").split("## Results", 1)[1]
+          .split("##", 1)[0].strip())
+    errors = sum(1 for r in rows if r.get("status") != "ok")
+    print(f"\n{len(rows)} runs ({mode}) in {wall:.1f} s"
+          + (f", {errors} with errors" if errors else ""))
+    if rep["note"]:
+        print(f"note: {rep['note']}")
+    print(f"wrote {rep['markdown']}, {rep['html']}, {writer.csv_path}, {writer.json_path}")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .bench import available_areas, format_results, run_area
+
+    areas = available_areas()
+    chosen = args.area or areas
+    for a in chosen:
+        if a not in areas:
+            raise _Fail(f"unknown benchmark area {a!r}; expected one of {', '.join(areas)}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for a in chosen:
+        t0 = time.perf_counter()
+        result = run_area(a, quick=args.quick)
+        path = out / f"bench_{a}.json"
+        path.write_text(json.dumps(result, indent=1, default=_json_default), encoding="utf-8")
+        print(f"== {a} ({time.perf_counter() - t0:.1f} s) -> {path}")
+        print(format_results(result))
+        print()
+    return 0
+
+
+def _json_default(obj: Any) -> Any:
+    import numpy as np
+
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return str(obj)
+
+
+def cmd_scenarios(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .compare.runner import _uav_scenarios
+    from .compare.scenarios import builtin_ds_scenarios
+
+    lines = []
+    for s in builtin_ds_scenarios().values():
+        extra = f" [{s.paper}, in its spirit]" if s.paper else ""
+        rnd = " (seeded random field)" if s.is_random else ""
+        lines.append((s.name, "ds", f"{s.description}{rnd}{extra}"))
+    for name in _uav_scenarios():
+        desc = ""
+        try:
+            from .guidance import load_scenario
+
+            sc = load_scenario(name)
+            desc = str(getattr(sc, "description", "") or "")
+        except Exception:  # a broken built-in is listed, not fatal
+            desc = "(could not be loaded)"
+        lines.append((name, "uav", desc))
+    w = max(len(n) for n, _, _ in lines) if lines else 4
+    for n, k, d in lines:
+        print(f"{n.ljust(w)}  {k:<3}  {d}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``edsm-qp``; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    commands = {
+        "compare": cmd_compare,
+        "sweep": cmd_sweep,
+        "bench": cmd_bench,
+        "scenarios": cmd_scenarios,
+    }
+    from .errors import InputError
+
+    try:
+        return commands[args.command](args, argv)
+    except (_Fail, InputError, FileNotFoundError, ImportError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"{PROG}: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\n{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

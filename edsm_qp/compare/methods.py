@@ -1,0 +1,222 @@
+r"""The registry of methods the comparison runs.
+
+Dynamical-system (DS) methods — each returns the commanded state derivative ``z`` for a state
+``x`` at time ``t``; all are run with the same integrator and step:
+
+* ``nominal`` — :math:`z = f(x)` (no avoidance);
+* ``dsm`` — :math:`z = M(x) f(x)`, DSM (Khansari-Zadeh & Billard 2012);
+* ``edsm`` — :math:`z = G(x) f(x)`, EDSM (Zhang, Wang & Yu 2022);
+* ``dsm+qp`` / ``edsm+qp`` — the DSM / EDSM output as reference of the QP safety filter with
+  the EDSM rows (MATH §6);
+* ``cbf-qp`` — :math:`f(x)` as reference of the standard CBF-QP filter (rows ``"cbf"``).
+
+UAV methods (``pn``, ``pn+edsm``, ``pn+edsm+qp``, ``pn+cbf-qp``) are guidance laws of
+:mod:`edsm_qp.guidance` and run through its own simulator.
+
+Method parameters (sweepable, all optional; they override the scenario's ``[modulation]`` /
+``[filter]`` tables): ``rho`` [-] (power scale factor), ``tau`` [1/state units] (exponential
+scale factor; implies ``scaling = "exponential"``), ``beta`` [-] (biased free vectors),
+``m`` [-] (number of obstacle rows), ``gamma`` [1/s] (CBF rate of the QP rows),
+``tail_effect`` (DSM).  UAV methods pass their parameters to ``make_law``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from .scenarios import DSScenario, Realization
+
+__all__ = [
+    "DS_METHODS",
+    "METHODS",
+    "Method",
+    "UAV_METHODS",
+    "build_ds_step",
+    "get_method",
+    "methods_for",
+]
+
+#: A DS step: ``(x, t) -> (z, filter_result_or_None)``.
+DSStep = Callable[[np.ndarray, float], tuple[np.ndarray, Any]]
+
+DS_PARAMS = ("rho", "tau", "beta", "m", "gamma", "tail_effect", "scaling", "free")
+
+
+@dataclass(frozen=True)
+class Method:
+    """One entry of the registry.
+
+    Attributes
+    ----------
+    name
+        Registry name (``"edsm+qp"``).
+    kind
+        ``"ds"`` or ``"uav"``: the scenario kind it applies to.
+    description
+        One line for listings and reports.
+    """
+
+    name: str
+    kind: str
+    description: str
+
+
+DS_METHODS: tuple[Method, ...] = (
+    Method("nominal", "ds", "nominal system f(x), no avoidance"),
+    Method("dsm", "ds", "DSM, M(x) f(x) (Khansari-Zadeh & Billard 2012)"),
+    Method("edsm", "ds", "EDSM, G(x) f(x) (Zhang, Wang & Yu 2022)"),
+    Method("dsm+qp", "ds", "DSM reference + QP safety filter (EDSM rows)"),
+    Method("edsm+qp", "ds", "EDSM reference + QP safety filter (EDSM rows)"),
+    Method("cbf-qp", "ds", "nominal reference + standard CBF-QP filter"),
+)
+UAV_METHODS: tuple[Method, ...] = (
+    Method("pn", "uav", "proportional navigation, no avoidance"),
+    Method("pn+edsm", "uav", "PN + EDSM avoidance law (paper Eq. (36))"),
+    Method("pn+edsm+qp", "uav", "PN + EDSM reference + QP acceleration filter"),
+    Method("pn+cbf-qp", "uav", "PN reference + standard CBF-QP acceleration filter"),
+)
+METHODS: dict[str, Method] = {m.name: m for m in DS_METHODS + UAV_METHODS}
+
+
+def get_method(name: str) -> Method:
+    """Look a method up by name.
+
+    Raises
+    ------
+    InputError
+        For an unknown name (the message lists the valid ones).
+    """
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise InputError(
+            f"unknown method {name!r}; expected one of {', '.join(METHODS)}"
+        ) from None
+
+
+def methods_for(kind: str) -> tuple[Method, ...]:
+    """All registered methods applicable to a scenario kind (``"ds"`` or ``"uav"``)."""
+    return DS_METHODS if kind == "ds" else UAV_METHODS
+
+
+def _settings(
+    scenario: DSScenario, params: Mapping[str, Any]
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    unknown = set(params) - set(DS_PARAMS)
+    if unknown:
+        raise InputError(
+            f"unknown DS method parameter(s) {sorted(unknown)}; expected some of {DS_PARAMS}"
+        )
+    mod = dict(scenario.modulation)
+    flt = dict(scenario.filter)
+    for key, value in params.items():
+        if key == "gamma":
+            flt[key] = value
+        else:
+            mod[key] = value
+    if "tau" in params:
+        mod["scaling"] = "exponential"
+    elif "rho" in params:
+        mod["scaling"] = "power"
+    return mod, flt
+
+
+def _scaling(mod: Mapping[str, Any]) -> Any:
+    from .. import exponential, power
+
+    if mod.get("scaling", "power") == "exponential":
+        return exponential(float(mod.get("tau", 1.0)))
+    return power(float(mod.get("rho", 1.0)))
+
+
+def _modulator(kind: str, real: Realization, mod: Mapping[str, Any]) -> Any:
+    from .. import DSM, EDSM
+
+    if kind == "dsm":
+        return DSM(
+            real.obstacles,
+            rho=float(mod.get("rho", 1.0)),
+            tail_effect=bool(mod.get("tail_effect", True)),
+        )
+    free: Any = "orthogonal"
+    if mod.get("free", "orthogonal") == "biased":
+        free = ("biased", float(mod.get("beta", 1.0)))
+    m = mod.get("m")
+    return EDSM(
+        real.obstacles,
+        upper=real.upper,
+        m=None if m is None else int(m),
+        free=free,
+        scaling=_scaling(mod),
+    )
+
+
+def build_ds_step(
+    name: str, scenario: DSScenario, real: Realization, params: Mapping[str, Any] | None = None
+) -> DSStep:
+    """Build the step function of DS method ``name`` on a realised scenario.
+
+    Parameters
+    ----------
+    name
+        A DS method of the registry.
+    scenario, real
+        The scenario and its realisation for one seed.
+    params
+        Method parameters (see the module docstring); override the scenario's tables.
+
+    Returns
+    -------
+    step
+        ``step(x, t) -> (z, info)``: ``z`` the commanded state derivative ``(n,)``
+        [state units/s]; ``info`` the QP :class:`~edsm_qp.qp.FilterResult` or ``None``.
+    """
+    method = get_method(name)
+    if method.kind != "ds":
+        raise InputError(f"method {name!r} is a UAV method; DS scenarios take {_ds_names()}")
+    mod, flt = _settings(scenario, params or {})
+    f = real.system
+
+    if name == "nominal":
+        def step(x: np.ndarray, t: float) -> tuple[np.ndarray, Any]:
+            return np.asarray(f(x, t), dtype=float), None
+
+        return step
+
+    if name in ("dsm", "edsm"):
+        modulator = _modulator(name, real, mod)
+
+        def step_mod(x: np.ndarray, t: float) -> tuple[np.ndarray, Any]:
+            return modulator.modulate(x, f(x, t), t), None
+
+        return step_mod
+
+    from ..qp import SafetyFilter
+
+    reference = None if name == "cbf-qp" else _modulator(name.split("+")[0], real, mod)
+    limits = flt.get("input_limits")
+    filt = SafetyFilter(
+        real.obstacles,
+        upper=list(real.upper),
+        input_limits=None if limits is None else (float(limits[0]), float(limits[1])),
+        rate_limit=None if flt.get("rate_limit") is None else float(flt["rate_limit"]),
+        dt=scenario.dt,
+        reference=reference,
+        rows="cbf" if name == "cbf-qp" else "edsm",
+        gamma=float(flt.get("gamma", 1.0)),
+    )
+
+    def step_qp(x: np.ndarray, t: float) -> tuple[np.ndarray, Any]:
+        res = filt.filter(x, f(x, t), t)
+        return np.asarray(res.velocity, dtype=float), res
+
+    return step_qp
+
+
+def _ds_names() -> str:
+    return ", ".join(m.name for m in DS_METHODS)

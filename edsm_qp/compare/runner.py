@@ -1,0 +1,609 @@
+r"""Running the comparison: tasks, one run per task, incremental result files.
+
+A :class:`Task` is one method on one scenario with one seed (and one parameter point of a
+sweep).  :func:`run_task` runs it and returns a tidy row (see
+:mod:`edsm_qp.compare.metrics`) and, on request, a small trace for the plots.  Tasks are plain
+picklable data, so :func:`edsm_qp.distributed.run_tasks` can ship them to dask workers; a task
+gives the same row wherever it runs (timing columns aside).
+
+DS methods are integrated with :func:`edsm_qp.simulate.simulate_rk4` (fixed-step RK4, the
+scenario's step) — the same integrator and step for every method.  The method's step function
+is evaluated at every RK4 stage and each evaluation is timed with :func:`time.perf_counter`;
+that is where the per-call compute times come from.  Upper-part and limit violations are taken
+over every evaluation; effort over the first-stage values (the trajectory's ``xdot``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError, ScenarioError
+from .methods import build_ds_step, get_method, methods_for
+from .metrics import COLLISION_TOL, COLUMNS, clearance_history, timing_stats
+from .scenarios import DSScenario, builtin_ds_scenarios, load_ds_scenario
+
+__all__ = [
+    "ResultWriter",
+    "Task",
+    "compare_tasks",
+    "resolve_scenario",
+    "run_task",
+    "scenario_kind",
+    "sweep_tasks",
+]
+
+#: Largest number of samples kept per trajectory in a trace (plots only).
+TRACE_POINTS = 400
+#: Slack above this counts as a violated QP row [rate units] (FilterResult.violated is used
+#: when present).
+SLACK_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Task:
+    """One unit of work: ``method`` on ``scenario`` with ``seed`` and ``params``.
+
+    Attributes
+    ----------
+    index
+        Position in the task list (rows are returned and written in this order).
+    method
+        Registry name.
+    scenario
+        A :class:`DSScenario`, or for a UAV scenario its built-in name or TOML path.
+    seed
+        Seed of the scenario's randomness (random fields); deterministic scenarios ignore it.
+    params
+        Method parameters as sorted ``(name, value)`` pairs.
+    trace
+        Also return a trace (trajectories, clearance and input histories) for the report.
+    """
+
+    index: int
+    method: str
+    scenario: DSScenario | str
+    seed: int = 0
+    params: tuple[tuple[str, Any], ...] = ()
+    trace: bool = False
+
+    @property
+    def scenario_name(self) -> str:
+        """Name of the scenario."""
+        return self.scenario.name if isinstance(self.scenario, DSScenario) else _uav_name(
+            self.scenario
+        )
+
+
+# -- scenarios -----------------------------------------------------------------------------
+def _uav_name(ref: str) -> str:
+    return Path(ref).stem if ref.endswith(".toml") else ref
+
+
+def _uav_scenarios() -> list[str]:
+    try:
+        from ..guidance import list_scenarios
+    except ImportError:
+        return []
+    names = list_scenarios()
+    return [n if isinstance(n, str) else str(getattr(n, "name", n)) for n in names]
+
+
+def scenario_kind(ref: DSScenario | str) -> str:
+    """``"ds"`` or ``"uav"`` for a resolved scenario reference."""
+    return "ds" if isinstance(ref, DSScenario) else "uav"
+
+
+def resolve_scenario(name_or_path: str) -> DSScenario | str:
+    """Resolve a built-in name or a TOML path to a scenario reference.
+
+    Returns a :class:`DSScenario` for DS scenarios, or the name / path string of a UAV
+    scenario (loaded by :mod:`edsm_qp.guidance` where it runs).
+
+    Raises
+    ------
+    ScenarioError
+        Unknown name, missing file, or malformed TOML (the message says which).
+    """
+    builtins = builtin_ds_scenarios()
+    if name_or_path in builtins:
+        return builtins[name_or_path]
+    if name_or_path.endswith(".toml") or os.sep in name_or_path:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ScenarioError(f"scenario file not found: {name_or_path!r}")
+        from .scenarios import tomllib
+
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ScenarioError(
+                f"scenario file {name_or_path!r} is not valid TOML: {exc}"
+            ) from None
+        kind = data.get("kind", "ds")
+        if kind == "ds":
+            return load_ds_scenario(path)
+        if kind == "uav":
+            from ..guidance import load_scenario
+
+            load_scenario(str(path))  # validate now, in the caller's process
+            return str(path.resolve())
+        raise ScenarioError(
+            f"scenario file {name_or_path!r}: kind must be 'ds' or 'uav', got {kind!r}"
+        )
+    uav = _uav_scenarios()
+    if name_or_path in uav:
+        return name_or_path
+    known = list(builtins) + uav
+    raise ScenarioError(
+        f"unknown scenario {name_or_path!r}; expected a TOML file or one of {', '.join(known)}"
+    )
+
+
+def default_scenarios() -> list[DSScenario | str]:
+    """Every built-in scenario of the comparison (DS ones, then the UAV paper cases)."""
+    out: list[DSScenario | str] = list(builtin_ds_scenarios().values())
+    out.extend(n for n in _uav_scenarios() if n.startswith("paper-"))
+    return out
+
+
+# -- task lists ----------------------------------------------------------------------------
+def compare_tasks(
+    scenarios: Sequence[DSScenario | str],
+    methods: Sequence[str] | None = None,
+    seeds: int = 1,
+    trace: bool = True,
+) -> list[Task]:
+    """Tasks of a comparison: every scenario × applicable method × seed.
+
+    Deterministic scenarios run seed 0 only; random fields run seeds ``0 .. seeds-1``.
+    A trace is kept for seed 0 when ``trace`` is true.
+    """
+    if seeds < 1:
+        raise InputError(f"seeds must be >= 1, got {seeds}")
+    for m in methods or ():
+        get_method(m)
+    tasks: list[Task] = []
+    for scen in scenarios:
+        kind = scenario_kind(scen)
+        names = [m.name for m in methods_for(kind) if methods is None or m.name in methods]
+        random = isinstance(scen, DSScenario) and scen.is_random
+        for name in names:
+            for seed in range(seeds if random else 1):
+                tasks.append(Task(len(tasks), name, scen, seed, (), trace and seed == 0))
+    return tasks
+
+
+def sweep_tasks(
+    scenario: DSScenario | str,
+    method: str,
+    grid: Mapping[str, Sequence[float]],
+    seeds: int = 1,
+) -> list[Task]:
+    """Tasks of a parameter sweep: the Cartesian product of ``grid`` × seeds.
+
+    Parameters
+    ----------
+    scenario
+        Resolved scenario reference.
+    method
+        One method applicable to the scenario.
+    grid
+        Parameter name -> values (see :mod:`edsm_qp.compare.methods` for names and units).
+    seeds
+        Seeds per grid point (deterministic scenarios: 1).
+    """
+    m = get_method(method)
+    if m.kind != scenario_kind(scenario):
+        raise InputError(
+            f"method {method!r} does not apply to {scenario_kind(scenario).upper()} scenarios; "
+            f"expected one of {', '.join(x.name for x in methods_for(scenario_kind(scenario)))}"
+        )
+    if seeds < 1:
+        raise InputError(f"seeds must be >= 1, got {seeds}")
+    _check_params(method, m.kind, grid)
+    names = sorted(grid)
+    random = isinstance(scenario, DSScenario) and scenario.is_random
+    points: list[tuple[tuple[str, Any], ...]] = [()]
+    for name in names:
+        points = [p + ((name, float(v)),) for p in points for v in grid[name]]
+    tasks: list[Task] = []
+    for p in points:
+        for seed in range(seeds if random else 1):
+            tasks.append(Task(len(tasks), method, scenario, seed, p, False))
+    return tasks
+
+
+def _check_params(method: str, kind: str, params: Iterable[str]) -> None:
+    """Reject parameter names the method does not take (before anything runs)."""
+    if kind == "ds":
+        from .methods import DS_PARAMS
+
+        accepted: Sequence[str] = DS_PARAMS
+    else:
+        from ..guidance import law_parameters
+
+        accepted = tuple(law_parameters(method))
+    unknown = sorted(set(params) - set(accepted))
+    if unknown:
+        raise InputError(
+            f"method {method!r} has no parameter(s) {unknown}; it accepts {', '.join(accepted)}"
+        )
+
+
+# -- running one task ------------------------------------------------------------------------
+def _empty_row(task: Task) -> dict[str, Any]:
+    row: dict[str, Any] = dict.fromkeys(COLUMNS)
+    row.update(
+        kind=scenario_kind(task.scenario),
+        scenario=task.scenario_name,
+        method=task.method,
+        seed=task.seed,
+        params=dict(task.params),
+        status="ok",
+    )
+    return row
+
+
+def run_task(task: Task) -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """Run one task; return its row and (if ``task.trace``) its trace.
+
+    A failure inside a method is reported in the row's ``status`` (``"error: ..."``), never
+    raised, so one bad combination does not stop a comparison.
+    """
+    start = time.perf_counter()
+    row = _empty_row(task)
+    trace: dict[str, Any] | None = None
+    try:
+        if isinstance(task.scenario, DSScenario):
+            trace = _run_ds(task, row)
+        else:
+            trace = _run_uav(task, row)
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # reported as a status, see docstring
+        row["status"] = f"error: {type(exc).__name__}: {exc}".replace("\n", " ")[:300]
+        trace = None
+    row["wall_s"] = time.perf_counter() - start
+    return _clean(row), trace
+
+
+def _clean(row: dict[str, Any]) -> dict[str, Any]:
+    """Plain Python scalars; NaN/inf become None (no NaN leaks into the files)."""
+    out: dict[str, Any] = {}
+    for k, v in row.items():
+        if isinstance(v, (np.bool_, bool)):
+            v = bool(v)
+        elif isinstance(v, (np.integer,)):
+            v = int(v)
+        elif isinstance(v, (np.floating, float)):
+            v = float(v) if math.isfinite(float(v)) else None
+        out[k] = v
+    return out
+
+
+class _Recorder:
+    """Wraps a DS step: times each call and records what the metrics need."""
+
+    def __init__(self, step: Any, f: Any) -> None:
+        self.step = step
+        self.f = f
+        self.times: list[float] = []
+        self.t: list[float] = []
+        self.x: list[np.ndarray] = []
+        self.z: list[np.ndarray] = []
+        self.fx: list[np.ndarray] = []
+        self.info: list[Any] = []
+
+    def __call__(self, x: np.ndarray, t: float = 0.0) -> np.ndarray:
+        t0 = time.perf_counter()
+        z, info = self.step(x, t)
+        self.times.append(time.perf_counter() - t0)
+        x = np.array(x, dtype=float)
+        self.t.append(float(t))
+        self.x.append(x)
+        self.z.append(np.array(z, dtype=float))
+        self.fx.append(np.asarray(self.f(x, t), dtype=float))
+        self.info.append(info)
+        return z
+
+
+def _downsample(n: int) -> np.ndarray:
+    return np.unique(np.linspace(0, n - 1, min(n, TRACE_POINTS)).round().astype(int))
+
+
+def _run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
+    from ..simulate import simulate_rk4
+
+    scen = task.scenario
+    assert isinstance(scen, DSScenario)
+    real = scen.realize(task.seed)
+    params = dict(task.params)
+    upper = list(real.upper)
+    n = scen.dim
+    lower = [j for j in range(n) if j not in upper]
+    dp = len(upper)
+    limits = scen.filter.get("input_limits")
+    rate = scen.filter.get("rate_limit")
+    times: list[float] = []
+    per: list[dict[str, Any]] = []
+    traces: list[dict[str, Any]] = []
+    failures = violated = 0
+    max_slack = 0.0
+    statuses: list[str] = []
+    any_qp = False
+    for x0 in real.x0:
+        step = build_ds_step(task.method, scen, real, params)
+        rec = _Recorder(step, real.system)
+        traj = simulate_rk4(rec, x0, scen.t_final, scen.dt)
+        t = np.asarray(traj.t, dtype=float)
+        X = np.asarray(traj.x, dtype=float)
+        Z = np.array(rec.z)
+        F = np.array(rec.fx)
+        V = np.asarray(traj.xdot, dtype=float)[:-1]
+        times.extend(rec.times)
+        if traj.status != "completed":
+            statuses.append(traj.status)
+        p: dict[str, Any] = {}
+        if real.obstacles:
+            H, C = clearance_history(real.obstacles, t, X)
+            p["collided"] = bool(np.min(H) < -COLLISION_TOL)
+            p["min_clearance"] = float(np.min(C))
+            cmin = C.min(axis=1)
+        else:
+            p["collided"], p["min_clearance"], cmin = False, math.inf, np.full(t.shape, np.inf)
+        if upper:
+            v = np.max(np.abs(Z[:, upper] - F[:, upper]), axis=1)
+            p["upper_violation"] = float(np.max(v))
+            # integrated effect along the trajectory: int |xdot_U - f_U(x)| dt
+            Ft = np.array([real.system(xk, tk) for xk, tk in zip(X[:-1], t[:-1], strict=True)])
+            vk = np.max(np.abs(V[:, upper] - Ft[:, upper]), axis=1)
+            p["upper_violation_int"] = float(np.sum(vk) * scen.dt)
+        uk = V[:, lower] if upper else V
+        p["effort"] = float(np.sum(uk * uk) * scen.dt)
+        u = Z[:, lower] if upper else Z
+        if limits is not None and upper:
+            lo, hi = float(limits[0]), float(limits[1])
+            ratio = np.where(u >= 0, u / hi if hi > 0 else np.inf, u / lo if lo < 0 else np.inf)
+            p["limit_violation"] = float(np.max(ratio)) if ratio.size else 0.0
+        elif rate is not None and len(Z) > 1:
+            dz = np.max(np.abs(np.diff(Z, axis=0)), axis=1)
+            p["limit_violation"] = float(np.max(dz) / (float(rate) * scen.dt))
+        P = X[:, :dp] if dp else X
+        p["path_length"] = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+        if real.goal is not None:
+            err = float(np.linalg.norm(X[-1] - real.goal))
+            p["final_error"] = err
+            p["converged"] = err <= scen.goal_tol
+        for info in rec.info:
+            if info is None:
+                continue
+            any_qp = True
+            if (not bool(getattr(info, "solved", True))) or bool(getattr(info, "fallback", False)):
+                failures += 1
+            slack = np.asarray(getattr(info, "slack", np.zeros(0)), dtype=float)
+            if slack.size:
+                max_slack = max(max_slack, float(np.max(slack)))
+            viol = getattr(info, "violated", None)
+            if viol is not None and np.size(viol) and bool(np.any(viol)):
+                violated += 1
+        per.append(p)
+        if task.trace:
+            k = _downsample(len(t))
+            kc = _downsample(len(uk))
+            traces.append(
+                {
+                    "t": t[k],
+                    "x": X[k],
+                    "clearance": cmin[k],
+                    "t_u": t[:-1][kc],
+                    "u": np.linalg.norm(uk[kc], axis=1),
+                }
+            )
+    row["n_traj"] = len(per)
+    if statuses:
+        row["status"] = f"stopped: {statuses[0]} in {len(statuses)} trajectories"
+    row["collisions"] = sum(int(p["collided"]) for p in per)
+    row["min_clearance"] = min(p["min_clearance"] for p in per)
+    if upper:
+        row["upper_violation"] = max(p["upper_violation"] for p in per)
+        row["upper_violation_int"] = max(p["upper_violation_int"] for p in per)
+    if any("limit_violation" in p for p in per):
+        row["limit_violation"] = max(p.get("limit_violation", 0.0) for p in per)
+    if real.goal is not None:
+        row["converged"] = float(np.mean([p["converged"] for p in per]))
+        row["final_error"] = max(p["final_error"] for p in per)
+    row["effort"] = float(np.mean([p["effort"] for p in per]))
+    row["path_length"] = float(np.mean([p["path_length"] for p in per]))
+    row["calls"] = len(times)
+    row.update(timing_stats(np.array(times)))
+    if any_qp:
+        row["solver_failures"] = failures
+        row["max_slack"] = max_slack
+        row["violated_steps"] = violated
+    if not task.trace:
+        return None
+    return {
+        "kind": "ds",
+        "scenario": scen.name,
+        "method": task.method,
+        "dim": n,
+        "upper": upper,
+        "obstacles": [dict(s) for s in real.obstacle_specs],
+        "goal": None if real.goal is None else real.goal,
+        "limits": limits,
+        "trajectories": traces,
+    }
+
+
+def _metric(metrics: Any, *names: str) -> Any:
+    for name in names:
+        if isinstance(metrics, Mapping) and name in metrics:
+            return metrics[name]
+        if hasattr(metrics, name):
+            return getattr(metrics, name)
+    return None
+
+
+def _run_uav(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
+    from ..guidance import G0, load_scenario, make_law, simulate
+
+    assert isinstance(task.scenario, str)
+    scen = load_scenario(task.scenario)
+    law = make_law(task.method, scen, **dict(task.params))
+    res = simulate(scen, law)
+    m = res.metrics
+    clear = np.atleast_1d(np.asarray(_metric(m, "min_clearance"), dtype=float))
+    row["n_traj"] = 1
+    row["min_clearance"] = float(np.min(clear)) if clear.size else None
+    collided = _metric(m, "collided")
+    if collided is None:
+        collided = clear.size > 0 and float(np.min(clear)) < 0.0
+    row["collisions"] = int(bool(collided))
+    for key in ("intercepted", "intercept_time", "miss_distance", "peak_overload_g", "effort",
+                "path_length", "solver_failures", "max_slack"):
+        row[key] = _metric(m, key)
+    n_max = dict(getattr(scen, "guidance", {}) or {}).get("n_max")
+    if n_max is not None and row["peak_overload_g"] is not None:
+        row["limit_violation"] = float(row["peak_overload_g"]) / float(n_max)
+    row["t_median_us"] = _us(_metric(m, "compute_time_median", "compute_median", "t_median"))
+    row["t_p95_us"] = _us(_metric(m, "compute_time_p95", "compute_p95", "t_p95"))
+    row["t_max_us"] = _us(_metric(m, "compute_time_max", "compute_max", "t_max"))
+    row["calls"] = int(np.asarray(res.t).shape[0])
+    if row["intercepted"] is not None:
+        row["intercepted"] = bool(row["intercepted"])
+    if not task.trace:
+        return None
+    radii = _metric(scen, "obstacle_radii", "radii")
+    if radii is None:
+        obs = _metric(scen, "obstacles")
+        radii = [float(_metric(o, "radius", "safety_radius") or 0.0) for o in (obs or [])]
+    k = _downsample(len(res.t))
+    accel = np.asarray(res.accel, dtype=float).reshape(len(res.t), -1)
+    dist = np.asarray(res.obstacle_distance, dtype=float)
+    r = np.asarray(radii, dtype=float).reshape(1, -1) if len(radii) else np.zeros((1, 0))
+    clearance = (dist - r).min(axis=1) if dist.size else np.full(len(res.t), np.inf)
+    return {
+        "kind": "uav",
+        "scenario": task.scenario_name,
+        "method": task.method,
+        "radii": [float(a) for a in np.ravel(r)],
+        "t": np.asarray(res.t)[k],
+        "uav": np.asarray(res.uav)[k],
+        "target": np.asarray(res.target)[k],
+        "obstacles_xy": np.asarray(res.obstacles)[k],
+        "clearance": clearance[k],
+        "overload_g": np.abs(accel).max(axis=1)[k] / G0,
+    }
+
+
+def _us(seconds: Any) -> float | None:
+    return None if seconds is None else float(seconds) * 1e6
+
+
+# -- files ----------------------------------------------------------------------------------
+@dataclass
+class ResultWriter:
+    """Writes rows to ``results.csv`` and ``results.json`` as they arrive.
+
+    The CSV is appended and flushed per row and the JSON rewritten (atomically, via a temporary
+    file), so an interrupted run keeps every finished row.  :meth:`finalize` rewrites both in
+    task order.
+
+    Parameters
+    ----------
+    out
+        Output directory (created).
+    extra_columns
+        Columns after :data:`~edsm_qp.compare.metrics.COLUMNS` (a sweep's parameters).
+    meta
+        Run information stored in the JSON next to the rows.
+    """
+
+    out: Path
+    extra_columns: Sequence[str] = ()
+    meta: dict[str, Any] = field(default_factory=dict)
+    stem: str = "results"
+    rows: dict[int, dict[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.out = Path(self.out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.columns = list(COLUMNS) + [c for c in self.extra_columns if c not in COLUMNS]
+        self.csv_path = self.out / f"{self.stem}.csv"
+        self.json_path = self.out / f"{self.stem}.json"
+        with self.csv_path.open("w", newline="", encoding="utf-8") as fh:
+            csv.writer(fh).writerow(self.columns)
+        self._write_json()
+
+    def add(self, index: int, row: Mapping[str, Any]) -> None:
+        """Record the row of task ``index`` and append it to the files.
+
+        Extra columns named ``param_<name>`` are filled from the row's ``params``.
+        """
+        row = dict(row)
+        for c in self.columns:
+            if c.startswith("param_") and c not in row:
+                row[c] = dict(row.get("params") or {}).get(c[len("param_"):])
+        self.rows[index] = row
+        with self.csv_path.open("a", newline="", encoding="utf-8") as fh:
+            csv.writer(fh).writerow(self._csv_values(row))
+        self._write_json()
+
+    def _csv_values(self, row: Mapping[str, Any]) -> list[str]:
+        vals = []
+        for c in self.columns:
+            v = row.get(c)
+            if v is None:
+                vals.append("")
+            elif isinstance(v, dict):
+                vals.append(json.dumps(v, sort_keys=True))
+            elif isinstance(v, float):
+                vals.append(repr(v))
+            else:
+                vals.append(str(v))
+        return vals
+
+    def ordered(self) -> list[dict[str, Any]]:
+        """Rows in task order."""
+        return [self.rows[i] for i in sorted(self.rows)]
+
+    def _write_json(self) -> None:
+        tmp = self.json_path.with_suffix(".json.tmp")
+        payload = {"meta": self.meta, "columns": self.columns, "rows": self.ordered()}
+        tmp.write_text(json.dumps(payload, indent=1, sort_keys=False), encoding="utf-8")
+        os.replace(tmp, self.json_path)
+
+    def finalize(self) -> list[dict[str, Any]]:
+        """Rewrite both files in task order and return the rows."""
+        rows = self.ordered()
+        with self.csv_path.open("w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(self.columns)
+            for r in rows:
+                w.writerow(self._csv_values(r))
+        self._write_json()
+        return rows
+
+
+def task_rows_equal(a: Iterable[Mapping[str, Any]], b: Iterable[Mapping[str, Any]]) -> bool:
+    """True when two row lists agree in every non-timing column."""
+    from .metrics import TIMING_COLUMNS
+
+    la, lb = list(a), list(b)
+    if len(la) != len(lb):
+        return False
+    for ra, rb in zip(la, lb, strict=True):
+        for k in set(ra) | set(rb):
+            if k not in TIMING_COLUMNS and ra.get(k) != rb.get(k):
+                return False
+    return True

@@ -1,0 +1,429 @@
+r"""Dynamical-system (DS) scenarios of the comparison: built-in TOML files and a loader.
+
+A DS scenario is a nominal system :math:`\dot x = f(x)`, a set of obstacles, a bundle of initial
+states, a horizon and a step, plus the modulation and filter settings every method of the
+comparison shares.  The built-in ones live in ``edsm_qp/scenarios/*.toml``; a user adds their
+own by writing a TOML file with the same schema and passing its path wherever a scenario name
+is accepted.
+
+Schema (every number in the units given; ``[state units]`` are the units of ``x``)::
+
+    name = "my-case"                 # unique name
+    description = "one line"
+    kind = "ds"                      # "ds" (this module) or "uav" (edsm_qp.guidance)
+    dim = 2                          # state dimension n
+    t_final = 10.0                   # horizon [s]
+    dt = 0.01                        # integration and control step [s]
+    goal_tol = 0.05                  # "converged" radius around the goal [state units]
+    x0 = [[-10.0, 1.0], [-10.0, -1.0]]   # initial states, (K, n)
+
+    [system]                         # the nominal system f
+    type = "linear"                  # xdot = A (x - x_star)
+    A = [[-1.0, 0.0], [0.0, -1.0]]   # [1/s]
+    x_star = [0.0, 0.0]              # [state units]
+    # type = "second-order": state [p; v], f = [v; -kp (p - goal) - kd v]; upper = p rows
+    #     dim_p = 1, kp = 1.0 [1/s^2], kd = 1.0 [1/s], goal = [0.0]
+    # type = "uniform": xdot = velocity (no equilibrium), velocity = [1.0, 0.0] [state units/s]
+
+    [[obstacles]]                    # any number of these
+    type = "sphere"                  # "sphere" (center, radius), "ellipsoid" (center, axes,
+    center = [-4.0, 1.0]             #  exponents, rotation) or "halfspace" (normal, offset)
+    radius = 1.0
+    velocity = [0.0, 0.0]            # optional [state units/s]
+
+    [modulation]                     # shared by dsm / edsm (and their QP versions)
+    scaling = "power"                # "power" (rho) or "exponential" (tau)
+    rho = 1.0                        # reactivity [-]
+    free = "orthogonal"              # or "biased" with beta [-]
+    beta = 1.0
+
+    [filter]                         # shared by the QP methods
+    gamma = 1.0                      # CBF rate [1/s]
+    input_limits = [-1.5, 1.5]       # box on the lower part of xdot [state units/s^2]
+    rate_limit = 5.0                 # |z - z_prev| <= rate_limit * dt (first-order DS)
+
+    [random]                         # optional: a seeded random obstacle field (Monte Carlo)
+    n_obstacles = 6
+    radius = [0.5, 1.2]              # [state units] uniform range
+    start_radius = 8.0               # initial states on this sphere around the goal
+    n_starts = 4
+    field_radius = 6.0               # obstacle centres inside this ball ...
+    keep_out = 1.0                   # ... at least this far from goal and starts [state units]
+
+Scenarios marked ``paper = "..."`` are set up in the spirit of the paper's figure of that name
+(Zhang, Wang & Yu 2022); its Table 1 values did not survive, so the numbers here are ours.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ScenarioError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+__all__ = [
+    "DSScenario",
+    "Realization",
+    "UniformFlow",
+    "builtin_ds_scenarios",
+    "load_ds_scenario",
+    "ds_scenario_from_dict",
+]
+
+_SYSTEM_TYPES = ("linear", "second-order", "uniform")
+_OBSTACLE_TYPES = ("sphere", "ellipsoid", "halfspace")
+
+
+class UniformFlow:
+    r"""Constant flow :math:`\dot x = v` (a nominal DS without equilibrium).
+
+    Parameters
+    ----------
+    velocity
+        Flow velocity ``v`` [state units/s], shape ``(n,)``.
+    """
+
+    def __init__(self, velocity: Sequence[float]) -> None:
+        v = np.asarray(velocity, dtype=float)
+        if v.ndim != 1 or not np.all(np.isfinite(v)):
+            raise ScenarioError(f"uniform flow velocity must be a finite vector, got {velocity!r}")
+        self.velocity = v
+        self.velocity.setflags(write=False)
+
+    def __call__(self, x: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """Return ``v`` (``(n,)``) or ``v`` repeated for a batch ``(K, n)``."""
+        x = np.asarray(x, dtype=float)
+        return np.broadcast_to(self.velocity, x.shape).copy()
+
+
+@dataclass(frozen=True)
+class Realization:
+    """A scenario made concrete for one seed: objects ready to simulate.
+
+    Attributes
+    ----------
+    system
+        The nominal field ``f(x, t) -> (n,)``.
+    obstacles
+        Tuple of :class:`edsm_qp.obstacles.Obstacle`.
+    obstacle_specs
+        The obstacle dictionaries they were built from (for plotting).
+    x0
+        Initial states, ``(K, n)`` [state units].
+    goal
+        Equilibrium the system should reach ``(n,)``, or ``None`` (uniform flow).
+    upper
+        Indices of the upper part (``ẋ_U = f_U`` must hold).
+    """
+
+    system: Any
+    obstacles: tuple[Any, ...]
+    obstacle_specs: tuple[dict[str, Any], ...]
+    x0: np.ndarray
+    goal: np.ndarray | None
+    upper: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class DSScenario:
+    """A dynamical-system scenario (plain data: picklable, hashable by name).
+
+    Build one from TOML with :func:`load_ds_scenario` or from a dictionary with
+    :func:`ds_scenario_from_dict`; :meth:`realize` turns it into objects for one seed.
+    """
+
+    name: str
+    description: str
+    dim: int
+    t_final: float
+    dt: float
+    system: dict[str, Any] = field(hash=False)
+    obstacles: tuple[dict[str, Any], ...] = field(hash=False)
+    x0: tuple[tuple[float, ...], ...] = ()
+    modulation: dict[str, Any] = field(default_factory=dict, hash=False)
+    filter: dict[str, Any] = field(default_factory=dict, hash=False)
+    random: dict[str, Any] | None = field(default=None, hash=False)
+    goal_tol: float = 0.05
+    paper: str = ""
+    source: str = "built-in"
+    kind: str = "ds"
+
+    @property
+    def is_random(self) -> bool:
+        """True for a seeded random obstacle field (the seed changes the scene)."""
+        return self.random is not None
+
+    @property
+    def upper(self) -> tuple[int, ...]:
+        """Indices of the upper part, from the system type."""
+        if self.system["type"] == "second-order":
+            return tuple(range(int(self.system.get("dim_p", self.dim // 2))))
+        return ()
+
+    def realize(self, seed: int = 0) -> Realization:
+        """Build the system, obstacles and initial states for ``seed``.
+
+        Deterministic scenarios ignore the seed; random fields draw obstacles and initial
+        states from ``numpy.random.default_rng(seed)``.
+        """
+        system, goal = _build_system(self.system, self.dim)
+        specs = list(self.obstacles)
+        x0 = np.array(self.x0, dtype=float).reshape(-1, self.dim) if self.x0 else None
+        if self.random is not None:
+            rng = np.random.default_rng(seed)
+            centre = goal if goal is not None else np.zeros(self.dim)
+            starts, extra = _random_field(self.random, self.dim, centre, rng)
+            specs.extend(extra)
+            x0 = starts if x0 is None else np.vstack([x0, starts])
+        if x0 is None or x0.shape[0] == 0:
+            raise ScenarioError(f"scenario {self.name!r}: no initial states (x0 or [random])")
+        obstacles = tuple(_build_obstacle(s, self.dim, self.name) for s in specs)
+        return Realization(system, obstacles, tuple(specs), x0, goal, self.upper)
+
+
+# -- construction ---------------------------------------------------------------------------
+def _float(d: Mapping[str, Any], key: str, default: float | None, where: str) -> float:
+    if key not in d:
+        if default is None:
+            raise ScenarioError(f"{where}: missing required key {key!r}")
+        return default
+    try:
+        v = float(d[key])
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{where}: {key} must be a number, got {d[key]!r}") from None
+    if not np.isfinite(v):
+        raise ScenarioError(f"{where}: {key} must be finite, got {v}")
+    return v
+
+
+def _vector(d: Mapping[str, Any], key: str, n: int | None, where: str) -> list[float]:
+    if key not in d:
+        raise ScenarioError(f"{where}: missing required key {key!r}")
+    try:
+        v = np.asarray(d[key], dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{where}: {key} must be a list of numbers, got {d[key]!r}") from None
+    if v.ndim != 1 or (n is not None and v.shape[0] != n) or not np.all(np.isfinite(v)):
+        want = f"{n} finite numbers" if n is not None else "finite numbers"
+        raise ScenarioError(f"{where}: {key} must be a list of {want}, got {d[key]!r}")
+    return [float(a) for a in v]
+
+
+def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSScenario:
+    """Validate a scenario dictionary (the TOML schema above) and build a :class:`DSScenario`.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the bad key or value and what was expected.
+    """
+    name = str(data.get("name", "")).strip()
+    where = f"scenario {name or '?'} ({source})"
+    if not name:
+        raise ScenarioError(f"{where}: missing 'name'")
+    kind = str(data.get("kind", "ds"))
+    if kind != "ds":
+        raise ScenarioError(f"{where}: kind must be 'ds' here, got {kind!r}")
+    try:
+        dim = int(data["dim"])
+    except (KeyError, TypeError, ValueError):
+        raise ScenarioError(f"{where}: 'dim' must be an integer >= 1") from None
+    if dim < 1:
+        raise ScenarioError(f"{where}: 'dim' must be >= 1, got {dim}")
+    t_final = _float(data, "t_final", None, where)
+    dt = _float(data, "dt", 0.01, where)
+    if t_final <= 0 or dt <= 0 or dt > t_final:
+        raise ScenarioError(f"{where}: need 0 < dt <= t_final [s], got dt={dt}, t_final={t_final}")
+    system = dict(data.get("system", {}))
+    stype = system.get("type")
+    if stype not in _SYSTEM_TYPES:
+        raise ScenarioError(f"{where}: system.type must be one of {_SYSTEM_TYPES}, got {stype!r}")
+    obstacles = []
+    for i, o in enumerate(data.get("obstacles", [])):
+        o = dict(o)
+        if o.get("type") not in _OBSTACLE_TYPES:
+            raise ScenarioError(
+                f"{where}: obstacles[{i}].type must be one of {_OBSTACLE_TYPES}, "
+                f"got {o.get('type')!r}"
+            )
+        obstacles.append(o)
+    x0_raw = data.get("x0", [])
+    try:
+        x0 = np.asarray(x0_raw, dtype=float).reshape(-1, dim) if len(x0_raw) else np.zeros(
+            (0, dim)
+        )
+    except (TypeError, ValueError):
+        raise ScenarioError(
+            f"{where}: x0 must be a list of {dim}-vectors, got {x0_raw!r}"
+        ) from None
+    if not np.all(np.isfinite(x0)):
+        raise ScenarioError(f"{where}: x0 must be finite")
+    random = data.get("random")
+    if random is not None:
+        random = dict(random)
+        for key in ("n_obstacles", "n_starts"):
+            if int(random.get(key, 1)) < (0 if key == "n_obstacles" else 1):
+                raise ScenarioError(f"{where}: random.{key} out of range: {random.get(key)!r}")
+    if x0.shape[0] == 0 and random is None:
+        raise ScenarioError(f"{where}: needs initial states 'x0' (a list of {dim}-vectors)")
+    modulation = dict(data.get("modulation", {}))
+    if modulation.get("scaling", "power") not in ("power", "exponential"):
+        raise ScenarioError(
+            f"{where}: modulation.scaling must be 'power' or 'exponential', "
+            f"got {modulation.get('scaling')!r}"
+        )
+    if modulation.get("free", "orthogonal") not in ("orthogonal", "biased"):
+        raise ScenarioError(
+            f"{where}: modulation.free must be 'orthogonal' or 'biased', "
+            f"got {modulation.get('free')!r}"
+        )
+    scen = DSScenario(
+        name=name,
+        description=str(data.get("description", "")),
+        dim=dim,
+        t_final=t_final,
+        dt=dt,
+        system=system,
+        obstacles=tuple(obstacles),
+        x0=tuple(tuple(float(a) for a in row) for row in x0),
+        modulation=modulation,
+        filter=dict(data.get("filter", {})),
+        random=random,
+        goal_tol=_float(data, "goal_tol", 0.05, where),
+        paper=str(data.get("paper", "")),
+        source=source,
+    )
+    # build once for seed 0 so that every mistake shows up at load time
+    try:
+        scen.realize(0)
+    except ScenarioError:
+        raise
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
+    return scen
+
+
+def load_ds_scenario(path: str | Path) -> DSScenario:
+    """Load a DS scenario from a TOML file.
+
+    Raises
+    ------
+    ScenarioError
+        If the file is missing, not TOML, or does not follow the schema.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError(f"scenario file not found: {str(p)!r}")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from None
+    return ds_scenario_from_dict(data, source=str(p))
+
+
+@cache
+def builtin_ds_scenarios() -> dict[str, DSScenario]:
+    """The built-in DS scenarios (``edsm_qp/scenarios/*.toml``) by name, in file order."""
+    out: dict[str, DSScenario] = {}
+    root = resources.files("edsm_qp") / "scenarios"
+    for entry in sorted(root.iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            data = tomllib.loads(entry.read_text(encoding="utf-8"))
+            scen = ds_scenario_from_dict(data, source=f"built-in:{entry.name}")
+            out[scen.name] = scen
+    return out
+
+
+def _build_system(spec: Mapping[str, Any], dim: int) -> tuple[Any, np.ndarray | None]:
+    from ..systems import LinearAttractor, SecondOrderSystem
+
+    stype = spec["type"]
+    where = f"system ({stype})"
+    if stype == "linear":
+        A = np.asarray(spec.get("A", -np.eye(dim)), dtype=float)
+        if A.shape != (dim, dim) or not np.all(np.isfinite(A)):
+            raise ScenarioError(f"{where}: A must be a finite {dim}x{dim} matrix [1/s]")
+        x_star = np.asarray(_vector(spec, "x_star", dim, where) if "x_star" in spec
+                            else np.zeros(dim))
+        return LinearAttractor(x_star=x_star, A=A), x_star
+    if stype == "second-order":
+        dp = int(spec.get("dim_p", dim // 2))
+        if 2 * dp != dim:
+            raise ScenarioError(f"{where}: dim must be 2*dim_p, got dim={dim}, dim_p={dp}")
+        goal = np.asarray(_vector(spec, "goal", dp, where) if "goal" in spec else np.zeros(dp))
+        kp = _float(spec, "kp", 1.0, where)
+        kd = _float(spec, "kd", 1.0, where)
+        return SecondOrderSystem(dp, kp=kp, kd=kd, goal=goal), np.concatenate([goal, np.zeros(dp)])
+    v = _vector(spec, "velocity", dim, where)
+    return UniformFlow(v), None
+
+
+def _build_obstacle(spec: Mapping[str, Any], dim: int, scen: str) -> Any:
+    from ..obstacles import Ellipsoid, HalfSpace, Sphere
+
+    otype = spec["type"]
+    where = f"scenario {scen}: obstacle {otype}"
+    vel = _vector(spec, "velocity", dim, where) if "velocity" in spec else None
+    if otype == "sphere":
+        return Sphere(_vector(spec, "center", dim, where), _float(spec, "radius", None, where),
+                      velocity=vel)
+    if otype == "ellipsoid":
+        rot = spec.get("rotation")
+        return Ellipsoid(
+            _vector(spec, "center", dim, where),
+            spec.get("axes", 1.0),
+            exponents=spec.get("exponents", 1),
+            rotation=None if rot is None else np.asarray(rot, dtype=float),
+            velocity=vel,
+        )
+    return HalfSpace(_vector(spec, "normal", dim, where), _float(spec, "offset", None, where))
+
+
+def _random_field(
+    spec: Mapping[str, Any], dim: int, goal: np.ndarray, rng: np.random.Generator
+) -> tuple[np.ndarray, list[dict[str, Any]]]:
+    """Seeded random field: starts on a sphere, non-overlapping spheres in a ball.
+
+    Obstacles keep ``keep_out`` from the goal, the starts, and each other (plus their radii).
+    Rejection sampling with a fixed number of tries, so a seed always gives the same field.
+    """
+    where = "random field"
+    n_obs = int(spec.get("n_obstacles", 6))
+    n_starts = int(spec.get("n_starts", 4))
+    r_lo, r_hi = (float(a) for a in spec.get("radius", [0.5, 1.2]))
+    start_r = _float(spec, "start_radius", 8.0, where)
+    field_r = _float(spec, "field_radius", 0.75 * start_r, where)
+    keep = _float(spec, "keep_out", 1.0, where)
+    dirs = rng.normal(size=(n_starts, dim))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    starts = goal + start_r * dirs
+    obstacles: list[dict[str, Any]] = []
+    placed: list[tuple[np.ndarray, float]] = []
+    for _ in range(200 * max(n_obs, 1)):
+        if len(obstacles) >= n_obs:
+            break
+        c = rng.uniform(-field_r, field_r, size=dim) + goal
+        r = float(rng.uniform(r_lo, r_hi))
+        if np.linalg.norm(c - goal) > field_r:
+            continue
+        if np.linalg.norm(c - goal) < r + keep or np.any(
+            np.linalg.norm(starts - c, axis=1) < r + keep
+        ):
+            continue
+        if any(np.linalg.norm(c - c2) < r + r2 + keep for c2, r2 in placed):
+            continue
+        placed.append((c, r))
+        obstacles.append({"type": "sphere", "center": [float(a) for a in c], "radius": r})
+    return starts, obstacles

@@ -1,0 +1,193 @@
+"""Running many independent tasks: dask.distributed when installed, sequentially otherwise.
+
+Sweeps and Monte Carlo comparisons are embarrassingly parallel.  :func:`run_tasks` runs a list
+of picklable tasks through
+
+* an in-process :class:`dask.distributed.LocalCluster` (worker processes, one thread each),
+  sized to the machine by default or to ``workers``;
+* an existing cluster at ``scheduler`` (``"tcp://host:8786"``);
+* or a plain loop (``workers=0``, or when dask is not installed — the ``distributed`` extra,
+  ``pip install "edsm_qp[distributed]"``).
+
+Results come back in task order whichever way they ran, and each task is deterministic (its
+seed is part of the task), so the rows are the same.  ``on_result`` is called as each task
+finishes (in completion order) — that is how results are written incrementally; a
+``KeyboardInterrupt`` cancels what is left and propagates after the finished results were
+delivered.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+__all__ = ["dask_available", "default_workers", "run_tasks"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def dask_available() -> bool:
+    """True when ``dask.distributed`` can be imported."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def default_workers() -> int:
+    """Worker processes for a LocalCluster: the CPUs this process may use (at least 1)."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        n = os.cpu_count() or 1
+    return max(1, n)
+
+
+def _progress(total: int, enabled: bool, desc: str) -> Any:
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc=desc, unit="run", leave=False, dynamic_ncols=True)
+
+
+def run_tasks(
+    fn: Callable[[T], R],
+    tasks: Sequence[T],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    on_result: Callable[[int, R], None] | None = None,
+    progress: bool = False,
+    desc: str = "runs",
+) -> tuple[list[R], str]:
+    """Run ``fn`` on every task and return the results in task order.
+
+    Parameters
+    ----------
+    fn
+        A module-level (picklable) function of one task.
+    tasks
+        The tasks (picklable).
+    workers
+        Worker processes of a new LocalCluster; ``None`` = :func:`default_workers`; ``0`` =
+        run sequentially in this process.  Ignored when ``scheduler`` is given.
+    scheduler
+        Address of an existing dask scheduler.
+    on_result
+        Called with ``(task_position, result)`` as each task finishes.
+    progress
+        Show a tqdm progress bar (if tqdm is installed).
+    desc
+        Progress-bar label.
+
+    Returns
+    -------
+    results, mode
+        Results in task order, and how they were run: ``"sequential"``,
+        ``"local-cluster:<N>"`` or ``"scheduler:<address>"``.
+
+    Raises
+    ------
+    InputError
+        ``workers < 0``, or a scheduler given but dask is not installed.
+    """
+    from .errors import InputError
+
+    if workers is not None and workers < 0:
+        raise InputError(f"workers must be >= 0 (0 = sequential), got {workers}")
+    use_dask = scheduler is not None or workers != 0
+    if use_dask and not dask_available():
+        if scheduler is not None:
+            raise InputError(
+                f"--scheduler {scheduler!r} needs dask.distributed: "
+                'pip install "edsm_qp[distributed]"'
+            )
+        use_dask = False
+    if not tasks:
+        return [], "sequential"
+    if not use_dask or (scheduler is None and len(tasks) == 1):
+        return _run_sequential(fn, tasks, on_result, progress, desc), "sequential"
+    return _run_dask(fn, tasks, workers, scheduler, on_result, progress, desc)
+
+
+def _run_sequential(
+    fn: Callable[[T], R],
+    tasks: Sequence[T],
+    on_result: Callable[[int, R], None] | None,
+    progress: bool,
+    desc: str,
+) -> list[R]:
+    bar = _progress(len(tasks), progress, desc)
+    out: list[R] = []
+    try:
+        for i, task in enumerate(tasks):
+            r = fn(task)
+            out.append(r)
+            if on_result is not None:
+                on_result(i, r)
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return out
+
+
+def _run_dask(
+    fn: Callable[[T], R],
+    tasks: Sequence[T],
+    workers: int | None,
+    scheduler: str | None,
+    on_result: Callable[[int, R], None] | None,
+    progress: bool,
+    desc: str,
+) -> tuple[list[R], str]:
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is not None:
+        client = Client(scheduler)
+        mode = f"scheduler:{scheduler}"
+    else:
+        n = min(workers or default_workers(), len(tasks))
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        client = Client(cluster)
+        mode = f"local-cluster:{n}"
+    bar = _progress(len(tasks), progress, desc)
+    results: dict[int, R] = {}
+    futures = []
+    try:
+        futures = client.map(fn, list(tasks), pure=False)
+        position = {f.key: i for i, f in enumerate(futures)}
+        for fut in as_completed(futures):
+            i = position[fut.key]
+            r = fut.result()
+            results[i] = r
+            if on_result is not None:
+                on_result(i, r)
+            if bar is not None:
+                bar.update(1)
+    except KeyboardInterrupt:
+        for f in futures:
+            f.cancel()
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return [results[i] for i in range(len(tasks))], mode

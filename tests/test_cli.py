@@ -1,0 +1,195 @@
+"""The ``edsm-qp`` command line, run through a subprocess on tiny scenarios."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TINY = """
+name = "tiny"
+description = "one circle in front of a 2-D attractor"
+dim = 2
+t_final = 2.0
+dt = 0.05
+x0 = [[-4.0, 0.3], [-4.0, -0.6]]
+
+[system]
+type = "linear"
+x_star = [0.0, 0.0]
+
+[[obstacles]]
+type = "sphere"
+center = [-2.0, 0.0]
+radius = 0.5
+"""
+
+
+def run_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.run(
+        [sys.executable, "-m", "edsm_qp.cli", *args],
+        capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env,
+    )
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    p = tmp_path_factory.mktemp("scen") / "tiny.toml"
+    p.write_text(TINY, encoding="utf-8")
+    return p
+
+
+@pytest.fixture(scope="module")
+def compared(tiny: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
+    out = tmp_path_factory.mktemp("compare")
+    res = run_cli(
+        "compare", "--scenario", str(tiny), "--scenario", "paper-case1",
+        "--method", "nominal", "--method", "edsm", "--method", "edsm+qp",
+        "--method", "pn", "--method", "pn+edsm", "--workers", "0", "--out", str(out),
+    )
+    assert res.returncode == 0, res.stderr
+    return out, res.stdout
+
+
+def test_compare_writes_every_file(compared: tuple[Path, str]) -> None:
+    out, _ = compared
+    for name in ("report.md", "report.html", "results.csv", "results.json"):
+        assert (out / name).is_file(), name
+    figs = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert figs == ["paper-case1_histories.png", "paper-case1_trajectories.png",
+                    "tiny_histories.png", "tiny_trajectories.png"]
+
+
+def test_compare_tables_have_a_row_for_every_method(compared: tuple[Path, str]) -> None:
+    out, stdout = compared
+    runs = [("tiny", m) for m in ("nominal", "edsm", "edsm+qp")]
+    runs += [("paper-case1", m) for m in ("pn", "pn+edsm")]
+    with (out / "results.csv").open(encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["scenario"], r["method"]) for r in rows] == runs
+    assert all(r["status"] == "ok" for r in rows)
+    data = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    assert [(r["scenario"], r["method"]) for r in data["rows"]] == runs
+    assert "compare" in data["meta"]["command"]
+    md = (out / "report.md").read_text(encoding="utf-8")
+    html = (out / "report.html").read_text(encoding="utf-8")
+    for scen, method in runs:
+        assert f"| {scen} | {method} |" in md
+        assert f"<td>{scen}</td><td>{method}</td>" in html
+    assert html.count("data:image/png;base64,") == 4  # self-contained
+    assert "How this was run" in md and "numpy" in md
+    assert "figures/tiny_trajectories.png" in md
+    # the printed summary table names every method; nominal collides in 'tiny'
+    for _, method in runs:
+        assert method in stdout
+    nominal = next(r for r in rows if r["method"] == "nominal")
+    edsm = next(r for r in rows if r["method"] == "edsm")
+    assert int(nominal["collisions"]) == 2 and int(edsm["collisions"]) == 0
+
+
+def test_sweep_subcommand(tiny: Path, tmp_path: Path) -> None:
+    res = run_cli("sweep", "--scenario", str(tiny), "--param", "rho=0.5:2:2",
+                  "--param", "gamma=1,2", "--method", "edsm+qp", "--workers", "0",
+                  "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    with (tmp_path / "sweep.csv").open(encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(float(r["param_gamma"]), float(r["param_rho"])) for r in rows] == [
+        (1.0, 0.5), (1.0, 2.0), (2.0, 0.5), (2.0, 2.0)
+    ]
+    assert (tmp_path / "figures" / "sweep.png").is_file()
+    md = (tmp_path / "sweep.md").read_text(encoding="utf-8")
+    assert md.count("\n| 1 | 0.5 |") + md.count("\n| 1 | 2 |") == 2
+    assert "4 runs" in res.stdout
+
+
+def test_scenarios_subcommand_lists_builtins() -> None:
+    res = run_cli("scenarios")
+    assert res.returncode == 0, res.stderr
+    names = [line.split()[0] for line in res.stdout.splitlines() if line.strip()]
+    for n in ("fig5-case1", "fig5-case2", "fig5-case3", "fig6-double-integrator", "random-2d",
+              "random-3d", "paper-case1", "paper-case2", "alpha-sweep", "tau-sweep"):
+        assert n in names
+
+
+def test_bench_subcommand(tmp_path: Path) -> None:
+    res = run_cli("bench", "--quick", "--area", "scaling", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    data = json.loads((tmp_path / "bench_scaling.json").read_text(encoding="utf-8"))
+    sizes = {(r["n_obstacles"], r["dim"]) for r in data["results"]}
+    assert (100, 3) in sizes and (10, 10) in sizes and (1, 3) in sizes
+    assert all(r["median_us"] > 0 for r in data["results"])
+    assert "edsm n_obstacles=100 dim=3" in res.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["compare", "--seeds", "0"], "--seeds"),
+        (["compare", "--scenario", "nope"], "unknown scenario 'nope'"),
+        (["compare", "--scenario", "missing.toml"], "not found"),
+        (["compare", "--method", "apf"], "unknown method 'apf'"),
+        (["compare", "--dt", "-1"], "--dt"),
+        (["sweep", "--scenario", "tau-sweep", "--param", "tau=1:2"], "NAME=START:STOP:NUM"),
+        (["sweep", "--scenario", "tau-sweep", "--param", "beta=1,2"], "beta"),
+        (["sweep", "--param", "tau=1,2"], "--scenario"),
+        (["bench", "--area", "nope"], "unknown benchmark area 'nope'"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
+def test_bad_arguments_exit_nonzero_with_one_line(args: list[str], message: str) -> None:
+    res = run_cli(*args)
+    assert res.returncode == 2
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith("edsm-qp") and message in lines[0]
+
+
+def test_bad_toml_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\ndim = 2\n[system]\ntype = "linear"\n', encoding="utf-8")
+    res = run_cli("compare", "--scenario", str(bad), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2
+    assert "t_final" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("sub", ["compare", "sweep", "bench", "scenarios"])
+def test_help_states_units(sub: str) -> None:
+    res = run_cli(sub, "--help")
+    assert res.returncode == 0
+    assert "[s]" in res.stdout or "[µs]" in res.stdout or "[m]" in res.stdout
+
+
+def test_interrupt_keeps_finished_rows(tiny: Path, tmp_path: Path) -> None:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", "random-2d",
+         "--seeds", "20", "--workers", "0", "--no-figures", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env,
+    )
+    csv_path = tmp_path / "results.csv"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if csv_path.is_file() and len(csv_path.read_text(encoding="utf-8").splitlines()) >= 3:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert "interrupted" in err
+    with csv_path.open(encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert 2 <= len(rows) < 120
+    assert all(r["status"] == "ok" for r in rows)
+    data = json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))
+    assert len(data["rows"]) == len(rows)
