@@ -212,3 +212,14 @@ def test_time_limit_and_bad_arguments() -> None:
     with pytest.raises(ScenarioError, match="uav.position"):
         GuidanceScenario.from_dict({"uav": {"position": [math.nan, 0], "speed": 3},
                                     "target": {"position": [0, 0]}})
+
+
+@pytest.mark.parametrize("law", ["pn", "pn+edsm"] + (["pn+cbf-qp"] if HAVE_QP else []))
+def test_no_obstacles_every_law_is_plain_guidance(law: str) -> None:
+    sc = GuidanceScenario.from_dict({"uav": {"position": [0, 0], "speed": 30},
+                                     "target": {"position": [300, 50]}})
+    res = simulate(sc, law)
+    assert res.metrics.intercepted and res.metrics.min_clearance.shape == (0,)
+    assert res.obstacles.shape == (res.t.shape[0], 0, 2)
+    ref = simulate(sc, "pn")
+    assert res.metrics.intercept_time == pytest.approx(ref.metrics.intercept_time, abs=1e-6)

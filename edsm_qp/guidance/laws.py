@@ -92,7 +92,7 @@ def _per_obstacle(value: float | Sequence[float], n: int, name: str, unit: str,
     arr = np.atleast_1d(np.asarray(value, dtype=float))
     if arr.ndim != 1 or arr.shape[0] not in (1, n):
         raise InputError(f"{name} must be a number or {n} numbers{unit}, got {value!r}")
-    if n and arr.shape[0] == 1:
+    if arr.shape[0] == 1:
         arr = np.full(n, arr[0])
     bad = ~np.isfinite(arr) | ((arr <= minimum) if strict else (arr < minimum))
     if np.any(bad):

@@ -7,7 +7,8 @@ RK4 at ``substeps`` steps per control period.  The run stops
 
 * at interception: the range, tracked on every RK4 step with the relative motion taken as
   linear within the step, falls to ``hit_radius`` (default 1 m);
-* at closest approach past the target: the range grows while the target is behind the UAV;
+* at closest approach past the target: the range grows while the target is behind the UAV
+  (``(p_t - p) . v_uav < 0``) **[our choice of stop rule]**;
 * at the time limit ``t_max``.
 """
 
