@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -25,7 +26,7 @@ angle = st.floats(-math.pi, math.pi, allow_nan=False)
 speed = st.floats(0.0, 40.0, allow_nan=False)
 
 
-def _random_world(rng: np.random.Generator, n: int = 5) -> dict[str, np.ndarray | float]:
+def _random_world(rng: np.random.Generator, n: int = 5) -> dict[str, Any]:
     return {
         "p": rng.uniform(-100, 100, 2), "sigma": float(rng.uniform(-np.pi, np.pi)),
         "v": float(rng.uniform(10, 40)),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -12,6 +13,8 @@ from edsm_qp.guidance import (
     G0,
     LAW_NAMES,
     EDSMGuidance,
+    ProportionalNavigation,
+    QPGuidance,
     Snapshot,
     engagement,
     load_scenario,
@@ -98,7 +101,7 @@ def test_m_uses_only_the_most_critical_obstacles() -> None:
     s = _snap(tp=(500.0, 40.0), op=[(60.0, 8.0), (150.0, -6.0), (90.0, 30.0)])
     gam = 1.0 * (_eng(s).d - 10.0) + _eng(s).d_dot
     first = int(np.argmin(gam))
-    kw = {"tau": 0.02, "n_max": math.inf}
+    kw: dict[str, Any] = {"tau": 0.02, "n_max": math.inf}
     one = EDSMGuidance([10.0] * 3, m=1, **kw)(s)
     only = EDSMGuidance([10.0], **kw)(_snap(tp=(500.0, 40.0), op=[s.obstacle_pos[first]]))
     assert one == pytest.approx(only, rel=1e-12)
@@ -111,7 +114,7 @@ def test_straight_at_the_centre_uses_g_min_and_the_side_rule() -> None:
     s = _snap(tp=(500.0, 50.0), op=[(100.0, 0.0)])
     s = Snapshot(**{**s.__dict__, "heading": 0.0})
     assert float(_eng(s).g[0]) == 0.0
-    kw = {"tau": 0.05, "n_max": math.inf}
+    kw: dict[str, Any] = {"tau": 0.05, "n_max": math.inf}
     a_auto = EDSMGuidance([10.0], **kw)(s)
     a_left = EDSMGuidance([10.0], side="left", **kw)(s)
     a_right = EDSMGuidance([10.0], side="right", **kw)(s)
@@ -151,9 +154,10 @@ def test_make_law_by_name_uses_scenario_defaults_and_rejects_unknowns() -> None:
     law = make_law("pn+edsm", sc)
     assert isinstance(law, EDSMGuidance)
     assert law.k == (1.0,) * 5 and law.tau == 0.15 and law.n_max == 2.5
-    assert make_law("pn+edsm", sc, tau=2.0).tau == 2.0
-    assert make_law("pn", sc).N == 4.0
-    assert make_law("tpn+edsm", sc).variant == "true"
+    tuned, pn, tpn = make_law("pn+edsm", sc, tau=2.0), make_law("pn", sc), make_law("tpn+edsm", sc)
+    assert isinstance(tuned, EDSMGuidance) and tuned.tau == 2.0
+    assert isinstance(pn, ProportionalNavigation) and pn.N == 4.0 and pn.variant == "pure"
+    assert isinstance(tpn, EDSMGuidance) and tpn.variant == "true"
     with pytest.raises(InputError, match="unknown guidance law"):
         make_law("apn", sc)
     with pytest.raises(InputError, match="tau"):
@@ -194,6 +198,7 @@ def test_edsm_qp_keeps_the_closed_form_when_its_rows_hold() -> None:
     law = make_law("pn+edsm+qp", sc)
     closed = make_law("pn+edsm", sc)(s)
     assert law(s) == pytest.approx(closed, abs=1e-3)
+    assert isinstance(law, QPGuidance)
     assert law.last_result is not None and law.last_result.solved
 
 

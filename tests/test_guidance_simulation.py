@@ -124,6 +124,7 @@ def _reaction_time(res: GuidanceResult, threshold: float = 0.02 * G0) -> float:
 
 def test_alpha_sweep_larger_alpha_larger_minimum_distance() -> None:
     sc = load_scenario("alpha-sweep")
+    assert sc.sweep is not None
     out = run_sweep(sc, values=sc.sweep.values[::2])  # 0, 10, 20 m
     clear = [float(r.metrics.min_clearance[0]) for _, r in out]
     assert all(b > a + 2.0 for a, b in zip(clear, clear[1:], strict=False))

@@ -27,6 +27,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "Engagement",
@@ -92,8 +93,7 @@ class Engagement:
     b: np.ndarray
     g: np.ndarray
 
-    def gamma(self, radius: np.ndarray | float, k: np.ndarray | float = 1.0,
-              alpha: np.ndarray | float = 0.0) -> np.ndarray:
+    def gamma(self, radius: ArrayLike, k: ArrayLike = 1.0, alpha: ArrayLike = 0.0) -> np.ndarray:
         """Expanded-obstacle value ``Gamma_i = k_i (d_i - R_i - alpha) + d_dot_i`` [m/s], (..., N).
 
         Parameters
@@ -109,12 +109,12 @@ class Engagement:
 
 
 def relative_kinematics(
-    uav_pos: np.ndarray,
-    heading: np.ndarray | float,
-    speed: np.ndarray | float,
-    body_pos: np.ndarray,
-    body_vel: np.ndarray,
-    body_acc: np.ndarray | None = None,
+    uav_pos: ArrayLike,
+    heading: ArrayLike,
+    speed: ArrayLike,
+    body_pos: ArrayLike,
+    body_vel: ArrayLike,
+    body_acc: ArrayLike | None = None,
 ) -> RelativeKinematics:
     """LOS kinematics of bodies relative to the UAV (vectorised).
 
@@ -168,14 +168,14 @@ def relative_kinematics(
 
 
 def engagement(
-    uav_pos: np.ndarray,
-    heading: np.ndarray | float,
-    speed: np.ndarray | float,
-    target_pos: np.ndarray,
-    target_vel: np.ndarray,
-    obstacle_pos: np.ndarray,
-    obstacle_vel: np.ndarray,
-    obstacle_acc: np.ndarray | None = None,
+    uav_pos: ArrayLike,
+    heading: ArrayLike,
+    speed: ArrayLike,
+    target_pos: ArrayLike,
+    target_vel: ArrayLike,
+    obstacle_pos: ArrayLike,
+    obstacle_vel: ArrayLike,
+    obstacle_acc: ArrayLike | None = None,
 ) -> Engagement:
     """Target and obstacle kinematics relative to the UAV (vectorised over leading axes).
 
