@@ -79,6 +79,7 @@ def test_with_guidance_and_with_simulation_validate() -> None:
     ({"sweep": {"parameter": "tau", "values": []}}, r"sweep\.values"),
     ({"sweep": {"parameter": "tau", "values": [1], "law": "magic"}}, r"sweep\.law"),
     ({"colour": "red"}, r"scenario: unknown field.*colour"),
+    ({"kind": "ds"}, r"scenario\.kind must be 'uav'"),
 ])
 def test_bad_scenario_dicts_name_the_field(patch: dict, field: str) -> None:
     with pytest.raises(ScenarioError, match=field):

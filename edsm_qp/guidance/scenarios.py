@@ -1,6 +1,7 @@
 """Guidance scenarios: UAV, target, obstacles, law defaults and simulation settings.
 
-A scenario is a TOML file (or a dict of the same schema) with the tables ``[uav]``,
+A scenario is a TOML file (or a dict of the same schema) with ``kind = "uav"`` (optional; it
+tells the comparison CLI the file is a guidance scenario), the tables ``[uav]``,
 ``[target]``, ``[[obstacles]]``, ``[guidance]`` (default law parameters), ``[simulation]`` and an
 optional ``[sweep]``.  Angles are given in degrees in the file (``heading_deg``,
 ``turn_rate_deg`` [deg/s], ``weave_amplitude_deg``) and held in radians here.  The built-in
@@ -354,8 +355,11 @@ class GuidanceScenario:
             A field is missing, unknown, of the wrong type, non-finite or out of range.
         """
         d = _table(data, "scenario")
-        _check_keys(d, {"name", "description", "notes", "uav", "target", "obstacles",
+        _check_keys(d, {"kind", "name", "description", "notes", "uav", "target", "obstacles",
                         "guidance", "simulation", "sweep"}, "scenario")
+        if d.get("kind", "uav") != "uav":
+            raise ScenarioError(f"scenario.kind must be 'uav' for a guidance scenario, "
+                                f"got {d.get('kind')!r}")
         for key in ("uav", "target"):
             if key not in d:
                 raise ScenarioError(f"scenario.{key} is missing (a [{key}] table is required)")
@@ -384,7 +388,7 @@ class GuidanceScenario:
     def to_dict(self) -> dict[str, Any]:
         """The scenario as a dict of the TOML schema (round-trips through :meth:`from_dict`)."""
         out: dict[str, Any] = {
-            "name": self.name, "description": self.description, "notes": self.notes,
+            "kind": "uav", "name": self.name, "description": self.description, "notes": self.notes,
             "uav": self.uav.to_dict(), "target": self.target.to_dict(),
             "obstacles": [o.to_dict() for o in self.obstacles],
             "guidance": dict(self.guidance), "simulation": self.simulation.to_dict(),
