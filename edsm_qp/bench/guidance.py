@@ -110,6 +110,17 @@ def run(quick: bool = False) -> dict[str, Any]:
         st["batched_mean_us"] = _batched(law, snaps, 3 if quick else 15) * 1e6
         laws[name] = st
 
+    # worst case for the closed form: all five obstacles ahead and approaching (all active)
+    ahead = np.array([[60.0, 8.0], [80.0, -9.0], [100.0, 12.0], [120.0, -14.0], [140.0, 5.0]])
+    worst = [Snapshot(t=0.0, uav_pos=np.array([0.0, float(dy)]), heading=0.0, speed=30.0,
+                      target_pos=np.array([600.0, 50.0]), target_vel=np.array([0.0, 8.0]),
+                      obstacle_pos=ahead, obstacle_vel=np.zeros((5, 2)),
+                      obstacle_acc=np.zeros((5, 2))) for dy in np.linspace(-2.0, 2.0, 20)]
+    law = make_law("pn+edsm", sc)
+    st = _stats(_per_call(law, worst, calls))
+    st["batched_mean_us"] = _batched(law, worst, 3 if quick else 15) * 1e6
+    laws["pn+edsm (5 active)"] = st
+
     def numpy_engagement(s: Snapshot) -> None:
         engagement(s.uav_pos, s.heading, s.speed, s.target_pos, s.target_vel,
                    s.obstacle_pos, s.obstacle_vel, s.obstacle_acc)
