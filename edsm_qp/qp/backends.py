@@ -167,7 +167,7 @@ class QpsolversBackend:
             if isinstance(v, (int, np.integer)):
                 iters = int(v)
                 break
-        return RawSolution(np.asarray(sol.x[:nz], dtype=float), "solved", True, iters)
+        return RawSolution(np.array(sol.x[:nz], dtype=float), "solved", True, iters)
 
 
 def make_backend(spec: ProjectionSpec, solver: str = "osqp", **settings: Any) -> ProjectionBackend:

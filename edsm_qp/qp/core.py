@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from edsm_qp.errors import InputError
-from edsm_qp.qp.projection import INACTIVE, ProjectionSpec, RawSolution
+from edsm_qp.qp.projection import ProjectionSpec, RawSolution
 
 __all__ = ["DEFAULT_OSQP_SETTINGS", "OSQPCore", "osqp_status"]
 
@@ -122,6 +122,11 @@ class OSQPCore:
         (zero iterate, initial ``rho``) **[our choice]** before reporting the failure: a warm
         start from a very different previous problem can stall ADMM (seen on random
         instances: 4000 iterations warm, 25 cold).  Counted in :attr:`restarts`.
+    fast : bool
+        Call OSQP's extension object (``OSQP._solver``: ``update_data_vec``,
+        ``update_data_mat``, ``solve``) directly, as ``OSQP.update``/``OSQP.solve`` do, without
+        their per-call copies, info namespace and derivative cache (about 15 µs per call with
+        osqp 1.1).  Falls back to the public API if the extension object is not there.
     **settings
         OSQP settings overriding :data:`DEFAULT_OSQP_SETTINGS` (e.g. ``eps_abs=1e-5``,
         ``polishing=False``, ``time_limit=1e-3`` [s]).
@@ -136,7 +141,13 @@ class OSQPCore:
     name = "osqp"
 
     def __init__(
-        self, spec: ProjectionSpec, *, refine: bool = True, restart: bool = True, **settings: Any
+        self,
+        spec: ProjectionSpec,
+        *,
+        refine: bool = True,
+        restart: bool = True,
+        fast: bool = True,
+        **settings: Any,
     ) -> None:
         import osqp
 
@@ -145,7 +156,7 @@ class OSQPCore:
         nz, N = spec.nz, spec.n_rows
         self._nz, self._N = nz, N
         P, self._q, A, self._l, self._u = osqp_problem(spec)
-        self._w = spec.w
+        self._negw = -spec.w
         self._Ax = A.data.copy()
         # (nz, N) view on the G entries of Ax: column j holds G[:, j] after its identity entry
         self._GT = self._Ax[: nz * (N + 1)].reshape(nz, N + 1)[:, 1:]
@@ -165,6 +176,15 @@ class OSQPCore:
             self._solver.setup(P, self._q, A, self._l, self._u, **self.settings)
         except ValueError as exc:
             raise InputError(f"bad OSQP settings {settings!r}: {exc}") from exc
+        self._inf = float(self._solver.constant("OSQP_INFTY"))
+        np.maximum(self._l, -self._inf, out=self._l)
+        np.minimum(self._u, self._inf, out=self._u)
+        self._lz = self._l[:nz]
+        self._uz = self._u[:nz]
+        self._last: Any = None
+        ext = getattr(self._solver, "_solver", None)
+        needed = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
+        self._ext = ext if fast and all(hasattr(ext, a) for a in needed) else None
 
     def solve(
         self, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray, b: np.ndarray
@@ -182,39 +202,58 @@ class OSQPCore:
         b : numpy.ndarray
             ``(N,)`` row lower bounds (``-inf`` or ``<= -1e20`` = inactive).
         """
-        nz = self._nz
-        np.multiply(self._w, r, out=self._qz)
-        np.negative(self._qz, out=self._qz)
-        self._l[:nz] = zl
-        self._u[:nz] = zu
-        lb = self._lb
-        lb[:] = b
-        lb[lb <= INACTIVE] = -np.inf
+        inf = self._inf
+        np.multiply(self._negw, r, out=self._qz)
+        # copy into the preallocated vectors, clamped to ±OSQP_INFTY as OSQP.update does
+        np.maximum(zl, -inf, out=self._lz)
+        np.minimum(zu, inf, out=self._uz)
+        np.maximum(b, -inf, out=self._lb)  # b <= -1e20 is as inactive as -inf: it never binds
         self._GT[:] = G.T
-        s = self._solver
-        s.update(q=self._q, l=self._l, u=self._u, Ax=self._Ax)
-        res = s.solve(raise_error=False)
-        info = res.info
+        self._send()
+        info = self._run()
         iters = int(info.iter)
         if info.status != "solved" and self._restart:
             # a warm start (iterate and adapted rho) from a very different previous problem can
             # stall ADMM; one cold restart from zero with the initial rho usually solves it
             self.reset()
-            res = s.solve(raise_error=False)
-            info = res.info
+            info = self._run()
             iters += int(info.iter)
             self.restarts += 1
         if self._refine and info.status_polish < 0 and info.status == "solved":
             # polishing failed (degenerate active set): the ADMM iterate is only eps-accurate,
             # which can leave z off by ~sqrt(eps); one warm-started solve at 1e-3 eps repairs it
+            s = self._solver
             s.update_settings(eps_abs=self._eps_fine[0], eps_rel=self._eps_fine[1])
-            res = s.solve(raise_error=False)
+            info = self._run()
             s.update_settings(eps_abs=self._eps[0], eps_rel=self._eps[1])
-            info = res.info
             iters += int(info.iter)
             self.refinements += 1
         status = osqp_status(info.status)
-        return RawSolution(res.x[:nz], status, status == "solved", iters)
+        return RawSolution(self._x()[: self._nz], status, status == "solved", iters)
+
+    # -- OSQP calls: the low-level extension object when present, the public API otherwise ----
+    def _send(self) -> None:
+        ext = self._ext
+        if ext is None:
+            self._solver.update(q=self._q, l=self._l, u=self._u, Ax=self._Ax)
+            return
+        # what OSQP.update does, without its per-call copies and derivative bookkeeping
+        ext.update_data_vec(q=self._q, l=self._l, u=self._u)
+        ext.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
+
+    def _run(self) -> Any:
+        ext = self._ext
+        if ext is None:
+            self._last = self._solver.solve(raise_error=False)
+            return self._last.info
+        ext.solve()
+        return ext.info
+
+    def _x(self) -> np.ndarray:
+        """A fresh copy of the primal solution (each access copies the extension's buffer)."""
+        if self._ext is None:
+            return np.array(self._last.x, dtype=float)
+        return np.array(self._ext.solution.x, dtype=float)
 
     def reset(self) -> None:
         """Forget the warm start: zero primal and dual iterate, initial ``rho``."""

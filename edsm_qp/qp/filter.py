@@ -218,7 +218,7 @@ class SafetyFilter:
         self.solver = solver
         self.backend = make_backend(self.spec, solver, **solver_settings)
         eps = float(solver_settings.get("eps_abs", 1e-6))
-        self._active_tol = max(10.0 * eps, 1e-7)
+        self._active_tol = max(10.0 * eps, 1e-6)
         self._up = np.asarray(self.upper, dtype=int)
         self._lo = np.asarray(self.lower, dtype=int)
         self._zl = np.empty(n)
@@ -226,6 +226,18 @@ class SafetyFilter:
         self._zl[self._lo] = lb
         self._zu[self._lo] = ub
         self._z_prev: np.ndarray | None = None
+        self._G = np.empty((N, n))
+        self._b = np.empty(N)
+        up = self.upper
+        self._up_sl: Any = None
+        if up:  # a slice when the indices are contiguous and increasing (cheaper than fancy)
+            contiguous = list(up) == list(range(up[0], up[0] + len(up)))
+            self._up_sl = slice(up[0], up[0] + len(up)) if contiguous else self._up
+        xi_fn = getattr(scaling, "xi_fn", None)
+        if callable(xi_fn):  # edsm_qp.scaling.ScaleFactors: skip the wrapper's conversions
+            self._xi = lambda h: xi_fn(np.maximum(h, 0.0))
+        else:
+            self._xi = scaling.xi
 
     # ------------------------------------------------------------------------------------------
     def _check(self, x: Any, f_x: Any, t: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -236,47 +248,60 @@ class SafetyFilter:
             raise ShapeError(f"x must have shape ({n},), got {xa.shape}")
         if fa.shape != (n,):
             raise ShapeError(f"f_x must have shape ({n},), got {fa.shape}")
-        if not (np.isfinite(xa).all() and np.isfinite(fa).all()):
-            raise NonFiniteError(
-                f"x and f_x must be finite, got x={xa.tolist()}, f_x={fa.tolist()}"
-            )
         tf = float(t)
-        if not np.isfinite(tf):
-            raise NonFiniteError(f"t must be finite [s], got {t!r}")
+        # one reduction: any NaN/inf makes the sum non-finite
+        if not np.isfinite(xa.sum() + fa.sum() + tf):
+            if not np.isfinite(tf):
+                raise NonFiniteError(f"t must be finite [s], got {t!r}")
+            if not (np.isfinite(xa).all() and np.isfinite(fa).all()):
+                raise NonFiniteError(
+                    f"x and f_x must be finite, got x={xa.tolist()}, f_x={fa.tolist()}"
+                )
         return xa, fa, tf
 
     def _reference(self, x: np.ndarray, f: np.ndarray, t: float) -> np.ndarray:
         if self.reference is None:
             return f.copy()
         r = np.asarray(self.reference.modulate(x, f, t), dtype=float).reshape(-1)
-        if r.shape != (self.dim,) or not np.isfinite(r).all():
+        if r.shape != (self.dim,) or not np.isfinite(r.sum()):
             raise NonFiniteError(f"reference returned {r.tolist()}, expected finite ({self.dim},)")
         return r
 
     def _data(
         self, x: np.ndarray, f: np.ndarray, t: float, r: np.ndarray, z_prev: np.ndarray | None
     ) -> ProjectionData:
+        """Rows and box of one call, written into preallocated buffers (valid until the next
+        call; :meth:`problem_data` copies them)."""
         H, Gr, Ht = self._oset.evaluate_one(x, t)
         norm = np.sqrt(np.einsum("ij,ij->i", Gr, Gr))
-        ok = norm > _GRAD_EPS
-        inv = 1.0 / np.where(ok, norm, 1.0)
         if self.rows == "edsm":
-            hdot0 = Gr @ f + Ht
-            target = np.minimum(self.scaling.xi(H) * hdot0, -self.gamma * H)
+            target = np.minimum(self._xi(H) * (Gr @ f + Ht), -self.gamma * H)
         else:
             target = -self.gamma * H
-        b = (target - Ht) * inv
-        b[~ok] = -np.inf
-        G = Gr * inv[:, None]
-        zl, zu = self._zl.copy(), self._zu.copy()
-        if self._up.size:
-            zl[self._up] = f[self._up]
-            zu[self._up] = f[self._up]
-        if self._rate is not None and z_prev is not None:
+        target -= Ht
+        G = self._G
+        b = self._b
+        if norm.min() > _GRAD_EPS:
+            np.divide(target, norm, out=b)
+            np.divide(Gr, norm[:, None], out=G)
+        else:  # a vanishing gradient (at a centre): that row is inactive
+            ok = norm > _GRAD_EPS
+            inv = 1.0 / np.where(ok, norm, 1.0)
+            np.multiply(target, inv, out=b)
+            b[~ok] = -np.inf
+            np.multiply(Gr, inv[:, None], out=G)
+        zl, zu = self._zl, self._zu
+        if self._up_sl is not None:
+            zl[self._up_sl] = zu[self._up_sl] = f[self._up_sl]
+        if self._rate is not None:
             lb, ub = self.input_limits
-            zp = z_prev[self._lo]
-            zl[self._lo] = np.clip(zp - self._rate, lb, ub)
-            zu[self._lo] = np.clip(zp + self._rate, lb, ub)
+            if z_prev is not None:
+                zp = z_prev[self._lo]
+                zl[self._lo] = np.minimum(np.maximum(zp - self._rate, lb), ub)
+                zu[self._lo] = np.minimum(np.maximum(zp + self._rate, lb), ub)
+            else:
+                zl[self._lo] = lb
+                zu[self._lo] = ub
         return ProjectionData(r, zl, zu, G, b, norm)
 
     def problem_data(
@@ -288,7 +313,8 @@ class SafetyFilter:
         """
         xa, fa, tf = self._check(x, f_x, t)
         zp = self._prev(z_prev)
-        return self._data(xa, fa, tf, self._reference(xa, fa, tf), zp)
+        d = self._data(xa, fa, tf, self._reference(xa, fa, tf), zp)
+        return ProjectionData(*(a.copy() for a in d))
 
     def _prev(self, z_prev: Any) -> np.ndarray | None:
         if z_prev is None:
@@ -326,20 +352,20 @@ class SafetyFilter:
         """
         t0 = time.perf_counter()
         xa, fa, tf = self._check(x, f_x, t)
-        zp = self._prev(z_prev)
+        zp = self._prev(z_prev) if self._rate is not None else None
         t1 = time.perf_counter()
         r = self._reference(xa, fa, tf)
         t2 = time.perf_counter()
         d = self._data(xa, fa, tf, r, zp)
         raw = self.backend.solve(d.r, d.zl, d.zu, d.G, d.b)
-        t3 = time.perf_counter()
         res = finish(
             raw, d.r, d.zl, d.zu, d.G, d.b,
             slack_tol=self.slack_tol,
             active_tol=self._active_tol,
             row_scale=d.row_scale,
-            solve_time=(t1 - t0) + (t3 - t2),
-            total_time=t3 - t0,
+            t_qp=t2,
+            pre_time=t1 - t0,
+            t_call=t0,
         )
         if self._rate is not None:
             self._z_prev = res.value

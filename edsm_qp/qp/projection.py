@@ -20,6 +20,8 @@ Every backend (OSQP core, qpsolvers, cvxpy) solves this and returns a :class:`Ra
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
@@ -42,7 +44,10 @@ INACTIVE = -1e20
 
 
 class RawSolution(NamedTuple):
-    """What a backend returns: ``z`` (nz,) or None, snake_case status, success flag, iterations."""
+    """What a backend returns: ``z`` (nz,) or None, snake_case status, success flag, iterations.
+
+    ``z`` is a fresh array owned by the receiver.
+    """
 
     z: np.ndarray | None
     status: str
@@ -138,49 +143,60 @@ def finish(
     slack_tol: float,
     active_tol: float,
     row_scale: np.ndarray | None = None,
-    solve_time: float = 0.0,
-    total_time: float | None = None,
+    t_qp: float | None = None,
+    pre_time: float = 0.0,
+    t_call: float | None = None,
 ) -> FilterResult:
     """Build the :class:`FilterResult` of one call.
 
     The reported slack is the shortfall of the returned value, ``max(0, b - G z)`` per row
     (exactly what "row ``i`` holds up to its slack" means), multiplied by ``row_scale`` (to
     undo a row normalisation) if given.  ``violated`` compares the unscaled shortfall with
-    ``slack_tol``; ``active`` flags rows with ``G z + shortfall - b <= active_tol (1 + |b|)``.
+    ``slack_tol``; ``active`` flags rows with ``G z - b <= active_tol`` (at or beyond their
+    bound).  ``raw.z`` must be an array the backend does not keep (it is clipped in place).
     A backend that did not succeed, or returned non-finite numbers, is replaced by the fallback
     ``clip(r, zl, zu)``.
+
+    Timing: ``solve_time = now - t_qp + pre_time`` and ``total_time = now - t_call`` with
+    ``now`` taken just before the result is built (``perf_counter`` clock; 0 if not given).
     """
     z = raw.z
     status = raw.status
     ok = raw.ok
-    if ok and (z is None or not np.all(np.isfinite(z))):
+    if ok and (z is None or not math.isfinite(z @ z)):
         ok = False
         status = "non_finite_solution"
     if ok and z is not None:
-        value = np.minimum(np.maximum(z, zl), zu)  # remove solver round-off outside the box
+        value = z  # the backend's own fresh array: clipped in place (solver round-off)
         fallback = False
     else:
-        value = np.minimum(np.maximum(r, zl), zu)
+        value = np.array(r, dtype=float)
         fallback = True
+    np.maximum(value, zl, out=value)
+    np.minimum(value, zu, out=value)
     rows = G @ value
-    short = np.maximum(b - rows, 0.0)
+    gap = b - rows  # > 0: row missed by that much; b = -inf gives -inf
+    short = np.maximum(gap, 0.0)
     violated = short > slack_tol
-    active = (b > INACTIVE) & (rows + short - b <= active_tol * (1.0 + np.abs(b)))
+    active = gap >= -active_tol
     slack = short * row_scale if row_scale is not None else short
     if not fallback:
-        status = "solved_with_slack" if violated.any() else "solved"
+        status = "solved_with_slack" if short.size and short.max() > slack_tol else "solved"
+    now = time.perf_counter()
+    solve_time = (now - t_qp + pre_time) if t_qp is not None else pre_time
+    total_time = (now - t_call) if t_call is not None else solve_time
     return FilterResult(
         value=_readonly(value),
-        reference=_readonly(np.array(r, dtype=float)),
+        reference=_readonly(r.copy()),
         status=status,
         solved=not fallback,
         iterations=int(raw.iterations),
-        solve_time=float(solve_time),
+        solve_time=solve_time,
         slack=_readonly(slack),
         active=_readonly(active),
         violated=_readonly(violated),
         fallback=fallback,
-        total_time=float(solve_time if total_time is None else total_time),
+        total_time=total_time,
     )
 
 

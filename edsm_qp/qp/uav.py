@@ -96,7 +96,7 @@ class UAVSafetyFilter:
         self.backend = make_backend(self.spec, solver, **settings)
         self._zl = np.full(self.dims, -a_max)
         self._zu = np.full(self.dims, a_max)
-        self._active_tol = max(10.0 * float(eps_abs), 1e-7)
+        self._active_tol = max(10.0 * float(eps_abs), 1e-6)
 
     def filter(self, a_ref: float | np.ndarray, G: np.ndarray, lower: np.ndarray) -> FilterResult:
         """Filter one reference acceleration.
@@ -152,7 +152,8 @@ class UAVSafetyFilter:
             lo,
             slack_tol=self.slack_tol,
             active_tol=self._active_tol,
-            solve_time=time.perf_counter() - t0,
+            t_qp=t0,
+            t_call=t0,
         )
 
     def reset(self) -> None:
