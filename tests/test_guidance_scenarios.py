@@ -99,3 +99,17 @@ def test_bad_files_raise_scenario_error(tmp_path: Path) -> None:
         load_scenario(nan)
     with pytest.raises(ScenarioError, match="cannot read"):
         load_scenario(tmp_path / "missing.toml")
+
+
+def test_scenarios_and_results_pickle_and_hash() -> None:
+    import pickle
+
+    from edsm_qp.guidance import simulate
+
+    sc = load_scenario("alpha-sweep").with_simulation(t_max=0.5)
+    assert pickle.loads(pickle.dumps(sc)) == sc and hash(sc) == hash(load_scenario(
+        "alpha-sweep").with_simulation(t_max=0.5))
+    with pytest.raises(TypeError):
+        sc.guidance["tau"] = 3.0  # type: ignore[index]
+    res = pickle.loads(pickle.dumps(simulate(sc, "pn+edsm")))
+    assert res.metrics.stop_reason == "time_limit" and res.scenario == sc

@@ -30,6 +30,7 @@ from .laws import (
 )
 from .scenarios import (
     GuidanceScenario,
+    LawParameters,
     ObstacleSpec,
     SimulationSpec,
     SweepSpec,
@@ -50,6 +51,7 @@ __all__ = [
     "GuidanceResult",
     "GuidanceScenario",
     "LAW_NAMES",
+    "LawParameters",
     "ObstacleSpec",
     "ProportionalNavigation",
     "QPGuidance",

@@ -18,10 +18,9 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
 from ..errors import ScenarioError
@@ -33,6 +32,7 @@ else:  # pragma: no cover - exercised on Python 3.10 only
 
 __all__ = [
     "GuidanceScenario",
+    "LawParameters",
     "ObstacleSpec",
     "SimulationSpec",
     "SweepSpec",
@@ -287,7 +287,37 @@ class SweepSpec:
         return {"parameter": self.parameter, "values": list(self.values), "law": self.law}
 
 
-def _guidance(data: Any, where: str = "guidance") -> Mapping[str, Any]:
+class LawParameters(Mapping[str, Any]):
+    """Read-only, hashable and picklable mapping of default law parameters."""
+
+    __slots__ = ("_data",)
+
+    def __init__(self, data: Mapping[str, Any] | None = None) -> None:
+        self._data = dict(data or {})
+
+    def __getitem__(self, key: str) -> Any:
+        return self._data[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __hash__(self) -> int:
+        return hash(tuple(sorted(self._data.items())))
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Mapping) and dict(self._data) == dict(other)
+
+    def __repr__(self) -> str:
+        return f"LawParameters({self._data!r})"
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (LawParameters, (self._data,))
+
+
+def _guidance(data: Any, where: str = "guidance") -> LawParameters:
     d = _table(data, where)
     _check_keys(d, set(_GUIDANCE_KEYS), where)
     out: dict[str, Any] = {}
@@ -305,7 +335,7 @@ def _guidance(data: Any, where: str = "guidance") -> Mapping[str, Any]:
             out[key] = math.inf
         else:
             out[key] = _number(d, key, where, minimum=0.0, strict=key not in ("alpha",))
-    return MappingProxyType(out)
+    return LawParameters(out)
 
 
 @dataclass(frozen=True)
@@ -335,13 +365,13 @@ class GuidanceScenario:
     uav: UAVSpec
     target: TargetSpec
     obstacles: tuple[ObstacleSpec, ...]
-    guidance: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    guidance: Mapping[str, Any] = field(default_factory=LawParameters)
     simulation: SimulationSpec = field(default_factory=SimulationSpec)
     sweep: SweepSpec | None = None
     notes: str = ""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.guidance, MappingProxyType):
+        if not isinstance(self.guidance, LawParameters):
             object.__setattr__(self, "guidance", _guidance(dict(self.guidance)))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
 
