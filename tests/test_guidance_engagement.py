@@ -145,3 +145,13 @@ def test_pn_law_is_n_v_qdot_from_the_engagement() -> None:
         e = engagement(w["p"], w["sigma"], w["v"], w["tp"], w["tv"], w["op"], w["ov"])
         assert law(snap) == pytest.approx(3.5 * w["v"] * float(e.q_dot), rel=1e-10)
         assert tlaw(snap) == pytest.approx(3.5 * -float(e.r_dot) * float(e.q_dot), rel=1e-10)
+
+
+def test_public_names_exist() -> None:
+    import edsm_qp.guidance as g
+
+    missing = [n for n in g.__all__ if not hasattr(g, n)]
+    assert missing == []
+    for name in ("load_scenario", "list_scenarios", "simulate", "make_law", "GuidanceResult",
+                 "GuidanceMetrics", "GuidanceScenario", "engagement", "relative_kinematics"):
+        assert name in g.__all__
