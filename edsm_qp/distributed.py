@@ -14,6 +14,10 @@ seed is part of the task), so the rows are the same.  ``on_result`` is called as
 finishes (in completion order) — that is how results are written incrementally; a
 ``KeyboardInterrupt`` cancels what is left and propagates after the finished results were
 delivered.
+
+Worker processes are started with the ``spawn`` method, so a script that calls
+:func:`run_tasks` (or :func:`edsm_qp.compare.run_comparison`) with workers must guard its entry
+point with ``if __name__ == "__main__":`` (the ``edsm-qp`` command does).
 """
 
 from __future__ import annotations

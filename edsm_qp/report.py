@@ -70,6 +70,8 @@ UAV_SUMMARY: tuple[tuple[str, str, str], ...] = (
     ("solver_failures", "QP failures", "sum"),
     ("max_slack", "max slack", "max"),
 )
+#: Columns left out of the terminal table (they stay in the reports and the files).
+TERMINAL_SKIP: frozenset[str] = frozenset({"path_length", "max_slack", "upper_violation_int"})
 TIMING: tuple[tuple[str, str, str], ...] = (
     ("calls", "calls", "sum"),
     ("t_median_us", "median [µs]", "median"),
@@ -184,7 +186,7 @@ def _table_cells(
 
 
 def format_table(
-    rows: Sequence[Mapping[str, Any]], kind: str | None = None, width: int | None = None
+    rows: Sequence[Mapping[str, Any]], kind: str | None = None, full: bool = False
 ) -> str:
     """Plain-text summary table (one line per scenario × method) for the terminal.
 
@@ -194,13 +196,14 @@ def format_table(
         Tidy result rows.
     kind
         ``"ds"`` or ``"uav"`` to restrict; ``None`` prints both groups.
-    width
-        Unused; the table is as wide as its content.
+    full
+        Every summary column; default leaves out :data:`TERMINAL_SKIP`.
     """
     parts = []
-    for k, cols in (("ds", DS_SUMMARY), ("uav", UAV_SUMMARY)):
+    for k, all_cols in (("ds", DS_SUMMARY), ("uav", UAV_SUMMARY)):
         if kind not in (None, k):
             continue
+        cols = all_cols if full else tuple(c for c in all_cols if c[0] not in TERMINAL_SKIP)
         sub = [r for r in rows if r.get("kind", "ds") == k]
         if not sub:
             continue
@@ -350,7 +353,7 @@ def _ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> No
     ncol = min(3, n)
     nrow = int(math.ceil(n / ncol))
     proj = {"projection": "3d"} if dim == 3 else {}
-    fig = plt.figure(figsize=(4.2 * ncol, 3.8 * nrow))
+    fig = plt.figure(figsize=(4.2 * ncol, 4.0 * nrow))
     allx = np.vstack([tr["x"] for t in traces for tr in t["trajectories"]])
     specs = traces[0]["obstacles"]
     if dim == 2:
@@ -443,6 +446,10 @@ def _history_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> None:
         a1.plot(t, c, color=color, lw=1.2, label=str(tr["method"]))
         a2.plot(tu, u, color=color, lw=1.2, label=str(tr["method"]))
     a1.axhline(0.0, color="k", lw=0.8)
+    limits = traces[0].get("limits")
+    if traces[0]["kind"] == "ds" and limits is not None:
+        a2.axhline(max(abs(float(limits[0])), abs(float(limits[1]))), color="k", lw=0.8,
+                   ls="--", label="limit")
     a1.set_xlabel("t [s]")
     a2.set_xlabel("t [s]")
     uav = traces[0]["kind"] == "uav"
@@ -635,8 +642,7 @@ def _sweep_figure(
         else:
             xs, ys = axes_values[0], axes_values[1]
             Z = np.array([[mean_at(key, (x, y)) for x in xs] for y in ys])
-            im = ax.imshow(Z, origin="lower", aspect="auto",
-                           extent=(min(xs), max(xs), min(ys), max(ys)))
+            im = ax.pcolormesh(xs, ys, Z, shading="nearest")
             fig.colorbar(im, ax=ax)
             ax.set_xlabel(params[0])
             ax.set_ylabel(params[1])

@@ -193,3 +193,20 @@ def test_interrupt_keeps_finished_rows(tiny: Path, tmp_path: Path) -> None:
     assert all(r["status"] == "ok" for r in rows)
     data = json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))
     assert len(data["rows"]) == len(rows)
+
+
+def test_missing_matplotlib_names_the_extra(tiny: Path, tmp_path: Path) -> None:
+    fake = tmp_path / "fake"
+    (fake / "matplotlib").mkdir(parents=True)
+    (fake / "matplotlib" / "__init__.py").write_text("raise ImportError('no matplotlib')\n")
+    env = dict(os.environ, PYTHONPATH=f"{fake}{os.pathsep}{ROOT}")
+    res = subprocess.run(
+        [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", str(tiny), "--method",
+         "edsm", "--workers", "0", "--out", str(tmp_path / "o")],
+        capture_output=True, text=True, timeout=120, cwd=ROOT, env=env,
+    )
+    assert res.returncode == 0, res.stderr
+    assert 'pip install "edsm_qp[plot]"' in res.stdout
+    md = (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
+    assert "| tiny | edsm |" in md and 'pip install "edsm_qp[plot]"' in md
+    assert not (tmp_path / "o" / "figures").exists()

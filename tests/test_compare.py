@@ -251,6 +251,20 @@ def test_user_toml_scenario(tmp_path) -> None:
         resolve_scenario(str(tmp_path / "missing.toml"))
 
 
+def test_user_uav_toml_scenario(tmp_path) -> None:
+    from edsm_qp.guidance import scenario_dir
+
+    p = tmp_path / "my-uav.toml"
+    p.write_text((scenario_dir() / "paper-case2.toml").read_text(encoding="utf-8"),
+                 encoding="utf-8")
+    ref = resolve_scenario(str(p))
+    assert isinstance(ref, str)
+    row = run_task(Task(0, "pn+edsm", ref, 0, (), False))[0]
+    builtin = run_task(Task(0, "pn+edsm", "paper-case2", 0, (), False))[0]
+    assert row["scenario"] == "my-uav" and row["status"] == "ok"
+    assert task_rows_equal([dict(row, scenario="x")], [dict(builtin, scenario="x")])
+
+
 def test_result_writer_is_incremental_and_ordered(tmp_path) -> None:
     w = ResultWriter(tmp_path, meta={"command": "test"})
     rows = [dict.fromkeys(COLUMNS) | {"scenario": "s", "method": m, "seed": 0, "params": {}}

@@ -52,7 +52,6 @@ def run_area(name: str, quick: bool = False) -> dict[str, Any]:
     return result
 
 
-
 def _label(item: Mapping[str, Any], i: int) -> str:
     for key in ("name", "case", "method", "label"):
         if key in item:

@@ -129,7 +129,8 @@ def resolve_scenario(name_or_path: str) -> DSScenario | str:
             raise ScenarioError(
                 f"scenario file {name_or_path!r} is not valid TOML: {exc}"
             ) from None
-        kind = data.get("kind", "ds")
+        # a guidance scenario has [uav] and [target] tables (edsm_qp.guidance schema)
+        kind = data.get("kind", "uav" if "uav" in data and "target" in data else "ds")
         if kind == "ds":
             return load_ds_scenario(path)
         if kind == "uav":
@@ -470,8 +471,11 @@ def _run_uav(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         collided = clear.size > 0 and float(np.min(clear)) < 0.0
     row["collisions"] = int(bool(collided))
     for key in ("intercepted", "intercept_time", "miss_distance", "peak_overload_g", "effort",
-                "path_length", "solver_failures", "max_slack"):
+                "path_length"):
         row[key] = _metric(m, key)
+    if "qp" in task.method:
+        row["solver_failures"] = _metric(m, "solver_failures")
+        row["max_slack"] = _metric(m, "max_slack")
     n_max = dict(getattr(scen, "guidance", {}) or {}).get("n_max")
     if n_max is not None and row["peak_overload_g"] is not None:
         row["limit_violation"] = float(row["peak_overload_g"]) / float(n_max)
