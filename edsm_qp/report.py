@@ -135,10 +135,10 @@ def _fmt(v: Any) -> str:
     x = float(v)
     if x == 0:
         return "0"
+    if x.is_integer() and abs(x) < 1e9:
+        return str(int(x))
     if abs(x) >= 1e4 or abs(x) < 1e-3:
         return f"{x:.2e}"
-    if float(x).is_integer() and abs(x) < 1e4:
-        return str(int(x))
     return f"{x:.3g}" if abs(x) < 100 else f"{x:.1f}"
 
 

@@ -14,6 +14,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from edsm_qp.compare import (
     COLUMNS,
@@ -297,3 +299,28 @@ def test_timing_stats_and_clearance_history() -> None:
     np.testing.assert_allclose(C[:, 0], np.linalg.norm(X - [1.0, 0.0], axis=1) - 0.5)
     np.testing.assert_allclose(H[:, 1], X[:, 0] ** 2 + ((X[:, 1] - 2.0) / 0.5) ** 2 - 1.0)
     np.testing.assert_allclose(C[:, 1], H[:, 1])  # non-spheres report h
+
+
+def test_uniform_flow_scenario_has_no_goal_metrics() -> None:
+    data = circle_on_the_line(2.0)
+    data["system"] = {"type": "uniform", "velocity": [1.0, 0.0]}
+    scen = ds_scenario_from_dict(data)
+    row = run_task(Task(0, "edsm", scen, 0, (), False))[0]
+    assert row["status"] == "ok"
+    assert row["converged"] is None and row["final_error"] is None
+    assert row["path_length"] > 1.0  # moved around the circle, ~2 m of flow
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), dim=st.sampled_from([2, 3]))
+def test_random_fields_are_valid_for_any_seed(seed: int, dim: int) -> None:
+    scen = builtin_ds_scenarios()[f"random-{dim}d"]
+    real = scen.realize(seed)
+    centres = np.array([s["center"] for s in real.obstacle_specs])
+    radii = np.array([s["radius"] for s in real.obstacle_specs])
+    keep = float(scen.random["keep_out"])
+    assert len(radii) == int(scen.random["n_obstacles"])
+    gaps = np.linalg.norm(centres[:, None] - centres[None], axis=-1) - radii[:, None] - radii
+    assert np.all(gaps[~np.eye(len(radii), dtype=bool)] >= keep - 1e-12)
+    for x in np.vstack([real.x0, real.goal]):
+        assert np.all(np.linalg.norm(centres - x, axis=1) - radii >= keep - 1e-12)

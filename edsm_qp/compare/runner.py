@@ -151,9 +151,10 @@ def resolve_scenario(name_or_path: str) -> DSScenario | str:
 
 
 def default_scenarios() -> list[DSScenario | str]:
-    """Every built-in scenario of the comparison (DS ones, then the UAV paper cases)."""
+    """Every built-in scenario: the DS ones, then the UAV ones (paper cases first)."""
     out: list[DSScenario | str] = list(builtin_ds_scenarios().values())
-    out.extend(n for n in _uav_scenarios() if n.startswith("paper-"))
+    uav = _uav_scenarios()
+    out.extend(sorted(uav, key=lambda n: (not n.startswith("paper-"), n)))
     return out
 
 
