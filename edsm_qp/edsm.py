@@ -35,7 +35,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ._common import make_set, prepare, unit_normals
 from ._validate import FloatArray, index_tuple
@@ -78,9 +78,9 @@ class EDSMDiagnostics:
     h: FloatArray
     xi: FloatArray
     eta: float
-    approaching: FloatArray
-    in_influence: FloatArray
-    inside: FloatArray
+    approaching: NDArray[np.bool_]
+    in_influence: NDArray[np.bool_]
+    inside: NDArray[np.bool_]
     dependent: tuple[int, ...]
     unreachable: tuple[int, ...]
     cond_H: float
@@ -103,13 +103,13 @@ class _Work:
 
     H: FloatArray
     xi: FloatArray
-    approaching: FloatArray
-    influence: FloatArray
+    approaching: NDArray[np.bool_]
+    influence: NDArray[np.bool_]
     sel: Any
     nsel: Any
-    dependent: FloatArray
-    unreachable: FloatArray
-    zero_grad: FloatArray
+    dependent: NDArray[np.bool_]
+    unreachable: NDArray[np.bool_]
+    zero_grad: NDArray[np.bool_]
     eta: FloatArray
     Y: FloatArray
     G: FloatArray | None
@@ -298,33 +298,35 @@ class EDSM:
             return self._run(x[None, :], f[None, :], t, matrix=False).Y[0]
         oset = self._set
         h, G, ht = oset.evaluate_one(x, t)
-        gn = np.sqrt((G * G).sum(axis=1))
-        if not gn.min() > 0.0:
+        gn2 = (G * G).sum(axis=1)
+        if not gn2.min() > 0.0:  # a vanishing gradient: the batch path handles the fallback
             return self._run(x[None, :], f[None, :], t, matrix=False).Y[0]
-        nh = G / gn[:, None]
-        rate = nh @ f
-        if oset._moving or not oset._all_fast:
-            rate += ht / gn
+        raw = G @ f + ht if (oset._moving or not oset._all_fast) else G @ f
         xi = self.scaling.xi_fn(np.maximum(h, 0.0))
-        idx = np.flatnonzero((rate < 0.0) & (xi < 1.0 - self.influence_eps))
+        idx = np.flatnonzero((raw < 0.0) & (xi < 1.0 - self.influence_eps))
         if idx.size == 0:
             return f.copy()
-        if idx.size > 1:
-            idx = idx[np.argsort(h[idx], kind="stable")]
+        gn = np.sqrt(gn2)
+        two_minus = self.scaling.eta_is_two_minus_xi
         l = len(self.upper)
         n = self.dim
+        if idx.size > 1 and not (l == 0 and self.m == 1):
+            idx = idx[np.argsort(h[idx], kind="stable")]
         if l == 0 and self.m == 1:
-            i = int(idx[0])
-            v = nh[i]
+            i = int(idx[np.argmin(h[idx])]) if idx.size > 1 else int(idx[0])
+            gi = float(gn[i])
+            v = G[i] / gi
             vf = float(v @ f)
             xi_i = float(xi[i])
-            b = xi_i * vf - (1.0 - xi_i) * float(ht[i]) / float(gn[i])
-            eta = float(self.scaling.eta_fn(np.array([max(float(h[i]), 0.0)]))[0])
+            b = xi_i * vf - (1.0 - xi_i) * float(ht[i]) / gi
+            eta = 2.0 - xi_i if two_minus else float(
+                self.scaling.eta_fn(np.array([max(float(h[i]), 0.0)]))[0])
             y = eta * (f - vf * v) + b * v
             if ht[i] != 0.0:  # moving: the free rows keep the relative velocity scaled too
                 co = self._obstacle_velocity(i, v, float(ht[i]) / float(gn[i]), t)
                 y += (1.0 - eta) * (co - float(v @ co) * v)
             return y
+        nh = G / gn[:, None]
         Q = np.zeros((n, n))
         A = np.zeros((n, n))
         bvec = np.zeros(n)
@@ -335,7 +337,7 @@ class EDSM:
         q = l
         first = -1
         taken = 0
-        for i in idx:
+        for i in idx.tolist():
             v = nh[i]
             if q:
                 Qq = Q[:q]
@@ -361,7 +363,8 @@ class EDSM:
         Qq = Q[:q]
         L = A[:q] @ Qq.T
         z = np.linalg.solve(L, bvec[:q]) if q > 1 else bvec[:1] / L[0, 0]
-        eta = float(self.scaling.eta_fn(np.array([max(float(h[first]), 0.0)]))[0])
+        eta = 2.0 - float(xi[first]) if two_minus else float(
+            self.scaling.eta_fn(np.array([max(float(h[first]), 0.0)]))[0])
         y = eta * (f - (Qq @ f) @ Qq) + z @ Qq
         if ht[first] != 0.0:
             co = self._obstacle_velocity(first, nh[first], float(ht[first] / gn[first]), t)
@@ -382,8 +385,15 @@ class EDSM:
         K, n = X.shape
         l = len(self.upper)
         Hh, Gr, Ht = self._set.evaluate_batch(X, t)
-        nhat, gnorm, zero_grad = unit_normals(self._set, Gr)
-        rate = np.einsum("kij,kj->ki", nhat, F) + Ht / gnorm
+        gn2 = np.einsum("kij,kij->ki", Gr, Gr)
+        zero_grad = ~(gn2 > 0.0)
+        nhat: FloatArray | None
+        if zero_grad.any():
+            nhat, gnorm, zero_grad = unit_normals(self._set, Gr)
+            rate = np.einsum("kij,kj->ki", nhat, F) + Ht / gnorm
+        else:  # same sign as the normalised rate; normals formed only where needed
+            nhat, gnorm = None, np.sqrt(gn2)
+            rate = np.einsum("kij,kj->ki", Gr, F) + Ht
         xi = self.scaling.xi(Hh)
         approaching = rate < 0.0
         influence = xi < 1.0 - self.influence_eps
@@ -403,15 +413,36 @@ class EDSM:
 
         if self.m == 1 and l == 0:
             # one row, nothing to be independent of: the nearest candidate (ties: lowest index)
-            has = ncand > 0
-            ks = np.flatnonzero(has)
+            ks = np.flatnonzero(ncand > 0)
             i0 = np.argmin(np.where(cand[ks], Hh[ks], np.inf), axis=1)
             w.sel[ks, 0] = i0
             w.nsel[ks] = 1
+            g0 = gnorm[ks, i0]
+            v = nhat[ks, i0] if nhat is not None else Gr[ks, i0] / g0[:, None]
+            if not (matrix or explicit or self.beta is not None):
+                # H orthonormal: ẋ = η (f - (n̂·f) n̂) + (ξ n̂·f + c) n̂  (+ moving free term)
+                x0 = xi[ks, i0]
+                Fk = F[ks]
+                vf = np.einsum("kn,kn->k", v, Fk)
+                ht0 = Ht[ks, i0]
+                b = x0 * vf - (1.0 - x0) * ht0 / g0
+                eta = 2.0 - x0 if self.scaling.eta_is_two_minus_xi else self.scaling.eta(
+                    Hh[ks, i0])
+                Yk = eta[:, None] * Fk + (b - eta * vf)[:, None] * v
+                if np.any(ht0 != 0.0):
+                    V = self._set.velocities(t)
+                    Co = V[i0] if V is not None else -(ht0 / g0)[:, None] * v
+                    Yk += (1.0 - eta)[:, None] * (
+                        Co - np.einsum("kn,kn->k", v, Co)[:, None] * v)
+                w.Y[ks] = Yk
+                w.eta[ks] = eta
+                return w
             Q = np.zeros((K, 1, n))
-            Q[ks, 0] = nhat[ks, i0]
+            Q[ks, 0] = v
             self._solve_group(w, ks, 1, Q, Q, gnorm, Ht, F, t, matrix, explicit)
             return w
+        if nhat is None:
+            nhat = Gr / gnorm[..., None]
 
         # --- greedy selection, nearest first, with independence (Gram-Schmidt) ------------
         key = np.where(cand, Hh, np.inf)

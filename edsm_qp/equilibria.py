@@ -112,7 +112,7 @@ def find_spurious_equilibria(
             )
         found: list[FloatArray] = []
         if obs.dim == 2:
-            def cross(a: float) -> float:
+            def cross(a: float, obs: Ellipsoid = obs) -> float:
                 p = _surface_point(obs, np.array([np.cos(a), np.sin(a)]), t)
                 _, g, _ = obs._evaluate(p[None, :], t)
                 f = np.asarray(field(p, t), dtype=float)
@@ -132,8 +132,8 @@ def find_spurious_equilibria(
             rng = np.random.default_rng(seed)
             n = obs.dim
 
-            def vec(z: FloatArray) -> FloatArray:
-                u = z / max(np.linalg.norm(z), 1e-300)
+            def vec(z: FloatArray, obs: Ellipsoid = obs) -> FloatArray:
+                u = z / max(float(np.linalg.norm(z)), 1e-300)
                 p = _surface_point(obs, u, t)
                 _, g, _ = obs._evaluate(p[None, :], t)
                 nn = g[0] / max(np.linalg.norm(g[0]), 1e-300)

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from typing import Union
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -38,7 +37,7 @@ __all__ = [
     "evaluate_obstacles",
 ]
 
-CenterSpec = Union[ArrayLike, Callable[[float], ArrayLike]]
+CenterSpec = ArrayLike | Callable[[float], ArrayLike]
 
 #: Largest log of a power term; exp(690) ~ 1e299 keeps sums of a few terms finite.
 _LOG_CAP = 690.0
@@ -146,7 +145,8 @@ class Ellipsoid(Obstacle):
         pe = np.broadcast_to(pe, (n,)).copy() if pe.ndim == 0 else pe
         if pe.shape != (n,):
             raise ShapeError(f"exponents must be a scalar or shape ({n},), got shape {pe.shape}")
-        if not np.all(np.isfinite(pe.astype(float))) or np.any(pe < 1) or np.any(pe != np.round(pe)):
+        pf = pe.astype(float)
+        if not np.all(np.isfinite(pf)) or np.any(pf < 1) or np.any(pf != np.round(pf)):
             raise InputError(f"exponents must be integers >= 1, got {pe.tolist()}")
         self.exponents = readonly(pe.astype(float))
         if rotation is None:
@@ -203,7 +203,9 @@ class Ellipsoid(Obstacle):
 
     def fallback_normal(self) -> FloatArray:
         """First body axis (where the gradient vanishes, i.e. at the centre)."""
-        return self.rotation[:, 0].copy() if self.rotation is not None else super().fallback_normal()
+        if self.rotation is not None:
+            return self.rotation[:, 0].copy()
+        return super().fallback_normal()
 
     # -- contract ---------------------------------------------------------------------------
     def _evaluate(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -409,16 +411,16 @@ class ObstacleSet:
     """
 
     def __init__(self, obstacles: Sequence[Obstacle] | ObstacleSet) -> None:
-        if isinstance(obstacles, ObstacleSet):
-            obstacles = obstacles.obstacles
-        obs = tuple(obstacles)
+        obs: tuple[Obstacle, ...] = (
+            obstacles.obstacles if isinstance(obstacles, ObstacleSet) else tuple(obstacles)
+        )
         for i, o in enumerate(obs):
             if not isinstance(o, Obstacle):
                 raise InputError(f"obstacles[{i}] must be an Obstacle, got {type(o).__name__}")
         dims = {o.dim for o in obs}
         if len(dims) > 1:
             raise ShapeError(f"all obstacles must have the same dimension, got {sorted(dims)}")
-        self.obstacles = obs
+        self.obstacles: tuple[Obstacle, ...] = obs
         self.dim = dims.pop() if dims else 0
         fast = [
             i for i, o in enumerate(obs)
@@ -435,6 +437,9 @@ class ObstacleSet:
             self._V = np.array([e._v0 for e in el])  # type: ignore[attr-defined]
             self._inv_a = 1.0 / np.array([e.axes for e in el])  # type: ignore[attr-defined]
             self._moving = bool(np.any(self._V != 0.0))
+            self._two_inv_a = 2.0 * self._inv_a
+            self._zeros = np.zeros(len(fast))
+            self._zeros.setflags(write=False)
         self._all_fast = len(self._slow) == 0
 
     def __len__(self) -> int:
@@ -468,9 +473,9 @@ class ObstacleSet:
             S = (x - C) * self._inv_a
             if not np.all(np.abs(S) < 1e149):
                 S = np.clip(S, -1e149, 1e149)
-            G = (2.0 * self._inv_a) * S
+            G = self._two_inv_a * S
             H = (S * S).sum(axis=1) - 1.0
-            Ht = -(G * self._V).sum(axis=1) if self._moving else np.zeros(H.shape[0])
+            Ht = -(G * self._V).sum(axis=1) if self._moving else self._zeros
             return H, G, Ht
         H2, G2, Ht2 = self.evaluate_batch(x[None, :], t)
         return H2[0], G2[0], Ht2[0]

@@ -53,6 +53,9 @@ class ScaleFactors:
     name: str
     xi_fn: ScaleFn
     eta_fn: ScaleFn
+    #: True when ``η = 2 - ξ`` identically (``power``, ``exponential``): lets hot paths skip
+    #: one function evaluation.
+    eta_is_two_minus_xi: bool = False
 
     def xi(self, h: ArrayLike) -> FloatArray:
         r"""Normal scale factor :math:`\xi(h)` for ``h`` of any shape (``h < 0`` clamped to 0)."""
@@ -67,7 +70,8 @@ class ScaleFactors:
 
 
 def power(rho: float = 1.0) -> ScaleFactors:
-    r"""The paper's Eq. (10): :math:`\xi = 1 - \Gamma^{-1/\rho}`, :math:`\eta = 1 + \Gamma^{-1/\rho}`.
+    r"""The paper's Eq. (10): :math:`\xi = 1 - \Gamma^{-1/\rho}`,
+    :math:`\eta = 1 + \Gamma^{-1/\rho}`.
 
     Parameters
     ----------
@@ -83,7 +87,7 @@ def power(rho: float = 1.0) -> ScaleFactors:
     def eta(h: FloatArray) -> FloatArray:
         return 1.0 + np.exp(-inv * np.log1p(h))
 
-    return ScaleFactors(f"power(rho={r:g})", xi, eta)
+    return ScaleFactors(f"power(rho={r:g})", xi, eta, True)
 
 
 def exponential(tau: float = 1.0) -> ScaleFactors:
@@ -102,7 +106,7 @@ def exponential(tau: float = 1.0) -> ScaleFactors:
     def eta(h: FloatArray) -> FloatArray:
         return 1.0 + np.exp(-tv * h)
 
-    return ScaleFactors(f"exponential(tau={tv:g})", xi, eta)
+    return ScaleFactors(f"exponential(tau={tv:g})", xi, eta, True)
 
 
 def scale_factors(

@@ -181,7 +181,7 @@ def simulate_ivp(
     x = as_vector(x0, "x0")
     T = positive(t_final, "t_final", " [s]")
     oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
-    events = []
+    events: list[Callable[..., float]] = []
     for i in range(len(oset)):
         def ev(t: float, y: FloatArray, i: int = i) -> float:
             return float(oset.obstacles[i]._evaluate(y[None, :], t)[0][0])

@@ -64,7 +64,8 @@ def test_moving_obstacle_relative_velocity_and_tail_effect():
     # leaving the obstacle (tail effect): unmodulated
     away = np.array([-1.0, 0.0])
     assert np.allclose(DSM([Sphere([2.0, 0.0], 1.0)]).modulate(x, away), away)
-    assert not np.allclose(DSM([Sphere([2.0, 0.0], 1.0)], tail_effect=False).modulate(x, away), away)
+    no_tail = DSM([Sphere([2.0, 0.0], 1.0)], tail_effect=False)
+    assert not np.allclose(no_tail.modulate(x, away), away)
 
 
 def test_surface_normal_rate_vanishes():

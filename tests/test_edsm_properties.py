@@ -65,7 +65,8 @@ def test_p1_normal_rate_scaled(scene):
     for i in d.selected:
         lhs = g[i] @ y + ht[i]
         rhs = d.xi[i] * (g[i] @ f + ht[i])
-        assert abs(lhs - rhs) <= REL * (1 + np.linalg.norm(g[i]) * (np.abs(f).sum() + np.abs(y).sum()) + abs(ht[i]))
+        scale = 1 + np.linalg.norm(g[i]) * (np.abs(f).sum() + np.abs(y).sum()) + abs(ht[i])
+        assert abs(lhs - rhs) <= REL * scale
 
 
 @given(scenes(moving=False, min_upper=1) | scenes(moving=True, min_upper=1))
@@ -85,7 +86,8 @@ def test_p3_free_vectors_scaled_by_eta(scene):
     H = e.rows(x, f, t)
     q = d.m + len(upper)
     for row in H[q:]:
-        assert abs(row @ y - d.eta * (row @ f)) <= REL * (1 + np.abs(row).sum() * np.abs(f).sum() * 4)
+        scale = 1 + np.abs(row).sum() * np.abs(f).sum() * 4
+        assert abs(row @ y - d.eta * (row @ f)) <= REL * scale
     if d.m:  # H's first rows are the selected unit normals, then the upper vectors
         nh = evaluate_obstacles(obs, x, t)[1][list(d.selected)]
         nh /= np.linalg.norm(nh, axis=1, keepdims=True)
@@ -122,7 +124,8 @@ def test_p6_dsm_is_the_special_case(scene):
     e = EDSM(one, upper=(), m=1, free="orthogonal", scaling=power(rho))
     dsm = DSM(one, rho=rho)
     assert np.allclose(e.matrix(x, f, t), dsm.matrix(x, f, t), atol=1e-12)
-    assert np.allclose(e.modulate(x, f, t), dsm.modulate(x, f, t), atol=1e-12 * (1 + np.abs(f).max()))
+    tol = 1e-12 * (1 + np.abs(f).max())
+    assert np.allclose(e.modulate(x, f, t), dsm.modulate(x, f, t), atol=tol)
 
 
 @given(scenes(moving=False) | scenes(moving=True))
