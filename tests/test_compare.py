@@ -316,6 +316,7 @@ def test_uniform_flow_scenario_has_no_goal_metrics() -> None:
 def test_random_fields_are_valid_for_any_seed(seed: int, dim: int) -> None:
     scen = builtin_ds_scenarios()[f"random-{dim}d"]
     real = scen.realize(seed)
+    assert scen.random is not None and real.goal is not None
     centres = np.array([s["center"] for s in real.obstacle_specs])
     radii = np.array([s["radius"] for s in real.obstacle_specs])
     keep = float(scen.random["keep_out"])

@@ -153,8 +153,8 @@ def resolve_scenario(name_or_path: str) -> DSScenario | str:
 def default_scenarios() -> list[DSScenario | str]:
     """Every built-in scenario: the DS ones, then the UAV ones (paper cases first)."""
     out: list[DSScenario | str] = list(builtin_ds_scenarios().values())
-    uav = _uav_scenarios()
-    out.extend(sorted(uav, key=lambda n: (not n.startswith("paper-"), n)))
+    uav: list[str] = sorted(_uav_scenarios(), key=lambda n: (not n.startswith("paper-"), n))
+    out.extend(uav)
     return out
 
 
