@@ -1,0 +1,57 @@
+"""Fig. 6 of the paper: DSM vs EDSM on the double integrator ``ẋ₁ = x₂`` (Cases 4 and 5).
+
+A circle in the ``(x₁, x₂)`` state plane (scenario ``fig6-double-integrator``, ours). Both
+modulations avoid it, but DSM modulates ``ẋ₁`` too, so its path breaks ``ẋ₁ = x₂`` — no input
+can realise it; EDSM keeps the upper part exactly. Third panel: ``|ẋ₁ − x₂|`` over time.
+Writes ``examples/output/fig6_double_integrator.png``.
+
+Run: ``python examples/fig6_double_integrator.py``
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from edsm_qp import DSM, EDSM, simulate_rk4
+from edsm_qp.compare.scenarios import builtin_ds_scenarios
+
+
+def main() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from _plotting import draw_obstacles_2d, save
+
+    sc = builtin_ds_scenarios()["fig6-double-integrator"]
+    real = sc.realize(0)
+    methods = {"DSM (Case 4)": DSM(real.obstacles), "EDSM (Case 5)": EDSM(real.obstacles,
+                                                                          upper=real.upper)}
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    lim = ((-7, 1), (-2.0, 3.0))
+    for ax, (name, method) in zip(axes[:2], methods.items()):
+        draw_obstacles_2d(ax, real.obstacles, lim)
+        for j, x0 in enumerate(real.x0):
+            orig = simulate_rk4(real.system, x0, sc.t_final, sc.dt)
+            tr = simulate_rk4(lambda x, t, m=method: m.modulate(x, real.system(x), t), x0,
+                              sc.t_final, sc.dt, obstacles=real.obstacles)
+            viol = np.abs(tr.xdot[:-1, 0] - tr.x[:-1, 1])
+            ax.plot(orig.x[:, 0], orig.x[:, 1], "--", color="tab:red", lw=1)
+            ax.plot(tr.x[:, 0], tr.x[:, 1], "-", color="tab:blue", lw=1.6)
+            axes[2].semilogy(tr.t[:-1], np.maximum(viol, 1e-17),
+                             color="tab:orange" if "DSM (" in name else "tab:green",
+                             label=name if j == 0 else None)
+            print(f"{name:14s} x0={x0.tolist()}: min h = {tr.min_h.min():.3f}, "
+                  f"max |x1' - x2| = {viol.max():.3g}")
+        ax.plot(0, 0, "k*", ms=12)
+        ax.set(xlim=lim[0], ylim=lim[1], title=name, xlabel="x1", ylabel="x2 = x1'",
+               aspect="equal")
+    axes[2].set(title="upper-part violation |x1' - x2| (EDSM: exactly 0, drawn at 1e-17)",
+                xlabel="t [s]", ylim=(1e-18, 10))
+    axes[2].legend()
+    fig.suptitle("Double integrator: original (dashed) vs modulated (solid) — scenario is ours")
+    print("wrote", save(fig, "fig6_double_integrator.png"))
+
+
+if __name__ == "__main__":
+    main()
