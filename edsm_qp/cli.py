@@ -377,8 +377,7 @@ def cmd_scenarios(args: argparse.Namespace, argv: Sequence[str]) -> int:
     lines = []
     for s in builtin_ds_scenarios().values():
         extra = f" [{s.paper}, in its spirit]" if s.paper else ""
-        rnd = " (seeded random field)" if s.is_random else ""
-        lines.append((s.name, "ds", f"{s.description}{rnd}{extra}"))
+        lines.append((s.name, "ds", f"{s.description}{extra}"))
     for name in _uav_scenarios():
         desc = ""
         try:
