@@ -248,3 +248,35 @@ def test_uav_scalar_known_answer(a_ref, g, lo):
     want = min(cands, key=phi)
     assert res.solved
     assert abs(res.value[0] - want) <= 1e-5 * (1 + abs(want))
+
+
+def test_extension_fast_path_equals_public_api():
+    """The filter talks to OSQP's extension object directly; same answers as the public API."""
+    rng = np.random.default_rng(99)
+    spec = ProjectionSpec(4, 6, (1.0, 2.0, 1.0, 0.5), 1e2, 1e2, (0,))
+    fast, slow = OSQPCore(spec), OSQPCore(spec, fast=False)
+    assert fast._ext is not None and slow._ext is None
+    for _ in range(30):
+        d = random_instance(rng, spec)
+        a, b = fast.solve(*d), slow.solve(*d)
+        assert a.status == b.status and a.iterations == b.iterations
+        np.testing.assert_array_equal(a.z, b.z)
+
+
+def test_auto_scaling_follows_the_slack_weight():
+    from edsm_qp.qp.core import resolve_settings
+
+    light = ProjectionSpec(2, 1, (1.0, 1.0), 1e2)
+    heavy = ProjectionSpec(2, 1, (1.0, 1.0), 1e4)
+    assert resolve_settings(light, {})["scaling"] == 10
+    assert resolve_settings(heavy, {})["scaling"] == 0
+    assert resolve_settings(heavy, {"scaling": 5})["scaling"] == 5
+
+
+def test_no_stdout_from_osqp_when_nothing_is_active(capfd):
+    """OSQP 1.x prints a polishing notice when no constraint is active; the anchor row keeps
+    the filter silent."""
+    flt = UAVSafetyFilter(3, 10.0)
+    for a in (0.0, 1.0, -2.0):
+        flt.filter(a, np.ones((3, 1)), np.full(3, -100.0))
+    assert capfd.readouterr().out == ""

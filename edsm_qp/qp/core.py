@@ -27,26 +27,31 @@ import numpy as np
 from edsm_qp.errors import InputError
 from edsm_qp.qp.projection import ProjectionSpec, RawSolution
 
-__all__ = ["DEFAULT_OSQP_SETTINGS", "OSQPCore", "osqp_status"]
+__all__ = ["DEFAULT_OSQP_SETTINGS", "OSQPCore", "osqp_problem", "osqp_status", "resolve_settings"]
 
 #: Default OSQP settings **[our choice]**, measured by ``benchmarks/bench_qp.py``
-#: (``settings_sweep`` in ``benchmarks/results/qp.json``) against tight Clarabel solutions:
+#: (``settings_sweep`` in ``benchmarks/results/qp.json``: closed-loop sequences of the 2-D/5 and
+#: 6-D/10 scenes and random instances, against tight Clarabel solutions):
 #:
-#: * ``polishing=True`` — without it 5-30 % of random instances miss 1e-5 agreement at any eps;
-#:   with it every eps in 1e-4..1e-6 agrees except on rare degenerate instances;
-#: * ``eps_abs = eps_rel = 1e-6`` — a few iterations more than 1e-5, the safest polishing;
-#: * ``scaling=0`` (no Ruiz equilibration) — with the slack weight 1e4 of the UAV filter,
-#:   OSQP's default scaling (10) needed hundreds to thousands of iterations and hit max_iter
-#:   on a few percent of instances; unscaled it needs ~100 and never failed;
+#: * ``polishing=True`` — without it 25-99 % of calls miss 1e-5 agreement at eps 1e-4..1e-5
+#:   (a few % at 1e-6); with it none did at any eps in 1e-4..1e-6;
+#: * ``eps_abs = eps_rel = 1e-5`` — with polishing as accurate as 1e-6 and 10-20 % faster;
+#: * ``scaling`` (Ruiz equilibration iterations): ``"auto"`` = 10 (OSQP's default) when the
+#:   quadratic slack weight is at most 1e3, else 0 — with the slack weight 1e4 of the UAV
+#:   filter OSQP's scaling needed up to 4000 iterations (failing on ~80 % of random instances
+#:   with unreachable rows) while unscaled it needed ~50 and never failed; with weights
+#:   <= 1e3 scaling 10 halves the iterations on the closed-loop sequences;
 #: * ``adaptive_rho_interval=25`` — fixed, so iterations are deterministic (OSQP's 0 =
-#:   automatic depends on the measured setup time);
+#:   automatic depends on the measured setup time); the two were within noise;
+#: * ``polish_refine_iter=10`` — with 3 (OSQP's default) polishing failed on ~60 % of
+#:   instances with slack weight 1e4; 10 costs nothing measurable;
 #: * ``check_termination=25`` — OSQP's default; 5 cost more time per call than it saved.
 DEFAULT_OSQP_SETTINGS: dict[str, Any] = {
-    "eps_abs": 1e-6,
-    "eps_rel": 1e-6,
+    "eps_abs": 1e-5,
+    "eps_rel": 1e-5,
     "polishing": True,
     "polish_refine_iter": 10,
-    "scaling": 0,
+    "scaling": "auto",
     "adaptive_rho": True,
     "adaptive_rho_interval": 25,
     "check_termination": 25,
@@ -54,6 +59,18 @@ DEFAULT_OSQP_SETTINGS: dict[str, Any] = {
     "warm_starting": True,
     "verbose": False,
 }
+
+#: Quadratic slack weight above which ``scaling="auto"`` switches Ruiz equilibration off.
+AUTO_SCALING_SLACK_WEIGHT = 1e3
+
+
+def resolve_settings(spec: ProjectionSpec, settings: dict[str, Any]) -> dict[str, Any]:
+    """:data:`DEFAULT_OSQP_SETTINGS` updated by ``settings``, with ``scaling="auto"`` resolved."""
+    out = {**DEFAULT_OSQP_SETTINGS, **settings}
+    if out.get("scaling") == "auto":
+        out["scaling"] = 0 if spec.slack_weight > AUTO_SCALING_SLACK_WEIGHT else 10
+    return out
+
 
 _STATUS = {
     "solved": "solved",
@@ -152,7 +169,7 @@ class OSQPCore:
         import osqp
 
         self.spec = spec
-        self.settings: dict[str, Any] = {**DEFAULT_OSQP_SETTINGS, **settings}
+        self.settings: dict[str, Any] = resolve_settings(spec, settings)
         nz, N = spec.nz, spec.n_rows
         self._nz, self._N = nz, N
         P, self._q, A, self._l, self._u = osqp_problem(spec)
@@ -228,7 +245,8 @@ class OSQPCore:
             s.update_settings(eps_abs=self._eps[0], eps_rel=self._eps[1])
             iters += int(info.iter)
             self.refinements += 1
-        status = osqp_status(info.status)
+        text = info.status
+        status = "solved" if text == "solved" else osqp_status(text)
         return RawSolution(self._x()[: self._nz], status, status == "solved", iters)
 
     # -- OSQP calls: the low-level extension object when present, the public API otherwise ----

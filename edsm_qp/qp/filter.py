@@ -24,6 +24,7 @@ linear slack weight ``ρ_1`` is **[our choice]**: it makes the penalty exact (se
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from typing import Any, NamedTuple, Protocol
@@ -32,6 +33,7 @@ import numpy as np
 
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
 from edsm_qp.qp.backends import make_backend
+from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS
 from edsm_qp.qp.projection import ProjectionSpec, as_index_tuple, check_vector, finish
 from edsm_qp.qp.result import FilterResult
 
@@ -217,7 +219,7 @@ class SafetyFilter:
         )
         self.solver = solver
         self.backend = make_backend(self.spec, solver, **solver_settings)
-        eps = float(solver_settings.get("eps_abs", 1e-6))
+        eps = float(solver_settings.get("eps_abs", DEFAULT_OSQP_SETTINGS["eps_abs"]))
         self._active_tol = max(10.0 * eps, 1e-6)
         self._up = np.asarray(self.upper, dtype=int)
         self._lo = np.asarray(self.lower, dtype=int)
@@ -249,8 +251,9 @@ class SafetyFilter:
         if fa.shape != (n,):
             raise ShapeError(f"f_x must have shape ({n},), got {fa.shape}")
         tf = float(t)
-        # one reduction: any NaN/inf makes the sum non-finite
-        if not np.isfinite(xa.sum() + fa.sum() + tf):
+        # one dot product: any NaN/inf entry makes it non-finite (an overflow only costs the
+        # exact check below)
+        if not math.isfinite(float(xa @ xa + fa @ fa) + tf):
             if not np.isfinite(tf):
                 raise NonFiniteError(f"t must be finite [s], got {t!r}")
             if not (np.isfinite(xa).all() and np.isfinite(fa).all()):
@@ -262,7 +265,7 @@ class SafetyFilter:
     def _reference(self, x: np.ndarray, f: np.ndarray, t: float) -> np.ndarray:
         if self.reference is None:
             return f.copy()
-        r = np.asarray(self.reference.modulate(x, f, t), dtype=float).reshape(-1)
+        r = np.array(self.reference.modulate(x, f, t), dtype=float).reshape(-1)  # own copy
         if r.shape != (self.dim,) or not np.isfinite(r.sum()):
             raise NonFiniteError(f"reference returned {r.tolist()}, expected finite ({self.dim},)")
         return r

@@ -153,7 +153,8 @@ def finish(
     (exactly what "row ``i`` holds up to its slack" means), multiplied by ``row_scale`` (to
     undo a row normalisation) if given.  ``violated`` compares the unscaled shortfall with
     ``slack_tol``; ``active`` flags rows with ``G z - b <= active_tol`` (at or beyond their
-    bound).  ``raw.z`` must be an array the backend does not keep (it is clipped in place).
+    bound).  ``raw.z`` must be an array the backend does not keep (it is clipped in place)
+    and ``r`` one the caller does not reuse (it is stored, read-only, in the result).
     A backend that did not succeed, or returned non-finite numbers, is replaced by the fallback
     ``clip(r, zl, zu)``.
 
@@ -181,13 +182,13 @@ def finish(
     active = gap >= -active_tol
     slack = short * row_scale if row_scale is not None else short
     if not fallback:
-        status = "solved_with_slack" if short.size and short.max() > slack_tol else "solved"
+        status = "solved_with_slack" if violated.any() else "solved"
     now = time.perf_counter()
     solve_time = (now - t_qp + pre_time) if t_qp is not None else pre_time
     total_time = (now - t_call) if t_call is not None else solve_time
     return FilterResult(
         value=_readonly(value),
-        reference=_readonly(r.copy()),
+        reference=_readonly(r),
         status=status,
         solved=not fallback,
         iterations=int(raw.iterations),

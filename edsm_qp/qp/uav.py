@@ -125,7 +125,7 @@ class UAVSafetyFilter:
         """
         t0 = time.perf_counter()
         d, N = self.dims, self.n_obstacles
-        r = np.asarray(a_ref, dtype=float).reshape(-1)
+        r = np.array(a_ref, dtype=float).reshape(-1)  # own copy: stored in the result
         if r.shape != (d,):
             raise ShapeError(f"a_ref must be a scalar or have shape ({d},), got {r.shape}")
         Gm = np.asarray(G, dtype=float)

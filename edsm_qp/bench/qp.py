@@ -1,0 +1,366 @@
+"""Benchmark of the QP safety filter (script: ``benchmarks/bench_qp.py``).
+
+For two scenes — 2-D first-order system with 5 obstacles, 6-D first-order system with 10
+obstacles, both with an EDSM reference, ``"edsm"`` rows and a binding input box — the states of
+one closed-loop run are recorded and replayed, in order, through
+
+* ``edsm_qp`` — :class:`~edsm_qp.qp.SafetyFilter` (OSQP core): whole call, its QP part
+  (``FilterResult.solve_time``: everything except the reference) and the reference part;
+* ``bare_osqp`` — ``osqp.OSQP.update(q, l, u, Ax)`` + ``solve()`` (public API) on exactly the
+  vectors the filter sends, with the same settings (``bare_osqp_ext``: the same through OSQP's
+  extension object, as the filter does);
+* ``cvxpy`` — the same filter with the DPP cvxpy/Clarabel problem (whole call; compiled once,
+  only Parameter values change); ``cvxpy_rebuilt`` — a cvxpy filter written the direct way,
+  the Problem built and solved every call (on a fifth of the calls);
+* every installed qpsolvers backend (whole call; the problem is rebuilt each call).
+
+Methods are run in interleaved rounds over the same sequence so that machine load affects
+them alike.  Times are per call in microseconds.  ``settings_sweep`` measures the OSQP defaults
+(eps, polishing, adaptive-rho interval, Ruiz scaling): per-call time of update+solve and the
+largest deviation from tight Clarabel solutions.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from typing import Any
+
+import numpy as np
+
+__all__ = ["run"]
+
+QP_RATIO_TARGET = 1.5
+CVXPY_SPEEDUP_TARGET = 25.0
+RATE_TARGET_KHZ = 10.0
+QPSOLVERS = ("clarabel", "daqp", "quadprog", "highs", "osqp")
+
+
+def _stats(t: np.ndarray) -> dict[str, float]:
+    us = np.asarray(t) * 1e6
+    return {
+        "median_us": float(np.median(us)),
+        "p95_us": float(np.percentile(us, 95)),
+        "p99_us": float(np.percentile(us, 99)),
+        "max_us": float(us.max()),
+        "calls": int(us.size),
+    }
+
+
+def _scene(name: str) -> dict[str, Any]:
+    from edsm_qp import EDSM, Sphere
+    from edsm_qp.systems import LinearAttractor
+
+    if name == "2d-5obs":
+        n, x0 = 2, np.array([-6.0, 0.4])
+        centres = [[-4.8, 0.45], [-3.4, 0.15], [-2.1, 0.25], [-1.0, 0.0], [-4.0, -0.9]]
+        radii = [0.45, 0.5, 0.4, 0.35, 0.5]
+        obs = [Sphere(c, r) for c, r in zip(centres, radii, strict=True)]
+        lim = 1.5
+    elif name == "6d-10obs":
+        n = 6
+        rng = np.random.default_rng(6)
+        x0 = np.full(n, -3.0)
+        obs = []
+        for k in range(10):  # spheres near the straight path from x0 to the origin
+            c = x0 * (0.15 + 0.08 * k) + rng.uniform(-0.5, 0.5, n)
+            obs.append(Sphere(c, float(rng.uniform(0.3, 0.6))))
+        lim = 2.0
+    else:  # pragma: no cover - internal names only
+        raise ValueError(name)
+    return {
+        "name": name, "dim": n, "x0": x0, "obstacles": obs, "limit": lim,
+        "system": LinearAttractor(np.zeros(n), A=-1.0),
+        "reference": lambda: EDSM(obs),
+    }
+
+
+def _filter(sc: dict[str, Any], solver: str = "osqp", **kw: Any) -> Any:
+    from edsm_qp.qp import SafetyFilter
+
+    lim = sc["limit"]
+    return SafetyFilter(sc["obstacles"], input_limits=(-lim, lim), reference=sc["reference"](),
+                        rows="edsm", gamma=1.0, solver=solver, **kw)
+
+
+def _record(sc: dict[str, Any], steps: int, dt: float = 0.01) -> list[tuple[np.ndarray, ...]]:
+    """States of one closed-loop run (explicit Euler at the control rate)."""
+    flt = _filter(sc)
+    f = sc["system"]
+    x = sc["x0"].astype(float).copy()
+    out = []
+    for k in range(steps):
+        fx = f(x)
+        out.append((x.copy(), fx, k * dt))
+        x = x + dt * flt.filter(x, fx, k * dt).velocity
+    return out
+
+
+def _bare_data(sc: dict[str, Any], seq: list[tuple[np.ndarray, ...]]) -> list[tuple[Any, ...]]:
+    """The exact ``q, l, u, Ax`` the filter's OSQP core sends, per recorded call."""
+    flt = _filter(sc)
+    core = flt.backend
+    out = []
+    for x, fx, t in seq:
+        d = flt.problem_data(x, fx, t)
+        np.multiply(core._negw, d.r, out=core._qz)
+        np.maximum(d.zl, -core._inf, out=core._lz)
+        np.minimum(d.zu, core._inf, out=core._uz)
+        np.maximum(d.b, -core._inf, out=core._lb)
+        core._GT[:] = d.G.T
+        out.append((core._q.copy(), core._l.copy(), core._u.copy(), core._Ax.copy()))
+    return out
+
+
+def _time_filter(flt: Any, seq: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
+    n = len(seq)
+    whole, qp, its = np.empty(n), np.empty(n), np.empty(n)
+    zs = np.empty((n, seq[0][0].size))
+    ok = 0
+    clock = time.perf_counter
+    for i, (x, fx, t) in enumerate(seq):
+        t0 = clock()
+        res = flt.filter(x, fx, t)
+        whole[i] = clock() - t0
+        qp[i] = res.solve_time
+        its[i] = res.iterations
+        zs[i] = res.velocity
+        ok += res.solved
+    return whole, qp, its, zs, np.array([ok])
+
+
+def _time_bare(solver: Any, data: list[tuple[Any, ...]], ext: bool) -> tuple[np.ndarray, ...]:
+    n = len(data)
+    out, its = np.empty(n), np.empty(n)
+    clock = time.perf_counter
+    low = solver._solver
+    for i, (q, l, u, Ax) in enumerate(data):
+        if ext:
+            t0 = clock()
+            low.update_data_vec(q=q, l=l, u=u)
+            low.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
+            low.solve()
+            out[i] = clock() - t0
+            its[i] = low.info.iter
+        else:
+            t0 = clock()
+            solver.update(q=q, l=l, u=u, Ax=Ax)
+            res = solver.solve(raise_error=False)
+            out[i] = clock() - t0
+            its[i] = res.info.iter
+    return out, its
+
+
+def _time_cvxpy_rebuilt(flt: Any, seq: list[tuple[np.ndarray, ...]]) -> np.ndarray:
+    """A cvxpy filter written the direct way: the Problem is built and solved every call (no
+    Parameters); the reference and rows are computed as by the filter."""
+    import cvxpy as cp
+
+    spec = flt.spec
+    fixed, free = list(spec.fixed), list(spec.free)
+    out = np.empty(len(seq))
+    clock = time.perf_counter
+    for i, (x, fx, t) in enumerate(seq):
+        t0 = clock()
+        d = flt.problem_data(x, fx, t)
+        z = cp.Variable(spec.nz)
+        s = cp.Variable(spec.n_rows)
+        cost = (0.5 * cp.sum_squares(cp.multiply(np.sqrt(spec.w), z - d.r))
+                + 0.5 * spec.slack_weight * cp.sum_squares(s) + spec.slack_linear * cp.sum(s))
+        cons = [d.G @ z + s >= np.maximum(d.b, -1e9), s >= 0]
+        if free:
+            lo, hi = np.maximum(d.zl[free], -1e9), np.minimum(d.zu[free], 1e9)
+            cons += [z[free] >= lo, z[free] <= hi]
+        if fixed:
+            cons.append(z[fixed] == d.zl[fixed])
+        cp.Problem(cp.Minimize(cost), cons).solve(solver="CLARABEL")
+        out[i] = clock() - t0
+    return out
+
+
+def _osqp(spec: Any, **settings: Any) -> Any:
+    import osqp
+
+    from edsm_qp.qp.core import osqp_problem, resolve_settings
+
+    P, q, A, l, u = osqp_problem(spec)
+    s = osqp.OSQP()
+    s.setup(P, q, A, l, u, **resolve_settings(spec, settings))
+    return s
+
+
+def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
+    import qpsolvers
+
+    from edsm_qp.qp import QpsolversBackend
+
+    seq = _record(sc, steps)
+    data = _bare_data(sc, seq)
+    ours = _filter(sc)
+    cvx = _filter(sc, solver="cvxpy")
+    others: dict[str, Any] = {}
+    for name in QPSOLVERS:
+        if name not in qpsolvers.available_solvers:
+            continue
+        flt = _filter(sc)
+        flt.backend = QpsolversBackend(flt.spec, name)  # "osqp" through qpsolvers, too
+        others[name] = flt
+    bare_pub = _osqp(ours.spec)
+    bare_ext = _osqp(ours.spec)
+    acc: dict[str, list[np.ndarray]] = {}
+
+    def add(key: str, arr: np.ndarray) -> None:
+        acc.setdefault(key, []).append(arr)
+
+    z_ref = None
+    for rnd in range(rounds):
+        whole, qp, its, zs, ok = _time_filter(ours, seq)
+        add("edsm_qp.whole", whole)
+        add("edsm_qp.qp_part", qp)
+        add("edsm_qp.reference_part", whole - qp)
+        add("edsm_qp.iterations", its)
+        t, it = _time_bare(bare_pub, data, ext=False)
+        add("bare_osqp", t)
+        add("bare_osqp.iterations", it)
+        t, _ = _time_bare(bare_ext, data, ext=True)
+        add("bare_osqp_ext", t)
+        if rnd == 0:
+            add("cvxpy_rebuilt", _time_cvxpy_rebuilt(ours, seq[: max(20, len(seq) // 5)]))
+            cw, _, _, cz, cok = _time_filter(cvx, seq)
+            add("cvxpy", cw)
+            z_ref = cz
+            add("cvxpy.solved", cok)
+            acc["edsm_qp.max_dev_from_cvxpy"] = [np.array([np.abs(zs - cz).max()])]
+            acc["edsm_qp.solved"] = [ok]
+            for name, flt in others.items():
+                w, _, _, oz, ook = _time_filter(flt, seq)
+                add(f"qpsolvers.{name}", w)
+                acc[f"qpsolvers.{name}.max_dev_from_cvxpy"] = [np.array([np.abs(oz - cz).max()])]
+                acc[f"qpsolvers.{name}.solved"] = [ook]
+    assert z_ref is not None
+    cat = {k: np.concatenate(v) for k, v in acc.items()}
+    out: dict[str, Any] = {"name": sc["name"], "dim": sc["dim"],
+                           "n_obstacles": len(sc["obstacles"]), "calls_per_round": len(seq),
+                           "rounds": rounds}
+    timing = {}
+    for key in ("edsm_qp.whole", "edsm_qp.qp_part", "edsm_qp.reference_part", "bare_osqp",
+                "bare_osqp_ext", "cvxpy", "cvxpy_rebuilt", *(f"qpsolvers.{n}" for n in others)):
+        timing[key] = _stats(cat[key])
+    out["timing"] = timing
+    probe = _filter(sc)
+    active = np.array([bool(probe.filter(x, fx, t).active.any()) for x, fx, t in seq])
+    med = {k: v["median_us"] for k, v in timing.items()}
+    out["iterations_median"] = float(np.median(cat["edsm_qp.iterations"]))
+    out["bare_iterations_median"] = float(np.median(cat["bare_osqp.iterations"]))
+    out["fraction_of_calls_with_active_rows"] = float(active.mean())
+    out["edsm_qp_solved"] = int(cat["edsm_qp.solved"][0])
+    out["edsm_qp_max_dev_from_cvxpy"] = float(cat["edsm_qp.max_dev_from_cvxpy"][0])
+    out["qpsolvers_max_dev_from_cvxpy"] = {
+        n: float(cat[f"qpsolvers.{n}.max_dev_from_cvxpy"][0]) for n in others
+    }
+    out["ratios"] = {
+        "qp_part_over_bare_osqp": med["edsm_qp.qp_part"] / med["bare_osqp"],
+        "qp_part_over_bare_osqp_ext": med["edsm_qp.qp_part"] / med["bare_osqp_ext"],
+        "cvxpy_over_whole_call": med["cvxpy"] / med["edsm_qp.whole"],
+        "cvxpy_rebuilt_over_whole_call": med["cvxpy_rebuilt"] / med["edsm_qp.whole"],
+        "whole_call_rate_khz": 1e3 / med["edsm_qp.whole"],
+    }
+    return out
+
+
+def _sweep(cases: list[dict[str, Any]], steps: int) -> list[dict[str, Any]]:
+    """OSQP settings vs accuracy (against tight Clarabel) and time on the recorded sequences
+    plus random projection instances (binding box, unreachable rows)."""
+    from edsm_qp.qp import CvxpyFilter, OSQPCore, ProjectionSpec
+
+    sets = []
+    for sc in cases:
+        seq = _record(sc, steps)
+        flt = _filter(sc)
+        cvx = CvxpyFilter(flt.spec)
+        inst = []
+        for x, fx, t in seq:
+            d = flt.problem_data(x, fx, t)
+            inst.append(((d.r, d.zl, d.zu, d.G, d.b), cvx.solve(d.r, d.zl, d.zu, d.G, d.b).z))
+        sets.append((sc["name"], flt.spec, inst))
+    rng = np.random.default_rng(4)
+    for sw, lin in ((1e2, 1e2), (1e4, 0.0)):
+        inst = []
+        spec = ProjectionSpec(4, 6, (1.0,) * 4, sw, lin, (0,))
+        cvx = CvxpyFilter(spec)
+        for _ in range(steps // 2):
+            r = 2.0 * rng.standard_normal(4)
+            zl, zu = -rng.uniform(0.2, 1.5, 4), rng.uniform(0.2, 1.5, 4)
+            zl[0] = zu[0] = rng.uniform(-1, 1)
+            G = rng.standard_normal((6, 4))
+            G /= np.linalg.norm(G, axis=1, keepdims=True)
+            b = G @ r + rng.uniform(-1.0, 2.5, 6)
+            inst.append(((r, zl, zu, G, b), cvx.solve(r, zl, zu, G, b).z))
+        sets.append((f"random-4x6-slack{sw:g}/{lin:g}", spec, inst))
+    rows = []
+    for eps in (1e-4, 1e-5, 1e-6):
+        for polish in (True, False):
+            for interval in (0, 25):
+                for scaling in (0, 10):
+                    cfg = {"eps_abs": eps, "eps_rel": eps, "polishing": polish,
+                           "adaptive_rho_interval": interval, "scaling": scaling}
+                    row: dict[str, Any] = {"settings": cfg}
+                    for name, spec, inst in sets:
+                        core = OSQPCore(spec, refine=False, restart=False, **cfg)
+                        ts, its, errs, fails = [], [], [], 0
+                        for data, zref in inst:
+                            t0 = time.perf_counter()
+                            raw = core.solve(*data)
+                            ts.append(time.perf_counter() - t0)
+                            its.append(raw.iterations)
+                            if not raw.ok or raw.z is None:
+                                fails += 1
+                            else:
+                                errs.append(float(np.abs(raw.z - zref).max()))
+                        e = np.array(errs) if errs else np.array([np.inf])
+                        row[name] = {
+                            "median_us": float(np.median(ts) * 1e6),
+                            "p99_us": float(np.percentile(ts, 99) * 1e6),
+                            "iterations_median": float(np.median(its)),
+                            "failures": fails,
+                            "max_err": float(e.max()),
+                            "frac_err_above_1e-5": float(np.mean(e > 1e-5)),
+                        }
+                    rows.append(row)
+    return rows
+
+
+def run(quick: bool = False) -> dict[str, Any]:
+    """Run the QP filter benchmark; JSON-ready result (times in µs per call)."""
+    import osqp
+
+    steps = 150 if quick else 600
+    rounds = 2 if quick else 5
+    cases = [_scene("2d-5obs"), _scene("6d-10obs")]
+    results = [_case(sc, steps, rounds) for sc in cases]
+    two = results[0]["ratios"]
+    targets = {
+        "qp_part_le_1.5x_bare_osqp": {
+            r["name"]: r["ratios"]["qp_part_over_bare_osqp"] <= QP_RATIO_TARGET for r in results
+        },
+        "whole_call_ge_25x_faster_than_cvxpy_dpp": {
+            r["name"]: r["ratios"]["cvxpy_over_whole_call"] >= CVXPY_SPEEDUP_TARGET
+            for r in results
+        },
+        "whole_call_ge_25x_faster_than_cvxpy_rebuilt": {
+            r["name"]: r["ratios"]["cvxpy_rebuilt_over_whole_call"] >= CVXPY_SPEEDUP_TARGET
+            for r in results
+        },
+        "2d_5obs_ge_10khz": two["whole_call_rate_khz"] >= RATE_TARGET_KHZ,
+    }
+    return {
+        "benchmark": "qp",
+        "quick": quick,
+        "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                    "cpus": os.cpu_count(), "osqp": osqp.__version__,
+                    "load_avg_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None},
+        "results": results,
+        "targets": targets,
+        "settings_sweep": _sweep(cases, 120 if quick else 300),
+    }
