@@ -5,7 +5,9 @@ obstacles, both with an EDSM reference, ``"edsm"`` rows and a binding input box 
 one closed-loop run are recorded and replayed, in order, through
 
 * ``edsm_qp`` — :class:`~edsm_qp.qp.SafetyFilter` (OSQP core): whole call, its QP part
-  (``FilterResult.solve_time``: everything except the reference) and the reference part;
+  (``FilterResult.solve_time``: everything except the reference, so input checks, obstacle
+  evaluation, rows, OSQP, post-processing) and the reference part; the obstacle evaluation
+  inside the QP part is also timed alone;
 * ``bare_osqp`` — ``osqp.OSQP.update(q, l, u, Ax)`` + ``solve()`` (public API) on exactly the
   vectors the filter sends, with the same settings (``bare_osqp_ext``: the same through OSQP's
   extension object, as the filter does);
@@ -30,6 +32,8 @@ from typing import Any
 import numpy as np
 
 __all__ = ["run"]
+
+Step = tuple[np.ndarray, np.ndarray, float]  # (x, f(x), t) of one recorded call
 
 QP_RATIO_TARGET = 1.5
 CVXPY_SPEEDUP_TARGET = 25.0
@@ -84,7 +88,7 @@ def _filter(sc: dict[str, Any], solver: str = "osqp", **kw: Any) -> Any:
                         rows="edsm", gamma=1.0, solver=solver, **kw)
 
 
-def _record(sc: dict[str, Any], steps: int, dt: float = 0.01) -> list[tuple[np.ndarray, ...]]:
+def _record(sc: dict[str, Any], steps: int, dt: float = 0.01) -> list[Step]:
     """States of one closed-loop run (explicit Euler at the control rate)."""
     flt = _filter(sc)
     f = sc["system"]
@@ -97,7 +101,7 @@ def _record(sc: dict[str, Any], steps: int, dt: float = 0.01) -> list[tuple[np.n
     return out
 
 
-def _bare_data(sc: dict[str, Any], seq: list[tuple[np.ndarray, ...]]) -> list[tuple[Any, ...]]:
+def _bare_data(sc: dict[str, Any], seq: list[Step]) -> list[tuple[Any, ...]]:
     """The exact ``q, l, u, Ax`` the filter's OSQP core sends, per recorded call."""
     flt = _filter(sc)
     core = flt.backend
@@ -113,7 +117,7 @@ def _bare_data(sc: dict[str, Any], seq: list[tuple[np.ndarray, ...]]) -> list[tu
     return out
 
 
-def _time_filter(flt: Any, seq: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
+def _time_filter(flt: Any, seq: list[Step]) -> tuple[np.ndarray, ...]:
     n = len(seq)
     whole, qp, its = np.empty(n), np.empty(n), np.empty(n)
     zs = np.empty((n, seq[0][0].size))
@@ -128,6 +132,19 @@ def _time_filter(flt: Any, seq: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarra
         zs[i] = res.velocity
         ok += res.solved
     return whole, qp, its, zs, np.array([ok])
+
+
+def _time_obstacles(flt: Any, seq: list[Step]) -> np.ndarray:
+    """The obstacle evaluation inside the QP part (``h``, normals, ``∂h/∂t`` of every obstacle),
+    the same call the filter makes."""
+    out = np.empty(len(seq))
+    clock = time.perf_counter
+    oset = flt._oset
+    for i, (x, _, t) in enumerate(seq):
+        t0 = clock()
+        oset.evaluate_one(x, t)
+        out[i] = clock() - t0
+    return out
 
 
 def _time_bare(solver: Any, data: list[tuple[Any, ...]], ext: bool) -> tuple[np.ndarray, ...]:
@@ -152,7 +169,7 @@ def _time_bare(solver: Any, data: list[tuple[Any, ...]], ext: bool) -> tuple[np.
     return out, its
 
 
-def _time_cvxpy_rebuilt(flt: Any, seq: list[tuple[np.ndarray, ...]]) -> np.ndarray:
+def _time_cvxpy_rebuilt(flt: Any, seq: list[Step]) -> np.ndarray:
     """A cvxpy filter written the direct way: the Problem is built and solved every call (no
     Parameters); the reference and rows are computed as by the filter."""
     import cvxpy as cp
@@ -220,6 +237,7 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
         add("edsm_qp.qp_part", qp)
         add("edsm_qp.reference_part", whole - qp)
         add("edsm_qp.iterations", its)
+        add("edsm_qp.obstacle_evaluation", _time_obstacles(ours, seq))
         t, it = _time_bare(bare_pub, data, ext=False)
         add("bare_osqp", t)
         add("bare_osqp.iterations", it)
@@ -244,7 +262,8 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
                            "n_obstacles": len(sc["obstacles"]), "calls_per_round": len(seq),
                            "rounds": rounds}
     timing = {}
-    for key in ("edsm_qp.whole", "edsm_qp.qp_part", "edsm_qp.reference_part", "bare_osqp",
+    for key in ("edsm_qp.whole", "edsm_qp.qp_part", "edsm_qp.reference_part",
+                "edsm_qp.obstacle_evaluation", "bare_osqp",
                 "bare_osqp_ext", "cvxpy", "cvxpy_rebuilt", *(f"qpsolvers.{n}" for n in others)):
         timing[key] = _stats(cat[key])
     out["timing"] = timing
@@ -262,6 +281,8 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
     out["ratios"] = {
         "qp_part_over_bare_osqp": med["edsm_qp.qp_part"] / med["bare_osqp"],
         "qp_part_over_bare_osqp_ext": med["edsm_qp.qp_part"] / med["bare_osqp_ext"],
+        "qp_part_without_obstacle_evaluation_over_bare_osqp": (
+            med["edsm_qp.qp_part"] - med["edsm_qp.obstacle_evaluation"]) / med["bare_osqp"],
         "cvxpy_over_whole_call": med["cvxpy"] / med["edsm_qp.whole"],
         "cvxpy_rebuilt_over_whole_call": med["cvxpy_rebuilt"] / med["edsm_qp.whole"],
         "whole_call_rate_khz": 1e3 / med["edsm_qp.whole"],
@@ -303,7 +324,7 @@ def _sweep(cases: list[dict[str, Any]], steps: int) -> list[dict[str, Any]]:
         for polish in (True, False):
             for interval in (0, 25):
                 for scaling in (0, 10):
-                    cfg = {"eps_abs": eps, "eps_rel": eps, "polishing": polish,
+                    cfg: dict[str, Any] = {"eps_abs": eps, "eps_rel": eps, "polishing": polish,
                            "adaptive_rho_interval": interval, "scaling": scaling}
                     row: dict[str, Any] = {"settings": cfg}
                     for name, spec, inst in sets:

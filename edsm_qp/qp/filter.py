@@ -158,6 +158,7 @@ class SafetyFilter:
         if not np.isfinite(gamma) or gamma <= 0:
             raise InputError(f"gamma must be finite and > 0 [1/s], got {gamma!r}")
         self.gamma = gamma
+        self._neg_gamma = -gamma
         if not (np.isfinite(slack_tol) and slack_tol > 0):
             raise InputError(f"slack_tol must be finite and > 0, got {slack_tol!r}")
         self.slack_tol = float(slack_tol)
@@ -276,11 +277,11 @@ class SafetyFilter:
         """Rows and box of one call, written into preallocated buffers (valid until the next
         call; :meth:`problem_data` copies them)."""
         H, Gr, Ht = self._oset.evaluate_one(x, t)
-        norm = np.sqrt(np.einsum("ij,ij->i", Gr, Gr))
+        norm = np.sqrt((Gr * Gr).sum(axis=1))
         if self.rows == "edsm":
-            target = np.minimum(self._xi(H) * (Gr @ f + Ht), -self.gamma * H)
+            target = np.minimum(self._xi(H) * (Gr @ f + Ht), H * self._neg_gamma)
         else:
-            target = -self.gamma * H
+            target = H * self._neg_gamma
         target -= Ht
         G = self._G
         b = self._b
