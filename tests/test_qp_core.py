@@ -280,3 +280,11 @@ def test_no_stdout_from_osqp_when_nothing_is_active(capfd):
     for a in (0.0, 1.0, -2.0):
         flt.filter(a, np.ones((3, 1)), np.full(3, -100.0))
     assert capfd.readouterr().out == ""
+
+
+def test_public_names_exist():
+    import edsm_qp.qp as qp
+
+    assert sorted(qp.__all__) == sorted(set(qp.__all__))
+    for name in qp.__all__:
+        assert getattr(qp, name) is not None

@@ -12,7 +12,7 @@ from __future__ import annotations
 from edsm_qp.qp.backends import QpsolversBackend, available_solvers, make_backend
 from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS, OSQPCore
 from edsm_qp.qp.cvxpy_ref import CvxpyFilter
-from edsm_qp.qp.filter import SafetyFilter
+from edsm_qp.qp.filter import ProjectionData, SafetyFilter
 from edsm_qp.qp.projection import ProjectionSpec, RawSolution
 from edsm_qp.qp.result import FilterResult
 from edsm_qp.qp.uav import UAVSafetyFilter
@@ -22,6 +22,7 @@ __all__ = [
     "CvxpyFilter",
     "FilterResult",
     "OSQPCore",
+    "ProjectionData",
     "ProjectionSpec",
     "QpsolversBackend",
     "RawSolution",
