@@ -293,3 +293,23 @@ def test_rate_limit_binds_with_explicit_z_prev():
     np.testing.assert_allclose(res.velocity, [0.1, 0.2], atol=1e-7)
     res2 = flt.filter(np.zeros(2), np.array([1.0, 1.0]))  # z_prev = last output
     np.testing.assert_allclose(res2.velocity, [0.2, 0.4], atol=1e-7)
+
+
+def test_feasible_shortcut_is_exact():
+    """The shortcut returns the QP optimum: same answers as solving, fewer solver calls."""
+    rng = np.random.default_rng(77)
+    obs = random_scene(rng, 3, 4)
+    plain = SafetyFilter(obs, input_limits=(-1.0, 1.0), rows="edsm")
+    quick = SafetyFilter(obs, input_limits=(-1.0, 1.0), rows="edsm", feasible_shortcut=True)
+    skipped = 0
+    for k in range(60):
+        x = outside_state(rng, obs, 3)
+        f = 2.0 * rng.standard_normal(3)
+        if k % 2:  # head for the nearest obstacle: its row binds
+            near = min(obs, key=lambda o: float(o.evaluate(x)[0]))
+            f = 3.0 * (near.center - x)
+        a, b = plain.filter(x, f), quick.filter(x, f)
+        np.testing.assert_allclose(b.velocity, a.velocity, atol=1e-6)
+        assert b.status == a.status
+        skipped += b.iterations == 0
+    assert 0 < skipped < 60

@@ -7,7 +7,8 @@ one closed-loop run are recorded and replayed, in order, through
 * ``edsm_qp`` — :class:`~edsm_qp.qp.SafetyFilter` (OSQP core): whole call, its QP part
   (``FilterResult.solve_time``: everything except the reference, so input checks, obstacle
   evaluation, rows, OSQP, post-processing) and the reference part; the obstacle evaluation
-  inside the QP part is also timed alone;
+  inside the QP part is also timed alone; ``edsm_qp_shortcut`` — the same with
+  ``feasible_shortcut=True`` (no solve where the clipped reference is already feasible);
 * ``bare_osqp`` — ``osqp.OSQP.update(q, l, u, Ax)`` + ``solve()`` (public API) on exactly the
   vectors the filter sends, with the same settings (``bare_osqp_ext``: the same through OSQP's
   extension object, as the filter does);
@@ -215,6 +216,7 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
     seq = _record(sc, steps)
     data = _bare_data(sc, seq)
     ours = _filter(sc)
+    shortcut = _filter(sc, feasible_shortcut=True)
     cvx = _filter(sc, solver="cvxpy")
     others: dict[str, Any] = {}
     for name in QPSOLVERS:
@@ -238,6 +240,12 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
         add("edsm_qp.reference_part", whole - qp)
         add("edsm_qp.iterations", its)
         add("edsm_qp.obstacle_evaluation", _time_obstacles(ours, seq))
+        sw, sqp, sits, szs, _ = _time_filter(shortcut, seq)
+        add("edsm_qp_shortcut.whole", sw)
+        add("edsm_qp_shortcut.qp_part", sqp)
+        if rnd == 0:
+            acc["edsm_qp_shortcut.max_dev"] = [np.array([np.abs(szs - zs).max()])]
+            acc["edsm_qp_shortcut.skipped"] = [np.array([np.mean(sits == 0)])]
         t, it = _time_bare(bare_pub, data, ext=False)
         add("bare_osqp", t)
         add("bare_osqp.iterations", it)
@@ -263,7 +271,8 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
                            "rounds": rounds}
     timing = {}
     for key in ("edsm_qp.whole", "edsm_qp.qp_part", "edsm_qp.reference_part",
-                "edsm_qp.obstacle_evaluation", "bare_osqp",
+                "edsm_qp.obstacle_evaluation", "edsm_qp_shortcut.whole",
+                "edsm_qp_shortcut.qp_part", "bare_osqp",
                 "bare_osqp_ext", "cvxpy", "cvxpy_rebuilt", *(f"qpsolvers.{n}" for n in others)):
         timing[key] = _stats(cat[key])
     out["timing"] = timing
@@ -278,6 +287,8 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
     out["qpsolvers_max_dev_from_cvxpy"] = {
         n: float(cat[f"qpsolvers.{n}.max_dev_from_cvxpy"][0]) for n in others
     }
+    out["shortcut_fraction_of_calls_without_solve"] = float(cat["edsm_qp_shortcut.skipped"][0])
+    out["shortcut_max_dev_from_edsm_qp"] = float(cat["edsm_qp_shortcut.max_dev"][0])
     out["ratios"] = {
         "qp_part_over_bare_osqp": med["edsm_qp.qp_part"] / med["bare_osqp"],
         "qp_part_over_bare_osqp_ext": med["edsm_qp.qp_part"] / med["bare_osqp_ext"],
@@ -286,6 +297,7 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
         "cvxpy_over_whole_call": med["cvxpy"] / med["edsm_qp.whole"],
         "cvxpy_rebuilt_over_whole_call": med["cvxpy_rebuilt"] / med["edsm_qp.whole"],
         "whole_call_rate_khz": 1e3 / med["edsm_qp.whole"],
+        "cvxpy_over_shortcut_whole_call": med["cvxpy"] / med["edsm_qp_shortcut.whole"],
     }
     return out
 

@@ -226,8 +226,15 @@ class OSQPCore:
         np.minimum(zu, inf, out=self._uz)
         np.maximum(b, -inf, out=self._lb)  # b <= -1e20 is as inactive as -inf: it never binds
         self._GT[:] = G.T
-        self._send()
-        info = self._run()
+        ext = self._ext
+        if ext is not None:  # what OSQP.update/solve do, without their per-call overhead
+            ext.update_data_vec(q=self._q, l=self._l, u=self._u)
+            ext.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
+            ext.solve()
+            info = ext.info
+        else:
+            self._send()
+            info = self._run()
         iters = int(info.iter)
         if info.status != "solved" and self._restart:
             # a warm start (iterate and adapted rho) from a very different previous problem can

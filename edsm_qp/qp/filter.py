@@ -34,13 +34,22 @@ import numpy as np
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
 from edsm_qp.qp.backends import make_backend
 from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS
-from edsm_qp.qp.projection import ProjectionSpec, as_index_tuple, check_vector, finish
+from edsm_qp.qp.projection import (
+    ProjectionSpec,
+    RawSolution,
+    as_index_tuple,
+    check_vector,
+    finish,
+)
 from edsm_qp.qp.result import FilterResult
 
 __all__ = ["ProjectionData", "SafetyFilter"]
 
 _ROWS = ("edsm", "cbf")
 _GRAD_EPS = 1e-12
+#: round-off allowance of the feasibility shortcut (normalised rows) [state units/s]: the EDSM
+#: reference sits exactly on the "edsm" bound of the obstacles it selected
+_SHORTCUT_TOL = 1e-9
 
 
 class _Reference(Protocol):
@@ -105,6 +114,13 @@ class SafetyFilter:
     solver : str
         ``"osqp"`` (default; fixed sparsity, warm start), ``"cvxpy"`` (the DPP reference) or a
         qpsolvers backend (``"clarabel"``, ``"daqp"``, ``"quadprog"``, ``"highs"``, ...).
+    feasible_shortcut : bool
+        If True, a call whose reference clipped to the box already meets every obstacle row
+        returns that point without calling the solver (iterations 0) **[our choice]**.  Exact,
+        not an approximation: for a diagonal ``W`` the clipped reference minimises the cost
+        over the box, so when it is feasible it is the QP's optimum.  Off by default (every
+        call then updates and solves the OSQP problem); it saves the solve on calls far from
+        the obstacles.
     **solver_settings
         For OSQP: overrides of :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS` (``eps_abs``,
         ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``, ``time_limit``...).
@@ -134,9 +150,12 @@ class SafetyFilter:
         slack_tol: float = 1e-5,
         scaling: Any = None,
         solver: str = "osqp",
+        feasible_shortcut: bool = False,
         **solver_settings: Any,
     ) -> None:
         from edsm_qp.obstacles import Obstacle, ObstacleSet
+
+        self.feasible_shortcut = bool(feasible_shortcut)
 
         if isinstance(obstacles, Obstacle):
             obstacles = [obstacles]
@@ -237,10 +256,9 @@ class SafetyFilter:
             contiguous = list(up) == list(range(up[0], up[0] + len(up)))
             self._up_sl = slice(up[0], up[0] + len(up)) if contiguous else self._up
         xi_fn = getattr(scaling, "xi_fn", None)
-        if callable(xi_fn):  # edsm_qp.scaling.ScaleFactors: skip the wrapper's conversions
-            self._xi = lambda h: xi_fn(np.maximum(h, 0.0))
-        else:
-            self._xi = scaling.xi
+        # edsm_qp.scaling.ScaleFactors: call its function on the clamped h directly (the
+        # wrapper's conversions cost more than the function)
+        self._xi_fn = xi_fn if callable(xi_fn) else None
 
     # ------------------------------------------------------------------------------------------
     def _check(self, x: Any, f_x: Any, t: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -279,7 +297,9 @@ class SafetyFilter:
         H, Gr, Ht = self._oset.evaluate_one(x, t)
         norm = np.sqrt((Gr * Gr).sum(axis=1))
         if self.rows == "edsm":
-            target = np.minimum(self._xi(H) * (Gr @ f + Ht), H * self._neg_gamma)
+            xi_fn = self._xi_fn
+            xi = xi_fn(np.maximum(H, 0.0)) if xi_fn is not None else self.scaling.xi(H)
+            target = np.minimum(xi * (Gr @ f + Ht), H * self._neg_gamma)
         else:
             target = H * self._neg_gamma
         target -= Ht
@@ -361,7 +381,14 @@ class SafetyFilter:
         r = self._reference(xa, fa, tf)
         t2 = time.perf_counter()
         d = self._data(xa, fa, tf, r, zp)
-        raw = self.backend.solve(d.r, d.zl, d.zu, d.G, d.b)
+        raw = None
+        if self.feasible_shortcut:
+            # the box projection (exact for diagonal W) meeting every row is the optimum
+            zc = np.minimum(np.maximum(d.r, d.zl), d.zu)
+            if (d.G @ zc - d.b >= -_SHORTCUT_TOL).all():
+                raw = RawSolution(zc, "solved", True, 0)
+        if raw is None:
+            raw = self.backend.solve(d.r, d.zl, d.zu, d.G, d.b)
         res = finish(
             raw, d.r, d.zl, d.zu, d.G, d.b,
             slack_tol=self.slack_tol,

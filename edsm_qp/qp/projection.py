@@ -127,11 +127,6 @@ class ProjectionBackend(Protocol):
         ...
 
 
-def _readonly(a: np.ndarray) -> np.ndarray:
-    a.flags.writeable = False
-    return a
-
-
 def finish(
     raw: RawSolution,
     r: np.ndarray,
@@ -183,21 +178,14 @@ def finish(
     slack = short * row_scale if row_scale is not None else short
     if not fallback:
         status = "solved_with_slack" if violated.any() else "solved"
+    for a in (value, r, slack, active, violated):
+        a.flags.writeable = False
     now = time.perf_counter()
     solve_time = (now - t_qp + pre_time) if t_qp is not None else pre_time
     total_time = (now - t_call) if t_call is not None else solve_time
     return FilterResult(
-        value=_readonly(value),
-        reference=_readonly(r),
-        status=status,
-        solved=not fallback,
-        iterations=int(raw.iterations),
-        solve_time=solve_time,
-        slack=_readonly(slack),
-        active=_readonly(active),
-        violated=_readonly(violated),
-        fallback=fallback,
-        total_time=total_time,
+        value, r, status, not fallback, int(raw.iterations), solve_time, slack, active,
+        violated, fallback, total_time,
     )
 
 
