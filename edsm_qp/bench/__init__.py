@@ -52,11 +52,15 @@ def run_area(name: str, quick: bool = False) -> dict[str, Any]:
     return result
 
 
+#: Keys that name a list item in the table (left out of its value listing).
+_LABEL_KEYS = ("name", "case", "method", "label", "n_obstacles", "dim", "solver", "law")
+
+
 def _label(item: Mapping[str, Any], i: int) -> str:
-    for key in ("name", "case", "method", "label"):
+    for key in _LABEL_KEYS[:4]:
         if key in item:
             parts = [str(item[key])]
-            for extra in ("n_obstacles", "dim", "solver", "law"):
+            for extra in _LABEL_KEYS[4:]:
                 if extra in item:
                     parts.append(f"{extra}={item[extra]}")
             return " ".join(parts)
@@ -73,18 +77,19 @@ def format_results(result: Mapping[str, Any], max_scalars: int = 30) -> str:
     timed: list[tuple[str, Any, Any, Any]] = []
     scalars: list[tuple[str, Any]] = []
 
-    def walk(prefix: str, obj: Any) -> None:
+    def walk(prefix: str, obj: Any, skip: tuple[str, ...] = ()) -> None:
         if isinstance(obj, Mapping):
             if "median_us" in obj:
                 timed.append((prefix, obj.get("median_us"), obj.get("p95_us"), obj.get("max_us")))
                 return
             for k, v in obj.items():
-                if k in ("machine", "platform", "environment"):
+                if k in ("machine", "platform", "environment") or k in skip:
                     continue
                 walk(f"{prefix}.{k}" if prefix else str(k), v)
         elif isinstance(obj, (list, tuple)) and obj and all(isinstance(x, Mapping) for x in obj):
             for i, x in enumerate(obj):
-                walk(f"{prefix}[{_label(x, i)}]" if prefix != "results" else _label(x, i), x)
+                label = _label(x, i)
+                walk(f"{prefix}[{label}]" if prefix != "results" else label, x, _LABEL_KEYS)
         elif isinstance(obj, (bool, int, float, str)) and not isinstance(obj, str) or (
             isinstance(obj, str) and len(obj) < 60
         ):
