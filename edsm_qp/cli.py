@@ -349,14 +349,26 @@ def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
             raise _Fail(f"unknown benchmark area {a!r}; expected one of {', '.join(areas)}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    failed = []
     for a in chosen:
         t0 = time.perf_counter()
-        result = run_area(a, quick=args.quick)
+        try:
+            result = run_area(a, quick=args.quick)
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # one broken area does not stop the others
+            failed.append(a)
+            print(f"== {a} FAILED after {time.perf_counter() - t0:.1f} s: "
+                  f"{type(exc).__name__}: {exc}\n")
+            continue
         path = out / f"bench_{a}.json"
         path.write_text(json.dumps(result, indent=1, default=_json_default), encoding="utf-8")
         print(f"== {a} ({time.perf_counter() - t0:.1f} s) -> {path}")
         print(format_results(result))
         print()
+    if failed:
+        print(f"{PROG}: error: benchmark area(s) failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
     return 0
 
 
