@@ -210,3 +210,25 @@ def test_missing_matplotlib_names_the_extra(tiny: Path, tmp_path: Path) -> None:
     md = (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
     assert "| tiny | edsm |" in md and 'pip install "edsm_qp[plot]"' in md
     assert not (tmp_path / "o" / "figures").exists()
+
+
+def test_bench_reports_a_failing_area_and_runs_the_rest(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import edsm_qp.bench as bench
+    from edsm_qp.cli import main
+
+    def fake_run(name: str, quick: bool = False) -> dict:
+        if name == "broken":
+            raise RuntimeError("boom")
+        return {"results": [{"name": "call", "median_us": 1.5, "p95_us": 2.0, "max_us": 3.0}]}
+
+    monkeypatch.setattr(bench, "available_areas", lambda: ["broken", "fine"])
+    monkeypatch.setattr(bench, "run_area", fake_run)
+    assert main(["bench", "--out", str(tmp_path)]) == 1
+    out, err = capsys.readouterr()
+    assert "broken FAILED" in out and "RuntimeError: boom" in out
+    assert "call" in out and "1.5" in out
+    assert "broken" in err
+    assert json.loads((tmp_path / "bench_fine.json").read_text())["results"][0]["max_us"] == 3.0
+    assert not (tmp_path / "bench_broken.json").exists()
