@@ -232,3 +232,20 @@ def test_bench_reports_a_failing_area_and_runs_the_rest(
     assert "broken" in err
     assert json.loads((tmp_path / "bench_fine.json").read_text())["results"][0]["max_us"] == 3.0
     assert not (tmp_path / "bench_broken.json").exists()
+
+
+def test_without_dask_runs_sequentially(tiny: Path, tmp_path: Path) -> None:
+    fake = tmp_path / "fake"
+    (fake / "distributed").mkdir(parents=True)
+    (fake / "distributed" / "__init__.py").write_text("raise ImportError('no dask')\n")
+    env = dict(os.environ, PYTHONPATH=f"{fake}{os.pathsep}{ROOT}")
+    res = subprocess.run(
+        [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", str(tiny), "--method",
+         "nominal", "--method", "edsm", "--workers", "2", "--no-figures", "--out",
+         str(tmp_path / "o")],
+        capture_output=True, text=True, timeout=120, cwd=ROOT, env=env,
+    )
+    assert res.returncode == 0, res.stderr
+    assert "2 runs (sequential)" in res.stdout
+    meta = json.loads((tmp_path / "o" / "results.json").read_text(encoding="utf-8"))["meta"]
+    assert meta["execution"] == "sequential"
