@@ -313,3 +313,30 @@ def test_feasible_shortcut_is_exact():
         assert b.status == a.status
         skipped += b.iterations == 0
     assert 0 < skipped < 60
+
+
+def test_unbounded_filter_matches_cvxpy_and_problem_data_reports_inf():
+    """No input limits: the OSQP buffers hold ±1e30, problem_data reports ±inf."""
+    rng = np.random.default_rng(5)
+    obs = random_scene(rng, 4, 6)
+    flt = SafetyFilter(obs, upper=[0], reference=EDSM(obs, upper=[0]), rows="cbf")
+    cvx = CvxpyFilter(flt.spec)
+    for _ in range(10):
+        x = outside_state(rng, obs, 4)
+        f = 2.0 * rng.standard_normal(4)
+        d = flt.problem_data(x, f)
+        assert np.all(np.isposinf(d.zu[1:])) and np.all(np.isneginf(d.zl[1:]))
+        want = cvx.solve(d.r, d.zl, d.zu, d.G, d.b)
+        res = flt.filter(x, f)
+        assert res.solved and np.max(np.abs(res.velocity - want.z)) <= TOL
+
+
+def test_qpsolvers_prefix_forces_the_qpsolvers_route():
+    from edsm_qp.qp import QpsolversBackend
+
+    obs = [Sphere([2.0, 0.0], 1.0)]
+    flt = SafetyFilter(obs, rows="cbf", solver="qpsolvers:osqp")
+    assert isinstance(flt.backend, QpsolversBackend) and flt.backend.name == "osqp"
+    x, f = np.zeros(2), np.array([1.0, 0.2])
+    base = SafetyFilter(obs, rows="cbf").filter(x, f)
+    np.testing.assert_allclose(flt.filter(x, f).velocity, base.velocity, atol=1e-3)

@@ -211,8 +211,6 @@ def _osqp(spec: Any, **settings: Any) -> Any:
 def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
     import qpsolvers
 
-    from edsm_qp.qp import QpsolversBackend
-
     seq = _record(sc, steps)
     data = _bare_data(sc, seq)
     ours = _filter(sc)
@@ -222,9 +220,7 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
     for name in QPSOLVERS:
         if name not in qpsolvers.available_solvers:
             continue
-        flt = _filter(sc)
-        flt.backend = QpsolversBackend(flt.spec, name)  # "osqp" through qpsolvers, too
-        others[name] = flt
+        others[name] = _filter(sc, solver=f"qpsolvers:{name}")  # "osqp" through qpsolvers too
     bare_pub = _osqp(ours.spec)
     bare_ext = _osqp(ours.spec)
     acc: dict[str, list[np.ndarray]] = {}

@@ -174,11 +174,14 @@ def make_backend(spec: ProjectionSpec, solver: str = "osqp", **settings: Any) ->
     """The backend named ``solver`` for ``spec``.
 
     ``settings`` go to OSQP (``solver="osqp"``), to cvxpy's ``solve`` (``"cvxpy"``), or to the
-    qpsolvers backend.
+    qpsolvers backend; ``"qpsolvers:<name>"`` forces the qpsolvers route (``"qpsolvers:osqp"``
+    is OSQP rebuilt every call through qpsolvers).
     """
     if not isinstance(solver, str):
         raise InputError(f"solver must be a string, got {solver!r}")
     name = solver.lower()
+    if name.startswith("qpsolvers:"):  # force the qpsolvers route, e.g. "qpsolvers:osqp"
+        return QpsolversBackend(spec, name.split(":", 1)[1], **settings)
     if name == "osqp":
         from edsm_qp.qp.core import OSQPCore
 

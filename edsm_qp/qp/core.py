@@ -20,14 +20,21 @@ reference that is already safe).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from edsm_qp.errors import InputError
 from edsm_qp.qp.projection import ProjectionSpec, RawSolution
 
-__all__ = ["DEFAULT_OSQP_SETTINGS", "OSQPCore", "osqp_problem", "osqp_status", "resolve_settings"]
+__all__ = [
+    "DEFAULT_OSQP_SETTINGS",
+    "CoreBuffers",
+    "OSQPCore",
+    "osqp_problem",
+    "osqp_status",
+    "resolve_settings",
+]
 
 #: Default OSQP settings **[our choice]**, measured by ``benchmarks/bench_qp.py``
 #: (``settings_sweep`` in ``benchmarks/results/qp.json``: closed-loop sequences of the 2-D/5 and
@@ -121,6 +128,15 @@ def osqp_problem(spec: ProjectionSpec) -> tuple[Any, np.ndarray, Any, np.ndarray
     l[-1] = -np.inf
     u[-1] = 0.0
     return P, q, A, l, u
+
+
+class CoreBuffers(NamedTuple):
+    """Writable views on an :class:`OSQPCore`'s problem data (see :meth:`OSQPCore.buffers`)."""
+
+    l_box: np.ndarray
+    u_box: np.ndarray
+    l_rows: np.ndarray
+    G: np.ndarray
 
 
 class OSQPCore:
@@ -220,12 +236,28 @@ class OSQPCore:
             ``(N,)`` row lower bounds (``-inf`` or ``<= -1e20`` = inactive).
         """
         inf = self._inf
-        np.multiply(self._negw, r, out=self._qz)
         # copy into the preallocated vectors, clamped to ±OSQP_INFTY as OSQP.update does
         np.maximum(zl, -inf, out=self._lz)
         np.minimum(zu, inf, out=self._uz)
         np.maximum(b, -inf, out=self._lb)  # b <= -1e20 is as inactive as -inf: it never binds
         self._GT[:] = G.T
+        return self.solve_prepared(r)
+
+    def buffers(self) -> CoreBuffers:
+        """Views on the problem vectors for callers that write their data in place (then call
+        :meth:`solve_prepared`): ``l_box, u_box (nz,)``, ``l_rows (N,)``, ``G (N, nz)`` (a view
+        on ``Ax``).  Values must be finite or clamped to ``±OSQP_INFTY`` (:attr:`infinity`):
+        OSQP does not terminate with ``inf`` in its bounds."""
+        return CoreBuffers(self._lz, self._uz, self._lb, self._GT.T)
+
+    @property
+    def infinity(self) -> float:
+        """OSQP's infinity (1e30): bounds at or beyond it are inactive."""
+        return self._inf
+
+    def solve_prepared(self, r: np.ndarray) -> RawSolution:
+        """Set the reference ``r`` and solve with the data already in :meth:`buffers`."""
+        np.multiply(self._negw, r, out=self._qz)
         ext = self._ext
         if ext is not None:  # what OSQP.update/solve do, without their per-call overhead
             ext.update_data_vec(q=self._q, l=self._l, u=self._u)
@@ -275,10 +307,11 @@ class OSQPCore:
         return ext.info
 
     def _x(self) -> np.ndarray:
-        """A fresh copy of the primal solution (each access copies the extension's buffer)."""
+        """A fresh copy of the primal solution (each access of the extension's ``solution.x``
+        returns a new array that owns its data)."""
         if self._ext is None:
             return np.array(self._last.x, dtype=float)
-        return np.array(self._ext.solution.x, dtype=float)
+        return self._ext.solution.x
 
     def reset(self) -> None:
         """Forget the warm start: zero primal and dual iterate, initial ``rho``."""

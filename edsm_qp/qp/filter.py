@@ -33,7 +33,7 @@ import numpy as np
 
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
 from edsm_qp.qp.backends import make_backend
-from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS
+from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS, OSQPCore
 from edsm_qp.qp.projection import (
     ProjectionSpec,
     RawSolution,
@@ -243,13 +243,22 @@ class SafetyFilter:
         self._active_tol = max(10.0 * eps, 1e-6)
         self._up = np.asarray(self.upper, dtype=int)
         self._lo = np.asarray(self.lower, dtype=int)
-        self._zl = np.empty(n)
-        self._zu = np.empty(n)
-        self._zl[self._lo] = lb
-        self._zu[self._lo] = ub
         self._z_prev: np.ndarray | None = None
-        self._G = np.empty((N, n))
-        self._b = np.empty(N)
+        # OSQP core: rows and box are written straight into its problem vectors (no copies);
+        # unbounded limits are stored as ±OSQP_INFTY there
+        self._direct = isinstance(self.backend, OSQPCore)
+        if isinstance(self.backend, OSQPCore):
+            bufs = self.backend.buffers()
+            big = self.backend.infinity
+            self._zl, self._zu, self._b, self._G = bufs.l_box, bufs.u_box, bufs.l_rows, bufs.G
+            self._inactive = -big
+        else:
+            big = np.inf
+            self._zl, self._zu = np.empty(n), np.empty(n)
+            self._G, self._b = np.empty((N, n)), np.empty(N)
+            self._inactive = -np.inf
+        self._box = (np.maximum(lb, -big), np.minimum(ub, big))  # as stored in the buffers
+        self._zl[self._lo], self._zu[self._lo] = self._box
         up = self.upper
         self._up_sl: Any = None
         if up:  # a slice when the indices are contiguous and increasing (cheaper than fancy)
@@ -270,9 +279,9 @@ class SafetyFilter:
         if fa.shape != (n,):
             raise ShapeError(f"f_x must have shape ({n},), got {fa.shape}")
         tf = float(t)
-        # one dot product: any NaN/inf entry makes it non-finite (an overflow only costs the
-        # exact check below)
-        if not math.isfinite(float(xa @ xa + fa @ fa) + tf):
+        # one dot product: any NaN/inf entry of x or f makes x.f non-finite (inf * 0 is NaN;
+        # an overflow only costs the exact check below)
+        if not math.isfinite(float(xa @ fa) + tf):
             if not np.isfinite(tf):
                 raise NonFiniteError(f"t must be finite [s], got {t!r}")
             if not (np.isfinite(xa).all() and np.isfinite(fa).all()):
@@ -312,13 +321,13 @@ class SafetyFilter:
             ok = norm > _GRAD_EPS
             inv = 1.0 / np.where(ok, norm, 1.0)
             np.multiply(target, inv, out=b)
-            b[~ok] = -np.inf
+            b[~ok] = self._inactive
             np.multiply(Gr, inv[:, None], out=G)
         zl, zu = self._zl, self._zu
         if self._up_sl is not None:
             zl[self._up_sl] = zu[self._up_sl] = f[self._up_sl]
         if self._rate is not None:
-            lb, ub = self.input_limits
+            lb, ub = self._box
             if z_prev is not None:
                 zp = z_prev[self._lo]
                 zl[self._lo] = np.minimum(np.maximum(zp - self._rate, lb), ub)
@@ -338,7 +347,8 @@ class SafetyFilter:
         xa, fa, tf = self._check(x, f_x, t)
         zp = self._prev(z_prev)
         d = self._data(xa, fa, tf, self._reference(xa, fa, tf), zp)
-        return ProjectionData(*(a.copy() for a in d))
+        zl, zu, b = (np.where(np.abs(a) >= 1e30, np.sign(a) * np.inf, a) for a in d[1:3] + d[4:5])
+        return ProjectionData(d.r.copy(), zl, zu, d.G.copy(), b, d.row_scale.copy())
 
     def _prev(self, z_prev: Any) -> np.ndarray | None:
         if z_prev is None:
@@ -388,7 +398,10 @@ class SafetyFilter:
             if (d.G @ zc - d.b >= -_SHORTCUT_TOL).all():
                 raw = RawSolution(zc, "solved", True, 0)
         if raw is None:
-            raw = self.backend.solve(d.r, d.zl, d.zu, d.G, d.b)
+            if self._direct:  # the data is already in the OSQP vectors
+                raw = self.backend.solve_prepared(d.r)  # type: ignore[attr-defined]
+            else:
+                raw = self.backend.solve(d.r, d.zl, d.zu, d.G, d.b)
         res = finish(
             raw, d.r, d.zl, d.zu, d.G, d.b,
             slack_tol=self.slack_tol,

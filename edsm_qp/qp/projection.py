@@ -179,7 +179,7 @@ def finish(
     if not fallback:
         status = "solved_with_slack" if violated.any() else "solved"
     for a in (value, r, slack, active, violated):
-        a.flags.writeable = False
+        a.setflags(write=False)
     now = time.perf_counter()
     solve_time = (now - t_qp + pre_time) if t_qp is not None else pre_time
     total_time = (now - t_call) if t_call is not None else solve_time
