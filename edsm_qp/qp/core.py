@@ -40,14 +40,15 @@ __all__ = [
 #: (``settings_sweep`` in ``benchmarks/results/qp.json``: closed-loop sequences of the 2-D/5 and
 #: 6-D/10 scenes and random instances, against tight Clarabel solutions):
 #:
-#: * ``polishing=True`` — without it 25-99 % of calls miss 1e-5 agreement at eps 1e-4..1e-5
-#:   (a few % at 1e-6); with it none did at any eps in 1e-4..1e-6;
+#: * ``polishing=True`` — without it 5-98 % of calls miss 1e-5 agreement at eps 1e-4..1e-5
+#:   and up to 9 % at 1e-6; with it none did at any eps in 1e-4..1e-6;
 #: * ``eps_abs = eps_rel = 1e-5`` — with polishing as accurate as 1e-6 and 10-20 % faster;
+#:   1e-4 was faster still, but leaves less margin for polishing's active-set guess;
 #: * ``scaling`` (Ruiz equilibration iterations): ``"auto"`` = 10 (OSQP's default) when the
 #:   quadratic slack weight is at most 1e3, else 0 — with the slack weight 1e4 of the UAV
-#:   filter OSQP's scaling needed up to 4000 iterations (failing on ~80 % of random instances
-#:   with unreachable rows) while unscaled it needed ~50 and never failed; with weights
-#:   <= 1e3 scaling 10 halves the iterations on the closed-loop sequences;
+#:   filter OSQP's scaling hit 4000 iterations on 60-85 % of random instances with
+#:   unreachable rows, while unscaled it needed ~50 and never failed; with weights <= 1e3
+#:   scaling 10 needs 20-40 % fewer iterations on the closed-loop sequences;
 #: * ``adaptive_rho_interval=25`` — fixed, so iterations are deterministic (OSQP's 0 =
 #:   automatic depends on the measured setup time); the two were within noise;
 #: * ``polish_refine_iter=10`` — with 3 (OSQP's default) polishing failed on ~60 % of
