@@ -97,8 +97,31 @@ class DSM:
             Time [s].
         """
         X, F, tt, single = prepare(self._set, x, f_x, t)
+        if single and not self._set._moving and self._set._all_fast:
+            return self._one(X[0], F[0], tt)
         Y, _ = self._run(X, F, tt, matrix=False)
         return Y[0] if single else Y
+
+    def _one(self, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
+        """Single state, static quadric obstacles: same mathematics as :meth:`_run`."""
+        h, G, _ = self._set.evaluate_one(x, t)
+        gn = np.sqrt((G * G).sum(axis=1))
+        if not gn.min() > 0.0:
+            return self._run(x[None, :], f[None, :], t, matrix=False)[0][0]
+        nh = G / gn[:, None]
+        om = dsm_weights(h)
+        inv = 1.0 - self.scaling.xi_fn(np.maximum(h, 0.0))
+        lam_n = 1.0 - om * inv
+        lam_e = 1.0 + om * inv
+        if self.tail_effect:
+            leaving = nh @ f >= 0.0
+            lam_n[leaving] = 1.0
+            lam_e[leaving] = 1.0
+        v = f.copy()
+        for k in np.flatnonzero((lam_n != 1.0) | (lam_e != 1.0))[::-1].tolist():
+            nk = nh[k]
+            v = lam_e[k] * v + ((lam_n[k] - lam_e[k]) * float(nk @ v)) * nk
+        return v
 
     def matrix(self, x: ArrayLike, f_x: ArrayLike, t: float = 0.0) -> FloatArray:
         """Modulation matrix ``M = Π_k M_k``, ``(n, n)`` or ``(K, n, n)``."""
