@@ -430,6 +430,8 @@ class ObstacleSet:
         self._fast = np.array(fast, dtype=int)
         self._slow = [i for i in range(len(obs)) if i not in set(fast)]
         self._moving = False
+        self._last: tuple[tuple[bytes, float], tuple[FloatArray, FloatArray, FloatArray]] | None
+        self._last = None
         if fast:
             el = [obs[i] for i in fast]
             assert all(isinstance(e, Ellipsoid) for e in el)
@@ -438,8 +440,6 @@ class ObstacleSet:
             self._inv_a = 1.0 / np.array([e.axes for e in el])  # type: ignore[attr-defined]
             self._moving = bool(np.any(self._V != 0.0))
             self._two_inv_a = 2.0 * self._inv_a
-            self._zeros = np.zeros(len(fast))
-            self._zeros.setflags(write=False)
         self._all_fast = len(self._slow) == 0
 
     def __len__(self) -> int:
@@ -467,7 +467,22 @@ class ObstacleSet:
         return H, Gr, Ht
 
     def evaluate_one(self, x: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """``h (N,)``, ``grad (N, n)``, ``dhdt (N,)`` for one validated state ``x (n,)``."""
+        """``h (N,)``, ``grad (N, n)``, ``dhdt (N,)`` for one validated state ``x (n,)``.
+
+        The last result is kept (read-only arrays): a reference method and a QP filter that
+        share this set evaluate the obstacles once per control step.
+        """
+        key = (x.tobytes(), t)
+        last = self._last
+        if last is not None and last[0] == key:
+            return last[1]
+        out = self._evaluate_one(x, t)
+        for a in out:
+            a.setflags(write=False)
+        self._last = (key, out)
+        return out
+
+    def _evaluate_one(self, x: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         if self._all_fast:
             C = self._C0 + self._V * t if self._moving else self._C0
             S = (x - C) * self._inv_a
@@ -475,7 +490,7 @@ class ObstacleSet:
                 S = np.clip(S, -1e149, 1e149)
             G = self._two_inv_a * S
             H = (S * S).sum(axis=1) - 1.0
-            Ht = -(G * self._V).sum(axis=1) if self._moving else self._zeros
+            Ht = -(G * self._V).sum(axis=1) if self._moving else np.zeros(H.shape[0])
             return H, G, Ht
         H2, G2, Ht2 = self.evaluate_batch(x[None, :], t)
         return H2[0], G2[0], Ht2[0]

@@ -160,6 +160,9 @@ class SafetyFilter:
         if isinstance(obstacles, Obstacle):
             obstacles = [obstacles]
         self._oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+        ref_set = getattr(reference, "_set", None)
+        if isinstance(ref_set, ObstacleSet) and ref_set.obstacles == self._oset.obstacles:
+            self._oset = ref_set  # evaluate the obstacles once per call (the set keeps the last)
         if len(self._oset) == 0:
             raise InputError("obstacles must hold at least one Obstacle, got an empty list")
         self.obstacles = self._oset.obstacles
