@@ -157,3 +157,16 @@ def test_bad_state_raises():
         s.evaluate([1.0, np.nan])
     with pytest.raises(ShapeError, match="same dimension"):
         evaluate_obstacles([s, Sphere([0.0, 0.0, 0.0], 1.0)], [0.0, 0.0])
+
+
+def test_single_state_cache_never_returns_stale_values(rng):
+    from edsm_qp import ObstacleSet
+
+    oset = ObstacleSet([Sphere([0.0, 0.0], 1.0, velocity=[0.3, 0.0]), Sphere([3.0, 1.0], 0.5)])
+    xs = rng.normal(size=(5, 2))
+    for k in range(20):
+        x, t = xs[k % 5], 0.1 * (k % 3)
+        h, g, ht = oset.evaluate_one(x, t)
+        H, G, Ht = oset.evaluate_batch(x[None, :], t)
+        assert np.array_equal(h, H[0]) and np.array_equal(g, G[0]) and np.array_equal(ht, Ht[0])
+        assert not h.flags.writeable  # shared result: read-only
