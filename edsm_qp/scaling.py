@@ -132,8 +132,9 @@ def scale_factors(
         raise ScaleFactorError(f"xi and eta must be callables of h, got {xi!r}, {eta!r}")
     grid = CHECK_GRID
     try:
-        xv = np.asarray(xi(grid.copy()), dtype=float)
-        ev = np.asarray(eta(grid.copy()), dtype=float)
+        with np.errstate(all="ignore"):  # non-finite values are reported below, not warned
+            xv = np.asarray(xi(grid.copy()), dtype=float)
+            ev = np.asarray(eta(grid.copy()), dtype=float)
     except Exception as exc:  # noqa: BLE001 - report any failure of user code the same way
         raise ScaleFactorError(f"scale factors {name!r} failed on an array of h: {exc}") from exc
     if xv.shape != grid.shape or ev.shape != grid.shape:
