@@ -235,6 +235,8 @@ def test_uav_scalar_known_answer(a_ref, g, lo):
     rho_s, rho_1, a_max = 1e4, 10.0, 25.0
     flt = UAVSafetyFilter(1, a_max, slack_weight=rho_s, slack_linear=rho_1)
     res = flt.filter(a_ref, np.array([[g]]), np.array([lo]))
+    # the per-call exact-penalty weight: ρ_1 · max(1, |a_ref - clip(a_ref)|)
+    rho_1 *= max(1.0, abs(a_ref - float(np.clip(a_ref, -a_max, a_max))))
 
     def phi(a: float) -> float:
         s = max(lo - g * a, 0.0)

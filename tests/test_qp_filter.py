@@ -340,3 +340,21 @@ def test_qpsolvers_prefix_forces_the_qpsolvers_route():
     x, f = np.zeros(2), np.array([1.0, 0.2])
     base = SafetyFilter(obs, rows="cbf").filter(x, f)
     np.testing.assert_allclose(flt.filter(x, f).velocity, base.velocity, atol=1e-3)
+
+
+@pytest.mark.parametrize("speed", [1.0, 10.0, 300.0, 1e4])
+def test_reference_far_outside_the_box_still_meets_a_reachable_row(speed):
+    """A nominal field much larger than the limits must not turn a reachable row into slack."""
+    obs = [Sphere([-2.0, 1.0], 1.0)]
+    flt = SafetyFilter(obs, input_limits=([-1.0, -1.0], [1.0, 1.0]), rows="cbf", gamma=1.0)
+    x = np.array([-3.5, 1.0])
+    res = flt.filter(x, np.array([speed, 0.0]))
+    # the same QP solved by cvxpy/Clarabel
+    cvx = CvxpyFilter(flt.spec)
+    d = flt.problem_data(x, np.array([speed, 0.0]))
+    ref = cvx.solve(d.r, d.zl, d.zu, d.G, d.b)
+    assert res.status == "solved" and not res.violated.any()
+    assert np.allclose(res.velocity, ref.z, atol=1e-5)
+    h = obs[0].h(x)
+    n = obs[0].gradient(x)
+    assert n @ res.velocity >= -1.0 * h - 1e-6

@@ -104,6 +104,8 @@ def _record(sc: dict[str, Any], steps: int, dt: float = 0.01) -> list[Step]:
 
 def _bare_data(sc: dict[str, Any], seq: list[Step]) -> list[tuple[Any, ...]]:
     """The exact ``q, l, u, Ax`` the filter's OSQP core sends, per recorded call."""
+    from edsm_qp.qp.projection import slack_linear_weight
+
     flt = _filter(sc)
     core = flt.backend
     out = []
@@ -114,6 +116,8 @@ def _bare_data(sc: dict[str, Any], seq: list[Step]) -> list[tuple[Any, ...]]:
         np.minimum(d.zu, core._inf, out=core._uz)
         np.maximum(d.b, -core._inf, out=core._lb)
         core._GT[:] = d.G.T
+        if core.spec.slack_linear and core.spec.n_rows:  # the per-call exact-penalty weight
+            core._qs[:] = slack_linear_weight(core.spec, d.r, core._lz, core._uz)
         out.append((core._q.copy(), core._l.copy(), core._u.copy(), core._Ax.copy()))
     return out
 

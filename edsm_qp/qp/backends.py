@@ -20,6 +20,7 @@ from edsm_qp.qp.projection import (
     ProjectionSpec,
     RawSolution,
     finite_box,
+    slack_linear_weight,
 )
 
 __all__ = [
@@ -135,6 +136,7 @@ class QpsolversBackend:
         nz, N = self.spec.nz, self.spec.n_rows
         q = self._q.copy()
         q[:nz] = -self.spec.w * r
+        q[nz:] = slack_linear_weight(self.spec, r, zl, zu)
         inactive = b <= INACTIVE
         Gf = self._Gfull.copy()
         Gf[:, :nz] = np.where(inactive[:, None], 0.0, -G)

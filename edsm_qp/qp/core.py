@@ -25,7 +25,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from edsm_qp.errors import InputError
-from edsm_qp.qp.projection import ProjectionSpec, RawSolution
+from edsm_qp.qp.projection import ProjectionSpec, RawSolution, slack_linear_weight
 
 __all__ = [
     "DEFAULT_OSQP_SETTINGS",
@@ -196,6 +196,7 @@ class OSQPCore:
         self._GT = self._Ax[: nz * (N + 1)].reshape(nz, N + 1)[:, 1:]
         self._lb = self._l[nz : nz + N]
         self._qz = self._q[:nz]
+        self._qs = self._q[nz : nz + N]
         self._eps = (float(self.settings["eps_abs"]), float(self.settings["eps_rel"]))
         self._eps_fine = (max(self._eps[0] * 1e-3, 1e-10), max(self._eps[1] * 1e-3, 1e-10))
         self._refine = bool(self.settings["polishing"]) and refine
@@ -259,6 +260,8 @@ class OSQPCore:
     def solve_prepared(self, r: np.ndarray) -> RawSolution:
         """Set the reference ``r`` and solve with the data already in :meth:`buffers`."""
         np.multiply(self._negw, r, out=self._qz)
+        if self._N and self.spec.slack_linear:
+            self._qs[:] = slack_linear_weight(self.spec, r, self._lz, self._uz)
         ext = self._ext
         if ext is not None:  # what OSQP.update/solve do, without their per-call overhead
             ext.update_data_vec(q=self._q, l=self._l, u=self._u)

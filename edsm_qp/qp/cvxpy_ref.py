@@ -16,7 +16,13 @@ from typing import Any
 import numpy as np
 
 from edsm_qp.errors import SolverNotFoundError
-from edsm_qp.qp.projection import INACTIVE, ProjectionSpec, RawSolution, finite_box
+from edsm_qp.qp.projection import (
+    INACTIVE,
+    ProjectionSpec,
+    RawSolution,
+    finite_box,
+    slack_linear_weight,
+)
 
 __all__ = ["CvxpyFilter"]
 
@@ -96,7 +102,8 @@ class CvxpyFilter:
             self.b = cp.Parameter(N, name="b")
             cost = cost + 0.5 * spec.slack_weight * cp.sum_squares(self.s)
             if spec.slack_linear:
-                cost = cost + spec.slack_linear * cp.sum(self.s)
+                self.rho1 = cp.Parameter(nonneg=True, name="slack_linear")
+                cost = cost + self.rho1 * cp.sum(self.s)
             cons += [self.G @ self.z + self.s >= self.b, self.s >= 0]
         self.problem = cp.Problem(cp.Minimize(cost), cons)
         assert self.problem.is_dpp()
@@ -112,6 +119,8 @@ class CvxpyFilter:
             self.zu.value = hi[self._free]
         if self._fixed.size:
             self.zf.value = np.asarray(zl[self._fixed], dtype=float)
+        if self.spec.n_rows and self.spec.slack_linear:
+            self.rho1.value = slack_linear_weight(self.spec, r, zl, zu)
         if self.spec.n_rows:
             inactive = b <= INACTIVE
             self.G.value = np.where(inactive[:, None], 0.0, G)

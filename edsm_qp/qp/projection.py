@@ -11,7 +11,11 @@ With the decision variable ``z`` (``nz`` components) and one slack ``s_i`` per o
 ``S_U z = f_U(x)`` of MATH §6); a row with ``b_i = -inf`` (or ``<= -1e20``) is inactive.  The
 linear slack term ``ρ_1`` is **[our choice]** beside MATH §6's quadratic one: it makes the penalty
 exact, so a row that the limits allow to be met is met exactly (slack 0) and slack appears only
-where a row is unreachable; ``ρ_1 = 0`` gives MATH §6's objective.
+where a row is unreachable; ``ρ_1 = 0`` gives MATH §6's objective.  The penalty is exact only
+while ``ρ_1`` exceeds the rows' multipliers, which grow with how far the reference lies outside
+the box (the quadratic term pulls ``z`` to the bound with force ``w_j |r_j - clip(r)_j|``), so each
+call uses ``ρ_1 · max(1, w_max · max_j dist(r_j, [z_l, z_u]_j))`` (:func:`slack_linear_weight`,
+every backend the same).
 
 Every backend (OSQP core, qpsolvers, cvxpy) solves this and returns a :class:`RawSolution`;
 :func:`finish` turns it into a :class:`~edsm_qp.qp.result.FilterResult`, using the fallback
@@ -37,6 +41,7 @@ __all__ = [
     "ProjectionSpec",
     "RawSolution",
     "finish",
+    "slack_linear_weight",
 ]
 
 #: A row bound at or below this is treated as inactive (``-inf``).
@@ -103,6 +108,11 @@ class ProjectionSpec:
             raise InputError(f"fixed indices must be distinct, got {self.fixed}")
 
     @property
+    def w_max(self) -> float:
+        """The largest weight."""
+        return float(max(self.weights))
+
+    @property
     def w(self) -> np.ndarray:
         """``(nz,)`` the weights as an array."""
         return np.asarray(self.weights, dtype=float)
@@ -125,6 +135,20 @@ class ProjectionBackend(Protocol):
     ) -> RawSolution:
         """Solve for ``z``; see :mod:`edsm_qp.qp.projection`."""
         ...
+
+
+def slack_linear_weight(
+    spec: ProjectionSpec, r: np.ndarray, zl: np.ndarray, zu: np.ndarray
+) -> float:
+    """The linear slack weight of one call: ``ρ_1 · max(1, w_max · max_j dist(r_j, [zl_j, zu_j]))``.
+
+    Keeps the penalty exact when the reference lies far outside the box (a nominal field much
+    larger than the input limits); ``0`` when ``spec.slack_linear`` is 0.
+    """
+    if not spec.slack_linear:
+        return 0.0
+    out = spec.w_max * max(float((r - zu).max()), float((zl - r).max()))
+    return spec.slack_linear * (out if out > 1.0 else 1.0)
 
 
 def finish(
