@@ -35,6 +35,11 @@ def prepare(
     return X, F, as_time(t), single
 
 
+#: A gradient with norm at or below this is treated as vanishing (its direction is round-off):
+#: the obstacle's fallback normal is used and the time rate is not divided by it.
+GRAD_TINY = 1e-12
+
+
 def unit_normals(
     oset: ObstacleSet, G: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -44,7 +49,7 @@ def unit_normals(
     and ``degenerate`` set.
     """
     norm = np.sqrt(np.einsum("kij,kij->ki", G, G))
-    bad = ~(norm > 0.0)
+    bad = ~(norm > GRAD_TINY)
     if np.any(bad):
         fb = oset.fallback_normals()
         safe = np.where(bad, 1.0, norm)

@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._common import make_set, prepare, unit_normals
+from ._common import GRAD_TINY, make_set, prepare, unit_normals
 from ._validate import FloatArray, positive
 from .obstacles import Obstacle, ObstacleSet
 from .scaling import power
@@ -106,7 +106,7 @@ class DSM:
         """Single state, static quadric obstacles: same mathematics as :meth:`_run`."""
         h, G, _ = self._set.evaluate_one(x, t)
         gn = np.sqrt((G * G).sum(axis=1))
-        if not gn.min() > 0.0:
+        if not gn.min() > GRAD_TINY:
             return self._run(x[None, :], f[None, :], t, matrix=False)[0][0]
         nh = G / gn[:, None]
         om = dsm_weights(h)
@@ -124,7 +124,11 @@ class DSM:
         return v
 
     def matrix(self, x: ArrayLike, f_x: ArrayLike, t: float = 0.0) -> FloatArray:
-        """Modulation matrix ``M = Π_k M_k``, ``(n, n)`` or ``(K, n, n)``."""
+        """Modulation matrix ``M = Π_k M_k``, ``(n, n)`` or ``(K, n, n)``.
+
+        For moving obstacles :meth:`modulate` returns ``M (f - ẋ_o) + ẋ_o``: the affine part
+        ``(I - M) ẋ_o`` is not in ``M``.
+        """
         X, F, tt, single = prepare(self._set, x, f_x, t)
         _, M = self._run(X, F, tt, matrix=True)
         assert M is not None

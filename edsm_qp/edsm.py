@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._common import make_set, prepare, unit_normals
+from ._common import GRAD_TINY, make_set, prepare, unit_normals
 from ._validate import FloatArray, index_tuple
 from .errors import InputError
 from .obstacles import Ellipsoid, Obstacle, ObstacleSet
@@ -299,7 +299,7 @@ class EDSM:
         oset = self._set
         h, G, ht = oset.evaluate_one(x, t)
         gn2 = (G * G).sum(axis=1)
-        if not gn2.min() > 0.0:  # a vanishing gradient: the batch path handles the fallback
+        if not gn2.min() > GRAD_TINY * GRAD_TINY:  # vanishing gradient: the batch path's fallback
             return self._run(x[None, :], f[None, :], t, matrix=False).Y[0]
         raw = G @ f + ht if (oset._moving or not oset._all_fast) else G @ f
         xi = self.scaling.xi_fn(np.maximum(h, 0.0))
@@ -322,7 +322,7 @@ class EDSM:
             eta = 2.0 - xi_i if two_minus else float(
                 self.scaling.eta_fn(np.array([max(float(h[i]), 0.0)]))[0])
             y = eta * (f - vf * v) + b * v
-            if ht[i] != 0.0:  # moving: the free rows keep the relative velocity scaled too
+            if oset._moving or not oset._all_fast:  # free rows: relative velocity scaled too
                 co = self._obstacle_velocity(i, v, float(ht[i]) / float(gn[i]), t)
                 y += (1.0 - eta) * (co - float(v @ co) * v)
             return y
@@ -366,7 +366,7 @@ class EDSM:
         eta = 2.0 - float(xi[first]) if two_minus else float(
             self.scaling.eta_fn(np.array([max(float(h[first]), 0.0)]))[0])
         y = eta * (f - (Qq @ f) @ Qq) + z @ Qq
-        if ht[first] != 0.0:
+        if oset._moving or not oset._all_fast:
             co = self._obstacle_velocity(first, nh[first], float(ht[first] / gn[first]), t)
             y += (1.0 - eta) * (co - (Qq @ co) @ Qq)
         return y
@@ -386,7 +386,7 @@ class EDSM:
         l = len(self.upper)
         Hh, Gr, Ht = self._set.evaluate_batch(X, t)
         gn2 = np.einsum("kij,kij->ki", Gr, Gr)
-        zero_grad = ~(gn2 > 0.0)
+        zero_grad = ~(gn2 > GRAD_TINY * GRAD_TINY)
         nhat: FloatArray | None
         if zero_grad.any():
             nhat, gnorm, zero_grad = unit_normals(self._set, Gr)
@@ -429,7 +429,7 @@ class EDSM:
                 eta = 2.0 - x0 if self.scaling.eta_is_two_minus_xi else self.scaling.eta(
                     Hh[ks, i0])
                 Yk = eta[:, None] * Fk + (b - eta * vf)[:, None] * v
-                if np.any(ht0 != 0.0):
+                if self._set._moving or not self._set._all_fast:
                     V = self._set.velocities(t)
                     Co = V[i0] if V is not None else -(ht0 / g0)[:, None] * v
                     Yk += (1.0 - eta)[:, None] * (
@@ -516,9 +516,10 @@ class EDSM:
         w.eta[ks] = eta
         i0 = idx[:, 0]
         rate0 = Ht[ks, i0] / gnorm[ks, i0]
-        moving = bool(np.any(rate0 != 0.0)) and qd < n
+        # free rows scale the velocity relative to the nearest selected obstacle (moving sets)
+        moving = (self._set._moving or not self._set._all_fast) and qd < n
         Co = np.zeros_like(Fk)
-        if moving:  # free rows scale the velocity relative to the nearest selected obstacle
+        if moving:
             V = self._set.velocities(t)
             Co = V[i0] if V is not None else -rate0[:, None] * A[ks, l]
         if self.beta is None and not explicit and qd == 1 and not matrix:

@@ -41,6 +41,8 @@ CenterSpec = ArrayLike | Callable[[float], ArrayLike]
 
 #: Largest log of a power term; exp(690) ~ 1e299 keeps sums of a few terms finite.
 _LOG_CAP = 690.0
+#: Largest log of a gradient entry; exp(340) ~ 1e147 keeps squared norms finite.
+_GRAD_LOG_CAP = 340.0
 #: Step [s] of the central difference used for ``velocity`` of a callable centre.
 _FD_STEP = 1e-6
 
@@ -170,6 +172,11 @@ class Ellipsoid(Obstacle):
             self._vel_fn = velocity
             self._v0 = readonly(as_vector(velocity(0.0), "velocity(0)", n))
         else:
+            if self._center_fn is not None:
+                raise InputError(
+                    "with a callable center(t) give the velocity as a callable velocity(t) "
+                    "(or leave it out for a central difference), got a constant array"
+                )
             self._vel_fn = None
             self._v0 = readonly(as_vector(velocity, "velocity", n))
         self._quadric = bool(np.all(self.exponents == 1.0))
@@ -223,7 +230,7 @@ class Ellipsoid(Obstacle):
             with np.errstate(divide="ignore"):
                 ls = np.log(np.abs(s))
             gamma = np.exp(np.minimum(2.0 * p * ls, _LOG_CAP)).sum(axis=1)
-            gl = (2.0 * p / self.axes) * np.exp(np.minimum((2.0 * p - 1.0) * ls, _LOG_CAP))
+            gl = (2.0 * p / self.axes) * np.exp(np.minimum((2.0 * p - 1.0) * ls, _GRAD_LOG_CAP))
             gl *= np.sign(s)
         g = gl @ self.rotation.T if self.rotation is not None else gl
         return gamma - 1.0, g, -(g @ v)

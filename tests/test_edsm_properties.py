@@ -235,3 +235,31 @@ def test_bad_call_arguments():
         e.modulate(np.ones(2), np.ones(2), t=float("nan"))
     with pytest.raises(InputError):
         EDSM([])
+
+
+def test_batch_equals_single_at_the_centre_of_moving_obstacles(rng):
+    for trial in range(40):
+        n = int(rng.integers(2, 5))
+        obs = [Sphere(rng.normal(size=n) * 2, 1.0, velocity=rng.normal(size=n))
+               for _ in range(3)]
+        e = EDSM(obs, upper=(0,) if n > 2 and trial % 2 else ())
+        t = float(rng.uniform(0, 2))
+        X = np.vstack([o.center_at(t) for o in obs] + [rng.normal(size=(5, n)) * 2])
+        F = rng.normal(size=X.shape)
+        Y = e.modulate(X, F, t)
+        Y1 = np.array([e.modulate(a, b, t) for a, b in zip(X, F)])
+        assert np.all(np.isfinite(Y))
+        assert np.allclose(Y, Y1, atol=1e-9 * (1 + np.abs(F).max())), trial
+        # a state's answer does not depend on which other states share the batch
+        assert np.allclose(e.modulate(X[:1], F[:1], t)[0], Y[0])
+
+
+def test_far_superquadric_emits_no_overflow_warning():
+    import warnings
+
+    e = EDSM([Ellipsoid([1e7, 0.0], [1.0, 1.0], exponents=100), Sphere([1.5, 0.3], 1.0)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        y = e.modulate(np.array([0.0, 0.0]), np.array([1.0, 0.0]))
+        Y = e.modulate(np.zeros((3, 2)), np.tile([1.0, 0.0], (3, 1)))
+    assert np.all(np.isfinite(y)) and np.allclose(Y, y)

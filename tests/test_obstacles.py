@@ -140,6 +140,8 @@ def test_batch_equals_single_and_set_equals_objects(rng):
         (lambda: HalfSpace([0.0, 0.0], 1.0), InputError, "non-zero"),
         (lambda: ExpandedObstacle([0.0, 0.0], 1.0, k=0.0), InputError, "k"),
         (lambda: ExpandedObstacle([0.0, 0.0], 1.0, alpha=-1.0), InputError, "alpha"),
+        (lambda: Sphere(lambda t: [t, 0.0], 1.0, velocity=[1.0, 0.0]), InputError, "callable"),
+        (lambda: Sphere([0.0, 0.0], 1.0, velocity=lambda t: [1.0, 0.0]), InputError, "callable"),
     ],
 )
 def test_bad_construction_raises_named_errors(make, exc, text):
