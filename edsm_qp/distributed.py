@@ -157,7 +157,14 @@ def _run_dask(
 
     cluster = None
     if scheduler is not None:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            from .errors import InputError
+
+            raise InputError(
+                f"cannot reach the dask scheduler {scheduler!r}: {type(exc).__name__}: {exc}"
+            ) from None
         mode = f"scheduler:{scheduler}"
     else:
         n = min(workers or default_workers(), len(tasks))

@@ -178,13 +178,13 @@ def test_interrupt_keeps_finished_rows(tiny: Path, tmp_path: Path) -> None:
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env,
     )
     csv_path = tmp_path / "results.csv"
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 120  # generous: CI machines are shared
     while time.monotonic() < deadline:
         if csv_path.is_file() and len(csv_path.read_text(encoding="utf-8").splitlines()) >= 3:
             break
         time.sleep(0.2)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=180)
     assert proc.returncode == 130
     assert "interrupted" in err
     with csv_path.open(encoding="utf-8") as fh:
@@ -249,3 +249,30 @@ def test_without_dask_runs_sequentially(tiny: Path, tmp_path: Path) -> None:
     assert "2 runs (sequential)" in res.stdout
     meta = json.loads((tmp_path / "o" / "results.json").read_text(encoding="utf-8"))["meta"]
     assert meta["execution"] == "sequential"
+
+
+def test_bad_scenario_values_and_sweep_values_exit_2(tmp_path: Path) -> None:
+    base = (
+        'name = "t"\ndim = 2\nt_final = 1.0\nx0 = [[-5.0, 0.0]]\n[system]\ntype = "linear"\n'
+        'A = [[-1.0, 0.0], [0.0, -1.0]]\nx_star = [0.0, 0.0]\n[[obstacles]]\ntype = "sphere"\n'
+        'center = [-2.0, 0.0]\nradius = 0.5\n'
+    )
+    cases = {
+        "rho": base + "[modulation]\nrho = -1\n",
+        "gamma": base + "[filter]\ngamma = nan\n",
+        "x0[0]": base.replace("[[-5.0, 0.0]]", "[[-2.0, 0.0]]"),
+    }
+    for field_name, text in cases.items():
+        f = tmp_path / f"bad_{field_name[:3]}.toml"
+        f.write_text(text, encoding="utf-8")
+        out = str(tmp_path / "o")
+        res = run_cli("compare", "--scenario", str(f), "--workers", "0", "--out", out)
+        assert res.returncode == 2 and field_name in res.stderr, res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
+    for args, text in (
+        (("--scenario", "fig5-case1", "--param", "gamma=0.5,1"), "no parameter"),
+        (("--scenario", "fig5-case1", "--param", "rho=-1,1"), "rho=-1"),
+        (("--scenario", "tau-sweep", "--param", "tau=-1,1"), "tau=-1"),
+    ):
+        res = run_cli("sweep", *args, "--workers", "0", "--out", str(tmp_path / "s"))
+        assert res.returncode == 2 and text in res.stderr, res.stderr

@@ -20,7 +20,7 @@ def tiny_random_field():
 
 def test_sweep_tasks_are_the_grid_times_seeds() -> None:
     scen = tiny_random_field()
-    tasks = sweep_tasks(scen, "edsm", {"rho": [0.5, 1.0, 2.0], "gamma": [1.0, 3.0]}, seeds=2)
+    tasks = sweep_tasks(scen, "edsm+qp", {"rho": [0.5, 1.0, 2.0], "gamma": [1.0, 3.0]}, seeds=2)
     assert len(tasks) == 3 * 2 * 2
     points = {(dict(t.params)["rho"], dict(t.params)["gamma"], t.seed) for t in tasks}
     assert len(points) == len(tasks)

@@ -37,6 +37,7 @@ __all__ = [
     "Method",
     "UAV_METHODS",
     "build_ds_step",
+    "DS_METHOD_PARAMS",
     "get_method",
     "methods_for",
 ]
@@ -45,6 +46,17 @@ __all__ = [
 DSStep = Callable[[np.ndarray, float], tuple[np.ndarray, Any]]
 
 DS_PARAMS = ("rho", "tau", "beta", "m", "gamma", "tail_effect", "scaling", "free")
+
+_EDSM_PARAMS = ("rho", "tau", "beta", "m", "scaling", "free")
+#: The parameters each DS method actually uses (a sweep of any other one is refused).
+DS_METHOD_PARAMS: dict[str, tuple[str, ...]] = {
+    "nominal": (),
+    "dsm": ("rho", "tail_effect"),
+    "edsm": _EDSM_PARAMS,
+    "dsm+qp": ("rho", "tail_effect", "gamma"),
+    "edsm+qp": (*_EDSM_PARAMS, "gamma"),
+    "cbf-qp": ("gamma",),
+}
 
 
 @dataclass(frozen=True)

@@ -213,6 +213,7 @@ def sweep_tasks(
     if seeds < 1:
         raise InputError(f"seeds must be >= 1, got {seeds}")
     _check_params(method, m.kind, grid)
+    _check_values(method, m.kind, scenario, grid)
     names = sorted(grid)
     random = isinstance(scenario, DSScenario) and scenario.is_random
     points: list[tuple[tuple[str, Any], ...]] = [()]
@@ -228,9 +229,9 @@ def sweep_tasks(
 def _check_params(method: str, kind: str, params: Iterable[str]) -> None:
     """Reject parameter names the method does not take (before anything runs)."""
     if kind == "ds":
-        from .methods import DS_PARAMS
+        from .methods import DS_METHOD_PARAMS
 
-        accepted: Sequence[str] = DS_PARAMS
+        accepted: Sequence[str] = DS_METHOD_PARAMS.get(method, ())
     else:
         from ..guidance import law_parameters
 
@@ -238,8 +239,28 @@ def _check_params(method: str, kind: str, params: Iterable[str]) -> None:
     unknown = sorted(set(params) - set(accepted))
     if unknown:
         raise InputError(
-            f"method {method!r} has no parameter(s) {unknown}; it accepts {', '.join(accepted)}"
+            f"method {method!r} has no parameter(s) {unknown}; it accepts "
+            f"{', '.join(accepted) or 'none'}"
         )
+
+
+def _check_values(
+    method: str, kind: str, scenario: Any, grid: Mapping[str, Sequence[Any]]
+) -> None:
+    """Build the method once per swept value, so a bad value fails before anything runs."""
+    for name, values in grid.items():
+        for v in values:
+            try:
+                if kind == "ds":
+                    real = scenario.realize(0)
+                    build_ds_step(method, scenario, real, {name: float(v)})
+                else:
+                    from ..guidance import load_scenario, make_law
+
+                    make_law(method, load_scenario(scenario), **{name: float(v)})
+            except (InputError, ValueError, TypeError) as exc:
+                raise InputError(f"--param {name}={v!r} is not valid for {method!r}: {exc}") \
+                    from None
 
 
 # -- running one task ------------------------------------------------------------------------

@@ -289,6 +289,25 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
             f"{where}: modulation.free must be 'orthogonal' or 'biased', "
             f"got {modulation.get('free')!r}"
         )
+    _check_numbers(modulation, "modulation", where, positive=("rho", "tau"), real=("beta",))
+    if "m" in modulation and (isinstance(modulation["m"], bool)
+                              or not isinstance(modulation["m"], int) or modulation["m"] < 1):
+        raise ScenarioError(f"{where}: modulation.m must be an integer >= 1, got "
+                            f"{modulation['m']!r}")
+    if "tail_effect" in modulation and not isinstance(modulation["tail_effect"], bool):
+        raise ScenarioError(f"{where}: modulation.tail_effect must be true or false, got "
+                            f"{modulation['tail_effect']!r}")
+    filt = dict(data.get("filter", {}))
+    _check_numbers(filt, "filter", where, positive=("gamma", "rate_limit", "slack_weight"),
+                   real=())
+    if "input_limits" in filt:
+        lim = filt["input_limits"]
+        ok = (isinstance(lim, list) and len(lim) == 2
+              and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in lim)
+              and all(np.isfinite(v) for v in lim) and lim[0] < lim[1])
+        if not ok:
+            raise ScenarioError(f"{where}: filter.input_limits must be [lo, hi] with finite "
+                                f"lo < hi [state units/s^2], got {lim!r}")
     scen = DSScenario(
         name=name,
         description=str(data.get("description", "")),
@@ -299,7 +318,7 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
         obstacles=tuple(obstacles),
         x0=tuple(tuple(float(a) for a in row) for row in x0),
         modulation=modulation,
-        filter=dict(data.get("filter", {})),
+        filter=filt,
         random=random,
         goal_tol=_float(data, "goal_tol", 0.05, where),
         paper=str(data.get("paper", "")),
@@ -307,12 +326,36 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     )
     # build once for seed 0 so that every mistake shows up at load time
     try:
-        scen.realize(0)
+        real = scen.realize(0)
     except ScenarioError:
         raise
     except (ValueError, TypeError, KeyError) as exc:
         raise ScenarioError(f"{where}: {exc}") from None
+    if real.obstacles and x0.shape[0]:
+        from ..obstacles import evaluate_obstacles
+
+        H = evaluate_obstacles(real.obstacles, x0, 0.0)[0]
+        bad = np.argwhere(H <= 0.0)
+        if bad.size:
+            k, i = (int(v) for v in bad[0])
+            raise ScenarioError(f"{where}: x0[{k}] = {x0[k].tolist()} is not outside "
+                                f"obstacles[{i}] (h = {H[k, i]:.3g}); starts must have h > 0")
     return scen
+
+
+def _check_numbers(
+    d: Mapping[str, Any], table: str, where: str, *, positive: Sequence[str], real: Sequence[str]
+) -> None:
+    """Raise :class:`ScenarioError` unless ``d[key]`` is a finite number (> 0 for ``positive``)."""
+    for key in (*positive, *real):
+        if key not in d:
+            continue
+        v = d[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or (
+            key in positive and v <= 0
+        ):
+            want = "a finite number > 0" if key in positive else "a finite number"
+            raise ScenarioError(f"{where}: {table}.{key} must be {want}, got {v!r}")
 
 
 def load_ds_scenario(path: str | Path) -> DSScenario:
