@@ -113,6 +113,9 @@ class QpsolversBackend:
 
         self.spec = spec
         self.name = solver
+        if solver == "osqp" and not options:
+            # qpsolvers' OSQP defaults (eps 1e-3, no polishing) are far looser than the core's
+            options = {"eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True}
         self.options = options
         self._dense = solver in qpsolvers.dense_solvers
         nz, N = spec.nz, spec.n_rows
