@@ -63,26 +63,26 @@ def as_time(t: float, name: str = "t") -> float:
     return tf
 
 
-def positive(value: float, name: str, unit: str = "") -> float:
-    """Return ``value`` as a float, raising if it is not finite and > 0."""
+def _number(value: float, name: str, unit: str, strict: bool) -> float:
+    """``value`` as a finite float that is > 0 (``strict``) or >= 0."""
+    want = "> 0" if strict else ">= 0"
     try:
         v = float(value)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a positive number{unit}, got {value!r}") from exc
-    if not np.isfinite(v) or v <= 0.0:
-        raise InputError(f"{name} must be a finite number > 0{unit}, got {value!r}")
+        raise InputError(f"{name} must be a number {want}{unit}, got {value!r}") from exc
+    if not np.isfinite(v) or v < 0.0 or (strict and v == 0.0):
+        raise InputError(f"{name} must be a finite number {want}{unit}, got {value!r}")
     return v
+
+
+def positive(value: float, name: str, unit: str = "") -> float:
+    """Return ``value`` as a float, raising if it is not finite and > 0."""
+    return _number(value, name, unit, strict=True)
 
 
 def nonnegative(value: float, name: str, unit: str = "") -> float:
     """Return ``value`` as a float, raising if it is not finite and >= 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a number >= 0{unit}, got {value!r}") from exc
-    if not np.isfinite(v) or v < 0.0:
-        raise InputError(f"{name} must be a finite number >= 0{unit}, got {value!r}")
-    return v
+    return _number(value, name, unit, strict=False)
 
 
 def index_tuple(values: Sequence[int] | ArrayLike, name: str, dim: int) -> tuple[int, ...]:
