@@ -13,7 +13,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, least_squares
 
 from ._validate import FloatArray, positive
 from .errors import InputError
@@ -43,6 +42,8 @@ class SpuriousEquilibrium:
 
 def _surface_point(obs: Ellipsoid, u: FloatArray, t: float) -> FloatArray:
     """Point of the surface in body direction ``u`` (unit), found by a 1-D root solve."""
+    from scipy.optimize import brentq
+
     c = obs.center_at(t)
     R = obs.rotation if obs.rotation is not None else np.eye(obs.dim)
 
@@ -103,6 +104,8 @@ def find_spurious_equilibria(
     list of SpuriousEquilibrium
         Deduplicated, sorted by obstacle index.
     """
+    from scipy.optimize import brentq, least_squares
+
     positive(samples, "samples")
     out: list[SpuriousEquilibrium] = []
     for i, obs in enumerate(obstacles):

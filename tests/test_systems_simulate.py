@@ -107,3 +107,23 @@ def test_spurious_equilibria_of_an_ellipse_match_the_normal_lines():
     assert len(find_spurious_equilibria(sys_, [Sphere([0.0, 2.0], 0.5)])) == 1
     with pytest.raises(InputError, match="Ellipsoid"):
         find_spurious_equilibria(sys_, [HalfSpace([0.0, 1.0], 0.0)])
+
+
+def test_the_filter_call_imports_only_numpy_and_the_solver():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from edsm_qp import EDSM, SafetyFilter, Sphere\n"
+        "obs = [Sphere([-2.0, 1.0], 1.0)]\n"
+        "flt = SafetyFilter(obs, upper=[0], input_limits=([-1.5], [1.5]),\n"
+        "                   reference=EDSM(obs, upper=[0]))\n"
+        "flt.filter(np.array([-3.5, 0.3]), np.array([0.3, 0.5]))\n"
+        "heavy = ('cvxpy', 'matplotlib', 'dask', 'distributed', 'qpsolvers', 'tqdm',\n"
+        "         'scipy.optimize', 'scipy.integrate')\n"
+        "print(sorted(m for m in heavy if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True)
+    assert out.stdout.strip() == "[]", out.stdout
