@@ -134,23 +134,13 @@ class DSM:
         assert M is not None
         return M[0] if single else M
 
-    def _obstacle_velocities(
-        self, nhat: FloatArray, gnorm: FloatArray, Ht: FloatArray, t: float
-    ) -> FloatArray:
-        """``(K, N, n)`` obstacle velocities; the normal projection of ``∂h/∂t`` where the
-        obstacle has no rigid velocity."""
-        V = self._set.velocities(t)
-        if V is not None:
-            return np.broadcast_to(V, nhat.shape)
-        return -(Ht / gnorm)[..., None] * nhat
-
     def _run(
         self, X: FloatArray, F: FloatArray, t: float, *, matrix: bool
     ) -> tuple[FloatArray, FloatArray | None]:
         K, n = X.shape
         Hh, Gr, Ht = self._set.evaluate_batch(X, t)
         nhat, gnorm, _ = unit_normals(self._set, Gr)
-        Vo = self._obstacle_velocities(nhat, gnorm, Ht, t)  # (K, N, n)
+        Vo = self._set.velocities(t, np.arange(Hh.shape[1]), nhat, Ht / gnorm)  # (K, N, n)
         om = dsm_weights(Hh)
         inv = 1.0 - self.scaling.xi(Hh)  # 1 / Γ^(1/ρ), Γ clamped to >= 1
         lam_n = 1.0 - om * inv

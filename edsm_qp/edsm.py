@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._common import GRAD_TINY, make_set, prepare, unit_normals
 from ._validate import FloatArray, index_tuple
 from .errors import InputError
-from .obstacles import Ellipsoid, Obstacle, ObstacleSet
+from .obstacles import Obstacle, ObstacleSet
 from .scaling import ScaleFactors, power
 
 __all__ = ["EDSM", "EDSMDiagnostics"]
@@ -323,7 +323,7 @@ class EDSM:
                 self.scaling.eta_fn(np.array([max(float(h[i]), 0.0)]))[0])
             y = eta * (f - vf * v) + b * v
             if oset._moving or not oset._all_fast:  # free rows: relative velocity scaled too
-                co = self._obstacle_velocity(i, v, float(ht[i]) / float(gn[i]), t)
+                co = oset.velocities(t, i, v, ht[i] / gn[i])
                 y += (1.0 - eta) * (co - float(v @ co) * v)
             return y
         nh = G / gn[:, None]
@@ -367,16 +367,9 @@ class EDSM:
             self.scaling.eta_fn(np.array([max(float(h[first]), 0.0)]))[0])
         y = eta * (f - (Qq @ f) @ Qq) + z @ Qq
         if oset._moving or not oset._all_fast:
-            co = self._obstacle_velocity(first, nh[first], float(ht[first] / gn[first]), t)
+            co = oset.velocities(t, first, nh[first], ht[first] / gn[first])
             y += (1.0 - eta) * (co - (Qq @ co) @ Qq)
         return y
-
-    def _obstacle_velocity(self, i: int, nhat_i: FloatArray, rate_i: float, t: float) -> FloatArray:
-        """Velocity of obstacle ``i``: its centre velocity, or ``-(∂h/∂t / |n|) n̂``."""
-        o = self.obstacles[i]
-        if isinstance(o, Ellipsoid):
-            return o.velocity_at(t)
-        return -rate_i * nhat_i
 
     # -- batches ------------------------------------------------------------------------------
     def _run(
@@ -430,8 +423,7 @@ class EDSM:
                     Hh[ks, i0])
                 Yk = eta[:, None] * Fk + (b - eta * vf)[:, None] * v
                 if self._set._moving or not self._set._all_fast:
-                    V = self._set.velocities(t)
-                    Co = V[i0] if V is not None else -(ht0 / g0)[:, None] * v
+                    Co = self._set.velocities(t, i0, v, ht0 / g0)
                     Yk += (1.0 - eta)[:, None] * (
                         Co - np.einsum("kn,kn->k", v, Co)[:, None] * v)
                 w.Y[ks] = Yk
@@ -520,8 +512,7 @@ class EDSM:
         moving = (self._set._moving or not self._set._all_fast) and qd < n
         Co = np.zeros_like(Fk)
         if moving:
-            V = self._set.velocities(t)
-            Co = V[i0] if V is not None else -rate0[:, None] * A[ks, l]
+            Co = self._set.velocities(t, i0, A[ks, l], rate0)
         if self.beta is None and not explicit and qd == 1 and not matrix:
             # l = 0, one obstacle: H is orthonormal, ẋ = η (f - (n̂·f) n̂) + (ξ n̂·f + c) n̂
             v = Qk[:, 0]

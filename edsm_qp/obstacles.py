@@ -22,7 +22,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ._validate import FloatArray, as_states, as_time, as_vector, nonnegative, positive, readonly
 from .errors import InputError, ShapeError
@@ -519,17 +519,26 @@ class ObstacleSet:
             return np.zeros((0, self.dim))
         return np.array([o.fallback_normal() for o in self.obstacles])
 
-    def velocities(self, t: float) -> FloatArray | None:
-        """``(N, n)`` centre velocities where every obstacle is an :class:`Ellipsoid` or
-        :class:`HalfSpace` (static), else ``None`` (callers then use the normal projection of
-        ``∂h/∂t``)."""
-        out = np.zeros((len(self.obstacles), self.dim))
+    def velocities(
+        self, t: float, idx: int | NDArray[np.intp], nhat: FloatArray, rate: ArrayLike
+    ) -> FloatArray:
+        """Velocities of obstacles ``idx`` (any shape ``S``) at time ``t`` [s], shape ``S + (n,)``.
+
+        A rigid obstacle (:class:`Ellipsoid`: its centre velocity; :class:`HalfSpace`: 0) gives its
+        own; any other gives the normal projection ``-rate n̂`` of its ``∂h/∂t`` (``nhat`` the unit
+        normals ``S + (n,)``, ``rate = ∂h/∂t / |n|`` shape ``S``).
+        """
+        V = np.zeros((len(self.obstacles), self.dim))
+        rigid = np.ones(len(self.obstacles), dtype=bool)
         for i, o in enumerate(self.obstacles):
             if isinstance(o, Ellipsoid):
-                out[i] = o.velocity_at(t)
+                V[i] = o.velocity_at(t)
             elif not isinstance(o, HalfSpace):
-                return None
-        return out
+                rigid[i] = False
+        if rigid.all():
+            return np.broadcast_to(V[idx], np.shape(nhat))
+        r = rigid[idx]
+        return np.where(np.asarray(r)[..., None], V[idx], -np.asarray(rate)[..., None] * nhat)
 
 
 def evaluate_obstacles(

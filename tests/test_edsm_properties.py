@@ -263,3 +263,21 @@ def test_far_superquadric_emits_no_overflow_warning():
         y = e.modulate(np.array([0.0, 0.0]), np.array([1.0, 0.0]))
         Y = e.modulate(np.zeros((3, 2)), np.tile([1.0, 0.0], (3, 1)))
     assert np.all(np.isfinite(y)) and np.allclose(Y, y)
+
+
+def test_batch_equals_single_with_rigid_and_non_rigid_moving_obstacles(rng):
+    from edsm_qp import ExpandedObstacle
+
+    obs = [Sphere([2.0, 0.0, 0.0, 0.0], 1.0, velocity=[0.3, -0.2, 0.1, 0.0]),
+           ExpandedObstacle([0.0, 3.0], 0.5, k=1.0, velocity=[0.2, -0.4])]
+    for upper in ((), (0, 1)):
+        for free in ("orthogonal", ("biased", 0.7)):
+            e = EDSM(obs, upper=upper, free=free)
+            X = rng.normal(size=(40, 4)) * 2
+            F = rng.normal(size=(40, 4))
+            Y = e.modulate(X, F, 0.6)
+            Y1 = np.array([e.modulate(a, b, 0.6) for a, b in zip(X, F)])
+            assert np.allclose(Y, Y1, atol=1e-9 * (1 + np.abs(F).max()))
+    d = DSM(obs[:1])  # the rigid one keeps its centre velocity in DSM as well
+    assert np.allclose(d.modulate(X[0], np.array([0.3, -0.2, 0.1, 0.0]), 0.6),
+                       [0.3, -0.2, 0.1, 0.0])
