@@ -52,15 +52,20 @@ def as_states(value: ArrayLike, name: str, dim: int) -> tuple[FloatArray, bool]:
     return arr2, single
 
 
-def as_time(t: float, name: str = "t") -> float:
-    """Return ``t`` as a finite float."""
+def as_finite(value: float, name: str, unit: str = "") -> float:
+    """Return ``value`` as a finite float (``unit`` is quoted in the message, e.g. ``" [s]"``)."""
     try:
-        tf = float(t)
+        v = float(value)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a real number [s], got {t!r}") from exc
-    if not np.isfinite(tf):
-        raise NonFiniteError(f"{name} must be finite [s], got {tf}")
-    return tf
+        raise InputError(f"{name} must be a real number{unit}, got {value!r}") from exc
+    if not np.isfinite(v):
+        raise NonFiniteError(f"{name} must be finite{unit}, got {v}")
+    return v
+
+
+def as_time(t: float, name: str = "t") -> float:
+    """Return ``t`` as a finite float [s]."""
+    return as_finite(t, name, " [s]")
 
 
 def _number(value: float, name: str, unit: str, strict: bool) -> float:

@@ -24,7 +24,16 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import FloatArray, as_states, as_time, as_vector, nonnegative, positive, readonly
+from ._validate import (
+    FloatArray,
+    as_finite,
+    as_states,
+    as_time,
+    as_vector,
+    nonnegative,
+    positive,
+    readonly,
+)
 from .errors import InputError, ShapeError
 
 __all__ = [
@@ -283,12 +292,7 @@ class HalfSpace(Obstacle):
         norm = float(np.linalg.norm(nv))
         if norm == 0.0:
             raise InputError("normal must be non-zero, got the zero vector")
-        try:
-            off = float(offset)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"offset must be a real number, got {offset!r}") from exc
-        if not np.isfinite(off):
-            raise InputError(f"offset must be finite, got {off}")
+        off = as_finite(offset, "offset")
         self.dim = nv.shape[0]
         self.normal = readonly(nv / norm)
         self.offset = off / norm
@@ -435,7 +439,7 @@ class ObstacleSet:
             and o.is_linear_motion
         ]
         self._fast = np.array(fast, dtype=int)
-        self._slow = [i for i in range(len(obs)) if i not in set(fast)]
+        self._slow = sorted(set(range(len(obs))) - set(fast))
         self._moving = False
         self._last: tuple[tuple[bytes, float], tuple[FloatArray, FloatArray, FloatArray]] | None
         self._last = None

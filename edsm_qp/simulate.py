@@ -59,10 +59,9 @@ def _min_h(obstacles: Sequence[Obstacle] | ObstacleSet, t: FloatArray, x: FloatA
     oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
     if len(oset) == 0:
         return np.zeros(0)
-    if not oset._moving and all(getattr(o, "is_linear_motion", True) for o in oset.obstacles):
-        if oset._all_fast:
-            H, _, _ = oset.evaluate_batch(x, 0.0)
-            return H.min(axis=0)
+    if oset._all_fast and not oset._moving:  # static quadrics: one batched evaluation
+        H, _, _ = oset.evaluate_batch(x, 0.0)
+        return H.min(axis=0)
     return np.array([evaluate_obstacles(oset, xi, ti)[0] for ti, xi in zip(t, x)]).min(axis=0)
 
 
@@ -138,7 +137,7 @@ def simulate_rk4(
             break
     else:
         k = steps
-    end = k + 1 if status != "non-finite" else k + 1
+    end = k + 1
     vs[end - 1] = vs[max(end - 2, 0)]
     tt, xx = ts[:end], xs[:end]
     return Trajectory(tt, xx, vs[:end], status, _min_h(obstacles, tt, xx))
