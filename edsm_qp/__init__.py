@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from .clutter import ClutterScene, clutter_scene
 from .dsm import DSM
 from .edsm import EDSM, EDSMDiagnostics
 from .equilibria import SpuriousEquilibrium, find_spurious_equilibria
@@ -38,12 +39,14 @@ from .obstacles import (
     evaluate_obstacles,
 )
 from .scaling import ScaleFactors, exponential, power, scale_factors
-from .simulate import Trajectory, simulate_ivp, simulate_rk4
+from .simulate import BatchTrajectory, Trajectory, simulate_ivp, simulate_rk4, simulate_rk4_batch
 from .systems import LinearAttractor, SecondOrderSystem
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "BatchTrajectory",
+    "ClutterScene",
     "DSM",
     "EDSM",
     "EDSMDiagnostics",
@@ -67,6 +70,7 @@ __all__ = [
     "SpuriousEquilibrium",
     "Trajectory",
     "__version__",
+    "clutter_scene",
     "evaluate_obstacles",
     "exponential",
     "find_spurious_equilibria",
@@ -74,6 +78,7 @@ __all__ = [
     "scale_factors",
     "simulate_ivp",
     "simulate_rk4",
+    "simulate_rk4_batch",
 ]
 
 

@@ -37,8 +37,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from . import _safe
 from ._common import GRAD_TINY, make_set, prepare, unit_normals
-from ._validate import FloatArray, index_tuple
+from ._safe import _side_sign
+from ._validate import FloatArray, as_vector, index_tuple
 from .errors import InputError
 from .obstacles import Obstacle, ObstacleSet
 from .scaling import ScaleFactors, power
@@ -72,6 +74,21 @@ class EDSMDiagnostics:
         Condition number of ``H`` (1 when ``H = I``).
     degenerate
         Any vanishing gradient, skipped dependent or unreachable candidate.
+    selection
+        The rule that produced the output (``"safe"`` or ``"nearest"``).
+    weights
+        ``selection="safe"``: blend weights ``ω`` of the single-obstacle terms ``(N,)`` (0 out
+        of influence; they sum to 1); ``None`` for ``"nearest"``.
+    completed
+        ``selection="safe"``: the safety completion moved the blend (some bound was broken).
+    infeasible
+        ``selection="safe"``: the rate bounds could not all be met; the output breaks the
+        fewest by the least (see :mod:`edsm_qp._safe`). Never for static obstacles without
+        upper part or static expanded balls.
+
+    With ``selection="safe"``, ``selected`` lists the obstacles whose single-obstacle term
+    acted (within influence, approaching, reachable), ``cond_H`` the largest condition number
+    of their matrices ``H``.
     """
 
     selected: tuple[int, ...]
@@ -85,6 +102,10 @@ class EDSMDiagnostics:
     unreachable: tuple[int, ...]
     cond_H: float
     degenerate: bool
+    selection: str = "nearest"
+    weights: FloatArray | None = None
+    completed: bool = False
+    infeasible: bool = False
 
     @property
     def m(self) -> int:
@@ -146,9 +167,10 @@ class EDSM:
         obstacles: Sequence[Obstacle] | ObstacleSet | Obstacle,
         upper: Sequence[int] = (),
         m: int | None = None,
-        free: str | tuple[str, float] = "orthogonal",
+        free: str | tuple[Any, ...] = "orthogonal",
         scaling: ScaleFactors | None = None,
         *,
+        selection: str = "safe",
         influence_eps: float = 1e-6,
         indep_tol: float = 1e-6,
     ) -> None:
@@ -172,20 +194,30 @@ class EDSM:
                 f"(n = {n}, l = {l}), got {m!r}"
             )
         self.m = int(m)
+        if selection not in ("safe", "nearest"):
+            raise InputError(
+                f"selection must be 'safe' (impenetrable, the default) or 'nearest' (the "
+                f"paper's rule), got {selection!r}"
+            )
+        self.selection = selection
         self.beta: float | None
-        if free == "orthogonal":
+        side: Any = None
+        if isinstance(free, str) and free == "orthogonal":
             self.beta = None
-        elif free == "biased":
+        elif isinstance(free, str) and free == "biased":
             self.beta = 1.0
         elif (
-            isinstance(free, tuple) and len(free) == 2 and free[0] == "biased"
-            and isinstance(free[1], (int, float)) and np.isfinite(free[1])
+            isinstance(free, tuple) and len(free) in (2, 3) and free[0] == "biased"
+            and isinstance(free[1], (int, float, np.integer, np.floating))
+            and not isinstance(free[1], bool) and np.isfinite(free[1])
+            and abs(float(free[1])) <= 1e6
         ):
             self.beta = float(free[1])
+            side = free[2] if len(free) == 3 else None
         else:
             raise InputError(
-                f"free must be 'orthogonal', 'biased' or ('biased', beta) with finite beta, "
-                f"got {free!r}"
+                f"free must be 'orthogonal', 'biased', ('biased', beta) or ('biased', beta, "
+                f"side) with finite |beta| <= 1e6, got {free!r}"
             )
         self.free = free
         if scaling is None:
@@ -206,11 +238,30 @@ class EDSM:
         self._EU = np.eye(n)[list(self.upper)] if l else np.zeros((0, n))
         lower = [i for i in range(n) if i not in self.upper]
         self.lower: tuple[int, ...] = tuple(lower)
+        self._lowmask = np.ones(n)
+        self._lowmask[list(self.upper)] = 0.0
+        # side vector of biased free vectors when the free space has 2+ dimensions [our choice]
+        if side is None:
+            s_vec = np.zeros(n)
+            s_vec[lower[-1]] = 1.0
+        else:
+            s_vec = as_vector(side, "side (free=('biased', beta, side))", n) * self._lowmask
+            s_norm = float(np.linalg.norm(s_vec))
+            if not s_norm > 0.0:
+                raise InputError(
+                    f"side (free=('biased', beta, side)) needs a non-zero lower-part component, "
+                    f"got {side!r}")
+            s_vec = s_vec / s_norm
+        self._side = s_vec
+        # the lean single-state path of the safe rule applies (see edsm_qp._safe._lean_one)
+        self._lean = bool(l == 0 and self.beta is None and scaling.eta_is_two_minus_xi)
+        self._side_sign = _side_sign(self) if len(lower) == 2 else 1.0
 
     def __repr__(self) -> str:
         return (
             f"EDSM({len(self.obstacles)} obstacles, n={self.dim}, upper={list(self.upper)}, "
-            f"m={self.m}, free={self.free!r}, scaling={self.scaling!r})"
+            f"m={self.m}, free={self.free!r}, scaling={self.scaling!r}, "
+            f"selection={self.selection!r})"
         )
 
     # -- public API ---------------------------------------------------------------------------
@@ -237,8 +288,14 @@ class EDSM:
             and f_x.shape == (n,) and x.dtype == np.float64 and f_x.dtype == np.float64
             and type(t) is float and math.isfinite(float(x.sum()) + float(f_x.sum()) + t)
         ):  # fast validation of the common single-state call; anything else is checked fully
+            if self.selection == "safe":
+                return _safe.fast_one(self, x, f_x, t)
             return self._one(x, f_x, t)
         X, F, tt, single = prepare(self._set, x, f_x, t)
+        if self.selection == "safe":
+            if single:
+                return _safe.fast_one(self, X[0], F[0], tt)
+            return _safe.fast_batch(self, X, F, tt)
         if single:
             return self._one(X[0], F[0], tt)
         return self._run(X, F, tt, matrix=False).Y
@@ -248,7 +305,10 @@ class EDSM:
 
         The selection of obstacles depends on ``f_x`` (only approaching ones act). For moving
         obstacles :meth:`modulate` adds the affine term ``H⁻¹ c``, which ``G`` does not hold.
+        Defined for ``selection="nearest"`` (one ``H``); the safe rule blends several and
+        projects, so it has no single matrix (:class:`~edsm_qp.InputError`).
         """
+        self._need_nearest("matrix")
         X, F, tt, single = prepare(self._set, x, f_x, t)
         w = self._run(X, F, tt, matrix=True)
         assert w.G is not None
@@ -257,8 +317,10 @@ class EDSM:
     def rows(self, x: ArrayLike, f_x: ArrayLike, t: float = 0.0) -> FloatArray:
         """The matrix ``H`` of :meth:`matrix` (normal, upper and free rows), ``(n, n)``.
 
-        Identity when no obstacle is selected. Takes one state ``(n,)``.
+        Identity when no obstacle is selected. Takes one state ``(n,)``. Defined for
+        ``selection="nearest"``.
         """
+        self._need_nearest("rows")
         X, F, tt, single = prepare(self._set, x, f_x, t)
         if not single:
             raise InputError("rows takes one state of shape (n,), got a batch")
@@ -271,6 +333,16 @@ class EDSM:
         X, F, tt, single = prepare(self._set, x, f_x, t)
         if not single:
             raise InputError("diagnostics takes one state of shape (n,), got a batch")
+        if self.selection == "safe":
+            _, si = _safe.reference(self, X[0], F[0], tt)
+            return EDSMDiagnostics(
+                selected=si.terms, h=si.h, xi=si.xi, eta=si.eta,
+                approaching=si.approaching, in_influence=si.influence, inside=si.h < 0.0,
+                dependent=(), unreachable=si.unreachable, cond_H=si.cond_H,
+                degenerate=bool(si.unreachable or np.any(si.zero_grad)),
+                selection="safe", weights=si.weights, completed=si.completed,
+                infeasible=si.infeasible,
+            )
         w = self._run(X, F, tt, matrix=False, explicit=True)
         assert w.Hm is not None
         k = int(w.nsel[0])
@@ -290,6 +362,27 @@ class EDSM:
             cond_H=float(np.linalg.cond(w.Hm[0])),
             degenerate=bool(dep or unr or np.any(w.zero_grad[0])),
         )
+
+    def reference(self, x: ArrayLike, f_x: ArrayLike, t: float = 0.0) -> FloatArray:
+        """The modulated velocity at one state by the slow, explicit reference implementation.
+
+        ``selection="safe"``: :func:`edsm_qp._safe.reference` (one explicit ``H⁻¹ Λ H`` per
+        obstacle, blend, completion); ``"nearest"``: one explicit ``H`` (SVD free basis).
+        :meth:`modulate` gives the same answer faster (tested to 1e-12 relative).
+        """
+        X, F, tt, single = prepare(self._set, x, f_x, t)
+        if not single:
+            raise InputError("reference takes one state of shape (n,), got a batch")
+        if self.selection == "safe":
+            return _safe.reference(self, X[0], F[0], tt)[0]
+        return self._run(X, F, tt, matrix=False, explicit=True).Y[0]
+
+    def _need_nearest(self, what: str) -> None:
+        if self.selection != "nearest":
+            raise InputError(
+                f"{what}() is defined for selection='nearest' (one matrix H); the default "
+                f"selection='safe' blends single-obstacle terms and projects (use modulate)"
+            )
 
     # -- one state: the hot path --------------------------------------------------------------
     def _one(self, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
@@ -487,6 +580,27 @@ class EDSM:
                 self._solve_group(w, ks, s, Q, A, gnorm, Ht, F, t, matrix, explicit)
         return w
 
+    def _bias_dir(self, Qk: FloatArray, Nrows: FloatArray, idx: Any) -> FloatArray:
+        """Direction ``d`` of the biased free vector (``(Kg, n)``), basis-free [our choice].
+
+        One free direction: the unit vector orthogonal to the rows with ``det H > 0`` (normals
+        in index order), i.e. the paper's 2-D ``e = t + β n``; more: ``d = P_T s``, the side
+        vector ``s`` projected onto the free space.
+        """
+        n, l = self.dim, len(self.upper)
+        qd = Qk.shape[1]
+        if n - qd == 1:
+            _, _, Vt = np.linalg.svd(Qk, full_matrices=True)
+            T = Vt[:, qd, :].copy()
+            perm = np.argsort(idx, axis=1)
+            EU = np.broadcast_to(self._EU, (Qk.shape[0], l, n))
+            Hdet = np.concatenate(
+                [np.take_along_axis(Nrows, perm[..., None], axis=1), EU, T[:, None, :]], axis=1)
+            T[np.linalg.det(Hdet) < 0.0] *= -1.0
+            return T
+        s = self._side
+        return s - np.einsum("kq,kqn->kn", np.einsum("kqn,n->kq", Qk, s), Qk)
+
     def _solve_group(
         self, w: _Work, ks: Any, s: int, Q: FloatArray, A: FloatArray, gnorm: FloatArray,
         Ht: FloatArray, F: FloatArray, t: float, matrix: bool, explicit: bool,
@@ -521,7 +635,7 @@ class EDSM:
             Yk = eta[:, None] * Fk + (b - eta * vf)[:, None] * v
             if moving:
                 Yk += (1.0 - eta)[:, None] * (Co - np.einsum("kn,kn->k", v, Co)[:, None] * v)
-        elif self.beta is None and not explicit:
+        elif not explicit:
             # H^{-1}(Λ H f + c) without forming the free basis: the free block is η·I, so
             # ẋ = η P_T f + Qᵀ z with (A Qᵀ) z = Λ A f + c  (A Qᵀ lower triangular).
             L = np.einsum("kab,kcb->kac", Ak, Qk)
@@ -537,6 +651,22 @@ class EDSM:
                 Linv_lam_A = np.linalg.solve(L, lam[..., None] * Ak)
                 P = np.eye(n) - np.einsum("kqa,kqb->kab", Qk, Qk)
                 w.G[ks] = eta[:, None, None] * P + np.einsum("kqa,kqb->kab", Qk, Linv_lam_A)
+            if self.beta is not None and qd < n:
+                # biased free vectors: y = y0 + B d, B = β(η n̄ᵀ(f - ċ) + n̄ᵀċ - n̄ᵀ y0)
+                d = self._bias_dir(Qk, Ak[:, l:], idx)
+                nb = Ak[:, l:].sum(axis=1)
+                nb /= np.maximum(np.linalg.norm(nb, axis=1, keepdims=True), 1e-300)
+                B = self.beta * (
+                    eta * np.einsum("kn,kn->k", nb, Fk)
+                    + (1.0 - eta) * np.einsum("kn,kn->k", nb, Co)
+                    - np.einsum("kn,kn->k", nb, Yk)
+                )
+                if matrix:
+                    assert w.G is not None
+                    G0 = w.G[ks]
+                    row = eta[:, None] * nb - np.einsum("kab,ka->kb", G0, nb)
+                    w.G[ks] = G0 + self.beta * np.einsum("ka,kb->kab", d, row)
+                Yk = Yk + B[:, None] * d
         else:
             r = n - qd
             Nrows = Ak[:, l:]
@@ -553,7 +683,19 @@ class EDSM:
                 if self.beta is not None:
                     nb = Nrows.sum(axis=1)
                     nb /= np.maximum(np.linalg.norm(nb, axis=1, keepdims=True), 1e-300)
-                    T = T + self.beta * nb[:, None, :]
+                    if r == 1:
+                        T = T + self.beta * nb[:, None, :]
+                    else:  # first free row along d = P_T s, the others orthogonal to it
+                        d = self._bias_dir(Qk, Nrows, idx)
+                        dn = np.linalg.norm(d, axis=1)
+                        use = dn > 1e-12
+                        dh = d / np.where(use, dn, 1.0)[:, None]
+                        T2 = T - np.einsum("kr,kn->krn", np.einsum("krn,kn->kr", T, dh), dh)
+                        _, _, V2 = np.linalg.svd(T2, full_matrices=False)
+                        Tb = np.concatenate(
+                            [(dh + self.beta * dn[:, None] * nb)[:, None, :], V2[:, : r - 1]],
+                            axis=1)
+                        T = np.where(use[:, None, None], Tb, T)
                 parts.append(T)
             Hm = np.concatenate(parts, axis=1)
             lam_full = np.concatenate([lam[:, l:], lam[:, :l], np.repeat(eta[:, None], r, 1)], 1)

@@ -13,10 +13,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, positive
+from ._validate import FloatArray, as_vector, index_tuple, positive
 from .errors import InputError
-from .obstacles import Ellipsoid, Obstacle
+from .obstacles import Ellipsoid, Obstacle, ObstacleSet
 
 __all__ = ["SpuriousEquilibrium", "find_spurious_equilibria"]
 
@@ -33,11 +34,15 @@ class SpuriousEquilibrium:
         The point on its surface ``(n,)``.
     residual
         ``|f - (n̂ᵀf) n̂| / |f|`` there: the sine of the angle (0 = exactly parallel).
+    active
+        With ``near=`` (:func:`find_spurious_equilibria`): every obstacle whose barrier is
+        active at the point (``obstacle`` is the nearest of them).
     """
 
     obstacle: int
     point: FloatArray
     residual: float
+    active: tuple[int, ...] = ()
 
 
 def _surface_point(obs: Ellipsoid, u: FloatArray, t: float) -> FloatArray:
@@ -77,12 +82,25 @@ def find_spurious_equilibria(
     samples: int = 720,
     tol: float = 1e-7,
     seed: int = 0,
+    *,
+    near: ArrayLike | None = None,
+    upper: Sequence[int] = (),
+    h_tol: float = 1e-3,
 ) -> list[SpuriousEquilibrium]:
     """Find the surface points where ``f`` points straight into an obstacle (``f ∥ -n``).
 
     In 2-D the surface is parametrised by angle and every sign change of ``n × f`` is refined
     with a root solve. In ``n > 2`` dimensions ``samples`` seeded random directions start a local
     least-squares solve of ``f/|f| + n̂ = 0``.
+
+    With ``near=x`` the question is local and holds for any obstacle type and several obstacles
+    at once: is the state ``x`` (where a trajectory stopped) a spurious equilibrium?  The
+    obstacles with ``h <= h_tol`` are *active*; ``x`` is reported when the nominal field pushes
+    straight into them — ``f_L = -Σ λ_i n̂_{i,L}`` with ``λ >= 0`` (the multi-obstacle form of
+    ``f ∥ -n``, on the lower part ``L`` when ``upper`` lists an upper part, which must then be
+    at rest, ``f_U ≈ 0``) — to within ``tol`` relative to ``|f|``.  The answer is a list with
+    that one point (``residual`` the relative distance of ``f`` from the cone, ``active`` the
+    obstacles), or empty.
 
     Parameters
     ----------
@@ -104,6 +122,8 @@ def find_spurious_equilibria(
     list of SpuriousEquilibrium
         Deduplicated, sorted by obstacle index.
     """
+    if near is not None:
+        return _certify(field, obstacles, near, t, tol, upper, h_tol)
     from scipy.optimize import brentq, least_squares
 
     positive(samples, "samples")
@@ -155,3 +175,31 @@ def find_spurious_equilibria(
             if all(np.linalg.norm(p - e.point) > 1e-6 * scale for e in out if e.obstacle == i):
                 out.append(SpuriousEquilibrium(i, p, _residual(obs, field, p, t)[0]))
     return out
+
+
+def _certify(
+    field: Callable[[FloatArray, float], FloatArray], obstacles: Sequence[Obstacle],
+    near: ArrayLike, t: float, tol: float, upper: Sequence[int], h_tol: float,
+) -> list[SpuriousEquilibrium]:
+    from ._ldp import nnls
+
+    oset = ObstacleSet(obstacles)
+    x = as_vector(near, "near", oset.dim)
+    up = index_tuple(upper, "upper", oset.dim)
+    h, G, _ = oset.evaluate_batch(x[None, :], t)
+    h, G = h[0], G[0]
+    act = np.flatnonzero(h <= h_tol)
+    f = np.asarray(field(x, t), dtype=float)
+    fn = float(np.linalg.norm(f))
+    if act.size == 0 or fn == 0.0:
+        return []
+    low = np.ones(oset.dim)
+    low[list(up)] = 0.0
+    N = G[act] * low
+    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+    lam = nnls(N.T, -f * low)
+    res = float(np.linalg.norm(f * low + N.T @ lam)) + float(np.linalg.norm(f * (1.0 - low)))
+    if res > tol * fn:
+        return []
+    i0 = int(act[np.argmin(h[act])])
+    return [SpuriousEquilibrium(i0, x.copy(), res / fn, tuple(int(i) for i in act))]

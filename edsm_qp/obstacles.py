@@ -439,7 +439,23 @@ class ObstacleSet:
             and o.is_linear_motion
         ]
         self._fast = np.array(fast, dtype=int)
-        self._slow = sorted(set(range(len(obs))) - set(fast))
+        # expanded balls sharing position/speed indices: one vectorised evaluation
+        exp = [i for i, o in enumerate(obs) if type(o) is ExpandedObstacle]
+        groups: dict[tuple[tuple[int, ...], tuple[int, ...]], list[int]] = {}
+        for i in exp:
+            o = obs[i]
+            assert isinstance(o, ExpandedObstacle)
+            groups.setdefault((o.position, o.speed), []).append(i)
+        self._exp_groups = [
+            (np.array(ix, dtype=int), list(pos), list(spd),
+             np.array([obs[i].center for i in ix]),  # type: ignore[attr-defined]
+             np.array([obs[i].velocity for i in ix]),  # type: ignore[attr-defined]
+             np.array([obs[i].radius for i in ix]),  # type: ignore[attr-defined]
+             np.array([obs[i].alpha for i in ix]),  # type: ignore[attr-defined]
+             np.array([obs[i].k for i in ix]))  # type: ignore[attr-defined]
+            for (pos, spd), ix in groups.items()
+        ]
+        self._slow = sorted(set(range(len(obs))) - set(fast) - set(exp))
         self._moving = False
         self._last: tuple[tuple[bytes, float], tuple[FloatArray, FloatArray, FloatArray]] | None
         self._last = None
@@ -451,7 +467,12 @@ class ObstacleSet:
             self._inv_a = 1.0 / np.array([e.axes for e in el])  # type: ignore[attr-defined]
             self._moving = bool(np.any(self._V != 0.0))
             self._two_inv_a = 2.0 * self._inv_a
-        self._all_fast = len(self._slow) == 0
+        self._all_fast = len(self._slow) == 0 and not exp
+        #: some obstacle may have ∂h/∂t != 0 (moving quadrics or balls, or any other kind)
+        self._rates = bool(
+            self._moving or self._slow
+            or any(np.any(g[4] != 0.0) for g in self._exp_groups)
+        )
 
     def __len__(self) -> int:
         return len(self.obstacles)
@@ -470,6 +491,9 @@ class ObstacleSet:
             H[:, self._fast] = h
             Gr[:, self._fast] = g
             Ht[:, self._fast] = ht
+        for grp in self._exp_groups:
+            ix = grp[0]
+            H[:, ix], Gr[:, ix], Ht[:, ix] = _eval_expanded(X, t, *grp[1:])
         for i in self._slow:
             h1, g1, ht1 = self.obstacles[i]._evaluate(X, t)
             H[:, i] = h1
@@ -543,6 +567,31 @@ class ObstacleSet:
             return np.broadcast_to(V[idx], np.shape(nhat))
         r = rigid[idx]
         return np.where(np.asarray(r)[..., None], V[idx], -np.asarray(rate)[..., None] * nhat)
+
+
+def _eval_expanded(
+    X: FloatArray, t: float, pos: list[int], spd: list[int], C0: FloatArray, V: FloatArray,
+    R: FloatArray, alpha: FloatArray, k: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Vectorised :meth:`ExpandedObstacle._evaluate` of a group ``(K, Ne)`` (same formulas)."""
+    K, n = X.shape
+    P = X[:, None, pos] - (C0 + V * t)  # (K, Ne, d)
+    W = X[:, None, spd] - V
+    rho = np.sqrt(np.einsum("kij,kij->ki", P, P))
+    tiny = 1e-12 * np.maximum(R, 1.0)
+    ok = rho > tiny
+    rho_s = np.where(ok, rho, tiny)
+    e0 = np.zeros(P.shape[2])
+    e0[0] = 1.0
+    U = np.where(ok[..., None], P / rho_s[..., None], e0)
+    uw = np.einsum("kij,kij->ki", U, W)
+    h = k * (rho - R - alpha) + uw
+    tang = (W - uw[..., None] * U) / rho_s[..., None]
+    g = np.zeros((K, C0.shape[0], n))
+    g[:, :, pos] = k[:, None] * U + tang
+    g[:, :, spd] = U
+    ht = -k * np.einsum("kij,ij->ki", U, V) - np.einsum("kij,ij->ki", tang, V)
+    return h, g, ht
 
 
 def evaluate_obstacles(

@@ -12,13 +12,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ._validate import FloatArray, as_vector, positive
 from .errors import InputError
 from .obstacles import Obstacle, ObstacleSet, evaluate_obstacles
 
-__all__ = ["Trajectory", "simulate_ivp", "simulate_rk4"]
+__all__ = ["BatchTrajectory", "Trajectory", "simulate_ivp", "simulate_rk4", "simulate_rk4_batch"]
 
 Field = Callable[[FloatArray, float], FloatArray]
 
@@ -141,6 +141,91 @@ def simulate_rk4(
     vs[end - 1] = vs[max(end - 2, 0)]
     tt, xx = ts[:end], xs[:end]
     return Trajectory(tt, xx, vs[:end], status, _min_h(obstacles, tt, xx))
+
+
+@dataclass(frozen=True)
+class BatchTrajectory:
+    """``K`` trajectories integrated together by :func:`simulate_rk4_batch`.
+
+    Attributes
+    ----------
+    t
+        Times ``(T,)`` [s].
+    x
+        States ``(T, K, n)`` (a converged trajectory stays at its last state).
+    converged
+        ``(K,)`` flags: within ``goal_tol`` of the goal at the end.
+    min_h
+        Smallest barrier value per trajectory and obstacle ``(K, N)``.
+    """
+
+    t: FloatArray
+    x: FloatArray
+    converged: NDArray[np.bool_]
+    min_h: FloatArray
+
+    @property
+    def final(self) -> FloatArray:
+        """Last states ``(K, n)``."""
+        return self.x[-1]
+
+
+def simulate_rk4_batch(
+    field: Callable[[FloatArray, float], FloatArray],
+    X0: ArrayLike,
+    t_final: float,
+    dt: float,
+    obstacles: Sequence[Obstacle] | ObstacleSet = (),
+    goal: ArrayLike | None = None,
+    goal_tol: float = 1e-3,
+) -> BatchTrajectory:
+    """Fixed-step RK4 of ``K`` states at once; ``field(X, t) -> Ẋ`` takes ``(K, n)``.
+
+    Made for the batch paths (``EDSM.modulate`` of a ``(K, n)`` array): one call per RK4 stage
+    for all trajectories. Trajectories within ``goal_tol`` of ``goal`` are frozen; the run ends
+    when all are (or at ``t_final``). ``min_h`` is tracked at every step.
+    """
+    X = np.array(X0, dtype=float, ndmin=2)
+    if X.ndim != 2 or not np.all(np.isfinite(X)):
+        raise InputError(f"X0 must be a finite (K, n) array, got shape {np.shape(X0)}")
+    T = positive(t_final, "t_final", " [s]")
+    h = positive(dt, "dt", " [s]")
+    oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+    g = None if goal is None else as_vector(goal, "goal", X.shape[1])
+    steps = int(np.ceil(T / h - 1e-12))
+    K = X.shape[0]
+    N = len(oset)
+    min_h = oset.evaluate_batch(X, 0.0)[0] if N else np.zeros((K, 0))
+    xs = [X.copy()]
+    ts = [0.0]
+    done = np.zeros(K, dtype=bool) if g is None else np.linalg.norm(X - g, axis=1) < goal_tol
+
+    def fld(Z: FloatArray, t: float) -> FloatArray:
+        out = np.asarray(field(Z, t), dtype=float)
+        if out.shape != Z.shape:
+            raise InputError(f"field must return shape {Z.shape}, got {out.shape}")
+        return out
+
+    for k in range(steps):
+        if done.all():
+            break
+        t = k * h
+        act = ~done
+        Z = X[act]
+        k1 = fld(Z, t)
+        k2 = fld(Z + 0.5 * h * k1, t + 0.5 * h)
+        k3 = fld(Z + 0.5 * h * k2, t + 0.5 * h)
+        k4 = fld(Z + h * k3, t + h)
+        X = X.copy()
+        X[act] = Z + h * (k1 + 2 * k2 + 2 * k3 + k4) / 6.0
+        if N:
+            min_h[act] = np.minimum(min_h[act], oset.evaluate_batch(X[act], t + h)[0])
+        if g is not None:
+            done |= np.linalg.norm(X - g, axis=1) < goal_tol
+        xs.append(X)
+        ts.append(t + h)
+    conv = np.zeros(K, dtype=bool) if g is None else np.linalg.norm(X - g, axis=1) < goal_tol
+    return BatchTrajectory(np.array(ts), np.array(xs), conv, min_h)
 
 
 def simulate_ivp(

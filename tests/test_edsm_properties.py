@@ -1,4 +1,5 @@
-"""EDSM: the properties P1–P6 of the design note as hypothesis properties, and edge cases."""
+"""EDSM with the paper's rule (``selection="nearest"``): P1–P6 as hypothesis properties, and edge
+cases. The default safe rule has its own file, ``test_edsm_safe.py``."""
 
 from __future__ import annotations
 
@@ -21,6 +22,11 @@ from edsm_qp import (
 )
 
 REL = 1e-9
+
+
+def EDSM_N(*args, **kwargs):
+    """The paper's rule: the m nearest approaching obstacles in one H."""
+    return EDSM(*args, selection="nearest", **kwargs)
 
 
 @st.composite
@@ -60,7 +66,7 @@ def _check(edsm, obs, x, f, t):
 @given(scenes(moving=False) | scenes(moving=True))
 def test_p1_normal_rate_scaled(scene):
     n, upper, obs, x, f, scaling, free, t = scene
-    e = EDSM(obs, upper=upper, free=free, scaling=scaling)
+    e = EDSM_N(obs, upper=upper, free=free, scaling=scaling)
     y, d, h, g, ht = _check(e, obs, x, f, t)
     for i in d.selected:
         lhs = g[i] @ y + ht[i]
@@ -72,7 +78,7 @@ def test_p1_normal_rate_scaled(scene):
 @given(scenes(moving=False, min_upper=1) | scenes(moving=True, min_upper=1))
 def test_p2_upper_part_exact(scene):
     n, upper, obs, x, f, scaling, free, t = scene
-    e = EDSM(obs, upper=upper, free=free, scaling=scaling)
+    e = EDSM_N(obs, upper=upper, free=free, scaling=scaling)
     y = e.modulate(x, f, t)
     assert np.all(np.abs(y[list(upper)] - f[list(upper)]) <= 1e-12 * (1 + np.abs(f).max()))
 
@@ -80,7 +86,7 @@ def test_p2_upper_part_exact(scene):
 @given(scenes(moving=False))
 def test_p3_free_vectors_scaled_by_eta(scene):
     n, upper, obs, x, f, scaling, free, t = scene
-    e = EDSM(obs, upper=upper, free=free, scaling=scaling)
+    e = EDSM_N(obs, upper=upper, free=free, scaling=scaling)
     y = e.modulate(x, f, t)
     d = e.diagnostics(x, f, t)
     H = e.rows(x, f, t)
@@ -102,7 +108,7 @@ def test_p4_identity_far_away(scene):
     errs = []
     for dist in (1e2, 1e4, 1e6, 1e9):
         far = [Sphere(o.center + dist, o.axes.max()) for o in obs]
-        e = EDSM(far, upper=upper, free=free, scaling=scaling)
+        e = EDSM_N(far, upper=upper, free=free, scaling=scaling)
         errs.append(np.abs(e.matrix(x + dist * 0.5, f) - np.eye(n)).max())
     assert errs[-1] < 1e-5 and errs[-1] <= max(errs[:-1]) + 1e-15  # G -> I
 
@@ -110,7 +116,7 @@ def test_p4_identity_far_away(scene):
 @given(scenes(moving=False))
 def test_p5_equilibria_kept(scene):
     n, upper, obs, x, f, scaling, free, t = scene
-    e = EDSM(obs, upper=upper, free=free, scaling=scaling)
+    e = EDSM_N(obs, upper=upper, free=free, scaling=scaling)
     assert np.all(e.modulate(x, np.zeros(n)) == 0.0)
     y = e.modulate(x, f * 1e-300)  # tiny but nonzero: the modulation is linear in f
     assert np.all(np.isfinite(y)) and np.abs(y).max() < 1e-290
@@ -121,7 +127,7 @@ def test_p6_dsm_is_the_special_case(scene):
     n, _, obs, x, f, scaling, _, t = scene
     rho = 1.7
     one = obs[:1]
-    e = EDSM(one, upper=(), m=1, free="orthogonal", scaling=power(rho))
+    e = EDSM_N(one, upper=(), m=1, free="orthogonal", scaling=power(rho))
     dsm = DSM(one, rho=rho)
     assert np.allclose(e.matrix(x, f, t), dsm.matrix(x, f, t), atol=1e-12)
     tol = 1e-12 * (1 + np.abs(f).max())
@@ -132,7 +138,7 @@ def test_p6_dsm_is_the_special_case(scene):
 @settings(max_examples=30)
 def test_batch_single_matrix_and_explicit_paths_agree(scene):
     n, upper, obs, x, f, scaling, free, t = scene
-    e = EDSM(obs, upper=upper, free=free, scaling=scaling)
+    e = EDSM_N(obs, upper=upper, free=free, scaling=scaling)
     rng = np.random.default_rng(int(abs(x[0]) * 1e6) % 1000)
     X = np.vstack([x, rng.normal(size=(15, n)) * 3])
     F = np.vstack([f, rng.normal(size=(15, n))])
@@ -150,9 +156,9 @@ def test_biased_free_vectors_change_the_side():
     obs = [Sphere([3.0, 0.0], 1.0)]
     x, f = np.array([1.5, 0.0]), np.array([1.0, 0.0])  # heading straight at the centre
     x = x + np.array([0.0, 1e-9])
-    y0 = EDSM(obs).modulate(x, f)
-    yp = EDSM(obs, free=("biased", 1.0)).modulate(x, f)
-    ym = EDSM(obs, free=("biased", -1.0)).modulate(x, f)
+    y0 = EDSM_N(obs).modulate(x, f)
+    yp = EDSM_N(obs, free=("biased", 1.0)).modulate(x, f)
+    ym = EDSM_N(obs, free=("biased", -1.0)).modulate(x, f)
     assert abs(y0[1]) < 1e-6  # orthogonal: no side preference on the axis
     assert yp[1] * ym[1] < 0 and abs(yp[1]) > 0.1  # biased: a definite side, flipped by beta
 
@@ -160,7 +166,7 @@ def test_biased_free_vectors_change_the_side():
 def test_far_obstacle_does_not_change_near_avoidance(rng):
     near = [Sphere([2.0, 0.0, 0.0], 1.0), Sphere([0.0, 2.5, 0.0], 1.0)]
     far = Sphere([1e6, 1e6, 0.0], 1.0)  # h ~ 1e12
-    e1, e2 = EDSM(near), EDSM(near + [far])
+    e1, e2 = EDSM_N(near), EDSM_N(near + [far])
     X = rng.normal(size=(300, 3)) * 2
     F = rng.normal(size=(300, 3))
     assert evaluate_obstacles([far], X[0])[0][0] > 1e11
@@ -171,7 +177,7 @@ def test_far_obstacle_does_not_change_near_avoidance(rng):
 
 def test_inside_gives_finite_answer_and_flag():
     obs = [Sphere([0.0, 0.0], 1.0), Sphere([3.0, 0.0], 1.0)]
-    e = EDSM(obs)
+    e = EDSM_N(obs)
     for x in ([0.2, 0.1], [0.0, 0.0], [3.0, 0.0]):
         f = np.array([-1.0, 0.5])
         y = e.modulate(np.array(x), f)
@@ -184,7 +190,7 @@ def test_inside_gives_finite_answer_and_flag():
 
 def test_normal_in_upper_span_is_flagged_unreachable():
     # double integrator x1' = x2: at the leftmost point of a circle the normal is e1
-    e = EDSM([Sphere([0.0, 0.0], 1.0)], upper=[0])
+    e = EDSM_N([Sphere([0.0, 0.0], 1.0)], upper=[0])
     x = np.array([-1.05, 0.0])
     f = np.array([0.0, 0.0]) + np.array([1e-3, 0.0])  # approaching along e1 only
     d = e.diagnostics(x, f)
@@ -195,12 +201,12 @@ def test_normal_in_upper_span_is_flagged_unreachable():
 
 def test_m_nearest_selected_and_dependent_skipped():
     obs = [Sphere([2.0, 0.0, 0.0], 1.0), Sphere([4.0, 0.0, 0.0], 1.0), Sphere([0.0, 2.2, 0.0], 1.0)]
-    e = EDSM(obs, m=2)
+    e = EDSM_N(obs, m=2)
     x, f = np.array([0.0, 0.0, 0.0]), np.array([1.0, 1.0, 0.0])
     d = e.diagnostics(x, f)
     assert d.selected == (0, 2)  # nearest two approaching obstacles, nearest first
     # the second sphere on the same ray has a parallel normal: dependent, skipped
-    d2 = EDSM(obs[:2], m=2).diagnostics(x, np.array([1.0, 0.0, 0.0]))
+    d2 = EDSM_N(obs[:2], m=2).diagnostics(x, np.array([1.0, 0.0, 0.0]))
     assert d2.selected == (0,) and d2.dependent == (1,)
 
 
@@ -217,12 +223,12 @@ def test_m_nearest_selected_and_dependent_skipped():
 )
 def test_bad_constructor_arguments(kwargs, exc, text):
     with pytest.raises(exc) as info:
-        EDSM([Sphere([0.0, 0.0], 1.0)], **kwargs)
+        EDSM_N([Sphere([0.0, 0.0], 1.0)], **kwargs)
     assert text in str(info.value)
 
 
 def test_bad_call_arguments():
-    e = EDSM([Sphere([0.0, 0.0], 1.0)])
+    e = EDSM_N([Sphere([0.0, 0.0], 1.0)])
     with pytest.raises(ShapeError, match=r"\(2,\) or \(K, 2\)"):
         e.modulate(np.zeros(3), np.zeros(3))
     with pytest.raises(ShapeError, match="shape of x"):
@@ -234,7 +240,7 @@ def test_bad_call_arguments():
     with pytest.raises(NonFiniteError):
         e.modulate(np.ones(2), np.ones(2), t=float("nan"))
     with pytest.raises(InputError):
-        EDSM([])
+        EDSM_N([])
 
 
 def test_batch_equals_single_at_the_centre_of_moving_obstacles(rng):
@@ -242,7 +248,7 @@ def test_batch_equals_single_at_the_centre_of_moving_obstacles(rng):
         n = int(rng.integers(2, 5))
         obs = [Sphere(rng.normal(size=n) * 2, 1.0, velocity=rng.normal(size=n))
                for _ in range(3)]
-        e = EDSM(obs, upper=(0,) if n > 2 and trial % 2 else ())
+        e = EDSM_N(obs, upper=(0,) if n > 2 and trial % 2 else ())
         t = float(rng.uniform(0, 2))
         X = np.vstack([o.center_at(t) for o in obs] + [rng.normal(size=(5, n)) * 2])
         F = rng.normal(size=X.shape)
@@ -257,7 +263,7 @@ def test_batch_equals_single_at_the_centre_of_moving_obstacles(rng):
 def test_far_superquadric_emits_no_overflow_warning():
     import warnings
 
-    e = EDSM([Ellipsoid([1e7, 0.0], [1.0, 1.0], exponents=100), Sphere([1.5, 0.3], 1.0)])
+    e = EDSM_N([Ellipsoid([1e7, 0.0], [1.0, 1.0], exponents=100), Sphere([1.5, 0.3], 1.0)])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         y = e.modulate(np.array([0.0, 0.0]), np.array([1.0, 0.0]))
@@ -272,7 +278,7 @@ def test_batch_equals_single_with_rigid_and_non_rigid_moving_obstacles(rng):
            ExpandedObstacle([0.0, 3.0], 0.5, k=1.0, velocity=[0.2, -0.4])]
     for upper in ((), (0, 1)):
         for free in ("orthogonal", ("biased", 0.7)):
-            e = EDSM(obs, upper=upper, free=free)
+            e = EDSM_N(obs, upper=upper, free=free)
             X = rng.normal(size=(40, 4)) * 2
             F = rng.normal(size=(40, 4))
             Y = e.modulate(X, F, 0.6)

@@ -1,0 +1,168 @@
+r"""Least-distance projection onto half-spaces (internal; exact, numpy only).
+
+The safe EDSM rule ends with a *safety completion*: the smallest change ``δ`` of the modulated
+velocity that meets every obstacle's rate bound, ``min ½|δ|²  s.t.  G δ >= c``.  This is
+Lawson & Hanson's *least distance programming* (LDP, *Solving Least Squares Problems*, 1974,
+ch. 23), solved exactly through one non-negative least-squares problem:
+
+.. math::  \min_{u \ge 0} \| E u - e \|, \qquad E = \begin{bmatrix} G^\top \\ c^\top
+           \end{bmatrix},\ e = [0, \dots, 0, 1]^\top,\qquad
+           r = E u - e,\ \ \delta = -r_{1:n} / r_{n+1}
+
+(``r = 0`` means the half-spaces have no common point).  The problems here are tiny (``n``
+up to ~10 columns, as many rows as obstacles within influence), so a dense Lawson–Hanson
+active-set NNLS in numpy is exact and fast enough; scipy is not imported on the hot path.
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+from math import comb
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._validate import FloatArray
+
+__all__ = ["ldp", "ldp_batch", "nnls"]
+
+
+def nnls(E: FloatArray, e: FloatArray, max_iter: int | None = None) -> FloatArray:
+    """Lawson–Hanson non-negative least squares ``min_{u>=0} |E u - e|`` (dense, small)."""
+    m, p = E.shape
+    u = np.zeros(p)
+    P = np.zeros(p, dtype=bool)
+    scale = float(np.abs(E).max(initial=0.0)) * max(float(np.abs(e).max(initial=0.0)), 1.0)
+    tol = 1e-13 * max(scale, 1e-300) * max(m, p)
+    it_max = 3 * p + 10 if max_iter is None else max_iter
+    w = E.T @ (e - E @ u)
+    it = 0
+    while it < it_max and (~P).any() and float(np.where(P, -np.inf, w).max()) > tol:
+        it += 1
+        P[int(np.argmax(np.where(P, -np.inf, w)))] = True
+        while True:
+            z = np.zeros(p)
+            z[P] = np.linalg.lstsq(E[:, P], e, rcond=None)[0]
+            if np.all(z[P] > 0.0):
+                break
+            neg = P & (z <= 0.0)
+            alpha = float(np.min(u[neg] / (u[neg] - z[neg])))
+            u = u + alpha * (z - u)
+            P &= u > 1e-300
+            u[~P] = 0.0
+            if not P.any():
+                z = np.zeros(p)
+                break
+        u = z
+        w = E.T @ (e - E @ u)
+    return u
+
+
+def ldp(G: FloatArray, c: FloatArray) -> tuple[FloatArray, bool]:
+    """``argmin ½|δ|² s.t. G δ >= c`` — returns ``(δ, feasible)``.
+
+    Exact (active set) when the half-spaces intersect; otherwise ``feasible`` is False and ``δ``
+    minimises ``|δ|² + 1e3 |σ|²`` over ``G δ + σ >= c`` (the least violation, always defined).
+    """
+    p, n = G.shape
+    if p == 0 or np.all(c <= 0.0):
+        return np.zeros(n), True
+    delta = _ldp_exact(G, c)
+    if delta is not None:
+        return delta, True
+    mu = 1e3  # slack weight of the infeasible case: violation costs 1e3 times more than change
+    Ga = np.concatenate([G, np.eye(p) / np.sqrt(mu)], axis=1)
+    da = _ldp_exact(Ga, c)
+    assert da is not None  # always feasible: the slack alone meets every row
+    return da[:n], False
+
+
+def _ldp_exact(G: FloatArray, c: FloatArray) -> FloatArray | None:
+    p, n = G.shape
+    s = max(float(np.abs(G).max()), float(np.abs(c).max()), 1e-300)
+    Gs, cs = G / s, c / s  # same solution; keeps NNLS well scaled
+    E = np.concatenate([Gs.T, cs[None, :]], axis=0)
+    e = np.zeros(n + 1)
+    e[n] = 1.0
+    u = nnls(E, e)
+    r = E @ u - e
+    if not abs(r[n]) > 1e-10:
+        return None
+    delta = -r[:n] / r[n]
+    # round-off of δ grows like eps / |r_n| (|r_n| small: the bounds barely intersect)
+    tol = 1e-9 * (1.0 + np.abs(cs)) + 1e-13 / abs(r[n])
+    if np.any(Gs @ delta < cs - tol):
+        return None
+    return delta
+
+
+_COMBOS: dict[tuple[int, int], NDArray[np.intp]] = {}
+
+
+def _combos(p: int, s: int) -> NDArray[np.intp]:
+    key = (p, s)
+    if key not in _COMBOS:
+        _COMBOS[key] = np.array(list(combinations(range(p), s)), dtype=np.intp).reshape(-1, s)
+    return _COMBOS[key]
+
+
+def n_candidates(p: int, r: int) -> int:
+    """Active sets the enumeration of :func:`ldp_batch` tries: ``Σ_{s<=r} C(p, s)``."""
+    return sum(comb(p, s) for s in range(1, min(r, p) + 1))
+
+
+def ldp_batch(G: FloatArray, c: FloatArray, rank: int) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """:func:`ldp` for ``K`` problems at once: ``G (K, p, n)``, ``c (K, p)`` -> ``(δ, feasible)``.
+
+    ``rank`` bounds the rank of every ``G`` (the lower-part dimension).  The unique optimum has
+    an active set of at most ``rank`` independent rows with non-negative multipliers (KKT and
+    Carathéodory), so for small problems every such set is tried at once, vectorised: the
+    feasible candidate of least norm is the exact answer.  Rows with ``c = -inf`` are absent.
+    Large problems (more than 4096 candidate sets) and infeasible ones go to :func:`ldp`.
+    """
+    K, p, n = G.shape
+    out = np.zeros((K, n))
+    feasible = np.ones(K, dtype=bool)
+    need = np.any(c > 0.0, axis=1)
+    ks = np.flatnonzero(need)
+    if ks.size == 0:
+        return out, feasible
+    if n_candidates(p, rank) > 4096:
+        for k in ks:
+            rows = np.isfinite(c[k])
+            out[k], feasible[k] = ldp(G[k][rows], c[k][rows])
+        return out, feasible
+    Gk, ck = G[ks], np.where(np.isfinite(c[ks]), c[ks], -1e300)
+    scale = np.maximum(np.abs(Gk).max(axis=(1, 2)), np.abs(np.where(ck > -1e299, ck, 0)).max(1))
+    scale = np.where(scale > 0.0, scale, 1.0)
+    Gs, cs = Gk / scale[:, None, None], ck / scale[:, None]
+    tol = 1e-9 * (1.0 + np.abs(np.where(cs > -1e299, cs, 0.0)))
+    best = np.full(ks.size, np.inf)
+    bestd = np.zeros((ks.size, n))
+    for s in range(1, min(rank, p) + 1):
+        cmb = _combos(p, s)  # (C, s)
+        GA = Gs[:, cmb]  # (k, C, s, n)
+        cA = cs[:, cmb]  # (k, C, s)
+        M = np.einsum("kcin,kcjn->kcij", GA, GA)
+        det = np.linalg.det(M)
+        gram = np.einsum("kcin,kcin->kci", GA, GA).prod(axis=-1)
+        ok = (det > 1e-12 * np.maximum(gram, 1e-300)) & np.all(cA > -1e299, axis=-1)
+        Msafe = np.where(ok[..., None, None], M, np.eye(s))
+        lam = np.linalg.solve(Msafe, np.where(ok[..., None], cA, 0.0)[..., None])[..., 0]
+        ok &= np.all(lam >= -1e-12, axis=-1)
+        D = np.einsum("kci,kcin->kcn", lam, GA)
+        ok &= np.all(np.einsum("kpn,kcn->kcp", Gs, D) >= cs[:, None, :] - tol[:, None, :],
+                     axis=-1)
+        nrm = np.where(ok, np.einsum("kcn,kcn->kc", D, D), np.inf)
+        j = np.argmin(nrm, axis=1)
+        v = nrm[np.arange(ks.size), j]
+        better = v < best
+        best = np.where(better, v, best)
+        bestd[better] = D[np.arange(ks.size), j][better]
+    found = np.isfinite(best)
+    out[ks[found]] = bestd[found]
+    for i in np.flatnonzero(~found):  # no exact candidate: incompatible bounds (or round-off)
+        k = ks[i]
+        rows = np.isfinite(c[k])
+        out[k], feasible[k] = ldp(G[k][rows], c[k][rows])
+    return out, feasible

@@ -1,0 +1,427 @@
+r"""The safe multi-obstacle rule of EDSM (``selection="safe"``, the default) — internal.
+
+The mathematics reads once, in :func:`reference` (one state, explicit ``H⁻¹ Λ H`` per
+obstacle, loops); :func:`fast_one` (one state) and :func:`fast_batch` (``K`` states) are the
+vectorised forms that the tests hold equal to it.  The rule, **[our choice]** (the paper's
+rule, the ``m`` nearest approaching obstacles in one ``H``, is ``selection="nearest"``):
+
+1. **Terms.** For every obstacle ``k`` within influence (``ξ_k < 1 - ε``) a single-obstacle
+   EDSM field ``y_k``: rows ``[n̂_k; ē; e]``, ``Λ = diag(ξ_k, 1, η_k)`` — the paper's EDSM with
+   ``m = 1`` — when the nominal field approaches ``k`` (``r_k(f) < 0``); ``y_k = f`` when it
+   leaves (the tail effect).  ``r_i(y) = n̂_iᵀ y + ∂_t h_i / |n_i|`` is the normalised rate.
+2. **Blend.** ``y_b = Σ_k ω_k y_k`` with ``ω_k ∝ φ_k / h_k`` (inverse-distance weights), where
+   ``φ_k = (1 - ε - ξ_k)/(1 - ε) ∈ (0, 1]`` is the obstacle's *activeness* (1 on the surface, 0
+   at the influence boundary).  Every term keeps ``ẋ_U = f_U``, so the blend does; with one
+   obstacle within influence ``y_b`` is exactly the paper's single-obstacle EDSM (P1–P6); an
+   obstacle entering influence enters with weight ``φ → 0`` (no jump).
+3. **Safety completion.** Each obstacle ``i`` within influence has the rate bound
+
+   .. math::  r_i(\dot x) \ \ge\ \beta_i = \min(0,\ \xi_i\, r_i(f)) - \kappa_i, \qquad
+              \kappa_i = \frac{1 - \varphi_i}{\varphi_i}\,(|f| + |\partial_t h_i|/|n_i|).
+
+   If ``y_b`` meets every bound it is the answer; otherwise the lower part is moved by the
+   least distance that meets all of them (:func:`edsm_qp._ldp.ldp`, exact), the upper part
+   untouched.  ``κ_i → ∞`` at the influence boundary (a far obstacle never triggers it, so the
+   field stays continuous) and ``κ_i = O(h_i)`` at the surface.
+
+**Theorem (impenetrability).** Let the obstacles be pairwise disjoint, and let ``ξ`` be
+Lipschitz at 0 (``ξ(h) <= L h``: true for :func:`~edsm_qp.power` and
+:func:`~edsm_qp.exponential`).  Wherever the bounds of step 3 can be met together (the
+completion is *feasible*), the output has ``ḣ_i = |n_i| r_i >= |n_i| β_i >= -C h_i`` for every
+obstacle ``i`` within influence, with ``C`` bounded on compact sets (``|ξ_i r_i(f)| <= L h_i
+|r_i(f)|`` and ``(1 - φ_i)/φ_i = O(ξ_i) = O(h_i)``); obstacles out of influence have ``h_i >=
+h_ε > 0``.  The barrier value ``h_i`` therefore cannot cross zero: by the comparison lemma
+``h_i(t) >= h_i(0) e^{-C t} > 0``.  Feasibility always holds (i) for static obstacles with no
+upper part (``δ = -y_b``, i.e. ``ẋ = 0``, meets every bound ``β_i <= 0``) and (ii) for static
+:class:`~edsm_qp.ExpandedObstacle` balls with ``upper`` = the positions: the lower-part rows are
+the unit directions ``u_i``, and by Farkas' lemma the bounds fail together only if some
+``λ >= 0`` has ``Σ λ_i u_i = 0`` and ``Σ λ_i (β_i - k ḋ_i - |w_⊥i|²/ρ_i) > 0`` — impossible, as
+``Σ λ_i u_i = 0`` forces ``Σ λ_i ḋ_i = Σ λ_i u_iᵀ v = 0`` and the other terms are ``<= 0``.
+Moving obstacles that squeeze the state, and first-order obstacles whose normal lies in the
+upper span (the paper's "unreachable" case, use an expanded obstacle), can make the bounds
+incompatible: the completion then returns the least violation and the diagnostics say
+``infeasible``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._common import GRAD_TINY, unit_normals
+from ._ldp import ldp, ldp_batch
+from ._validate import FloatArray
+from .scaling import ScaleFactors
+
+if TYPE_CHECKING:
+    from .edsm import EDSM
+
+#: Relative tolerance of the bound check (round-off of an exact single-obstacle term).
+BOUND_RTOL = 1e-10
+
+
+@dataclass
+class SafeInfo:
+    """What the safe rule did at one state (internal; exposed through EDSMDiagnostics)."""
+
+    h: FloatArray
+    xi: FloatArray
+    influence: NDArray[np.bool_]
+    approaching: NDArray[np.bool_]
+    weights: FloatArray
+    terms: tuple[int, ...]
+    unreachable: tuple[int, ...]
+    zero_grad: NDArray[np.bool_]
+    eta: float
+    completed: bool
+    infeasible: bool
+    cond_H: float
+
+
+def _side_sign(e: EDSM) -> float:
+    """det of ``[e_L0; ē_1..ē_l; e_L1]``: orients the single free vector when ``n - l = 2``."""
+    n = e.dim
+    L = e.lower
+    rows = [np.eye(n)[L[0]], *np.eye(n)[list(e.upper)], np.eye(n)[L[1]]]
+    return float(np.sign(np.linalg.det(np.array(rows))))
+
+
+def bias_direction(e: EDSM, q: FloatArray) -> FloatArray:
+    """Direction ``d`` of the biased free vector of a term with lower unit normal ``q``.
+
+    ``q`` has shape ``S + (n,)`` (zero on the upper states).  With one free direction
+    (``n - l = 2``) ``d`` is the unit vector orthogonal to ``q`` that makes ``det H > 0`` (the
+    paper's 2-D ``e = n + t``); with more, ``d = P_T s`` — the projection of the fixed side vector
+    ``s`` onto the free space — so no basis of the free space enters (**[our choice]**).
+    """
+    L = e.lower
+    if len(L) == 2:
+        d = np.zeros_like(q)
+        s0 = e._side_sign
+        d[..., L[0]] = -s0 * q[..., L[1]]
+        d[..., L[1]] = s0 * q[..., L[0]]
+        return d
+    s = e._side
+    return s - np.einsum("...n,n->...", q, s)[..., None] * q
+
+
+def bound(xi: FloatArray, phi: FloatArray, rate_f: FloatArray, scale: FloatArray) -> FloatArray:
+    """The rate bounds ``β_i`` of step 3 (normalised units).
+
+    Outside (``ξ >= 0``): ``min(0, ξ r(f)) - (1 - φ)/φ · s``.  Inside (``h < 0``, reached only
+    through the integrator's round-off, ``ξ < 0`` by the odd extension): ``|ξ| |r(f)| >= 0``,
+    the outward rate of the single-obstacle term there.  Both vanish at ``h = 0``: the bound is
+    continuous.
+    """
+    loose = (1.0 - phi) / phi * scale
+    return np.where(xi >= 0.0, np.minimum(0.0, xi * rate_f) - loose, -xi * np.abs(rate_f))
+
+
+def xi_odd(sc: ScaleFactors, h: FloatArray) -> FloatArray:
+    """``ξ(h)`` for ``h >= 0`` and ``-ξ(-h)`` inside (**[our choice]**).
+
+    The paper clamps ``ξ = 0`` inside; the odd extension makes a state that round-off put just
+    inside move back out (the normal rate ``ξ r(f)`` is then outward), so a discretised
+    trajectory does not drift along the inside of a surface.
+    """
+    xi = sc.xi(h)
+    if np.any(h < 0.0):
+        xi = xi - sc.xi(-h)
+    return xi
+
+
+def activeness(e: EDSM, xi: FloatArray) -> FloatArray:
+    eps = e.influence_eps
+    return np.clip((1.0 - eps - xi) / (1.0 - eps), 0.0, 1.0)
+
+
+def inverse_distance(hp: FloatArray, phi: FloatArray, infl: NDArray[np.bool_]) -> FloatArray:
+    """Blend weights ``ω ∝ φ/h`` over the obstacles within influence (last axis), summing to 1.
+
+    Scaled by the smallest ``h`` so nothing overflows; at ``h = 0`` the obstacles on their
+    surface share the weight.
+    """
+    hpi = np.where(infl, hp, np.inf)
+    hs = hpi.min(axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(hp > 0.0, hs / np.where(hp > 0.0, hp, 1.0), 1.0)
+    w = np.where(infl, phi * ratio, 0.0)
+    tot = w.sum(axis=-1, keepdims=True)
+    return w / np.where(tot > 0.0, tot, 1.0)
+
+
+# -- the reference: one state, explicit matrices ---------------------------------------------
+def reference(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> tuple[FloatArray, SafeInfo]:
+    """The safe rule at one state, written as in the module docstring (slow, explicit)."""
+    n, l = e.dim, len(e.upper)
+    oset = e._set
+    Hh, Gr, Ht = oset.evaluate_batch(x[None, :], t)
+    nhat_all, gnorm_all, zero_grad_all = unit_normals(oset, Gr)
+    h, nhat, gn, zero_grad = Hh[0], nhat_all[0], gnorm_all[0], zero_grad_all[0]
+    rt = Ht[0] / gn  # ∂h/∂t / |n|
+    hp = np.maximum(h, 0.0)
+    xi = xi_odd(e.scaling, h)
+    eta_all = e.scaling.eta(hp)
+    N = h.shape[0]
+    infl = xi < 1.0 - e.influence_eps
+    if not infl.any():
+        return f.copy(), SafeInfo(
+            h=h.copy(), xi=xi, influence=infl, approaching=nhat @ f + rt < 0.0,
+            weights=np.zeros(N), terms=(), unreachable=(), zero_grad=zero_grad, eta=1.0,
+            completed=False, infeasible=False, cond_H=1.0)
+    rate_f = nhat @ f + rt
+    approaching = rate_f < 0.0
+    phi = activeness(e, xi)
+    w = inverse_distance(hp, phi, infl)
+    EU = np.eye(n)[list(e.upper)]
+    lowmask = np.ones(n)
+    lowmask[list(e.upper)] = 0.0
+    moving = oset._rates
+    terms, unreachable, conds = [], [], [1.0]
+    y_b = np.zeros(n)
+    for k in range(N):
+        if not infl[k]:
+            continue
+        y_k = f.copy()
+        qL = nhat[k] * lowmask
+        if approaching[k] and np.linalg.norm(qL) <= e.indep_tol:
+            unreachable.append(k)
+        elif approaching[k]:
+            terms.append(k)
+            # H = [n̂_k; ē; orthonormal basis T of the complement of span{n̂_k, ē}]
+            span = np.vstack([EU, nhat[k][None, :]])
+            _, sv, Vt = np.linalg.svd(span, full_matrices=True)
+            T = Vt[l + 1:]
+            H = np.vstack([nhat[k][None, :], EU, T])
+            lam = np.concatenate([[xi[k]], np.ones(l), np.full(n - l - 1, eta_all[k])])
+            c = np.zeros(n)
+            c[0] = -(1.0 - xi[k]) * rt[k]  # relative normal rate scaled (moving obstacles)
+            co = (oset.velocities(t, np.array([k]), nhat[k][None, :], rt[k:k + 1])[0]
+                  if moving else np.zeros(n))
+            c[l + 1:] = (1.0 - eta_all[k]) * (T @ co)  # free rows: relative velocity scaled
+            y_k = np.linalg.solve(H, lam * (H @ f) + c)
+            conds.append(float(np.linalg.cond(H)))
+            if e.beta is not None and n - l - 1 >= 1:
+                q = qL / np.linalg.norm(qL)
+                d = bias_direction(e, q)
+                a = float(nhat[k] @ f)
+                B = e.beta * (eta_all[k] * a + (1.0 - eta_all[k]) * float(nhat[k] @ co)
+                              - float(nhat[k] @ y_k))
+                y_k = y_k + B * d
+        y_b += w[k] * y_k
+    # safety completion
+    scale = np.linalg.norm(f) + np.abs(rt)
+    beta = bound(xi, np.where(infl, phi, 1.0), rate_f, scale)
+    r_y = nhat @ y_b + rt
+    tol = BOUND_RTOL * (1.0 + scale)
+    viol = infl & (r_y < beta - tol)
+    completed = infeasible = False
+    y = y_b
+    if viol.any():
+        G = (nhat * lowmask)[infl]
+        delta, feasible = ldp(G, (beta - r_y)[infl])
+        y = y_b + delta * lowmask
+        completed, infeasible = True, not feasible
+    i0 = int(np.argmin(np.where(infl, h, np.inf))) if infl.any() else -1
+    info = SafeInfo(
+        h=h.copy(), xi=xi, influence=infl, approaching=approaching, weights=w,
+        terms=tuple(terms), unreachable=tuple(unreachable), zero_grad=zero_grad,
+        eta=float(eta_all[i0]) if i0 >= 0 and n - l - 1 >= 1 else 1.0,
+        completed=completed, infeasible=infeasible, cond_H=max(conds),
+    )
+    return y, info
+
+
+# -- fast paths ------------------------------------------------------------------------------
+def fast_one(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
+    """One state; same mathematics as :func:`reference` (tested equal), no explicit ``H``."""
+    oset = e._set
+    h, G, ht = oset.evaluate_one(x, t)
+    gn2 = np.einsum("ij,ij->i", G, G)
+    if not gn2.min() > GRAD_TINY * GRAD_TINY:  # vanishing gradient: fallback normals
+        return fast_batch(e, x[None, :], f[None, :], t)[0]
+    sc = e.scaling
+    if e._lean and not oset._rates:
+        hmin = float(h.min())
+        if hmin > 0.0:
+            y = _lean_one(e, f, h, G, gn2, hmin)
+            if y is not None:
+                return y
+    hp = np.maximum(h, 0.0)
+    xi = sc.xi_fn(hp)
+    if h.min() < 0.0:
+        xi = xi - sc.xi_fn(np.maximum(-h, 0.0))
+    infl = xi < 1.0 - e.influence_eps
+    if not infl.any():
+        return f.copy()
+    idx = np.flatnonzero(infl)
+    if idx.size < h.size:
+        hp, xi, G, gn2 = hp[idx], xi[idx], G[idx], gn2[idx]
+        ht = ht[idx]
+    gn = np.sqrt(gn2)
+    nh = G / gn[:, None]
+    moving = oset._rates
+    rt = ht / gn if moving else np.zeros(idx.size)
+    a = nh @ f
+    rate = a + rt
+    eps = e.influence_eps
+    phi = np.minimum((1.0 - eps - xi) / (1.0 - eps), 1.0)
+    hs = hp.min()
+    if hs > 0.0:
+        w = phi * (hs / hp)
+    else:
+        w = np.where(hp > 0.0, 0.0, phi)
+    w = w / w.sum()
+    app = rate < 0.0
+    y = f.copy()
+    if app.any():
+        l = len(e.upper)
+        j = np.flatnonzero(app)
+        xs, ws, nj, aj, rj = xi[j], w[j], nh[j], a[j], rt[j]
+        eta = 2.0 - np.maximum(xs, 0.0) if sc.eta_is_two_minus_xi else sc.eta_fn(hp[j])
+        cj = -(1.0 - xs) * rj
+        if l:
+            low = e._lowmask
+            nL = nj * low
+            gL = np.sqrt((nL * nL).sum(axis=1))
+            ok = gL > e.indep_tol
+            if not ok.all():
+                j, xs, ws, nj, aj, rj, eta, cj, nL, gL = (
+                    v[ok] for v in (j, xs, ws, nj, aj, rj, eta, cj, nL, gL))
+            q = nL / gL[:, None]
+            fL = f * low
+            qf = q @ fL
+            z = (xs * aj + cj - (aj - gL * qf)) / gL
+            # Δ_k = y_k - f = (η - 1) f_L + (z - η q·f_L) q
+            y += (ws * (eta - 1.0)).sum() * fL + (ws * (z - eta * qf)) @ q
+        else:
+            q = nj
+            y += (ws * (eta - 1.0)).sum() * f + (ws * (xs * aj + cj - eta * aj)) @ nj
+        nco: FloatArray | float = 0.0
+        if moving and j.size:
+            co_full = oset.velocities(t, idx[j], nj, rj)
+            co = co_full * e._lowmask if l else co_full
+            y += (ws * (1.0 - eta)) @ (co - (q * co).sum(axis=1)[:, None] * q)
+            nco = (nj * co_full).sum(axis=1)
+        if e.beta is not None and e.dim - l - 1 >= 1 and j.size:
+            d = bias_direction(e, q)
+            B = e.beta * (eta * aj + (1.0 - eta) * nco - (xs * aj + cj))
+            y += (ws * B) @ d
+    scale = math.sqrt(float(f @ f)) + np.abs(rt)
+    r_y = nh @ y + rt
+    beta = bound(xi, phi, rate, scale)
+    if np.any(r_y < beta - BOUND_RTOL * (1.0 + scale)):
+        y = _complete(e, y, nh, beta - r_y)
+    return y
+
+
+def _lean_one(
+    e: EDSM, f: FloatArray, h: FloatArray, G: FloatArray, gn2: FloatArray, hmin: float
+) -> FloatArray | None:
+    """:func:`fast_one` for the common case — static, no upper part, orthogonal free vectors,
+    ``η = 2 - ξ``, every obstacle within influence, outside all — in unnormalised rows.
+
+    With ``a_k = n_kᵀ f`` and ``|n_k|²``: ``y_k - f = (1 - ξ_k) f + (ξ_k - η_k) a_k n_k / |n_k|²``
+    (``ξ - η = 2ξ - 2``). Returns ``None`` where it does not apply (the general path then runs).
+    """
+    xi = e.scaling.xi_fn(h)
+    lim = 1.0 - e.influence_eps
+    if not xi.max() < lim:
+        return None
+    a = G @ f
+    phi = (lim - xi) * (1.0 / lim)
+    w = phi * (hmin / h)
+    wa = np.where(a < 0.0, w, 0.0)
+    ws = 1.0 / w.sum()
+    one_m = 1.0 - xi
+    y = (1.0 + ws * float(wa @ one_m)) * f - ((2.0 * ws) * wa * one_m * a / gn2) @ G
+    # bounds, multiplied by |n_k|: n_kᵀ y >= min(0, ξ a) - (1 - φ)/φ |f| |n_k|
+    fn = math.sqrt(float(f @ f))
+    gn = np.sqrt(gn2)
+    lhs = G @ y
+    rhs = np.minimum(0.0, xi * a) - ((1.0 - phi) / phi * fn + BOUND_RTOL * (1.0 + fn)) * gn
+    if (lhs < rhs).any():
+        return None
+    return y
+
+
+def _complete(e: EDSM, y: FloatArray, nh: FloatArray, c: FloatArray) -> FloatArray:
+    """Least-distance move of the lower part onto ``n̂_L δ >= c`` (step 3)."""
+    G = nh * e._lowmask if e.upper else nh
+    delta, _ = ldp_batch(G[None], c[None], e.dim - len(e.upper))
+    return y + delta[0] * e._lowmask if e.upper else y + delta[0]
+
+
+def fast_batch(e: EDSM, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
+    """``K`` states at once; same mathematics as :func:`reference` (tested equal)."""
+    K, n = X.shape
+    l = len(e.upper)
+    oset = e._set
+    Hh, Gr, Ht = oset.evaluate_batch(X, t)
+    nh, gn, _ = unit_normals(oset, Gr)
+    sc = e.scaling
+    hp = np.maximum(Hh, 0.0)
+    xi = xi_odd(sc, Hh)
+    infl = xi < 1.0 - e.influence_eps
+    Y = F.copy()
+    rows = np.flatnonzero(infl.any(axis=1))
+    if rows.size == 0:
+        return Y
+    if rows.size < K:
+        X, F, hp, xi, nh, gn, Ht = (v[rows] for v in (X, F, hp, xi, nh, gn, Ht))
+        infl = infl[rows]
+    rt = Ht / gn
+    a = np.einsum("kin,kn->ki", nh, F)
+    rate = a + rt
+    phi = np.where(infl, activeness(e, xi), 1.0)
+    w = inverse_distance(hp, phi, infl)
+    app = infl & (rate < 0.0)
+    eta = sc.eta(hp)
+    c = -(1.0 - xi) * rt
+    if l:
+        low = e._lowmask
+        nL = nh * low
+        gL = np.sqrt(np.einsum("kin,kin->ki", nL, nL))
+        app &= gL > e.indep_tol
+        gLs = np.where(app, gL, 1.0)
+        q = nL / gLs[..., None]
+        FL = F * low
+        qf = np.einsum("kin,kn->ki", q, FL)
+        z = (xi * a + c - (a - gLs * qf)) / gLs
+    else:
+        FL = F
+        q = nh
+        qf = a
+        z = xi * a + c
+    wa = np.where(app, w, 0.0)
+    Yb = F + np.einsum("k,kn->kn", (wa * (eta - 1.0)).sum(axis=1), FL) + np.einsum(
+        "ki,kin->kn", wa * (z - eta * qf), q)
+    moving = oset._rates
+    if moving:
+        idx = np.broadcast_to(np.arange(hp.shape[1]), hp.shape)
+        co_full = oset.velocities(t, idx, nh, rt)
+        co = co_full * e._lowmask if l else co_full
+        Pco = co - np.einsum("kin,kin->ki", q, co)[..., None] * q
+        Yb += np.einsum("ki,kin->kn", wa * (1.0 - eta), Pco)
+    if e.beta is not None and n - l - 1 >= 1:
+        d = bias_direction(e, q)
+        nco = np.einsum("kin,kin->ki", nh, co_full) if moving else 0.0
+        B = e.beta * (eta * a + (1.0 - eta) * nco - (xi * a + c))
+        Yb += np.einsum("ki,kin->kn", wa * B, d)
+    scale = np.linalg.norm(F, axis=1)[:, None] + np.abs(rt)
+    r_y = np.einsum("kin,kn->ki", nh, Yb) + rt
+    beta = bound(xi, phi, rate, scale)
+    viol = infl & (r_y < beta - BOUND_RTOL * (1.0 + scale))
+    ks = np.flatnonzero(viol.any(axis=1))
+    if ks.size:
+        Gk = nh[ks] * e._lowmask if l else nh[ks]
+        ck = np.where(infl[ks], beta[ks] - r_y[ks], -np.inf)
+        delta, _ = ldp_batch(Gk, ck, n - l)
+        Yb[ks] += delta * e._lowmask if l else delta
+    Y[rows] = Yb
+    return Y
+
