@@ -127,6 +127,16 @@ def ldp_batch(G: FloatArray, c: FloatArray, rank: int) -> tuple[FloatArray, NDAr
     ks = np.flatnonzero(need)
     if ks.size == 0:
         return out, feasible
+    # keep only the rows that are present (finite c), packed to the left
+    present = np.isfinite(c[ks])
+    p_eff = int(present.sum(axis=1).max())
+    if p_eff < p:
+        order = np.argsort(~present, axis=1, kind="stable")[:, :p_eff]
+        G = G[ks[:, None], order]
+        c = np.take_along_axis(c[ks], order, axis=1)
+        sub_out, sub_feas = ldp_batch(G, c, rank)
+        out[ks], feasible[ks] = sub_out, sub_feas
+        return out, feasible
     if n_candidates(p, rank) > 4096:
         for k in ks:
             rows = np.isfinite(c[k])

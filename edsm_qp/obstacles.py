@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -455,7 +456,26 @@ class ObstacleSet:
              np.array([obs[i].k for i in ix]))  # type: ignore[attr-defined]
             for (pos, spd), ix in groups.items()
         ]
-        self._slow = sorted(set(range(len(obs))) - set(fast) - set(exp))
+        # rotated ellipsoids and superquadrics with linear motion: one vectorised evaluation
+        gen = [
+            i for i, o in enumerate(obs)
+            if isinstance(o, Ellipsoid) and o.is_linear_motion and i not in set(fast)
+        ]
+        self._gen: tuple[Any, ...] | None = None
+        if gen:
+            el = [obs[i] for i in gen]
+            n = self.dim
+            self._gen = (
+                np.array(gen, dtype=int),
+                np.array([e._c0 for e in el]),  # type: ignore[attr-defined]
+                np.array([e._v0 for e in el]),  # type: ignore[attr-defined]
+                np.array([np.eye(n) if e.rotation is None else e.rotation  # type: ignore
+                          for e in el]),
+                np.array([e.axes for e in el]),  # type: ignore[attr-defined]
+                np.array([e.exponents for e in el]),  # type: ignore[attr-defined]
+                np.array([e._quadric for e in el]),  # type: ignore[attr-defined]
+            )
+        self._slow = sorted(set(range(len(obs))) - set(fast) - set(exp) - set(gen))
         self._moving = False
         self._last: tuple[tuple[bytes, float], tuple[FloatArray, FloatArray, FloatArray]] | None
         self._last = None
@@ -467,11 +487,12 @@ class ObstacleSet:
             self._inv_a = 1.0 / np.array([e.axes for e in el])  # type: ignore[attr-defined]
             self._moving = bool(np.any(self._V != 0.0))
             self._two_inv_a = 2.0 * self._inv_a
-        self._all_fast = len(self._slow) == 0 and not exp
+        self._all_fast = len(self._slow) == 0 and not exp and not gen
         #: some obstacle may have ∂h/∂t != 0 (moving quadrics or balls, or any other kind)
         self._rates = bool(
             self._moving or self._slow
             or any(np.any(g[4] != 0.0) for g in self._exp_groups)
+            or (self._gen is not None and np.any(self._gen[2] != 0.0))
         )
 
     def __len__(self) -> int:
@@ -491,6 +512,9 @@ class ObstacleSet:
             H[:, self._fast] = h
             Gr[:, self._fast] = g
             Ht[:, self._fast] = ht
+        if self._gen is not None:
+            ix = self._gen[0]
+            H[:, ix], Gr[:, ix], Ht[:, ix] = _eval_general(X, t, *self._gen[1:])
         for grp in self._exp_groups:
             ix = grp[0]
             H[:, ix], Gr[:, ix], Ht[:, ix] = _eval_expanded(X, t, *grp[1:])
@@ -567,6 +591,33 @@ class ObstacleSet:
             return np.broadcast_to(V[idx], np.shape(nhat))
         r = rigid[idx]
         return np.where(np.asarray(r)[..., None], V[idx], -np.asarray(rate)[..., None] * nhat)
+
+
+def _eval_general(
+    X: FloatArray, t: float, C0: FloatArray, V: FloatArray, R: FloatArray, axes: FloatArray,
+    p: FloatArray, quadric: NDArray[np.bool_],
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Vectorised :meth:`Ellipsoid._evaluate` of a group ``(K, Ng)`` (same formulas)."""
+    d = X[:, None, :] - (C0 + V * t)
+    s = np.einsum("kgn,gnm->kgm", d, R) / axes
+    gamma = np.empty(s.shape[:2])
+    gl = np.empty_like(s)
+    q = quadric
+    if q.any():
+        sq = np.clip(s[:, q], -1e149, 1e149)
+        gamma[:, q] = np.einsum("kgj,kgj->kg", sq, sq)
+        gl[:, q] = 2.0 * sq / axes[q]
+    if not q.all():
+        nq = ~q
+        sn = s[:, nq]
+        pn = p[nq]
+        with np.errstate(divide="ignore"):
+            ls = np.log(np.abs(sn))
+        gamma[:, nq] = np.exp(np.minimum(2.0 * pn * ls, _LOG_CAP)).sum(axis=2)
+        g2 = (2.0 * pn / axes[nq]) * np.exp(np.minimum((2.0 * pn - 1.0) * ls, _GRAD_LOG_CAP))
+        gl[:, nq] = g2 * np.sign(sn)
+    g = np.einsum("kgm,gnm->kgn", gl, R)
+    return gamma - 1.0, g, -np.einsum("kgn,gn->kg", g, V)
 
 
 def _eval_expanded(

@@ -40,7 +40,7 @@ def shifted(o, off):
 @dataclass
 class Outcome:
     seed: int
-    start: int
+    start: int          # index of the start within its scene
     min_h: float         # smallest barrier value of the model obstacles
     clearance: float     # smallest barrier value of the true bodies (order 2: the balls)
     converged: bool
@@ -57,7 +57,7 @@ def run_stack(make_method, order, dim, seeds, *, dt=0.01, t_final=None, moving=F
     scenes = [clutter_scene(order, dim, s, n_starts=n_starts, moving=moving) for s in seeds]
     n = dim * order
     sp = SPACING[order]
-    obs, X0, goals, offs, owner = [], [], [], [], []
+    obs, X0, goals, offs, owner, local = [], [], [], [], [], []
     for j, sc in enumerate(scenes):
         off = np.zeros(dim)
         off[0] = j * sp
@@ -67,6 +67,7 @@ def run_stack(make_method, order, dim, seeds, *, dt=0.01, t_final=None, moving=F
         X0.append(sc.x0 + shift)
         goals.append(np.repeat((sc.goal + shift)[None, :], sc.x0.shape[0], axis=0))
         owner.extend([j] * sc.x0.shape[0])
+        local.extend(range(sc.x0.shape[0]))
     X0, G = np.vstack(X0), np.vstack(goals)
     upper = scenes[0].upper
     method = make_method(obs, upper)
@@ -101,7 +102,7 @@ def run_stack(make_method, order, dim, seeds, *, dt=0.01, t_final=None, moving=F
         bodies = ObstacleSet([b for b, _ in sc.bodies])
         clr = float(bodies.evaluate_batch(P, 0.0)[0].min()) if moving is False else float(
             min(tr["min_h"][k, own]))
-        out.append(Outcome(int(seeds[j]), k, float(tr["min_h"][k, own].min()), clr,
+        out.append(Outcome(int(seeds[j]), local[k], float(tr["min_h"][k, own].min()), clr,
                            bool(tr["conv"][k]), tr["x"][-1, k] - shift, sc))
     return out
 
@@ -135,6 +136,10 @@ def _integrate(field, state, X0, G, T, dt, obs, goal_tol):
         X[act] = Z + dt * (k1 + 2 * k2 + 2 * k3 + k4) / 6.0
         min_h[act] = np.minimum(min_h[act], oset.evaluate_batch(X[act], t + dt)[0])
         done |= np.linalg.norm(X - G, axis=1) < goal_tol
+        # a row that no longer moves sits at an equilibrium: freeze it (certified later)
+        still = np.zeros(X.shape[0], dtype=bool)
+        still[act] = np.linalg.norm(X[act] - Z, axis=1) < 1e-10 * dt
+        done |= still
         xs.append(X)
     conv = np.linalg.norm(X - G, axis=1) < goal_tol
     return {"x": np.array(xs), "min_h": min_h, "conv": conv}
