@@ -349,6 +349,56 @@ def _lean_one(
     return y
 
 
+def _lean_batch(
+    e: EDSM, F: FloatArray, Hh: FloatArray, G: FloatArray
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """:func:`fast_batch` in the case of :func:`_lean_one`, for ``K`` states (unnormalised
+    rows); states it does not cover (inside, a vanishing gradient, an obstacle out of
+    influence, a broken bound) are flagged ``ok = False`` for the general path.
+
+    Same formulas as :func:`_lean_one`, with ``φ ∝ 1 - ε - ξ`` (the factor ``1/(1 - ε)``
+    cancels in the weights) and ``(1 - φ)/φ = ξ / (1 - ε - ξ)``.
+    """
+    eps = e.influence_eps
+    gn2 = np.einsum("kin,kin->ki", G, G)
+    hmin = _rowmin(Hh)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        xi = e.scaling.xi_fn(np.maximum(Hh, 0.0))
+        om = 1.0 - xi
+        d = om - eps  # = (1 - ε) φ > 0 within influence
+        ok = (hmin > 0.0) & (_rowmin(gn2) > GRAD_TINY * GRAD_TINY) & (_rowmin(d) > 0.0)
+        a = np.einsum("kin,kn->ki", G, F)
+        w = d * (hmin[:, None] / Hh)
+        wa = w * (a < 0.0)
+        ws = 1.0 / np.einsum("ki->k", w)
+        cf = 1.0 + ws * np.einsum("ki,ki->k", wa, om)
+        wa *= om
+        wa *= a
+        wa /= gn2
+        wa *= (2.0 * ws)[:, None]
+        Y = cf[:, None] * F - np.einsum("ki,kin->kn", wa, G)
+        fn = np.sqrt(np.einsum("kn,kn->k", F, F))[:, None]
+        slack = np.einsum("kin,kn->ki", G, Y)
+        slack -= np.minimum(xi * a, 0.0)
+        loose = xi / d
+        loose *= fn
+        loose += BOUND_RTOL * (1.0 + fn)
+        loose *= np.sqrt(gn2)
+        slack += loose  # n_kᵀ y - β_k |n_k| (>= 0: the bound holds)
+        ok &= _rowmin(slack) >= 0.0
+    return Y, ok
+
+
+def _rowmin(A: FloatArray) -> FloatArray:
+    """``A.min(axis=1)`` for a ``(K, N)`` array; a loop over few columns is much faster."""
+    if A.shape[1] > 16:
+        return A.min(axis=1)
+    out = A[:, 0].copy()
+    for i in range(1, A.shape[1]):
+        np.minimum(out, A[:, i], out=out)
+    return out
+
+
 def _complete(e: EDSM, y: FloatArray, nh: FloatArray, c: FloatArray) -> FloatArray:
     """Least-distance move of the lower part onto ``n̂_L δ >= c`` (step 3)."""
     G = nh * e._lowmask if e.upper else nh
@@ -356,12 +406,20 @@ def _complete(e: EDSM, y: FloatArray, nh: FloatArray, c: FloatArray) -> FloatArr
     return y + delta[0] * e._lowmask if e.upper else y + delta[0]
 
 
-def fast_batch(e: EDSM, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
+def fast_batch(
+    e: EDSM, X: FloatArray, F: FloatArray, t: float, lean: bool = True
+) -> FloatArray:
     """``K`` states at once; same mathematics as :func:`reference` (tested equal)."""
     K, n = X.shape
     l = len(e.upper)
     oset = e._set
     Hh, Gr, Ht = oset.evaluate_batch(X, t)
+    if lean and e._lean and not oset._rates:
+        Y_lean, ok = _lean_batch(e, F, Hh, Gr)
+        if not ok.all():
+            rest = np.flatnonzero(~ok)
+            Y_lean[rest] = fast_batch(e, X[rest], F[rest], t, lean=False)
+        return Y_lean
     nh, gn, _ = unit_normals(oset, Gr)
     sc = e.scaling
     hp = np.maximum(Hh, 0.0)

@@ -556,6 +556,25 @@ class ObstacleSet:
 
     def _eval_fast(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         C = self._C0 + self._V * t if self._moving else self._C0
+        K, n = X.shape
+        if n <= 4 and K > 64:  # few coordinates: one (K, N) array per coordinate is faster
+            G = np.empty((K, C.shape[0], n))
+            H = np.full((K, C.shape[0]), -1.0)
+            for j in range(n):
+                Sj = np.subtract.outer(X[:, j], C[:, j])
+                Sj *= self._inv_a[:, j]
+                H += Sj * Sj
+                G[:, :, j] = Sj
+            if not np.isfinite(H).all():
+                return self._eval_fast_general(X, C)
+            G *= 2.0 * self._inv_a
+            Ht = -np.einsum("kij,ij->ki", G, self._V) if self._moving else np.zeros(H.shape)
+            return H, G, Ht
+        return self._eval_fast_general(X, C)
+
+    def _eval_fast_general(
+        self, X: FloatArray, C: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         S = (X[:, None, :] - C) * self._inv_a
         H = np.einsum("kij,kij->ki", S, S) - 1.0
         if not np.isfinite(H).all():  # only for |x| beyond 1e149: keep it finite

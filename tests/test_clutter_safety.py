@@ -16,7 +16,8 @@ What is asserted, per class:
   equilibrium, certified by :func:`find_spurious_equilibria` (``near=`` the final state).
 
 The same holds for DSM (first order, 120 scenes) and for the QP filters without input limits
-(6 scenes per class and method, single-state calls). The paper's rule (``selection="nearest"``) is shown to fail here.
+(6 scenes per class and method, single-state calls). The paper's rule
+(``selection="nearest"``) is shown to fail here.
 """
 
 from __future__ import annotations

@@ -43,8 +43,9 @@ def _stats(samples: list[float]) -> dict[str, float]:
 def _scene(n: int, N: int, seed: int) -> tuple[list[Sphere], np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
     obs = [Sphere([2.0] + [0.0] * (n - 1), 1.0)]
+    half = 6.0 * max(1.0, (N / 5.0) ** (1.0 / n))  # room for N spheres 2.5 apart
     while len(obs) < N:
-        c = rng.uniform(-6, 6, n)
+        c = rng.uniform(-half, half, n)
         if all(np.linalg.norm(c - o.center) > 2.5 for o in obs) and np.linalg.norm(c) > 2.0:
             obs.append(Sphere(c, float(rng.uniform(0.5, 1.0))))
     x = np.zeros(n)
@@ -86,16 +87,17 @@ def run(quick: bool = False) -> dict[str, Any]:
     cases = [(2, 1, ()), (2, 5, ()), (3, 5, ()), (6, 5, ()), (6, 5, (0, 1, 2))]
     for n, N, upper in cases:
         obs, x, f = _scene(n, N, seed=n * 100 + N)
-        for name, method in (("edsm", EDSM(obs, upper=upper)), ("dsm", DSM(obs))):
+        for name, method in (("edsm", EDSM(obs, upper=upper)),
+                             ("edsm-nearest", EDSM(obs, upper=upper, selection="nearest")),
+                             ("dsm", DSM(obs))):
             if name == "dsm" and upper:
                 continue
             def call(m: EDSM | DSM = method, x: np.ndarray = x, f: np.ndarray = f) -> None:
                 m.modulate(x, f, 0.0)
 
             st = _stats(_time_calls(call, calls))
-            label = "edsm" if not upper else f"edsm upper={len(upper)}"
-            single.append({"name": label if name == "edsm" else name, "dim": n,
-                           "n_obstacles": N, **st})
+            label = name if not upper else f"{name} upper={len(upper)}"
+            single.append({"name": label, "dim": n, "n_obstacles": N, **st})
     obs, _, _ = _scene(2, 5, seed=205)
     rng = np.random.default_rng(7)
     K = 10_000
@@ -103,7 +105,8 @@ def run(quick: bool = False) -> dict[str, Any]:
     F = -X + rng.normal(size=(K, 2))
     batch: list[dict[str, Any]] = []
     reps = 5 if quick else 30
-    for name, method in (("edsm", EDSM(obs)), ("dsm", DSM(obs))):
+    for name, method in (("edsm", EDSM(obs)), ("edsm-nearest", EDSM(obs, selection="nearest")),
+                         ("dsm", DSM(obs))):
         def call_batch(m: EDSM | DSM = method) -> None:
             m.modulate(X, F, 0.0)
 
@@ -111,6 +114,25 @@ def run(quick: bool = False) -> dict[str, Any]:
         med = float(np.median(samples))
         batch.append({"name": name, "dim": 2, "n_obstacles": 5, "K": K,
                       "median_ms": med * 1e3, "states_per_s": K / med})
+    # cost against the number of obstacles (2-D, default safe rule): single call and batch
+    scaling: list[dict[str, Any]] = []
+    for N in (1, 2, 5, 10, 20, 50):
+        obs_n, x, f = _scene(2, N, seed=900 + N)
+        e = EDSM(obs_n)
+
+        def call_n(m: EDSM = e, x: np.ndarray = x, f: np.ndarray = f) -> None:
+            m.modulate(x, f, 0.0)
+
+        st = _stats(_time_calls(call_n, calls // 3))
+        Xn = rng.uniform(-7, 7, (2000, 2))
+        Fn = -Xn
+
+        def call_nb(m: EDSM = e, X: np.ndarray = Xn, F: np.ndarray = Fn) -> None:
+            m.modulate(X, F, 0.0)
+
+        med = float(np.median(_time_calls(call_nb, max(reps // 3, 3))))
+        scaling.append({"n_obstacles": N, "single_median_us": st["median_us"],
+                        "batch_us_per_state": med / 2000 * 1e6})
     e2 = next(s for s in single if s["name"] == "edsm" and s["dim"] == 2
               and s["n_obstacles"] == 5)
     b2 = next(b for b in batch if b["name"] == "edsm")
@@ -118,6 +140,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "area": "modulation",
         "single_call": single,
         "batch": batch,
+        "obstacle_scaling": scaling,
         "targets": {
             "single_2d_5obs_edsm_median_us": TARGET_SINGLE_US,
             "single_met": bool(e2["median_us"] <= TARGET_SINGLE_US),
