@@ -284,7 +284,7 @@ class HalfSpace(Obstacle):
     normal
         Outward normal (pointing into free space), shape ``(n,)``, non-zero.
     offset
-        Offset ``b`` [state units · |normal|]; the surface is ``normal·x = offset``.
+        Offset ``b`` [state units · ``|normal|``]; the surface is ``normal·x = offset``.
     """
 
     def __init__(self, normal: ArrayLike, offset: float) -> None:
