@@ -39,7 +39,7 @@ def main() -> None:
             ax.plot(orig.x[:, 0], orig.x[:, 1], "--", color="tab:red", lw=1)
             ax.plot(tr.x[:, 0], tr.x[:, 1], "-", color="tab:blue", lw=1.6)
             axes[2].semilogy(tr.t[:-1], np.maximum(viol, 1e-17),
-                             color="tab:orange" if "DSM (" in name else "tab:green",
+                             color="tab:orange" if name.startswith("DSM") else "tab:green",
                              label=name if j == 0 else None)
             print(f"{name:14s} x0={x0.tolist()}: min h = {tr.min_h.min():.3f}, "
                   f"max |x1' - x2| = {viol.max():.3g}")
