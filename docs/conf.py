@@ -38,7 +38,7 @@ extensions = [
     "tutorials",
 ]
 
-exclude_patterns = ["_build", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "generated", "Thumbs.db", ".DS_Store"]  # generated/: included pieces
 source_suffix = {".rst": "restructuredtext"}  # Markdown only through explicit includes
 templates_path: list[str] = []
 html_theme = "alabaster"
