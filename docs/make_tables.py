@@ -2,11 +2,14 @@
 
     python docs/make_tables.py                         # run `edsm-qp compare` now, then build
     python docs/make_tables.py edsm_qp_report/results.json   # build from an earlier run
+    python docs/make_tables.py --readme ...            # also refresh the README's table
 
 Writes ``docs/generated/compare.rst``: where and how the numbers were made, a per-method summary
 over the DS scenarios, the full DS and UAV tables (best value per scenario in bold, the same
 aggregation as the CLI's table) and reST substitutions (``|dsm-upper-viol|``, …) that the
-prose of ``choosing.rst`` uses, so the page's sentences follow the numbers.
+prose of ``choosing.rst`` uses, so the page's sentences follow the numbers. With ``--readme``
+it also rewrites the abridged table of ``README.md`` between its ``<!-- compare:begin -->`` and
+``<!-- compare:end -->`` markers.
 """
 
 from __future__ import annotations
@@ -25,6 +28,22 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "docs" / "generated" / "compare.rst"
+README = ROOT / "README.md"
+BEGIN, END = "<!-- compare:begin -->", "<!-- compare:end -->"
+
+#: The README's abridged table: scenarios shown in full, and its columns.
+README_DS = ("fig5-case1", "fig6-double-integrator")
+README_DS_COLS = (("collisions", "collisions", "sum"), ("min_clearance", "min clearance", "min"),
+                  ("upper_violation", "upper viol. [1/s]", "max"),
+                  ("limit_violation", "limit use [-]", "max"),
+                  ("t_median_us", "t median [µs]", "median"),
+                  ("solver_failures", "QP failures", "sum"))
+README_UAV = ("paper-case1", "paper-case2")
+README_UAV_COLS = (("collisions", "collisions", "sum"),
+                   ("min_clearance", "min clearance [m]", "min"),
+                   ("intercept_time", "intercept time [s]", "mean"),
+                   ("peak_overload_g", "peak overload [g]", "max"),
+                   ("t_median_us", "t median [µs]", "median"))
 
 #: Per-method summary over every DS scenario: (key, header, aggregation).
 METHOD_SUMMARY = (
@@ -174,12 +193,67 @@ def render(data: Mapping[str, Any], machine: str, source: str) -> str:
     return "\n".join(out)
 
 
+def _text_table(
+    rows: Sequence[Mapping[str, Any]], cols: Sequence[tuple[str, str, str]]
+) -> list[str]:
+    from edsm_qp.report import _table_cells, summarize
+
+    header, cells = _table_cells(summarize(rows, cols), cols)
+    text = [[c + ("*" if b else "") for c, b in row] for row in cells]
+    w = [max(len(h), *(len(r[j]) for r in text)) for j, h in enumerate(header)]
+    lines, prev = ["  ".join(h.ljust(w[j]) for j, h in enumerate(header)).rstrip()], None
+    for r in text:
+        shown = [("" if j == 0 and c == prev else c) for j, c in enumerate(r)]
+        prev = r[0]
+        lines.append("  ".join(c.ljust(w[j]) for j, c in enumerate(shown)).rstrip())
+    return lines
+
+
+def readme_block(data: Mapping[str, Any], machine: str) -> str:
+    """The README's abridged comparison table (between the markers), from ``results.json``."""
+    from edsm_qp.report import summarize
+
+    rows = data["rows"]
+    meta = data.get("meta", {})
+    ds = [r for r in rows if r.get("scenario") in README_DS]
+    uav = [r for r in rows if r.get("scenario") in README_UAV]
+    lines = [f"{len(rows)} runs in {meta.get('wall_time_s', '?')} s "
+             f"({meta.get('execution', '?')}) on {machine}:", "", "```"]
+    lines += _text_table(ds, README_DS_COLS)
+    rnd = [r for r in rows if str(r.get("scenario", "")).startswith("random-")]
+    if rnd:
+        cols = (("collisions", "", "sum"), ("min_clearance", "", "min"))
+        summ = summarize(rnd, cols)
+        names = sorted({str(r["scenario"]) for r in rnd})
+        nom = {s["scenario"]: s for s in summ if s["method"] == "nominal"}
+        others = [s for s in summ if s["method"] != "nominal"]
+        hits = sum(int(s["collisions"] or 0) for s in others)
+        lines.append(
+            f"{' / '.join(names)}  nominal  "
+            + " / ".join(_num(nom[n]["collisions"]) for n in names if n in nom) + "  "
+            + " / ".join(_num(nom[n]["min_clearance"]) for n in names if n in nom)
+            + f"; avoiding methods: {hits} collisions in total")
+    lines.append("")
+    lines += _text_table(uav, README_UAV_COLS)
+    lines.append("```")
+    return "\n".join(lines)
+
+
+def update_readme(data: Mapping[str, Any], machine: str, path: Path = README) -> None:
+    """Replace the README's table between the compare markers."""
+    text = path.read_text(encoding="utf-8")
+    i, j = text.index(BEGIN) + len(BEGIN), text.index(END)
+    path.write_text(text[:i] + "\n" + readme_block(data, machine) + "\n" + text[j:],
+                    encoding="utf-8")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("results", nargs="?", help="results.json of an edsm-qp compare run; "
                    "default: run edsm-qp compare now")
     p.add_argument("--machine", default=None, help="machine description; default: this one")
     p.add_argument("--out", default=str(OUT), help=f"output file; default {OUT}")
+    p.add_argument("--readme", action="store_true", help="also rewrite README.md's table")
     args = p.parse_args(argv)
     sys.path.insert(0, str(ROOT))
     with tempfile.TemporaryDirectory() as tmp:
@@ -190,6 +264,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text, encoding="utf-8")
     print("wrote", args.out)
+    if args.readme:
+        update_readme(data, args.machine or machine_description())
+        print("wrote", README)
     return 0
 
 
