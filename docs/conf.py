@@ -56,6 +56,8 @@ autodoc_member_order = "bysource"
 autodoc_typehints = "signature"
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_mock_imports: list[str] = []
+# show numpy's aliases by name, not expanded into a screenful of protocol types
+autodoc_type_aliases = {"ArrayLike": "ArrayLike", "FloatArray": "FloatArray", "NDArray": "NDArray"}
 napoleon_google_docstring = False
 napoleon_numpy_docstring = True
 napoleon_use_rtype = False

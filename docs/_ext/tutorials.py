@@ -3,8 +3,9 @@
 A page is the script's docstring (its explanation), the committed figure
 ``docs/img/examples/<script>.png`` and the numbers it printed (``<script>.txt``), both written
 by ``python docs/make_figures.py``, then the whole script. Pages go to
-``docs/tutorials/generated/`` (not committed); ``docs/tutorials/index.rst`` lists them with a
-glob, so a new example script gets its page without touching the docs.
+``docs/tutorials/generated/`` (not committed) with ``toctree.inc``, the list of pages in figure
+order that ``docs/tutorials/index.rst`` includes, so a new example script gets its page without
+touching the docs.
 """
 
 from __future__ import annotations
@@ -92,6 +93,12 @@ def generate(out: Path = OUT) -> list[Path]:
     for stale in out.glob("*.rst"):
         if stale.name not in wanted:
             stale.unlink()
+    toc = ["", ".. toctree::", "   :maxdepth: 1", ""]
+    toc += [f"   generated/{name[:-4]}" for name in wanted]
+    wanted_inc = "\n".join(toc) + "\n"
+    inc = out / "toctree.inc"
+    if not inc.exists() or inc.read_text(encoding="utf-8") != wanted_inc:
+        inc.write_text(wanted_inc, encoding="utf-8")
     for name, text in wanted.items():
         path = out / name
         if not path.exists() or path.read_text(encoding="utf-8") != text:
