@@ -12,6 +12,7 @@ from edsm_qp.errors import InputError
 from edsm_qp.guidance import (
     G0,
     LAW_NAMES,
+    XI_FORMS,
     EDSMGuidance,
     ProportionalNavigation,
     QPGuidance,
@@ -39,17 +40,30 @@ def _eng(s: Snapshot):
                       s.obstacle_pos, s.obstacle_vel, s.obstacle_acc)
 
 
-def test_single_obstacle_realises_the_edsm_modulated_distance_acceleration() -> None:
+def _xi_reference(form: str, tau: float, gam: float, v: float) -> float:
+    # the three forms of laws.py's module docstring, written out independently
+    gam = max(gam, 0.0)
+    if form == "power":
+        return 1.0 - (1.0 + gam) ** (-tau)
+    if form == "exp-speed":
+        return 1.0 - math.exp(-tau * gam / v)
+    return 1.0 - math.exp(-tau * gam)
+
+
+@pytest.mark.parametrize("form", XI_FORMS)
+def test_single_obstacle_realises_the_edsm_modulated_distance_acceleration(form: str) -> None:
     # MATH section 4: d_ddot* = xi (k d_dot + d_ddot0) - k d_dot, i.e. Gamma_dot = xi Gamma_dot0
     rng = np.random.default_rng(0)
     checked = 0
     for _ in range(200):
         k, tau, alpha, R = rng.uniform(0.2, 2), rng.uniform(0.1, 3), rng.uniform(0, 10), 10.0
-        s = _snap(sigma=float(rng.uniform(-0.5, 0.5)), tp=(rng.uniform(300, 600),
+        tau *= 0.1 if form == "exp" else 1.0  # [s/m]: else most rows are out of influence
+        v = float(rng.uniform(15, 60))
+        s = _snap(sigma=float(rng.uniform(-0.5, 0.5)), v=v, tp=(rng.uniform(300, 600),
                   rng.uniform(-100, 100)), tv=rng.uniform(-8, 8, 2),
                   op=[rng.uniform([40, -40], [200, 40])], ov=[rng.uniform(-6, 6, 2)],
                   oa=[rng.uniform(-1, 1, 2)])
-        law = EDSMGuidance([R], k=k, tau=tau, alpha=alpha, n_max=math.inf)
+        law = EDSMGuidance([R], k=k, tau=tau, alpha=alpha, n_max=math.inf, xi_form=form)
         a0 = make_law("pn", n_max=math.inf)(s)
         e = _eng(s)
         g = float(e.g[0])
@@ -57,10 +71,11 @@ def test_single_obstacle_realises_the_edsm_modulated_distance_acceleration() -> 
             continue
         dd, b, d = float(e.d_dot[0]), float(e.b[0]), float(e.d[0])
         gam = k * (d - R - alpha) + dd
-        xi = 1.0 - math.exp(-tau * max(gam, 0.0))
+        xi = _xi_reference(form, tau, gam, v)
+        assert law.xi(gam, v) == pytest.approx(xi, rel=1e-12, abs=1e-15)
         d_ddot0 = b + g * a0
         a = law(s)
-        if k * dd + d_ddot0 < 0:  # approaching: modulated
+        if k * dd + d_ddot0 < 0 and 1.0 - xi > 1e-6:  # approaching, within influence
             want = xi * (k * dd + d_ddot0) - k * dd
             checked += 1
         else:  # tail effect: untouched
@@ -77,7 +92,7 @@ def test_matches_core_edsm_on_the_expanded_obstacle_state() -> None:
         nrm = math.hypot(k, 1.0)
         # h = (k d + d_dot - k (R + alpha)) / |[k, 1]| = Gamma / |[k, 1]|
         hs = core.HalfSpace([k, 1.0], k * (R + alpha))
-        mod = core.EDSM([hs], upper=(0,), scaling=core.exponential(tau * nrm))
+        mod = core.EDSM([hs], upper=(0,), scaling=core.exponential(tau * nrm))  # xi_form="exp"
         x, f = np.array([60.0, -20.0]), np.array([-20.0, -3.0])
         got = np.asarray(mod.modulate(x, f))
     except Exception as exc:  # pragma: no cover - the core is a separate module
@@ -93,8 +108,14 @@ def test_receding_or_far_obstacles_do_not_change_the_pn_command() -> None:
     base = _snap(tp=(500.0, 40.0), op=[(-50.0, 0.0)])  # obstacle behind: receding
     law = EDSMGuidance([10.0], n_max=math.inf)
     assert law(base) == pn(base)
-    far = _snap(tp=(500.0, 40.0), op=[(1e6, 3.0)])
+    # the power form's 1 - xi = (1 + Gamma)^-tau reaches far: at tau = 1 it stays above
+    # influence_eps = 1e-6 up to Gamma = 1e6 m/s; beyond, the obstacle changes nothing
+    far = _snap(tp=(500.0, 40.0), op=[(1e8, 3.0)])
     assert law(far) == pn(far)
+    near_edge = _snap(tp=(500.0, 40.0), op=[(5e5, 3.0)])
+    assert law(near_edge) != pn(near_edge)
+    assert abs(law(near_edge) - pn(near_edge)) < 1e-2  # 2e-6 |Gamma_dot0| / g_min
+    assert EDSMGuidance([10.0], n_max=math.inf, influence_eps=0.0)(far) != pn(far)
 
 
 def test_m_uses_only_the_most_critical_obstacles() -> None:
@@ -114,7 +135,7 @@ def test_straight_at_the_centre_uses_g_min_and_the_side_rule() -> None:
     s = _snap(tp=(500.0, 50.0), op=[(100.0, 0.0)])
     s = Snapshot(**{**s.__dict__, "heading": 0.0})
     assert float(_eng(s).g[0]) == 0.0
-    kw: dict[str, Any] = {"tau": 0.05, "n_max": math.inf}
+    kw: dict[str, Any] = {"tau": 0.05, "n_max": math.inf, "xi_form": "exp"}
     a_auto = EDSMGuidance([10.0], **kw)(s)
     a_left = EDSMGuidance([10.0], side="left", **kw)(s)
     a_right = EDSMGuidance([10.0], side="right", **kw)(s)
@@ -142,7 +163,8 @@ def test_overload_cap_is_respected() -> None:
     ({"tau": 0.0}, "tau"), ({"tau": float("nan")}, "tau"), ({"k": -1.0}, "k"),
     ({"k": [1.0, 2.0]}, "k"), ({"alpha": -1.0}, "alpha"), ({"m": 0}, "m"),
     ({"g_min": 0.0}, "g_min"), ({"side": "up"}, "side"), ({"n_max": -2}, "n_max"),
-    ({"N": 0}, "N"), ({"variant": "augmented"}, "variant"),
+    ({"N": 0}, "N"), ({"variant": "augmented"}, "variant"), ({"xi_form": "tanh"}, "xi_form"),
+    ({"influence_eps": 1.0}, "influence_eps"), ({"influence_eps": -1e-9}, "influence_eps"),
 ])
 def test_bad_parameters_raise_input_error_naming_them(kwargs: dict, word: str) -> None:
     with pytest.raises(InputError, match=word):
@@ -153,7 +175,7 @@ def test_make_law_by_name_uses_scenario_defaults_and_rejects_unknowns() -> None:
     sc = load_scenario("paper-case1")
     law = make_law("pn+edsm", sc)
     assert isinstance(law, EDSMGuidance)
-    assert law.k == (1.0,) * 5 and law.tau == 0.15 and law.n_max == 2.5
+    assert law.k == (1.0,) * 5 and law.tau == 1.0 and law.n_max == 2.5
     tuned, pn, tpn = make_law("pn+edsm", sc, tau=2.0), make_law("pn", sc), make_law("tpn+edsm", sc)
     assert isinstance(tuned, EDSMGuidance) and tuned.tau == 2.0
     assert isinstance(pn, ProportionalNavigation) and pn.N == 4.0 and pn.variant == "pure"

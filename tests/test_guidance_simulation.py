@@ -117,12 +117,27 @@ def test_gamma_stays_nonnegative_on_random_single_obstacle_geometries() -> None:
     assert worst < 1.0
 
 
-def _reaction_time(res: GuidanceResult, threshold: float = 0.02 * G0) -> float:
-    idx = np.flatnonzero(np.abs(res.accel) > threshold)
+def _reaction_time(res: GuidanceResult, offset: float = 2.0) -> float:
+    """First time the UAV is ``offset`` [m] off its initial line of sight to the target."""
+    p0 = res.uav[0]
+    los = res.target[0] - p0
+    los = los / np.hypot(*los)
+    lateral = np.abs((res.uav - p0) @ np.array([-los[1], los[0]]))
+    idx = np.flatnonzero(lateral > offset)
     return float(res.t[idx[0]]) if idx.size else math.inf
 
 
-def test_alpha_sweep_larger_alpha_larger_minimum_distance() -> None:
+@pytest.fixture(scope="module")
+def tau_runs() -> dict[str, tuple[tuple[float, GuidanceResult], ...]]:
+    sc = load_scenario("tau-sweep")
+    assert sc.sweep is not None and sc.sweep.values[0] == 0.1 and sc.sweep.values[-1] == 3.0
+    old = sc.with_guidance(xi_form="exp")
+    return {"power": run_sweep(sc), "exp": run_sweep(old, values=(0.1, 0.6, 1.0, 1.8, 3.0))}
+
+
+def test_alpha_sweep_larger_alpha_larger_minimum_distance_same_overload() -> None:
+    # the paper's Fig. 10: alpha sets the minimum distance, "rarely affects the overall
+    # characteristics of the overload"; ours: peak and integral of |a| within 15 %
     sc = load_scenario("alpha-sweep")
     assert sc.sweep is not None
     out = run_sweep(sc, values=sc.sweep.values[::2])  # 0, 10, 20 m
@@ -131,14 +146,40 @@ def test_alpha_sweep_larger_alpha_larger_minimum_distance() -> None:
     assert all(r.metrics.intercepted for _, r in out)
     for alpha, r in out:  # Gamma >= 0 means d - R >= alpha once settled
         assert r.metrics.min_clearance[0] > alpha
+    peak = np.array([r.metrics.peak_overload_g for _, r in out])
+    abs_int = np.array([float(np.sum(np.abs(r.accel[:-1]) * np.diff(r.t))) for _, r in out])
+    assert peak.max() / peak.min() < 1.15 and abs_int.max() / abs_int.min() < 1.15
+    times = [r.metrics.intercept_time for _, r in out]  # "only alters ... interception time"
+    assert all(a < b for a, b in zip(times, times[1:], strict=False))
 
 
-def test_tau_sweep_smaller_tau_reacts_earlier() -> None:
-    sc = load_scenario("tau-sweep")
-    out = run_sweep(sc, values=(0.1, 0.6, 1.8, 3.0))
+def test_tau_sweep_smaller_tau_reacts_earlier(tau_runs) -> None:
+    out = [(tau, r) for tau, r in tau_runs["power"] if tau in (0.1, 0.6, 1.8, 3.0)]
+    assert len(out) == 4
     react = [_reaction_time(r) for _, r in out]
     assert all(a < b for a, b in zip(react, react[1:], strict=False))
     assert all(r.metrics.intercepted and r.metrics.min_clearance[0] > 0 for _, r in out)
+
+
+def test_tau_sweep_has_an_interior_optimum_with_the_shortest_interception(tau_runs) -> None:
+    # the paper's Fig. 9 (in its units: best near 1.8-2.2, "less energy consumption and the
+    # shorter interception time"); ours, with the power-form xi: an interior optimum
+    taus = np.array([tau for tau, _ in tau_runs["power"]])
+    effort = np.array([r.metrics.effort for _, r in tau_runs["power"]])
+    t_int = np.array([r.metrics.intercept_time for _, r in tau_runs["power"]])
+    best = int(np.argmin(effort))
+    assert 0 < best < len(taus) - 1 and 0.5 <= taus[best] <= 2.0
+    assert effort[0] >= 1.1 * effort[best] and effort[-1] >= 1.1 * effort[best]
+    assert abs(int(np.argmin(t_int)) - best) <= 1  # shortest interception at or next to it
+    peak = np.array([r.metrics.peak_overload_g for _, r in tau_runs["power"]])
+    assert peak[best] < 0.5 < 2.0 < min(peak[0], peak[-1])
+
+
+def test_old_exponential_xi_is_reachable_and_has_no_interior_optimum(tau_runs) -> None:
+    # xi_form="exp" (tau in s/m): the behaviour before the choice, effort rising with tau
+    effort = [r.metrics.effort for _, r in tau_runs["exp"]]
+    assert all(a < b for a, b in zip(effort, effort[1:], strict=False))
+    assert effort[-1] > 3.0 * effort[0]
 
 
 def test_head_on_obstacle_with_zero_gain_is_avoided() -> None:

@@ -20,6 +20,7 @@ from .engagement import (
 from .laws import (
     G0,
     LAW_NAMES,
+    XI_FORMS,
     EDSMGuidance,
     GuidanceLaw,
     ProportionalNavigation,
@@ -61,6 +62,7 @@ __all__ = [
     "SweepSpec",
     "TargetSpec",
     "UAVSpec",
+    "XI_FORMS",
     "body_terms",
     "engagement",
     "law_parameters",

@@ -11,12 +11,43 @@ displayed form is lost) treats each obstacle ``i`` as an expanded obstacle in th
 
     Gamma_i     = k_i (d_i - R_i - alpha) + d_dot_i                 [m/s]
     Gamma_dot_i = k_i d_dot_i + b_i + g_i a = c_i + g_i a
-    xi_i        = 1 - exp(-tau max(Gamma_i, 0))                     (our choice of Eq. (33))
+    xi_i        = 1 - (1 + max(Gamma_i, 0) / (1 m/s))^(-tau)        (our choice of Eq. (33))
     a           = a0 + sum_{i active} (xi_i - 1) Gamma_dot0_i / g_i,  Gamma_dot0_i = c_i + g_i a0
 
 so that, with one active obstacle and no saturation, ``Gamma_dot_i = xi_i Gamma_dot0_i``: the
-EDSM modulation ``d_ddot* = xi (k d_dot + d_ddot0) - k d_dot`` of MATH.md section 4, which keeps
-``Gamma_i >= 0`` invariant and hence ``d_i - R_i - alpha >= (d_i(0) - R_i - alpha) e^(-k t)``.
+EDSM modulation ``d_ddot* = xi (k d_dot + d_ddot0) - k d_dot`` of MATH.md section 4.
+
+Scale factor (``xi_form``, **our choice**; the paper's Eq. (33) is lost, only the names of its
+parameters, "safety" alpha and "sensitivity" tau, survive):
+
+* ``"power"`` (default): ``xi = 1 - (1 + Gamma)^(-tau)``, ``Gamma`` taken as a number in m/s
+  (made dimensionless by 1 m/s), ``tau`` [-].  This is the paper's own Eq. (10) family
+  ``xi = 1 - Gamma_DSM^(-1/rho)`` with ``Gamma_DSM = 1 + h``, ``h = Gamma`` and ``tau = 1/rho``.
+  Chosen because on the Fig. 9 set-up (``tau-sweep``) it is the form under which tau in the
+  paper's range 0.1-3 behaves as the paper reports: an interior minimum of the effort with the
+  shortest interception at the same tau (near 1), both ends of the range much worse, and a
+  smaller tau reacting earlier (README, ``examples/fig9_tau_sweep.py``).
+* ``"exp-speed"``: ``xi = 1 - exp(-tau max(Gamma, 0) / v)`` (``Gamma`` made dimensionless by the
+  UAV speed ``v``), ``tau`` [-]: an interior effort minimum too (near tau = 1.6 there), but the
+  interception keeps getting shorter up to tau = 3.
+* ``"exp"`` (the law before this choice): ``xi = 1 - exp(-tau max(Gamma, 0))``, ``tau`` [s/m];
+  its effort optimum lies below tau = 0.1 s/m.
+
+Invariance (every form): ``xi(0) = 0`` and ``xi(Gamma) <= L Gamma`` for ``Gamma >= 0`` with
+``L = tau`` [s/m] (power: ``xi`` is concave with ``xi'(0) = tau`` per m/s; exp: the same bound;
+exp-speed: ``L = tau / v``).  Along a run with one active obstacle and no saturation,
+``Gamma_dot = xi(Gamma) Gamma_dot0 >= -L Gamma |Gamma_dot0|`` while the obstacle is approached
+(``Gamma_dot0 < 0``) and ``Gamma_dot = Gamma_dot0 >= 0`` otherwise, so by Gronwall
+``Gamma(t) >= Gamma(t0) exp(-L int |Gamma_dot0| dt) > 0`` for bounded ``Gamma_dot0``: ``Gamma >= 0``
+is invariant, hence ``d_i - R_i - alpha >= (d_i(0) - R_i - alpha) e^(-k t)``.
+
+Several active obstacles: the corrections are summed (the paper's "sum of m parts, one per
+obstacle").  Each part is exact for its own obstacle only if the others' parts vanish; with two
+or more active the realised rate is ``Gamma_dot_i = xi_i Gamma_dot0_i + g_i sum_{j != i}
+(xi_j - 1) Gamma_dot0_j / g_j``, so ``Gamma_dot_i = xi_i Gamma_dot0_i`` is **not** exact and
+``Gamma_i >= 0`` is **not** guaranteed: one obstacle's turn can push the UAV into another whose
+``g`` has the other sign (tested: ``tests/test_guidance_laws.py``, the worst case we built).  The
+QP law ``"pn+edsm+qp"`` imposes every active row at once and reports the slack it needs.
 """
 
 from __future__ import annotations
@@ -38,6 +69,7 @@ if TYPE_CHECKING:
 __all__ = [
     "G0",
     "LAW_NAMES",
+    "XI_FORMS",
     "EDSMGuidance",
     "GuidanceLaw",
     "ProportionalNavigation",
@@ -52,6 +84,9 @@ G0 = 9.80665
 
 #: names accepted by :func:`make_law`
 LAW_NAMES = ("pn", "tpn", "pn+edsm", "tpn+edsm", "pn+edsm+qp", "pn+cbf-qp")
+
+#: forms of the scale factor ``xi(Gamma)`` (``xi_form``; module docstring): the default first
+XI_FORMS = ("power", "exp-speed", "exp")
 
 _SIDES = ("auto", "left", "right")
 
@@ -112,7 +147,7 @@ def _positive(value: float, name: str, unit: str, allow_inf: bool = False) -> fl
     return v
 
 
-def _gamma_then_index(row: tuple[float, float, float, float, int]) -> tuple[float, int]:
+def _gamma_then_index(row: tuple[float, float, float, float, int, float]) -> tuple[float, int]:
     return row[0], row[4]
 
 
@@ -212,9 +247,19 @@ class EDSMGuidance(ProportionalNavigation):
         Expansion (safety) parameter ``alpha`` [m], >= 0; larger gives a larger minimum
         distance.  Default 0.
     tau : float
-        Sensitivity ``tau`` of ``xi = 1 - exp(-tau max(Gamma, 0))`` [s/m], > 0; smaller reacts
-        earlier.  Default 0.5.  The exponential form is **our choice** (the paper's Eq. (33)
-        is lost).
+        Sensitivity ``tau`` of the scale factor ``xi`` [-] (``xi_form="exp"``: [s/m]), > 0;
+        smaller reacts earlier.  Default 1 (near the effort optimum of the ``tau-sweep``
+        scenario).
+    xi_form : {"power", "exp-speed", "exp"}
+        Form of ``xi(Gamma)`` **[our choice]** (module docstring): ``"power"`` (default)
+        ``1 - (1 + Gamma)^(-tau)`` with ``Gamma`` in m/s; ``"exp-speed"``
+        ``1 - exp(-tau Gamma / v)``; ``"exp"`` ``1 - exp(-tau Gamma)``, ``tau`` in s/m (the
+        form used before; its effort optimum lies below tau = 0.1 s/m).
+    influence_eps : float
+        An obstacle acts only while ``1 - xi > influence_eps`` [-], in [0, 1); default 1e-6
+        (the core EDSM's "within influence" rule).  It matters for the power form, whose
+        ``1 - xi`` decays only like ``Gamma^(-tau)``: without it an obstacle 10^6 m away would
+        still bend the command.
     m : int or None
         Number of obstacles used: the ``m`` approaching obstacles with the smallest ``Gamma_i``
         (ties by index) **[our choice of "nearest"]**; ``None`` (default) uses every
@@ -234,8 +279,8 @@ class EDSMGuidance(ProportionalNavigation):
     Notes
     -----
     Tail effect: only obstacles with ``Gamma_dot0_i < 0`` (approaching under the nominal
-    command) act.  An obstacle already entered (``Gamma_i < 0``) gets ``xi_i = 0``: the law
-    then holds ``Gamma_i`` instead of driving it back.
+    command) and within influence act.  An obstacle already entered (``Gamma_i < 0``) gets
+    ``xi_i = 0``: the law then holds ``Gamma_i`` instead of driving it back.
     """
 
     def __init__(
@@ -245,11 +290,13 @@ class EDSMGuidance(ProportionalNavigation):
         variant: str = "pure",
         k: float | Sequence[float] = 1.0,
         alpha: float | Sequence[float] = 0.0,
-        tau: float = 0.5,
+        tau: float = 1.0,
         m: int | None = None,
         g_min: float = 0.05,
         side: str = "auto",
         n_max: float = 2.5,
+        xi_form: str = "power",
+        influence_eps: float = 1e-6,
     ) -> None:
         super().__init__(N=N, variant=variant, n_max=n_max)
         r = np.atleast_1d(np.asarray(radii, dtype=float))
@@ -260,7 +307,14 @@ class EDSMGuidance(ProportionalNavigation):
         self.radii = tuple(float(x) for x in r)
         self.k = _per_obstacle(k, n, "k", " [1/s]", 0.0, True)
         self.alpha = _per_obstacle(alpha, n, "alpha", " [m]", 0.0, False)
-        self.tau = _positive(tau, "tau", " [s/m]")
+        if xi_form not in XI_FORMS:
+            raise InputError(f"xi_form must be one of {XI_FORMS}, got {xi_form!r}")
+        self.xi_form = xi_form
+        eps = float(influence_eps)
+        if not (0.0 <= eps < 1.0):
+            raise InputError(f"influence_eps must lie in [0, 1) [-], got {influence_eps!r}")
+        self.influence_eps = eps
+        self.tau = _positive(tau, "tau", " [s/m]" if xi_form == "exp" else " [-]")
         if m is not None:
             if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
                 raise InputError(f"m must be a positive integer or None, got {m!r}")
@@ -320,23 +374,53 @@ class EDSMGuidance(ProportionalNavigation):
         cross = (ox - px) * (tp[1] - py) - (oy - py) * (tp[0] - px)
         return -1.0 if cross < 0.0 else 1.0
 
-    def _avoid(self, a0: float, rows: list[tuple[float, float, float, float, int]]) -> float:
-        """Unsaturated EDSM command [m/s^2]."""
-        tau = self.tau
-        act = [(gam, c, g, ge, i) for gam, c, g, ge, i in rows if c + g * a0 < 0.0]
+    def one_minus_xi(self, gamma: float, speed: float) -> float:
+        """``1 - xi(Gamma)`` for ``Gamma`` [m/s] (clamped at 0) and UAV speed [m/s]."""
+        gam = gamma if gamma > 0.0 else 0.0
+        form = self.xi_form
+        if form == "power":
+            return float((1.0 + gam) ** -self.tau)
+        if form == "exp-speed":
+            return math.exp(-self.tau * gam / speed)
+        return math.exp(-self.tau * gam)
+
+    def xi(self, gamma: float, speed: float) -> float:
+        """Scale factor ``xi(Gamma)`` [-] in [0, 1) (module docstring; ``Gamma`` [m/s])."""
+        return 1.0 - self.one_minus_xi(gamma, speed)
+
+    def _active(self, a0: float, rows: list[tuple[float, float, float, float, int]],
+                speed: float) -> list[tuple[float, float, float, float, int, float]]:
+        """Rows of the acting obstacles with ``1 - xi`` appended.
+
+        Acting: approaching under the nominal command (``Gamma_dot0 < 0``) and within
+        influence (``1 - xi > influence_eps``), then the ``m`` with the smallest ``Gamma``.
+        """
+        omx = self.one_minus_xi
+        eps = self.influence_eps
+        act = []
+        for gam, c, g, ge, i in rows:
+            if c + g * a0 < 0.0:
+                w = omx(gam, speed)
+                if w > eps:
+                    act.append((gam, c, g, ge, i, w))
         m = self.m
         if m is not None and len(act) > m:
             act.sort(key=_gamma_then_index)
             del act[m:]
+        return act
+
+    def _avoid(self, a0: float, rows: list[tuple[float, float, float, float, int]],
+               speed: float) -> float:
+        """Unsaturated EDSM command [m/s^2]."""
         a = a0
-        for gam, c, g, ge, _ in act:
-            a -= math.exp(-tau * gam if gam > 0.0 else 0.0) * (c + g * a0) / ge
+        for _, c, g, ge, _, w in self._active(a0, rows, speed):
+            a -= w * (c + g * a0) / ge
         return a
 
     def __call__(self, s: Snapshot) -> float:
         """Return the EDSM avoidance command clipped to the overload cap [m/s^2]."""
         a0, rows = self._rows(s)
-        return self._clip(self._avoid(a0, rows))
+        return self._clip(self._avoid(a0, rows, s.speed))
 
 
 class QPGuidance(EDSMGuidance):
@@ -355,9 +439,9 @@ class QPGuidance(EDSMGuidance):
 
     Parameters
     ----------
-    radii, N, variant, k, alpha, tau, m, g_min, side, n_max
-        As for :class:`EDSMGuidance` (``tau``, ``m``, ``g_min``, ``side`` only matter for
-        ``rows="edsm"``).
+    radii, N, variant, k, alpha, tau, m, g_min, side, n_max, xi_form, influence_eps
+        As for :class:`EDSMGuidance` (``tau``, ``m``, ``g_min``, ``side``, ``xi_form``,
+        ``influence_eps`` only matter for ``rows="edsm"``).
     rows : {"edsm", "cbf"}
         Constraint rows; default "edsm".
     gamma : float
@@ -379,16 +463,19 @@ class QPGuidance(EDSMGuidance):
         variant: str = "pure",
         k: float | Sequence[float] = 1.0,
         alpha: float | Sequence[float] = 0.0,
-        tau: float = 0.5,
+        tau: float = 1.0,
         m: int | None = None,
         g_min: float = 0.05,
         side: str = "auto",
         n_max: float = 2.5,
         gamma: float = 1.0,
         slack_weight: float = 1e4,
+        xi_form: str = "power",
+        influence_eps: float = 1e-6,
     ) -> None:
         super().__init__(radii, N=N, variant=variant, k=k, alpha=alpha, tau=tau, m=m,
-                         g_min=g_min, side=side, n_max=n_max)
+                         g_min=g_min, side=side, n_max=n_max, xi_form=xi_form,
+                         influence_eps=influence_eps)
         if rows not in ("edsm", "cbf"):
             raise InputError(f"rows must be 'edsm' or 'cbf', got {rows!r}")
         if math.isinf(self.n_max):
@@ -423,16 +510,15 @@ class QPGuidance(EDSMGuidance):
                 G[i, 0] = g
                 lower[i] = -gamma * gam - c
         else:
-            a_ref = self._avoid(a0, rows)
-            act = {i for gam, c, g, _, i in rows if c + g * a0 < 0.0}
-            if self.m is not None and len(act) > self.m:
-                act = {r[4] for r in sorted((r for r in rows if r[4] in act),
-                                            key=_gamma_then_index)[: self.m]}
-            tau = self.tau
+            acting = self._active(a0, rows, s.speed)
+            a_ref = a0
+            for _, c, g, ge, _, w in acting:
+                a_ref -= w * (c + g * a0) / ge
+            act = {r[4]: r[5] for r in acting}
             for gam, c, g, _, i in rows:
                 G[i, 0] = g
                 if i in act:
-                    xi = 1.0 - math.exp(-tau * gam if gam > 0.0 else 0.0)
+                    xi = 1.0 - act[i]
                     lower[i] = min(xi * (c + g * a0), -gamma * gam) - c
                 else:
                     lower[i] = -np.inf

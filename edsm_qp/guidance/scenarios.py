@@ -45,7 +45,7 @@ __all__ = [
 
 _GUIDANCE_KEYS = {
     "N": float, "k": float, "alpha": float, "tau": float, "m": int, "g_min": float,
-    "side": str, "n_max": float, "gamma": float, "slack_weight": float,
+    "side": str, "n_max": float, "gamma": float, "slack_weight": float, "xi_form": str,
 }
 _SWEEP_PARAMETERS = ("alpha", "tau", "k", "N", "n_max", "gamma")
 
@@ -352,8 +352,9 @@ class GuidanceScenario:
     target : TargetSpec
     obstacles : tuple of ObstacleSpec
     guidance : Mapping[str, Any]
-        Default law parameters (``N``, ``k`` [1/s], ``alpha`` [m], ``tau`` [s/m], ``m``,
-        ``g_min``, ``side``, ``n_max`` [g], ``gamma`` [1/s], ``slack_weight``); read-only.
+        Default law parameters (``N``, ``k`` [1/s], ``alpha`` [m], ``tau`` [-] (``[s/m]`` with
+        ``xi_form = "exp"``), ``xi_form``, ``m``, ``g_min``, ``side``, ``n_max`` [g], ``gamma``
+        [1/s], ``slack_weight``); read-only.
     simulation : SimulationSpec
     sweep : SweepSpec or None
     notes : str

@@ -405,7 +405,7 @@ def run_sweep(scenario: GuidanceScenario, law: str | None = None,
     values : sequence of float, optional
         Parameter values; default the sweep's.
     parameter : str, optional
-        Law parameter swept (``"alpha"`` [m], ``"tau"`` [s/m], ...); default the sweep's.
+        Law parameter swept (``"alpha"`` [m], ``"tau"`` [-], ...); default the sweep's.
 
     Returns
     -------
