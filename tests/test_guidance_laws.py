@@ -118,6 +118,21 @@ def test_receding_or_far_obstacles_do_not_change_the_pn_command() -> None:
     assert EDSMGuidance([10.0], n_max=math.inf, influence_eps=0.0)(far) != pn(far)
 
 
+def test_two_obstacles_mirrored_about_the_heading_cancel_exactly() -> None:
+    # laws.py docstring, "several active obstacles": the parts are summed, so two obstacles
+    # mirrored about the heading (g_2 = -g_1, same Gamma and Gamma_dot0) give exactly PN
+    s = _snap(tp=(500.0, 0.0), op=[(100.0, 8.0), (100.0, -8.0)])
+    pn = make_law("pn", n_max=math.inf)(s)
+    both = EDSMGuidance([10.0, 10.0], n_max=math.inf)(s)
+    assert both == pytest.approx(pn, abs=1e-12)
+    alone = [EDSMGuidance([10.0], n_max=math.inf)(_snap(tp=(500.0, 0.0), op=[o]))
+             for o in s.obstacle_pos]
+    assert min(abs(a - pn) for a in alone) > 1.0 and alone[0] * alone[1] < 0
+    e = _eng(s)  # so neither realised rate is xi_i Gamma_dot0_i: the per-obstacle law is lost
+    gd0 = e.d_dot * 1.0 + e.b + e.g * pn
+    assert np.all(gd0 < -20.0)
+
+
 def test_m_uses_only_the_most_critical_obstacles() -> None:
     s = _snap(tp=(500.0, 40.0), op=[(60.0, 8.0), (150.0, -6.0), (90.0, 30.0)])
     gam = 1.0 * (_eng(s).d - 10.0) + _eng(s).d_dot

@@ -182,6 +182,41 @@ def test_old_exponential_xi_is_reachable_and_has_no_interior_optimum(tau_runs) -
     assert effort[-1] > 3.0 * effort[0]
 
 
+def _pair(y1: float, y2: float) -> GuidanceScenario:
+    return GuidanceScenario.from_dict({
+        "uav": {"position": [0, 0], "heading_deg": 0, "speed": 30},
+        "target": {"position": [600, 0], "speed": 0},
+        "obstacles": [{"position": [300, y1], "radius": 10}, {"position": [300, y2], "radius": 10}],
+        "guidance": {"k": 0.5, "alpha": 5.0, "tau": 1.0, "n_max": 2.5},
+        "simulation": {"t_max": 40.0},
+    })
+
+
+def test_worst_case_two_overlapping_obstacles_astride_the_line_of_sight() -> None:
+    # the summed multi-obstacle law (laws.py docstring) is not exact: two overlapping circles
+    # mirrored about the line of sight cancel each other and the UAV flies PN's path through
+    # both; each one alone is avoided.  Measured worst case, documented in the README.
+    sym = _pair(8.0, -8.0)
+    pn, edsm = simulate(sym, "pn"), simulate(sym, "pn+edsm")
+    np.testing.assert_allclose(edsm.uav, pn.uav, atol=1e-6)
+    assert np.all(edsm.metrics.min_clearance < -1.9) and edsm.metrics.intercepted
+    assert float(edsm.gamma().min()) < -20.0  # Gamma >= 0 is lost
+    for y in (8.0, -8.0):
+        one = GuidanceScenario.from_dict({**sym.to_dict(), "obstacles": [
+            {"position": [300, y], "radius": 10}]})
+        assert simulate(one, "pn+edsm").metrics.min_clearance[0] > 5.0
+    # not only at exact symmetry: shifted by 4 m, PN alone clears the upper circle, the summed
+    # law is steered into the middle of the lens (where the parts cancel) and enters both
+    shifted = _pair(12.0, -4.0)
+    pn_s, edsm_s = simulate(shifted, "pn").metrics, simulate(shifted, "pn+edsm").metrics
+    assert pn_s.min_clearance[0] > 1.0 and pn_s.min_clearance[1] < 0.0
+    assert np.all(edsm_s.min_clearance < -1.5)
+    # m = 1 (only the most critical obstacle) gets round the shifted pair
+    assert np.all(simulate(shifted, "pn+edsm", m=1).metrics.min_clearance > 20.0)
+    if HAVE_QP:  # the QP law imposes both rows at once and reports that it cannot
+        assert simulate(sym, "pn+edsm+qp").metrics.max_slack > 1.0
+
+
 def test_head_on_obstacle_with_zero_gain_is_avoided() -> None:
     # target straight behind the obstacle centre: g = 0 exactly at the start
     sc = GuidanceScenario.from_dict({

@@ -42,12 +42,21 @@ exp-speed: ``L = tau / v``).  Along a run with one active obstacle and no satura
 is invariant, hence ``d_i - R_i - alpha >= (d_i(0) - R_i - alpha) e^(-k t)``.
 
 Several active obstacles: the corrections are summed (the paper's "sum of m parts, one per
-obstacle").  Each part is exact for its own obstacle only if the others' parts vanish; with two
-or more active the realised rate is ``Gamma_dot_i = xi_i Gamma_dot0_i + g_i sum_{j != i}
-(xi_j - 1) Gamma_dot0_j / g_j``, so ``Gamma_dot_i = xi_i Gamma_dot0_i`` is **not** exact and
-``Gamma_i >= 0`` is **not** guaranteed: one obstacle's turn can push the UAV into another whose
-``g`` has the other sign (tested: ``tests/test_guidance_laws.py``, the worst case we built).  The
-QP law ``"pn+edsm+qp"`` imposes every active row at once and reports the slack it needs.
+obstacle"; **our derivation**).  Each part is exact for its own obstacle only while the others'
+parts vanish; with two or more acting the realised rate is ::
+
+    Gamma_dot_i = xi_i Gamma_dot0_i - g_i sum_{j != i} (1 - xi_j) Gamma_dot0_j / g_j
+
+so ``Gamma_dot_i = xi_i Gamma_dot0_i`` is **not** exact and ``Gamma_i >= 0`` is **not**
+guaranteed.  Obstacles on opposite sides of the heading (``g`` of opposite signs) pull the
+command in opposite directions: the sum steers the UAV to the middle of the gap between them,
+where the parts cancel.  That is right for a wide gap and wrong for a closed one.  Worst case
+we built (``tests/test_guidance_simulation.py``): two overlapping circles (R = 10 m, centres
+16 m apart) mirrored about the line of sight cancel exactly, the law flies PN's own path through
+both (clearance -2 m) though each one alone is avoided; shifted 4 m off symmetry, PN alone would
+clear one of them, the summed law still enters both.  ``m = 1`` (only the most critical
+obstacle) gets round the shifted pair but not the mirrored one; the QP law ``"pn+edsm+qp"``
+imposes every acting row at once and, where they conflict, reports the slack it needed.
 """
 
 from __future__ import annotations
