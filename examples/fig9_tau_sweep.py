@@ -1,9 +1,13 @@
 """Fig. 9 of Zhang, Wang & Yu (2022): fixed alpha, varying sensitivity tau.
 
 Runs the ``tau-sweep`` scenario (one static obstacle, static target; our design values) for
-every tau of its ``[sweep]`` table and plots (a) the trajectories, (b) the overload histories,
-(c) the reaction distance (obstacle clearance when the command first exceeds 0.02 g) and the
-control effort against tau.  Writes ``examples/output/fig9_tau_sweep.png``.
+every tau of its ``[sweep]`` table with the default scale factor
+``xi = 1 - (1 + Gamma)^(-tau)`` (``Gamma`` in m/s, tau [-]; **our choice** of the paper's lost
+Eq. (33), see ``edsm_qp/guidance/laws.py``) and plots (a) the trajectories, (b) the overload
+histories, (c) the control effort and the interception time against tau with the optimum
+marked, (d) the reaction distance: the obstacle clearance when the UAV first leaves its
+initial line of sight by 2 m (smaller tau reacts earlier).  Writes
+``examples/output/fig9_tau_sweep.png`` and prints one line per tau.
 
 Run: ``python examples/fig9_tau_sweep.py``
 """
@@ -14,9 +18,18 @@ from pathlib import Path
 
 import numpy as np
 
-from edsm_qp.guidance import G0, load_scenario, run_sweep
+from edsm_qp.guidance import G0, GuidanceResult, load_scenario, run_sweep
 
 OUT = Path(__file__).with_name("output")
+
+
+def reaction_index(res: GuidanceResult, offset: float = 2.0) -> int:
+    """First sample at which the UAV is ``offset`` [m] off its initial line of sight."""
+    p0 = res.uav[0]
+    los = (res.target[0] - p0) / np.hypot(*(res.target[0] - p0))
+    lateral = np.abs((res.uav - p0) @ np.array([-los[1], los[0]]))
+    idx = np.flatnonzero(lateral > offset)
+    return int(idx[0]) if idx.size else len(res.t) - 1
 
 
 def main() -> None:
@@ -29,47 +42,75 @@ def main() -> None:
     sc = load_scenario("tau-sweep")
     out = run_sweep(sc)
     ob = sc.obstacles[0]
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.6))
-    cmap = plt.get_cmap("viridis")
-    react, effort = [], []
+    taus = np.array([t for t, _ in out])
+    effort = np.array([r.metrics.effort for _, r in out])
+    t_int = np.array([r.metrics.intercept_time for _, r in out])
+    react = np.array([r.obstacle_distance[reaction_index(r), 0] - ob.radius for _, r in out])
+    best = int(np.argmin(effort))
+    print(f"{'tau [-]':>7} {'effort [m^2/s^3]':>16} {'int |a| [m/s]':>13} {'peak [g]':>8} "
+          f"{'intercept [s]':>13} {'min clear. [m]':>14} {'reaction clear. [m]':>19}")
     for j, (tau, r) in enumerate(out):
-        col = cmap(j / max(1, len(out) - 1))
-        ax[0].plot(r.uav[:, 0], r.uav[:, 1], color=col, label=f"tau = {tau:g}")
-        ax[1].plot(r.t, r.accel / G0, color=col, label=f"tau = {tau:g}")
-        idx = np.flatnonzero(np.abs(r.accel) > 0.02 * G0)
-        k = int(idx[0]) if idx.size else len(r.t) - 1
-        react.append(float(r.obstacle_distance[k, 0] - ob.radius))
-        effort.append(r.metrics.effort)
-        print(f"tau = {tau:4g} s/m: reaction at clearance {react[-1]:6.1f} m, "
-              f"min clearance {r.metrics.min_clearance[0]:5.1f} m, peak "
-              f"{r.metrics.peak_overload_g:4.2f} g, effort {r.metrics.effort:6.0f} m^2/s^3, "
-              f"intercept {r.metrics.intercept_time:.2f} s")
-    ax[0].add_patch(plt.Circle(ob.position, ob.radius, color="orange", alpha=0.5))
+        m = r.metrics
+        absint = float(np.sum(np.abs(r.accel[:-1]) * np.diff(r.t)))
+        mark = "  <- least effort" if j == best else ""
+        print(f"{tau:7.2f} {m.effort:16.1f} {absint:13.1f} {m.peak_overload_g:8.2f} "
+              f"{m.intercept_time:13.3f} {m.min_clearance[0]:14.1f} {react[j]:19.1f}{mark}")
+
+    fig, ax = plt.subplots(2, 2, figsize=(13, 9))
+    ax = ax.ravel()
+    cmap = plt.get_cmap("viridis")
+    norm = matplotlib.colors.Normalize(vmin=float(taus.min()), vmax=float(taus.max()))
+    for tau, r in out:
+        col = cmap(norm(tau))
+        ax[0].plot(r.uav[:, 0], r.uav[:, 1], color=col, lw=1.2)
+        ax[1].plot(r.t, r.accel / G0, color=col, lw=1.2)
+    rb = out[best][1]
+    ax[0].plot(rb.uav[:, 0], rb.uav[:, 1], color="k", ls="--", lw=1.0,
+               label=f"least effort, tau = {taus[best]:g}")
+    ax[0].add_patch(plt.Circle(ob.position, ob.radius, color="orange", alpha=0.5,
+                               label="safety circle R"))
     ax[0].add_patch(plt.Circle(ob.position, ob.radius + sc.guidance["alpha"], fill=False,
-                               ls="--", color="orange"))
-    ax[0].plot(*sc.target.position, "r*", ms=12)
-    ax[0].set_xlim(ob.position[0] - 200, ob.position[0] + 150)
-    ax[0].set_ylim(ob.position[1] - 90, ob.position[1] + 40)
+                               ls=":", color="orange", label="R + alpha"))
+    ax[0].plot(*sc.target.position, "r*", ms=12, label="target")
+    ax[0].set_xlim(-10, sc.target.position[0] + 20)
+    ax[0].set_ylim(-200, 110)
+    ax[0].set_aspect("equal")
     ax[0].set_xlabel("x [m]")
     ax[0].set_ylabel("y [m]")
     ax[0].set_title(f"(a) trajectories, alpha = {sc.guidance['alpha']:g} m")
-    ax[0].legend(fontsize=7, loc="lower left", ncol=2)
+    ax[0].legend(fontsize=8, loc="upper left", ncol=2)
+    sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(sm, ax=ax[0], label="tau [-]")
+    fig.colorbar(sm, ax=ax[1], label="tau [-]")
     ax[1].set_xlabel("t [s]")
-    ax[1].set_ylabel("overload [g]")
+    ax[1].set_ylabel("overload a / g0 [g]")
     ax[1].set_title("(b) overload")
-    taus = [t for t, _ in out]
-    ax[2].plot(taus, react, "o-", label="reaction clearance [m]")
-    ax[2].set_xlabel("tau [s/m]")
-    ax[2].set_ylabel("clearance at reaction [m]")
+
+    ax[2].semilogy(taus, effort, "o-", color="C0", label="effort int a^2 dt")
+    ax[2].semilogy(taus[best], effort[best], "*", ms=16, color="C3",
+                   label=f"optimum tau = {taus[best]:g}")
+    ax[2].set_xlabel("tau [-]")
+    ax[2].set_ylabel("effort [m^2/s^3] (log)")
     tw = ax[2].twinx()
-    tw.plot(taus, effort, "s--", color="C3", label="effort")
-    tw.set_ylabel("effort [m^2/s^3]", color="C3")
-    ax[2].set_title("(c) smaller tau reacts earlier")
-    fig.suptitle("Fig. 9: fixed alpha, varying tau (our scenario values)")
+    tw.plot(taus, t_int, "s--", color="C2", label="interception time")
+    tw.set_ylabel("interception time [s]", color="C2")
+    ax[2].axvline(taus[best], color="C3", lw=0.8, ls=":")
+    h1, l1 = ax[2].get_legend_handles_labels()
+    h2, l2 = tw.get_legend_handles_labels()
+    ax[2].legend(h1 + h2, l1 + l2, fontsize=8, loc="center right")
+    ax[2].set_title("(c) least effort and shortest interception at the same tau")
+
+    ax[3].plot(taus, react, "o-", color="C1")
+    ax[3].axvline(taus[best], color="C3", lw=0.8, ls=":")
+    ax[3].set_xlabel("tau [-]")
+    ax[3].set_ylabel("clearance d - R at reaction [m]")
+    ax[3].set_title("(d) smaller tau reacts earlier (2 m off the line of sight)")
+    fig.suptitle("Fig. 9: fixed alpha, varying tau; xi = 1 - (1 + Gamma)^-tau "
+                 "(our choice; our scenario values)")
     fig.tight_layout()
     OUT.mkdir(parents=True, exist_ok=True)
     path = OUT / "fig9_tau_sweep.png"
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     print(f"wrote {path}")
 

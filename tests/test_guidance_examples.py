@@ -27,6 +27,7 @@ def _load(name: str, out: Path, monkeypatch: pytest.MonkeyPatch) -> ModuleType:
 
 @pytest.mark.parametrize("name, png", [
     ("fig8_paper_case2", "fig8_paper_case2.png"),  # also exercises fig7's plot_case
+    ("fig9_tau_sweep", "fig9_tau_sweep.png"),
     ("fig10_alpha_sweep", "fig10_alpha_sweep.png"),
 ])
 def test_example_writes_its_figure(name: str, png: str, tmp_path: Path,
