@@ -135,7 +135,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument(
         "--scenario", action="append", default=None, metavar="NAME|FILE",
         help="built-in scenario name (see 'edsm-qp scenarios') or a TOML file; repeatable; "
-        "default: every built-in",
+        "default: every built-in except the sweep set-ups tau-sweep and alpha-sweep (run "
+        "those with 'edsm-qp sweep')",
     )
     c.add_argument(
         "--method", action="append", default=None, metavar="NAME",
@@ -162,7 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run one method on one scenario over a parameter grid (Cartesian product "
         "of every --param) and seeds; write DIR/sweep.csv, DIR/sweep.json, DIR/sweep.md, "
         "DIR/sweep.html and a line plot (one parameter) or heat map (two). Parameters and "
-        "units: UAV laws take what make_law takes, e.g. tau [s/m] (sensitivity), alpha [m] "
+        "units: UAV laws take what make_law takes, e.g. tau [-] (sensitivity; [s/m] "
+        "with xi_form = \"exp\" in the scenario), alpha [m] "
         "(expansion), k [1/s], N [-]; DS methods take rho [-], tau [1/state units], beta [-], "
         "m [-], gamma [1/s].",
     )

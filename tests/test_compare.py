@@ -174,6 +174,19 @@ def test_uav_rows_pn_collides_edsm_law_does_not() -> None:
     assert float(np.min(trace["clearance"])) >= edsm["min_clearance"] - 1e-9
 
 
+def test_sweep_setups_are_left_to_the_sweep_command() -> None:
+    # issue 9: tau-sweep and alpha-sweep gave identical compare rows; they are now only run
+    # by `edsm-qp sweep` (or when named), and named they differ
+    from edsm_qp.compare import default_scenarios
+
+    names = [s if isinstance(s, str) else s.name for s in default_scenarios()]
+    assert "paper-case1" in names and "paper-case2" in names and "fig5-case1" in names
+    assert "tau-sweep" not in names and "alpha-sweep" not in names
+    rows = [run_task(Task(0, "pn+edsm", n, 0, (), False))[0] for n in ("tau-sweep", "alpha-sweep")]
+    assert not task_rows_equal([{**rows[0], "scenario": ""}], [{**rows[1], "scenario": ""}])
+    assert rows[0]["effort"] != pytest.approx(rows[1]["effort"], rel=0.05)
+
+
 def test_rows_have_the_schema_and_no_nan(line_rows: dict[str, dict]) -> None:
     for row in line_rows.values():
         assert list(row) == list(COLUMNS)

@@ -150,10 +150,23 @@ def resolve_scenario(name_or_path: str) -> DSScenario | str:
     )
 
 
+def _is_sweep_setup(name: str) -> bool:
+    """A built-in UAV scenario with a ``[sweep]`` table (a set-up for ``edsm-qp sweep``)."""
+    from ..guidance import load_scenario
+
+    return load_scenario(name).sweep is not None
+
+
 def default_scenarios() -> list[DSScenario | str]:
-    """Every built-in scenario: the DS ones, then the UAV ones (paper cases first)."""
+    """Every built-in scenario: the DS ones, then the UAV ones (paper cases first).
+
+    UAV scenarios with a ``[sweep]`` table (``tau-sweep``, ``alpha-sweep``) are left out: one
+    row at their default parameters says nothing about the sweep they name; run them with
+    ``edsm-qp sweep`` (or name them with ``--scenario`` to get that one row).
+    """
     out: list[DSScenario | str] = list(builtin_ds_scenarios().values())
-    uav: list[str] = sorted(_uav_scenarios(), key=lambda n: (not n.startswith("paper-"), n))
+    uav: list[str] = sorted((n for n in _uav_scenarios() if not _is_sweep_setup(n)),
+                            key=lambda n: (not n.startswith("paper-"), n))
     out.extend(uav)
     return out
 
