@@ -619,6 +619,10 @@ def write_report(
     return {"markdown": md_path, "html": html_path, "figures": figs, "note": note}
 
 
+#: Metrics whose least value a one-parameter sweep plot marks (lower is better).
+_SWEEP_MARK_LEAST = frozenset({"effort", "intercept_time"})
+
+
 def _sweep_figure(
     rows: Sequence[Mapping[str, Any]], params: Sequence[str], metrics: Sequence[str], path: Path
 ) -> None:
@@ -634,10 +638,17 @@ def _sweep_figure(
         return float(np.mean(vals)) if vals else float("nan")
 
     axes_values = [sorted({float(r["params"][p]) for r in ok}) for p in params]
+    labels = {k: lab for k, lab, _ in (*DS_SUMMARY, *UAV_SUMMARY)}
     for ax, key in zip(axes[0], metrics, strict=False):
         if len(params) == 1:
             xs = axes_values[0]
-            ax.plot(xs, [mean_at(key, (x,)) for x in xs], "o-")
+            ys = np.array([mean_at(key, (x,)) for x in xs])
+            ax.plot(xs, ys, "o-")
+            if key in _SWEEP_MARK_LEAST and np.isfinite(ys).any():
+                j = int(np.nanargmin(ys))
+                ax.plot(xs[j], ys[j], "*", ms=14, color="C3",
+                        label=f"least at {params[0]} = {xs[j]:g}")
+                ax.legend(fontsize=8, loc="best")
             ax.set_xlabel(params[0])
         else:
             xs, ys = axes_values[0], axes_values[1]
@@ -646,7 +657,7 @@ def _sweep_figure(
             fig.colorbar(im, ax=ax)
             ax.set_xlabel(params[0])
             ax.set_ylabel(params[1])
-        ax.set_title(key)
+        ax.set_title(labels.get(key, key))
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
