@@ -103,6 +103,32 @@ def test_matches_core_edsm_on_the_expanded_obstacle_state() -> None:
     assert got[1] == pytest.approx(xi * (k * x[1] + f[1]) - k * x[1], rel=1e-9)
 
 
+def test_power_xi_is_a_core_scale_factor_and_matches_core_edsm() -> None:
+    # the default xi = 1 - (1 + Gamma)^-tau passes the core's scale-factor check (the paper:
+    # "Eq. (33) meets the scale factor conditions") and, through the core EDSM on the
+    # expanded state x = [d, d_dot], gives the law's d_ddot
+    core = pytest.importorskip("edsm_qp")
+    k, tau, R, alpha = 0.5, 1.3, 10.0, 2.0
+    nrm = math.hypot(k, 1.0)  # core h = Gamma / |[k, 1]|
+
+    def xi(h):
+        return 1.0 - (1.0 + nrm * np.asarray(h)) ** (-tau)
+
+    def eta(h):
+        return 1.0 + (1.0 + nrm * np.asarray(h)) ** (-tau)
+
+    sf = core.scale_factors(xi, eta, name="power-gamma")
+    hs = core.HalfSpace([k, 1.0], k * (R + alpha))
+    mod = core.EDSM([hs], upper=(0,), scaling=sf)
+    x, f = np.array([60.0, -20.0]), np.array([-20.0, -3.0])
+    got = np.asarray(mod.modulate(x, f))
+    gam = k * (x[0] - R - alpha) + x[1]
+    law = EDSMGuidance([R], k=k, tau=tau, alpha=alpha)
+    assert law.xi(gam, 30.0) == pytest.approx(1.0 - (1.0 + gam) ** -tau, rel=1e-14)
+    assert got[0] == pytest.approx(f[0], abs=1e-12)
+    assert got[1] == pytest.approx(law.xi(gam, 30.0) * (k * x[1] + f[1]) - k * x[1], rel=1e-9)
+
+
 def test_receding_or_far_obstacles_do_not_change_the_pn_command() -> None:
     pn = make_law("pn", n_max=math.inf)
     base = _snap(tp=(500.0, 40.0), op=[(-50.0, 0.0)])  # obstacle behind: receding

@@ -74,6 +74,7 @@ def test_with_guidance_and_with_simulation_validate() -> None:
     ({"guidance": {"tua": 1.0}}, r"guidance: unknown field.*tua"),
     ({"guidance": {"tau": float("nan")}}, r"guidance\.tau must be finite"),
     ({"guidance": {"m": 1.5}}, r"guidance\.m must be an integer"),
+    ({"guidance": {"xi_form": "tanh"}}, r"guidance\.xi_form must be one of"),
     ({"simulation": {"control_rate": 0}}, r"simulation\.control_rate must be > 0"),
     ({"sweep": {"parameter": "rho", "values": [1]}}, r"sweep\.parameter"),
     ({"sweep": {"parameter": "tau", "values": []}}, r"sweep\.values"),

@@ -326,6 +326,12 @@ def _guidance(data: Any, where: str = "guidance") -> LawParameters:
         if kind is str:
             if not isinstance(val, str):
                 raise ScenarioError(f"{where}.{key} must be a string, got {val!r}")
+            if key == "xi_form":
+                from .laws import XI_FORMS
+
+                if val not in XI_FORMS:
+                    raise ScenarioError(f"{where}.xi_form must be one of {XI_FORMS}, "
+                                        f"got {val!r}")
             out[key] = val
         elif kind is int:
             if isinstance(val, bool) or not isinstance(val, int) or val < 1:
