@@ -642,11 +642,11 @@ def _sweep_figure(
     for ax, key in zip(axes[0], metrics, strict=False):
         if len(params) == 1:
             xs = axes_values[0]
-            ys = np.array([mean_at(key, (x,)) for x in xs])
-            ax.plot(xs, ys, "o-")
-            if key in _SWEEP_MARK_LEAST and np.isfinite(ys).any():
-                j = int(np.nanargmin(ys))
-                ax.plot(xs[j], ys[j], "*", ms=14, color="C3",
+            vals = np.array([mean_at(key, (x,)) for x in xs])
+            ax.plot(xs, vals, "o-")
+            if key in _SWEEP_MARK_LEAST and np.isfinite(vals).any():
+                j = int(np.nanargmin(vals))
+                ax.plot(xs[j], vals[j], "*", ms=14, color="C3",
                         label=f"least at {params[0]} = {xs[j]:g}")
                 ax.legend(fontsize=8, loc="best")
             ax.set_xlabel(params[0])
