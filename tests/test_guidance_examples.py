@@ -7,7 +7,10 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
 import pytest
+
+from edsm_qp.guidance import load_scenario, simulate
 
 pytest.importorskip("matplotlib")
 
@@ -37,3 +40,18 @@ def test_example_writes_its_figure(name: str, png: str, tmp_path: Path,
     out = tmp_path / png
     assert out.is_file() and out.stat().st_size > 10_000
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_robustness_study_is_seeded_and_sigma_zero_is_the_plain_law(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    mod = _load("robustness_study", tmp_path, monkeypatch)
+    settings = (("power, tau = 1.0", {"xi_form": "power", "tau": 1.0}),)
+    a = mod.main(seeds=1, sigmas=(0.0, 2.0), settings=settings)
+    b = mod.main(seeds=1, sigmas=(2.0,), settings=settings)
+    assert (tmp_path / "robustness_study.png").is_file()
+    key = ("power, tau = 1.0", 2.0)
+    assert a[key][0].min_clearance.tolist() == b[key][0].min_clearance.tolist()  # seeded
+    sc = mod.manoeuvring_target(load_scenario("paper-case1"), np.random.default_rng(7))
+    plain = simulate(sc, "pn+edsm", tau=1.0).metrics
+    assert a["power, tau = 1.0", 0.0][0].min_clearance.tolist() == plain.min_clearance.tolist()
+    assert a[key][0].min_clearance.min() != plain.min_clearance.min()  # the error acts
