@@ -28,10 +28,11 @@ parameters, "safety" alpha and "sensitivity" tau, survive):
   shortest interception at the same tau (near 1), both ends of the range much worse, and a
   smaller tau reacting earlier (README, ``examples/fig9_tau_sweep.py``).
 * ``"exp-speed"``: ``xi = 1 - exp(-tau max(Gamma, 0) / v)`` (``Gamma`` made dimensionless by the
-  UAV speed ``v``), ``tau`` [-]: an interior effort minimum too (near tau = 1.6 there), but the
-  interception keeps getting shorter up to tau = 3.
+  UAV speed ``v``), ``tau`` [-]: an interior effort minimum too (tau = 1.4 there, 0.8-3 over
+  the ten variants of ``examples/xi_form_study.py``), but the shortest interception at tau = 3,
+  the end of the range, in all ten.
 * ``"exp"`` (the law before this choice): ``xi = 1 - exp(-tau max(Gamma, 0))``, ``tau`` [s/m];
-  its effort optimum lies below tau = 0.1 s/m.
+  its least effort is at tau = 0.1 s/m, the range's lower end, in all ten variants.
 
 Invariance (every form): ``xi(0) = 0`` and ``xi(Gamma) <= L Gamma`` for ``Gamma >= 0`` with
 ``L = tau`` [s/m] (power: ``xi`` is concave with ``xi'(0) = tau`` per m/s; exp: the same bound;
