@@ -80,7 +80,7 @@ def test_result_bookkeeping(paper_runs) -> None:
     assert m.law_calls == T - 1 and m.as_dict()["min_clearance"] == list(m.min_clearance)
 
 
-def _random_single_obstacle(rng: np.random.Generator) -> GuidanceScenario:
+def _random_single_obstacle(rng: np.random.Generator, xi_form: str = "power") -> GuidanceScenario:
     k, tau, alpha, R = rng.uniform(0.3, 2.0), rng.uniform(0.2, 2.0), rng.uniform(0, 10), \
         rng.uniform(5, 20)
     gap = R + alpha + 30.0 / k
@@ -92,18 +92,21 @@ def _random_single_obstacle(rng: np.random.Generator) -> GuidanceScenario:
         "obstacles": [{"position": [D, rng.uniform(-1.2, 1.2) * R], "radius": R,
                        "speed": rng.uniform(0, 8), "heading_deg": rng.uniform(0, 360),
                        "turn_rate_deg": rng.uniform(-10, 10)}],
-        "guidance": {"k": k, "tau": tau, "alpha": alpha, "n_max": math.inf},
+        "guidance": {"k": k, "tau": tau, "alpha": alpha, "n_max": math.inf, "xi_form": xi_form},
         "simulation": {"t_max": D / 30.0 + 1.5, "substeps": 2},
     })
 
 
-def test_gamma_stays_nonnegative_on_random_single_obstacle_geometries() -> None:
-    # MATH section 4: one active obstacle, no saturation -> Gamma >= 0 is invariant
+@pytest.mark.parametrize("xi_form, n_runs", [("power", 100), ("exp-speed", 40), ("exp", 40)])
+def test_gamma_stays_nonnegative_on_random_single_obstacle_geometries(xi_form: str,
+                                                                      n_runs: int) -> None:
+    # MATH section 4 and the laws.py docstring: one active obstacle, no saturation ->
+    # Gamma >= 0 is invariant for every xi_form (xi(0) = 0, xi(Gamma) <= L Gamma)
     rng = np.random.default_rng(2024)
     runs = acted = 0
     worst = math.inf
-    while runs < 100:
-        sc = _random_single_obstacle(rng)
+    while runs < n_runs:
+        sc = _random_single_obstacle(rng, xi_form)
         res = simulate(sc, "pn+edsm")
         gam = res.gamma()[:, 0]
         if gam[0] < 0.0:
@@ -113,7 +116,7 @@ def test_gamma_stays_nonnegative_on_random_single_obstacle_geometries() -> None:
         acted += int(gam.min() < 0.5 * gam[0])
         assert gam.min() >= -1e-3, (sc.to_dict(), float(gam.min()))
         assert np.all(res.metrics.min_clearance > -1e-3)
-    assert acted > 30  # most geometries actually press against the surface
+    assert acted > 0.3 * n_runs  # most geometries actually press against the surface
     assert worst < 1.0
 
 
