@@ -80,7 +80,7 @@ def test_result_bookkeeping(paper_runs) -> None:
     assert m.law_calls == T - 1 and m.as_dict()["min_clearance"] == list(m.min_clearance)
 
 
-def _random_single_obstacle(rng: np.random.Generator) -> GuidanceScenario:
+def _random_single_obstacle(rng: np.random.Generator, xi_form: str = "power") -> GuidanceScenario:
     k, tau, alpha, R = rng.uniform(0.3, 2.0), rng.uniform(0.2, 2.0), rng.uniform(0, 10), \
         rng.uniform(5, 20)
     gap = R + alpha + 30.0 / k
@@ -92,18 +92,21 @@ def _random_single_obstacle(rng: np.random.Generator) -> GuidanceScenario:
         "obstacles": [{"position": [D, rng.uniform(-1.2, 1.2) * R], "radius": R,
                        "speed": rng.uniform(0, 8), "heading_deg": rng.uniform(0, 360),
                        "turn_rate_deg": rng.uniform(-10, 10)}],
-        "guidance": {"k": k, "tau": tau, "alpha": alpha, "n_max": math.inf},
+        "guidance": {"k": k, "tau": tau, "alpha": alpha, "n_max": math.inf, "xi_form": xi_form},
         "simulation": {"t_max": D / 30.0 + 1.5, "substeps": 2},
     })
 
 
-def test_gamma_stays_nonnegative_on_random_single_obstacle_geometries() -> None:
-    # MATH section 4: one active obstacle, no saturation -> Gamma >= 0 is invariant
+@pytest.mark.parametrize("xi_form, n_runs", [("power", 100), ("exp-speed", 40), ("exp", 40)])
+def test_gamma_stays_nonnegative_on_random_single_obstacle_geometries(xi_form: str,
+                                                                      n_runs: int) -> None:
+    # MATH section 4 and the laws.py docstring: one active obstacle, no saturation ->
+    # Gamma >= 0 is invariant for every xi_form (xi(0) = 0, xi(Gamma) <= L Gamma)
     rng = np.random.default_rng(2024)
     runs = acted = 0
     worst = math.inf
-    while runs < 100:
-        sc = _random_single_obstacle(rng)
+    while runs < n_runs:
+        sc = _random_single_obstacle(rng, xi_form)
         res = simulate(sc, "pn+edsm")
         gam = res.gamma()[:, 0]
         if gam[0] < 0.0:
@@ -113,16 +116,31 @@ def test_gamma_stays_nonnegative_on_random_single_obstacle_geometries() -> None:
         acted += int(gam.min() < 0.5 * gam[0])
         assert gam.min() >= -1e-3, (sc.to_dict(), float(gam.min()))
         assert np.all(res.metrics.min_clearance > -1e-3)
-    assert acted > 30  # most geometries actually press against the surface
+    assert acted > 0.3 * n_runs  # most geometries actually press against the surface
     assert worst < 1.0
 
 
-def _reaction_time(res: GuidanceResult, threshold: float = 0.02 * G0) -> float:
-    idx = np.flatnonzero(np.abs(res.accel) > threshold)
+def _reaction_time(res: GuidanceResult, offset: float = 2.0) -> float:
+    """First time the UAV is ``offset`` [m] off its initial line of sight to the target."""
+    p0 = res.uav[0]
+    los = res.target[0] - p0
+    los = los / np.hypot(*los)
+    lateral = np.abs((res.uav - p0) @ np.array([-los[1], los[0]]))
+    idx = np.flatnonzero(lateral > offset)
     return float(res.t[idx[0]]) if idx.size else math.inf
 
 
-def test_alpha_sweep_larger_alpha_larger_minimum_distance() -> None:
+@pytest.fixture(scope="module")
+def tau_runs() -> dict[str, tuple[tuple[float, GuidanceResult], ...]]:
+    sc = load_scenario("tau-sweep")
+    assert sc.sweep is not None and sc.sweep.values[0] == 0.1 and sc.sweep.values[-1] == 3.0
+    old = sc.with_guidance(xi_form="exp")
+    return {"power": run_sweep(sc), "exp": run_sweep(old, values=(0.1, 0.6, 1.0, 1.8, 3.0))}
+
+
+def test_alpha_sweep_larger_alpha_larger_minimum_distance_same_overload() -> None:
+    # the paper's Fig. 10: alpha sets the minimum distance, "rarely affects the overall
+    # characteristics of the overload"; ours: peak and integral of |a| within 15 %
     sc = load_scenario("alpha-sweep")
     assert sc.sweep is not None
     out = run_sweep(sc, values=sc.sweep.values[::2])  # 0, 10, 20 m
@@ -131,14 +149,75 @@ def test_alpha_sweep_larger_alpha_larger_minimum_distance() -> None:
     assert all(r.metrics.intercepted for _, r in out)
     for alpha, r in out:  # Gamma >= 0 means d - R >= alpha once settled
         assert r.metrics.min_clearance[0] > alpha
+    peak = np.array([r.metrics.peak_overload_g for _, r in out])
+    abs_int = np.array([float(np.sum(np.abs(r.accel[:-1]) * np.diff(r.t))) for _, r in out])
+    assert peak.max() / peak.min() < 1.15 and abs_int.max() / abs_int.min() < 1.15
+    times = [r.metrics.intercept_time for _, r in out]  # "only alters ... interception time"
+    assert all(a < b for a, b in zip(times, times[1:], strict=False))
 
 
-def test_tau_sweep_smaller_tau_reacts_earlier() -> None:
-    sc = load_scenario("tau-sweep")
-    out = run_sweep(sc, values=(0.1, 0.6, 1.8, 3.0))
+def test_tau_sweep_smaller_tau_reacts_earlier(tau_runs) -> None:
+    out = [(tau, r) for tau, r in tau_runs["power"] if tau in (0.1, 0.6, 1.8, 3.0)]
+    assert len(out) == 4
     react = [_reaction_time(r) for _, r in out]
     assert all(a < b for a, b in zip(react, react[1:], strict=False))
     assert all(r.metrics.intercepted and r.metrics.min_clearance[0] > 0 for _, r in out)
+
+
+def test_tau_sweep_has_an_interior_optimum_with_the_shortest_interception(tau_runs) -> None:
+    # the paper's Fig. 9 (in its units: best near 1.8-2.2, "less energy consumption and the
+    # shorter interception time"); ours, with the power-form xi: an interior optimum
+    taus = np.array([tau for tau, _ in tau_runs["power"]])
+    effort = np.array([r.metrics.effort for _, r in tau_runs["power"]])
+    t_int = np.array([r.metrics.intercept_time for _, r in tau_runs["power"]])
+    best = int(np.argmin(effort))
+    assert 0 < best < len(taus) - 1 and 0.5 <= taus[best] <= 2.0
+    assert effort[0] >= 1.1 * effort[best] and effort[-1] >= 1.1 * effort[best]
+    assert abs(int(np.argmin(t_int)) - best) <= 1  # shortest interception at or next to it
+    peak = np.array([r.metrics.peak_overload_g for _, r in tau_runs["power"]])
+    assert peak[best] < 0.5 < 2.0 < min(peak[0], peak[-1])
+
+
+def test_old_exponential_xi_is_reachable_and_has_no_interior_optimum(tau_runs) -> None:
+    # xi_form="exp" (tau in s/m): the behaviour before the choice, effort rising with tau
+    effort = [r.metrics.effort for _, r in tau_runs["exp"]]
+    assert all(a < b for a, b in zip(effort, effort[1:], strict=False))
+    assert effort[-1] > 3.0 * effort[0]
+
+
+def _pair(y1: float, y2: float) -> GuidanceScenario:
+    return GuidanceScenario.from_dict({
+        "uav": {"position": [0, 0], "heading_deg": 0, "speed": 30},
+        "target": {"position": [600, 0], "speed": 0},
+        "obstacles": [{"position": [300, y1], "radius": 10}, {"position": [300, y2], "radius": 10}],
+        "guidance": {"k": 0.5, "alpha": 5.0, "tau": 1.0, "n_max": 2.5},
+        "simulation": {"t_max": 40.0},
+    })
+
+
+def test_worst_case_two_overlapping_obstacles_astride_the_line_of_sight() -> None:
+    # the summed multi-obstacle law (laws.py docstring) is not exact: two overlapping circles
+    # mirrored about the line of sight cancel each other and the UAV flies PN's path through
+    # both; each one alone is avoided.  Measured worst case, documented in the README.
+    sym = _pair(8.0, -8.0)
+    pn, edsm = simulate(sym, "pn"), simulate(sym, "pn+edsm")
+    np.testing.assert_allclose(edsm.uav, pn.uav, atol=1e-6)
+    assert np.all(edsm.metrics.min_clearance < -1.9) and edsm.metrics.intercepted
+    assert float(edsm.gamma().min()) < -20.0  # Gamma >= 0 is lost
+    for y in (8.0, -8.0):
+        one = GuidanceScenario.from_dict({**sym.to_dict(), "obstacles": [
+            {"position": [300, y], "radius": 10}]})
+        assert simulate(one, "pn+edsm").metrics.min_clearance[0] > 5.0
+    # not only at exact symmetry: shifted by 4 m, PN alone clears the upper circle, the summed
+    # law is steered into the middle of the lens (where the parts cancel) and enters both
+    shifted = _pair(12.0, -4.0)
+    pn_s, edsm_s = simulate(shifted, "pn").metrics, simulate(shifted, "pn+edsm").metrics
+    assert pn_s.min_clearance[0] > 1.0 and pn_s.min_clearance[1] < 0.0
+    assert np.all(edsm_s.min_clearance < -1.5)
+    # m = 1 (only the most critical obstacle) gets round the shifted pair
+    assert np.all(simulate(shifted, "pn+edsm", m=1).metrics.min_clearance > 20.0)
+    if HAVE_QP:  # the QP law imposes both rows at once and reports that it cannot
+        assert simulate(sym, "pn+edsm+qp").metrics.max_slack > 1.0
 
 
 def test_head_on_obstacle_with_zero_gain_is_avoided() -> None:

@@ -45,7 +45,7 @@ __all__ = [
 
 _GUIDANCE_KEYS = {
     "N": float, "k": float, "alpha": float, "tau": float, "m": int, "g_min": float,
-    "side": str, "n_max": float, "gamma": float, "slack_weight": float,
+    "side": str, "n_max": float, "gamma": float, "slack_weight": float, "xi_form": str,
 }
 _SWEEP_PARAMETERS = ("alpha", "tau", "k", "N", "n_max", "gamma")
 
@@ -326,6 +326,12 @@ def _guidance(data: Any, where: str = "guidance") -> LawParameters:
         if kind is str:
             if not isinstance(val, str):
                 raise ScenarioError(f"{where}.{key} must be a string, got {val!r}")
+            if key == "xi_form":
+                from .laws import XI_FORMS
+
+                if val not in XI_FORMS:
+                    raise ScenarioError(f"{where}.xi_form must be one of {XI_FORMS}, "
+                                        f"got {val!r}")
             out[key] = val
         elif kind is int:
             if isinstance(val, bool) or not isinstance(val, int) or val < 1:
@@ -352,8 +358,9 @@ class GuidanceScenario:
     target : TargetSpec
     obstacles : tuple of ObstacleSpec
     guidance : Mapping[str, Any]
-        Default law parameters (``N``, ``k`` [1/s], ``alpha`` [m], ``tau`` [s/m], ``m``,
-        ``g_min``, ``side``, ``n_max`` [g], ``gamma`` [1/s], ``slack_weight``); read-only.
+        Default law parameters (``N``, ``k`` [1/s], ``alpha`` [m], ``tau`` [-] (``[s/m]`` with
+        ``xi_form = "exp"``), ``xi_form``, ``m``, ``g_min``, ``side``, ``n_max`` [g], ``gamma``
+        [1/s], ``slack_weight``); read-only.
     simulation : SimulationSpec
     sweep : SweepSpec or None
     notes : str
