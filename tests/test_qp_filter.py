@@ -7,7 +7,7 @@ import pytest
 
 from edsm_qp import DSM, EDSM, Ellipsoid, Sphere, power
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
-from edsm_qp.qp import CvxpyFilter, SafetyFilter
+from edsm_qp.qp import CvxpyFilter, SafetyFilter, normalise
 from edsm_qp.simulate import simulate_rk4
 from edsm_qp.systems import LinearAttractor, SecondOrderSystem
 
@@ -32,6 +32,16 @@ def outside_state(rng, obs, n):
         if all(float(o.evaluate(x)[0]) > 0.05 for o in obs):
             return x
     raise RuntimeError("no free state found")
+
+
+def reference_solve(cvx: CvxpyFilter, d):
+    """The filter's QP (normalised, see ``normalise``) solved by cvxpy/Clarabel, in state units."""
+    nd = normalise(d)
+    if not nd.scale > 0:
+        return nd.z0
+    want = cvx.solve(nd.r, nd.zl, nd.zu, nd.G, nd.b)
+    assert want.ok, want.status
+    return nd.z0 + nd.scale * want.z
 
 
 def independent_bounds(flt: SafetyFilter, x, f, t=0.0):
@@ -82,11 +92,10 @@ def test_filter_matches_cvxpy_reference(k, n, N, upper, ref, rows):
         x = outside_state(rng, obs, n)
         f = 1.5 * rng.standard_normal(n)
         res = flt.filter(x, f)
-        d = flt.problem_data(x, f)
-        want = cvx.solve(d.r, d.zl, d.zu, d.G, d.b)
-        assert res.solved and want.ok, (res.status, want.status)
+        want = reference_solve(cvx, flt.problem_data(x, f))
+        assert res.solved, res.status
         z = res.velocity
-        assert np.max(np.abs(z - want.z)) <= TOL
+        assert np.max(np.abs(z - want)) <= TOL
         assert np.all(np.abs(z[list(upper)] - f[list(upper)]) <= 1e-6)
         assert np.all(np.abs(z[low]) <= lim + 1e-6)
         G, ht, bound = independent_bounds(flt, x, f)
@@ -326,9 +335,9 @@ def test_unbounded_filter_matches_cvxpy_and_problem_data_reports_inf():
         f = 2.0 * rng.standard_normal(4)
         d = flt.problem_data(x, f)
         assert np.all(np.isposinf(d.zu[1:])) and np.all(np.isneginf(d.zl[1:]))
-        want = cvx.solve(d.r, d.zl, d.zu, d.G, d.b)
+        want = reference_solve(cvx, d)
         res = flt.filter(x, f)
-        assert res.solved and np.max(np.abs(res.velocity - want.z)) <= TOL
+        assert res.solved and np.max(np.abs(res.velocity - want)) <= TOL
 
 
 def test_qpsolvers_prefix_forces_the_qpsolvers_route():
@@ -351,10 +360,9 @@ def test_reference_far_outside_the_box_still_meets_a_reachable_row(speed):
     res = flt.filter(x, np.array([speed, 0.0]))
     # the same QP solved by cvxpy/Clarabel
     cvx = CvxpyFilter(flt.spec)
-    d = flt.problem_data(x, np.array([speed, 0.0]))
-    ref = cvx.solve(d.r, d.zl, d.zu, d.G, d.b)
+    ref = reference_solve(cvx, flt.problem_data(x, np.array([speed, 0.0])))
     assert res.status == "solved" and not res.violated.any()
-    assert np.allclose(res.velocity, ref.z, atol=1e-5)
+    assert np.allclose(res.velocity, ref, atol=1e-5)
     h = obs[0].h(x)
     n = obs[0].gradient(x)
     assert n @ res.velocity >= -1.0 * h - 1e-6

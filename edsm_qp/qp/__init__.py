@@ -5,6 +5,8 @@
 * :class:`UAVSafetyFilter` — the UAV's normal acceleration with the overload cap.
 * :class:`CvxpyFilter` — the same projection QP in cvxpy (DPP), the test reference.
 * :class:`OSQPCore` — the OSQP problem with fixed sparsity that both filters use.
+* :class:`DAQPCore` — the same QP solved exactly by DAQP's dual active-set method
+  (``solver="daqp"``, and the rescue where OSQP does not converge).
 """
 
 from __future__ import annotations
@@ -12,7 +14,8 @@ from __future__ import annotations
 from edsm_qp.qp.backends import QpsolversBackend, available_solvers, make_backend
 from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS, OSQPCore
 from edsm_qp.qp.cvxpy_ref import CvxpyFilter
-from edsm_qp.qp.filter import ProjectionData, SafetyFilter
+from edsm_qp.qp.daqp_core import DAQPCore
+from edsm_qp.qp.filter import NormalisedProblem, ProjectionData, SafetyFilter, normalise
 from edsm_qp.qp.projection import ProjectionSpec, RawSolution
 from edsm_qp.qp.result import FilterResult
 from edsm_qp.qp.uav import UAVSafetyFilter
@@ -20,7 +23,9 @@ from edsm_qp.qp.uav import UAVSafetyFilter
 __all__ = [
     "DEFAULT_OSQP_SETTINGS",
     "CvxpyFilter",
+    "DAQPCore",
     "FilterResult",
+    "NormalisedProblem",
     "OSQPCore",
     "ProjectionData",
     "ProjectionSpec",
@@ -30,4 +35,5 @@ __all__ = [
     "UAVSafetyFilter",
     "available_solvers",
     "make_backend",
+    "normalise",
 ]

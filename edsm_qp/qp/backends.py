@@ -178,9 +178,10 @@ class QpsolversBackend:
 def make_backend(spec: ProjectionSpec, solver: str = "osqp", **settings: Any) -> ProjectionBackend:
     """The backend named ``solver`` for ``spec``.
 
-    ``settings`` go to OSQP (``solver="osqp"``), to cvxpy's ``solve`` (``"cvxpy"``), or to the
+    ``settings`` go to OSQP (``solver="osqp"``), to cvxpy's ``solve`` (``"cvxpy"``), to DAQP
+    called directly (``"daqp"``, :class:`~edsm_qp.qp.daqp_core.DAQPCore`), or to the
     qpsolvers backend; ``"qpsolvers:<name>"`` forces the qpsolvers route (``"qpsolvers:osqp"``
-    is OSQP rebuilt every call through qpsolvers).
+    is OSQP rebuilt every call through qpsolvers, ``"qpsolvers:daqp"`` DAQP through it).
     """
     if not isinstance(solver, str):
         raise InputError(f"solver must be a string, got {solver!r}")
@@ -195,4 +196,8 @@ def make_backend(spec: ProjectionSpec, solver: str = "osqp", **settings: Any) ->
         from edsm_qp.qp.cvxpy_ref import CvxpyFilter
 
         return CvxpyFilter(spec, **settings)
+    if name == "daqp":
+        from edsm_qp.qp.daqp_core import DAQPCore
+
+        return DAQPCore(spec, **settings)
     return QpsolversBackend(spec, name, **settings)

@@ -31,6 +31,8 @@ __all__ = [
     "DEFAULT_OSQP_SETTINGS",
     "CoreBuffers",
     "OSQPCore",
+    "OSQP_SETTING_RANGES",
+    "check_osqp_settings",
     "osqp_problem",
     "osqp_status",
     "resolve_settings",
@@ -71,10 +73,93 @@ DEFAULT_OSQP_SETTINGS: dict[str, Any] = {
 #: Quadratic slack weight above which ``scaling="auto"`` switches Ruiz equilibration off.
 AUTO_SCALING_SLACK_WEIGHT = 1e3
 
+#: The OSQP settings checked before OSQP sees them: ``name: (kind, low, high, open_low,
+#: open_high)`` with kind ``"bool"``, ``"int"`` or ``"float"``; ``None`` = no bound.  The ranges
+#: are OSQP 1.x's own (``validate_settings`` in its C source); checking them here turns a bad
+#: value into an :class:`~edsm_qp.errors.InputError` naming the setting instead of OSQP's
+#: ``OSQPException`` and its message on the terminal.
+OSQP_SETTING_RANGES: dict[str, tuple[str, float | None, float | None, bool, bool]] = {
+    "eps_abs": ("float", 0.0, None, False, False),
+    "eps_rel": ("float", 0.0, None, False, False),
+    "eps_prim_inf": ("float", 0.0, None, True, False),
+    "eps_dual_inf": ("float", 0.0, None, True, False),
+    "rho": ("float", 0.0, None, True, False),
+    "sigma": ("float", 0.0, None, True, False),
+    "alpha": ("float", 0.0, 2.0, True, True),
+    "delta": ("float", 0.0, None, True, False),
+    "time_limit": ("float", 0.0, None, False, False),
+    "adaptive_rho_tolerance": ("float", 1.0, None, False, False),
+    "adaptive_rho_fraction": ("float", 0.0, None, True, False),
+    "max_iter": ("int", 1, None, False, False),
+    "scaling": ("int", 0, None, False, False),
+    "polish_refine_iter": ("int", 0, None, False, False),
+    "adaptive_rho_interval": ("int", 0, None, False, False),
+    "check_termination": ("int", 0, None, False, False),
+    "polishing": ("bool", None, None, False, False),
+    "warm_starting": ("bool", None, None, False, False),
+    "verbose": ("bool", None, None, False, False),
+    "adaptive_rho": ("bool", None, None, False, False),
+    "scaled_termination": ("bool", None, None, False, False),
+    "check_dualgap": ("bool", None, None, False, False),
+}
+
+
+def check_osqp_settings(settings: dict[str, Any]) -> None:
+    """Raise :class:`~edsm_qp.errors.InputError` naming the first bad OSQP setting.
+
+    Known settings (:data:`OSQP_SETTING_RANGES`) are checked for type and range; any other
+    name must be one OSQP knows (``linsys_solver``, ``cg_*``...), else it is rejected.
+    """
+    known = set(OSQP_SETTING_RANGES) | {"linsys_solver", "cg_max_iter", "cg_tol_reduction",
+                                         "cg_tol_fraction", "cg_precond", "rho_is_vec",
+                                         "device"}
+    for key, value in settings.items():
+        if key not in known:
+            raise InputError(
+                f"unknown OSQP setting {key!r}; OSQP settings are {sorted(known)}"
+            )
+        if key not in OSQP_SETTING_RANGES:
+            continue
+        kind, low, high, open_low, open_high = OSQP_SETTING_RANGES[key]
+        if kind == "bool":
+            if not isinstance(value, (bool, np.bool_, int, np.integer)) or value not in (0, 1):
+                raise InputError(f"OSQP setting {key} must be True or False, got {value!r}")
+            continue
+        if isinstance(value, (bool, np.bool_)) or not isinstance(
+            value, (int, float, np.integer, np.floating)
+        ):
+            raise InputError(f"OSQP setting {key} must be a number, got {value!r}")
+        v = float(value)
+        if kind == "int" and v != int(v):
+            raise InputError(f"OSQP setting {key} must be an integer, got {value!r}")
+        bad = not np.isfinite(v)
+        if low is not None:
+            bad |= v <= low if open_low else v < low
+        if high is not None:
+            bad |= v >= high if open_high else v > high
+        if bad:
+            lo = "" if low is None else f"{low:g} {'<' if open_low else '<='} "
+            hi = "" if high is None else f" {'<' if open_high else '<='} {high:g}"
+            raise InputError(f"OSQP setting {key} must be finite with {lo}{key}{hi}, got {value!r}")
+    eps = (settings.get("eps_abs", DEFAULT_OSQP_SETTINGS["eps_abs"]),
+           settings.get("eps_rel", DEFAULT_OSQP_SETTINGS["eps_rel"]))
+    if float(eps[0]) == 0.0 and float(eps[1]) == 0.0:
+        raise InputError("OSQP settings eps_abs and eps_rel must not both be 0")
+
 
 def resolve_settings(spec: ProjectionSpec, settings: dict[str, Any]) -> dict[str, Any]:
-    """:data:`DEFAULT_OSQP_SETTINGS` updated by ``settings``, with ``scaling="auto"`` resolved."""
-    out = {**DEFAULT_OSQP_SETTINGS, **settings}
+    """:data:`DEFAULT_OSQP_SETTINGS` updated by ``settings``, with ``scaling="auto"`` resolved.
+
+    Raises
+    ------
+    InputError
+        A setting OSQP does not know or a value out of its range (the message names it).
+    """
+    user = dict(settings)
+    if user.get("scaling") == "auto":
+        user.pop("scaling")
+    check_osqp_settings(user)
+    out = {**DEFAULT_OSQP_SETTINGS, **user}
     if out.get("scaling") == "auto":
         out["scaling"] = 0 if spec.slack_weight > AUTO_SCALING_SLACK_WEIGHT else 10
     return out
@@ -209,7 +294,7 @@ class OSQPCore:
         self._solver = osqp.OSQP()
         try:
             self._solver.setup(P, self._q, A, self._l, self._u, **self.settings)
-        except ValueError as exc:
+        except Exception as exc:  # OSQPException, ValueError: bad settings either way
             raise InputError(f"bad OSQP settings {settings!r}: {exc}") from exc
         self._inf = float(self._solver.constant("OSQP_INFTY"))
         np.maximum(self._l, -self._inf, out=self._l)
@@ -272,7 +357,7 @@ class OSQPCore:
             self._send()
             info = self._run()
         iters = int(info.iter)
-        if info.status != "solved" and self._restart:
+        if info.status not in ("solved", "run time limit reached") and self._restart:
             # a warm start (iterate and adapted rho) from a very different previous problem can
             # stall ADMM; one cold restart from zero with the initial rho usually solves it
             self.reset()

@@ -35,21 +35,25 @@ from edsm_qp.errors import InputError, NonFiniteError, ShapeError
 from edsm_qp.qp.backends import make_backend
 from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS, OSQPCore
 from edsm_qp.qp.projection import (
+    INACTIVE,
     ProjectionSpec,
     RawSolution,
     as_index_tuple,
     check_vector,
     finish,
+    slack_linear_weight,
 )
 from edsm_qp.qp.result import FilterResult
 
-__all__ = ["ProjectionData", "SafetyFilter"]
+__all__ = ["NormalisedProblem", "ProjectionData", "SafetyFilter", "normalise"]
 
 _ROWS = ("edsm", "cbf")
 _GRAD_EPS = 1e-12
 #: round-off allowance of the feasibility shortcut (normalised rows) [state units/s]: the EDSM
 #: reference sits exactly on the "edsm" bound of the obstacles it selected
 _SHORTCUT_TOL = 1e-9
+#: smallest scale used for tolerances
+_TINY = 1e-300
 
 
 class _Reference(Protocol):
@@ -70,6 +74,40 @@ class ProjectionData(NamedTuple):
     G: np.ndarray
     b: np.ndarray
     row_scale: np.ndarray
+
+
+class NormalisedProblem(NamedTuple):
+    """The QP a :class:`SafetyFilter` call solves, in the correction ``δ = (z − z0)/scale``.
+
+    ``r, zl, zu (n,)``, ``G (N, n)``, ``b (N,)`` as in :class:`ProjectionData` (``±inf`` for
+    absent bounds); ``z0 (n,)`` the clipped reference; ``scale`` the call's ``σ`` (``<= 0``:
+    ``z0`` meets every row and is the answer, the other fields are then the raw data).
+    """
+
+    r: np.ndarray
+    zl: np.ndarray
+    zu: np.ndarray
+    G: np.ndarray
+    b: np.ndarray
+    z0: np.ndarray
+    scale: float
+
+
+def normalise(d: ProjectionData) -> NormalisedProblem:
+    """The normalised QP of one call (the plain reference of what :meth:`SafetyFilter.filter`
+    does in place): ``z0 = clip(r, zl, zu)``, ``σ = max_i (b_i − G_i z0)`` and every quantity
+    in units of ``σ`` relative to ``z0``: ``(r − z0)/σ``, ``(zl − z0)/σ``, ``(zu − z0)/σ``,
+    ``(b − G z0)/σ``; the answer is ``z = z0 + σ δ``."""
+    z0 = np.clip(d.r, d.zl, d.zu)
+    gap = d.b - d.G @ z0
+    sigma = float(gap.max()) if gap.size else 0.0
+    if not sigma > 0.0:
+        return NormalisedProblem(d.r.copy(), d.zl.copy(), d.zu.copy(), d.G.copy(), d.b.copy(),
+                                 z0, sigma)
+    with np.errstate(invalid="ignore"):
+        zl = np.where(np.isfinite(d.zl), (d.zl - z0) / sigma, d.zl)
+        zu = np.where(np.isfinite(d.zu), (d.zu - z0) / sigma, d.zu)
+    return NormalisedProblem((d.r - z0) / sigma, zl, zu, d.G.copy(), gap / sigma, z0, sigma)
 
 
 class SafetyFilter:
@@ -107,8 +145,10 @@ class SafetyFilter:
         Much larger weights slow OSQP down (large multipliers; see
         :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS`).
     slack_tol : float
-        Shortfall of a normalised row above which the row is ``violated`` [state units/s].
-        Default 1e-5.
+        Relative shortfall above which a row is ``violated`` [dimensionless]: row ``i`` is
+        violated when ``b_i − n̂_iᵀ z > slack_tol · σ``, with ``n̂_i`` the unit normal, ``b_i``
+        the row bound divided by ``|n_i|`` [state units/s] and ``σ`` the call's scale (see
+        Notes).  ``status == "solved"`` only if no row is violated.  Default 1e-5.
     scaling : ScaleFactors or None
         ``ξ`` for the "edsm" rows.  Default: the reference's ``scaling``, else ``power(1.0)``.
     solver : str
@@ -121,9 +161,37 @@ class SafetyFilter:
         over the box, so when it is feasible it is the QP's optimum.  Off by default (every
         call then updates and solves the OSQP problem); it saves the solve on calls far from
         the obstacles.
+    rescue : bool
+        With ``solver="osqp"``: where OSQP does not return ``solved`` (iteration limit,
+        ``solved_inaccurate``, ``non_convex``...), solve the same normalised QP exactly with
+        the dual active-set solver DAQP (:class:`~edsm_qp.qp.daqp_core.DAQPCore`) and return
+        its answer (``FilterResult.solver == "daqp"``) instead of the clipped reference.
+        Default True.
+    time_limit : float or None
+        [s] budget of the solver part of one call (OSQP's ``time_limit``, then what is left
+        for the DAQP rescue).  When it runs out the call returns with status
+        ``"time_limit_reached"``: the value is the better (lower QP cost) of OSQP's last
+        iterate and the clipped reference, both inside the box and on the upper-part
+        equality, with ``slack``/``violated`` computed from it (so unmet rows are reported).
+        Default None (no limit).  Not measured by an external clock: a call can exceed it by
+        the row assembly and one solver iteration.
     **solver_settings
         For OSQP: overrides of :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS` (``eps_abs``,
-        ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``, ``time_limit``...).
+        ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``...); a bad name or
+        value raises :class:`~edsm_qp.errors.InputError` naming it.
+
+    Notes
+    -----
+    **Normalisation [our choice].**  Each call solves the QP in the correction
+    ``δ = (z − z₀)/σ`` with ``z₀ = clip(z_ref, box)`` the clipped reference and
+    ``σ = max_i (b_i − n̂_iᵀ z₀)`` the largest shortfall of the rows at ``z₀`` [state units/s]
+    (how much the call has to correct).  If ``σ <= 0`` the clipped reference meets every row
+    and is the optimum (diagonal ``W``): it is returned without a solve
+    (``solver == "shortcut"``).  So a problem and its copy scaled by any ``c > 0`` (states,
+    rates, limits and rows) are the same normalised QP: the same status and ``violated``, and
+    the solution scaled by ``c``.  The slack weights apply to the normalised problem
+    (``ρ_1`` [dimensionless], ``ρ_s`` [dimensionless]).  Tolerances are relative to ``σ``:
+    ``violated`` (``slack_tol``) and ``active`` (``max(10 eps_abs, 1e-6) · σ``).
 
     Examples
     --------
@@ -151,6 +219,8 @@ class SafetyFilter:
         scaling: Any = None,
         solver: str = "osqp",
         feasible_shortcut: bool = False,
+        rescue: bool = True,
+        time_limit: float | None = None,
         **solver_settings: Any,
     ) -> None:
         from edsm_qp.obstacles import Obstacle, ObstacleSet
@@ -241,7 +311,30 @@ class SafetyFilter:
             fixed=self.upper,
         )
         self.solver = solver
-        self.backend = make_backend(self.spec, solver, **solver_settings)
+        if time_limit is not None:
+            tl = float(time_limit)
+            if not (math.isfinite(tl) and tl > 0):
+                raise InputError(f"time_limit must be finite and > 0 [s], got {time_limit!r}")
+            self.time_limit: float | None = tl
+        else:
+            self.time_limit = None
+        settings = dict(solver_settings)
+        is_osqp = isinstance(solver, str) and solver.lower() == "osqp"
+        if "time_limit" in settings:
+            raise InputError("give time_limit [s] as SafetyFilter(time_limit=...), not as a "
+                             f"solver setting (got time_limit={settings['time_limit']!r})")
+        if is_osqp and self.time_limit is not None:
+            settings["time_limit"] = self.time_limit
+        if is_osqp and rescue:
+            # DAQP answers where OSQP does not converge: faster than a cold OSQP restart, exact
+            settings.setdefault("restart", False)
+        self.backend = make_backend(self.spec, solver, **settings)
+        self._rescue: Any = None
+        if is_osqp and rescue:
+            from edsm_qp.qp.daqp_core import DAQPCore, daqp_available
+
+            if daqp_available():
+                self._rescue = DAQPCore(self.spec)
         eps = float(solver_settings.get("eps_abs", DEFAULT_OSQP_SETTINGS["eps_abs"]))
         self._active_tol = max(10.0 * eps, 1e-6)
         self._up = np.asarray(self.upper, dtype=int)
@@ -255,13 +348,17 @@ class SafetyFilter:
             big = self.backend.infinity
             self._zl, self._zu, self._b, self._G = bufs.l_box, bufs.u_box, bufs.l_rows, bufs.G
             self._inactive = -big
+            self._big = big
         else:
             big = np.inf
             self._zl, self._zu = np.empty(n), np.empty(n)
             self._G, self._b = np.empty((N, n)), np.empty(N)
             self._inactive = -np.inf
+            self._big = 1e30
         self._box = (np.maximum(lb, -big), np.minimum(ub, big))  # as stored in the buffers
         self._zl[self._lo], self._zu[self._lo] = self._box
+        # the physical box, copied into the buffers every call (the solve normalises them)
+        self._zl0, self._zu0 = self._zl.copy(), self._zu.copy()
         up = self.upper
         self._up_sl: Any = None
         if up:  # a slice when the indices are contiguous and increasing (cheaper than fancy)
@@ -327,6 +424,8 @@ class SafetyFilter:
             b[~ok] = self._inactive
             np.multiply(Gr, inv[:, None], out=G)
         zl, zu = self._zl, self._zu
+        np.copyto(zl, self._zl0)
+        np.copyto(zu, self._zu0)
         if self._up_sl is not None:
             zl[self._up_sl] = zu[self._up_sl] = f[self._up_sl]
         if self._rate is not None:
@@ -394,29 +493,79 @@ class SafetyFilter:
         r = self._reference(xa, fa, tf)
         t2 = time.perf_counter()
         d = self._data(xa, fa, tf, r, zp)
-        raw = None
-        if self.feasible_shortcut:
-            # the box projection (exact for diagonal W) meeting every row is the optimum
-            zc = np.minimum(np.maximum(d.r, d.zl), d.zu)
-            if (d.G @ zc - d.b >= -_SHORTCUT_TOL).all():
-                raw = RawSolution(zc, "solved", True, 0)
-        if raw is None:
-            if self._direct:  # the data is already in the OSQP vectors
-                raw = self.backend.solve_prepared(d.r)  # type: ignore[attr-defined]
-            else:
-                raw = self.backend.solve(d.r, d.zl, d.zu, d.G, d.b)
-        res = finish(
-            raw, d.r, d.zl, d.zu, d.G, d.b,
-            slack_tol=self.slack_tol,
-            active_tol=self._active_tol,
-            row_scale=d.row_scale,
-            t_qp=t2,
-            pre_time=t1 - t0,
-            t_call=t0,
-        )
+        res = self._solve(d, t0, t1, t2)
         if self._rate is not None:
             self._z_prev = res.value
         return res
+
+    def _solve(self, d: ProjectionData, t0: float, t1: float, t2: float) -> FilterResult:
+        """Normalise the QP of one call, solve it (OSQP, then DAQP where OSQP fails), finish."""
+        r, zl, zu, G, b = d.r, d.zl, d.zu, d.G, d.b
+        z0 = np.minimum(np.maximum(r, zl), zu)
+        gap = b - G @ z0
+        sigma = float(gap.max())
+        common = {"row_scale": d.row_scale, "t_qp": t2, "pre_time": t1 - t0, "t_call": t0}
+        tol = _SHORTCUT_TOL * float(np.abs(z0).max()) if self.feasible_shortcut else 0.0
+        if not sigma > tol or not math.isfinite(sigma):
+            # the clipped reference meets every row: it is the optimum (diagonal W)
+            raw = RawSolution(z0, "solved", True, 0)
+            scale = max(float(np.abs(z0).max()), _TINY)
+            return finish(raw, r, zl, zu, G, b, slack_tol=math.inf,
+                          active_tol=self._active_tol * scale, solver="shortcut", **common)
+        big = self._big
+        inv = 1.0 / sigma
+        box = (zl.copy(), zu.copy())
+        # the normalised problem, written in place (OSQP buffers hold ±OSQP_INFTY for inf)
+        for a in (zl, zu):
+            fin = np.abs(a) < big
+            np.copyto(a, np.clip((a - z0) * inv, -big, big), where=fin)
+        np.maximum(gap * inv, -big, out=b)
+        rn = np.clip((r - z0) * inv, -big, big)
+        limit = self.time_limit
+        raw = self._backend_solve(rn, zl, zu, G, b)
+        solver = self.backend.name
+        if not raw.ok and self._rescue is not None:
+            left = None if limit is None else limit - (time.perf_counter() - t2)
+            if left is None or left > 0.0:
+                exact = self._rescue.solve(rn, zl, zu, G, b, time_limit=left)
+                if exact.ok or raw.status != "time_limit_reached":
+                    raw = RawSolution(exact.z, exact.status, exact.ok,
+                                      raw.iterations + exact.iterations)
+                    solver = "daqp"
+        if raw.status == "time_limit_reached":
+            raw = self._best_effort(raw, rn, zl, zu, G, b)
+        return finish(raw, rn, zl, zu, G, b, slack_tol=self.slack_tol,
+                      active_tol=self._active_tol, scale=sigma, offset=z0, reference=r,
+                      box=box, solver=solver, **common)
+
+    def _backend_solve(
+        self, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray, b: np.ndarray
+    ) -> RawSolution:
+        if self._direct:  # the data is already in the OSQP vectors
+            return self.backend.solve_prepared(r)  # type: ignore[attr-defined]
+        return self.backend.solve(r, zl, zu, G, b)
+
+    def _best_effort(
+        self, raw: RawSolution, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray,
+        b: np.ndarray,
+    ) -> RawSolution:
+        """Out of time: the better of the solver's last iterate and ``δ = 0`` (the clipped
+        reference) by the QP's cost, status ``"time_limit_reached"``."""
+        w, rho_s = self.spec.w, self.spec.slack_weight
+        act = b > INACTIVE
+        lin = slack_linear_weight(self.spec, r, zl, zu)
+
+        def cost(z: np.ndarray) -> float:
+            s = np.maximum(b[act] - G[act] @ z, 0.0)
+            return float(0.5 * w @ (z - r) ** 2 + 0.5 * rho_s * s @ s + lin * s.sum())
+
+        best = np.zeros_like(r)
+        z = raw.z
+        if z is not None and np.isfinite(z).all():
+            zc = np.minimum(np.maximum(z, zl), zu)
+            if cost(zc) < cost(best):
+                best = zc
+        return RawSolution(best, "time_limit_reached", False, raw.iterations)
 
     def __call__(self, x: Any, f_x: Any, t: float = 0.0) -> np.ndarray:
         """The filtered velocity only (``filter(x, f_x, t).velocity``), ``(n,)``."""

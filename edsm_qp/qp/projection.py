@@ -165,17 +165,27 @@ def finish(
     t_qp: float | None = None,
     pre_time: float = 0.0,
     t_call: float | None = None,
+    scale: float = 1.0,
+    offset: np.ndarray | None = None,
+    reference: np.ndarray | None = None,
+    box: tuple[np.ndarray, np.ndarray] | None = None,
+    solver: str = "",
 ) -> FilterResult:
     """Build the :class:`FilterResult` of one call.
 
-    The reported slack is the shortfall of the returned value, ``max(0, b - G z)`` per row
-    (exactly what "row ``i`` holds up to its slack" means), multiplied by ``row_scale`` (to
-    undo a row normalisation) if given.  ``violated`` compares the unscaled shortfall with
-    ``slack_tol``; ``active`` flags rows with ``G z - b <= active_tol`` (at or beyond their
-    bound).  ``raw.z`` must be an array the backend does not keep (it is clipped in place)
-    and ``r`` one the caller does not reuse (it is stored, read-only, in the result).
-    A backend that did not succeed, or returned non-finite numbers, is replaced by the fallback
-    ``clip(r, zl, zu)``.
+    ``r, zl, zu, G, b`` is the problem the backend solved: the call's data divided by
+    ``scale`` (``σ``; 1 = not normalised) after subtracting ``offset`` (``z₀``; default 0).
+    The returned value is ``z₀ + σ z`` (clipped to the physical ``box`` if given).  The reported slack is the shortfall of
+    the returned value, ``max(0, b - G z)`` per row (exactly what "row ``i`` holds up to its
+    slack" means), times ``σ`` and ``row_scale`` (to undo a row normalisation) if given.
+    ``violated`` compares the normalised shortfall with ``slack_tol`` (so the tolerance is
+    relative to ``σ``); ``active`` flags rows with ``G z - b <= active_tol`` (at or beyond their
+    bound).  ``raw.z`` must be an array the backend does not keep (it is clipped in place) and
+    ``r`` (or ``reference``, the physical reference, when given) one the caller does not reuse
+    (it is stored, read-only, in the result).  A backend that did not succeed, or returned
+    non-finite numbers, is replaced by the fallback ``clip(r, zl, zu)`` — except for
+    ``"time_limit_reached"`` with a finite iterate, which is returned (clipped to the box) with
+    ``solved=False`` and ``fallback=False``: the best point found within the time limit.
 
     Timing: ``solve_time = now - t_qp + pre_time`` and ``total_time = now - t_call`` with
     ``now`` taken just before the result is built (``perf_counter`` clock; 0 if not given).
@@ -183,10 +193,12 @@ def finish(
     z = raw.z
     status = raw.status
     ok = raw.ok
-    if ok and (z is None or not math.isfinite(z @ z)):
+    finite = z is not None and math.isfinite(z @ z)
+    if ok and not finite:
         ok = False
         status = "non_finite_solution"
-    if ok and z is not None:
+    partial = not ok and finite and status == "time_limit_reached"
+    if (ok or partial) and z is not None:
         value = z  # the backend's own fresh array: clipped in place (solver round-off)
         fallback = False
     else:
@@ -199,17 +211,26 @@ def finish(
     short = np.maximum(gap, 0.0)
     violated = short > slack_tol
     active = gap >= -active_tol
+    if scale != 1.0:
+        value *= scale
+        short *= scale
+    if offset is not None:
+        value += offset
+    if box is not None:
+        np.maximum(value, box[0], out=value)
+        np.minimum(value, box[1], out=value)
     slack = short * row_scale if row_scale is not None else short
-    if not fallback:
+    if ok:
         status = "solved_with_slack" if violated.any() else "solved"
-    for a in (value, r, slack, active, violated):
+    ref = r if reference is None else reference
+    for a in (value, ref, slack, active, violated):
         a.setflags(write=False)
     now = time.perf_counter()
     solve_time = (now - t_qp + pre_time) if t_qp is not None else pre_time
     total_time = (now - t_call) if t_call is not None else solve_time
     return FilterResult(
-        value, r, status, not fallback, int(raw.iterations), solve_time, slack, active,
-        violated, fallback, total_time,
+        value, ref, status, ok, int(raw.iterations), solve_time, slack, active,
+        violated, fallback, total_time, solver if not fallback else "none", float(scale),
     )
 
 

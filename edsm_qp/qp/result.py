@@ -25,11 +25,14 @@ class FilterResult:
     reference : numpy.ndarray
         ``(nz,)`` what was asked (``z_ref``).
     status : str
-        ``"solved"``; ``"solved_with_slack"`` (solved, but at least one obstacle row needed slack
-        above tolerance, see :attr:`violated`); or the solver's failure status
+        ``"solved"`` (every obstacle row meets its bound within the tolerance, see
+        :attr:`violated`); ``"solved_with_slack"`` (solved, but at least one row is short of its
+        bound by more than the tolerance); ``"time_limit_reached"`` (the call's ``time_limit``
+        ran out before any solver finished: :attr:`value` is the best point found so far, see
+        :class:`~edsm_qp.qp.SafetyFilter`); or a solver's failure status
         (``"solved_inaccurate"``, ``"max_iter_reached"``, ``"primal_infeasible"``,
-        ``"time_limit_reached"``, ``"solver_error"``, ``"non_finite_solution"``, ...), in which
-        case the fallback was returned.
+        ``"solver_error"``, ``"non_finite_solution"``, ...), in which case the fallback was
+        returned.
     solved : bool
         ``status`` is ``"solved"`` or ``"solved_with_slack"``.
     iterations : int
@@ -49,6 +52,15 @@ class FilterResult:
     total_time : float
         [s] wall time of the whole call, reference included (equals ``solve_time`` where the
         reference is given by the caller).
+    solver : str
+        What produced :attr:`value`: the backend's name (``"osqp"``, ``"daqp"``, ...);
+        ``"daqp"`` also where OSQP did not converge and the exact active-set solve answered
+        instead (:class:`~edsm_qp.qp.SafetyFilter`); ``"shortcut"`` for the feasible-reference
+        shortcut; ``"none"`` for the fallback.
+    scale : float
+        The call's scale ``σ`` [units of ``value``]: the filter solved the problem divided by
+        ``σ``, and the tolerances of :attr:`violated` and :attr:`active` are relative to it
+        (1.0 where no normalisation was made).
     """
 
     value: np.ndarray
@@ -62,6 +74,8 @@ class FilterResult:
     violated: np.ndarray
     fallback: bool
     total_time: float = 0.0
+    solver: str = ""
+    scale: float = 1.0
 
     @property
     def velocity(self) -> np.ndarray:
