@@ -52,6 +52,10 @@ _GRAD_EPS = 1e-12
 #: round-off allowance of the feasibility shortcut (normalised rows) [state units/s]: the EDSM
 #: reference sits exactly on the "edsm" bound of the obstacles it selected
 _SHORTCUT_TOL = 1e-9
+#: OSQP's iteration limit when the DAQP rescue is on **[our choice]**: on the fuzz of
+#: ``edsm_qp.bench.qp_fuzz`` (600 cases, 2,400 calls) 4000 gave a worst call of 21.8 ms, 1000
+#: gave 7.7 ms with 36 rescues (1.5 %), 200 gave 7.7 ms with 378; see ``benchmarks/bench_qp.py``
+RESCUE_MAX_ITER = 1000
 #: smallest scale used for tolerances
 _TINY = 1e-300
 
@@ -328,6 +332,7 @@ class SafetyFilter:
         if is_osqp and rescue:
             # DAQP answers where OSQP does not converge: faster than a cold OSQP restart, exact
             settings.setdefault("restart", False)
+            settings.setdefault("max_iter", RESCUE_MAX_ITER)
         self.backend = make_backend(self.spec, solver, **settings)
         self._rescue: Any = None
         if is_osqp and rescue:
@@ -449,7 +454,8 @@ class SafetyFilter:
         xa, fa, tf = self._check(x, f_x, t)
         zp = self._prev(z_prev)
         d = self._data(xa, fa, tf, self._reference(xa, fa, tf), zp)
-        zl, zu, b = (np.where(np.abs(a) >= 1e30, np.sign(a) * np.inf, a) for a in d[1:3] + d[4:5])
+        zl, zu, b = (np.where(a >= 1e30, np.inf, np.where(a <= -1e30, -np.inf, a))
+                     for a in d[1:3] + d[4:5])
         return ProjectionData(d.r.copy(), zl, zu, d.G.copy(), b, d.row_scale.copy())
 
     def _prev(self, z_prev: Any) -> np.ndarray | None:
@@ -504,7 +510,8 @@ class SafetyFilter:
         z0 = np.minimum(np.maximum(r, zl), zu)
         gap = b - G @ z0
         sigma = float(gap.max())
-        common = {"row_scale": d.row_scale, "t_qp": t2, "pre_time": t1 - t0, "t_call": t0}
+        common: dict[str, Any] = {"row_scale": d.row_scale, "t_qp": t2, "pre_time": t1 - t0,
+                                  "t_call": t0}
         tol = _SHORTCUT_TOL * float(np.abs(z0).max()) if self.feasible_shortcut else 0.0
         if not sigma > tol or not math.isfinite(sigma):
             # the clipped reference meets every row: it is the optimum (diagonal W)

@@ -175,11 +175,12 @@ def finish(
 
     ``r, zl, zu, G, b`` is the problem the backend solved: the call's data divided by
     ``scale`` (``σ``; 1 = not normalised) after subtracting ``offset`` (``z₀``; default 0).
-    The returned value is ``z₀ + σ z`` (clipped to the physical ``box`` if given).  The reported slack is the shortfall of
-    the returned value, ``max(0, b - G z)`` per row (exactly what "row ``i`` holds up to its
-    slack" means), times ``σ`` and ``row_scale`` (to undo a row normalisation) if given.
-    ``violated`` compares the normalised shortfall with ``slack_tol`` (so the tolerance is
-    relative to ``σ``); ``active`` flags rows with ``G z - b <= active_tol`` (at or beyond their
+    The returned value is ``z₀ + σ z`` (clipped to the physical ``box`` if given).  The
+    reported slack is the shortfall of the returned value (after that rounding),
+    ``max(0, σ b - G (value - z₀))`` per row (exactly what "row ``i`` holds up to its slack"
+    means), times ``row_scale`` (to undo a row normalisation) if given.
+    ``violated`` compares the shortfall with ``slack_tol · σ`` (the tolerance is relative to
+    ``σ``); ``active`` flags rows with ``G z - b <= active_tol`` (at or beyond their
     bound).  ``raw.z`` must be an array the backend does not keep (it is clipped in place) and
     ``r`` (or ``reference``, the physical reference, when given) one the caller does not reuse
     (it is stored, read-only, in the result).  A backend that did not succeed, or returned
@@ -206,19 +207,25 @@ def finish(
         fallback = True
     np.maximum(value, zl, out=value)
     np.minimum(value, zu, out=value)
-    rows = G @ value
-    gap = b - rows  # > 0: row missed by that much; b = -inf gives -inf
-    short = np.maximum(gap, 0.0)
-    violated = short > slack_tol
-    active = gap >= -active_tol
-    if scale != 1.0:
+    if scale == 1.0 and offset is None and box is None:
+        gap = b - G @ value  # > 0: row missed by that much; b = -inf gives -inf
+        short = np.maximum(gap, 0.0)
+        violated = short > slack_tol
+    else:
         value *= scale
-        short *= scale
-    if offset is not None:
-        value += offset
-    if box is not None:
-        np.maximum(value, box[0], out=value)
-        np.minimum(value, box[1], out=value)
+        if offset is not None:
+            value += offset
+        if box is not None:
+            np.maximum(value, box[0], out=value)
+            np.minimum(value, box[1], out=value)
+        # the rows of the value returned (after its rounding), in call units:
+        # b_phys - G z = σ b - G (z - z0)
+        dz = value - offset if offset is not None else value
+        gap = b * scale - G @ dz
+        short = np.maximum(gap, 0.0)
+        violated = short > slack_tol * scale
+        gap /= scale
+    active = gap >= -active_tol
     slack = short * row_scale if row_scale is not None else short
     if ok:
         status = "solved_with_slack" if violated.any() else "solved"

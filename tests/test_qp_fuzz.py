@@ -1,0 +1,278 @@
+"""SafetyFilter fuzz (issue 13): no fallback, honest status, scale invariance, settings errors,
+the DAQP rescue and the time limit.  Rows are rebuilt here from the obstacles' definitions; the
+optimum is checked against Clarabel called directly."""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+import pytest
+
+from edsm_qp import Sphere
+from edsm_qp.bench.qp_fuzz import FuzzCase, build_filter, fuzz_cases
+from edsm_qp.errors import InputError
+from edsm_qp.qp import DAQPCore, ProjectionSpec, SafetyFilter, normalise
+from edsm_qp.scaling import power
+
+XI = power(1.0)
+
+
+def rows_of(case: FuzzCase, x: np.ndarray, f: np.ndarray):
+    """``grad (N, n)``, ``rate offset ∂h/∂t (N,)`` and ``bound (N,)`` from the definitions
+    (half-space ``h = n̂ᵀx − b``; sphere ``h = |x − c|²/R² − 1``), no filter code."""
+    if case.centres is not None and case.radii is not None:
+        d = x - case.centres
+        R2 = case.radii**2
+        h = (d * d).sum(axis=1) / R2 - 1.0
+        grad = 2.0 * d / R2[:, None]
+    else:
+        assert case.normals is not None and case.offsets is not None
+        h = case.normals @ x - case.offsets
+        grad = case.normals.copy()
+    if case.rows == "cbf":
+        bound = -case.gamma * h
+    else:
+        xi = XI.xi(np.maximum(h, 0.0))
+        bound = np.minimum(xi * (grad @ f), -case.gamma * h)
+    return grad, np.zeros(h.size), bound
+
+
+def clarabel_delta(spec: ProjectionSpec, nd) -> np.ndarray:
+    """The normalised projection QP solved by Clarabel directly (interior point)."""
+    import clarabel
+    import scipy.sparse as sp
+
+    from edsm_qp.qp.projection import INACTIVE, slack_linear_weight
+
+    nz, N = spec.nz, spec.n_rows
+    act = nd.b > INACTIVE
+    Ga, ba = nd.G[act], nd.b[act]
+    k = int(act.sum())
+    P = sp.diags(np.concatenate([spec.w, np.full(k, spec.slack_weight)])).tocsc()
+    q = np.concatenate([-spec.w * nd.r,
+                        np.full(k, slack_linear_weight(spec, nd.r, nd.zl, nd.zu))])
+    eq = np.isfinite(nd.zl) & (nd.zl == nd.zu)
+    rows_A, rows_b, cones = [], [], []
+    I = np.eye(nz + k)
+    if eq.any():
+        rows_A.append(I[:nz][eq])
+        rows_b.append(nd.zl[eq])
+        cones.append(clarabel.ZeroConeT(int(eq.sum())))
+    ineq_A = [-np.hstack([Ga, np.eye(k)]), -I[nz:]]
+    ineq_b = [-ba, np.zeros(k)]
+    up = np.isfinite(nd.zu) & ~eq
+    lo = np.isfinite(nd.zl) & ~eq
+    ineq_A += [I[:nz][up], -I[:nz][lo]]
+    ineq_b += [nd.zu[up], -nd.zl[lo]]
+    A_in = np.vstack(ineq_A)
+    rows_A.append(A_in)
+    rows_b.append(np.concatenate(ineq_b))
+    cones.append(clarabel.NonnegativeConeT(A_in.shape[0]))
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.tol_gap_abs = st.tol_gap_rel = st.tol_feas = 1e-10
+    solver = clarabel.DefaultSolver(P, q, sp.csc_matrix(np.vstack(rows_A)),
+                                    np.concatenate(rows_b), cones, st)
+    sol = solver.solve()
+    del N
+    return np.asarray(sol.x[:nz]), str(sol.status) == "Solved"
+
+
+def qp_cost(spec: ProjectionSpec, nd, delta: np.ndarray) -> float:
+    """The normalised QP's objective at ``delta`` with the least slacks."""
+    from edsm_qp.qp.projection import INACTIVE, slack_linear_weight
+
+    act = nd.b > INACTIVE
+    s = np.maximum(nd.b[act] - nd.G[act] @ delta, 0.0)
+    lin = slack_linear_weight(spec, nd.r, nd.zl, nd.zu)
+    return float(0.5 * spec.w @ (delta - nd.r) ** 2 + 0.5 * spec.slack_weight * s @ s
+                 + lin * s.sum())
+
+
+def assert_optimal(spec: ProjectionSpec, nd, got: np.ndarray, tol: float) -> float:
+    """``got`` is the optimum: Clarabel's point to ``tol`` where Clarabel reports "Solved",
+    and never a higher cost than Clarabel's point (Clarabel may stop early, e.g. at its
+    iteration limit: then only the cost comparison is made)."""
+    delta, solved = clarabel_delta(spec, nd)
+    delta = np.clip(delta, nd.zl, nd.zu)  # an interior-point answer can be off the box by eps
+    ours, theirs = qp_cost(spec, nd, got), qp_cost(spec, nd, delta)
+    assert ours <= theirs + 1e-5 * (1.0 + abs(theirs)), (ours, theirs)
+    if not solved:
+        return 0.0
+    err = float(np.abs(got - delta).max() / (1.0 + np.abs(delta).max()))
+    assert err <= tol, err
+    return err
+
+
+N_CASES = 5000  # x 4 calls = 20,000 filter calls
+
+
+@pytest.fixture(scope="module")
+def fuzz_run():
+    cases = fuzz_cases(N_CASES, seed=13)
+    out = []
+    for case in cases:
+        flt = build_filter(case)
+        for x, f, kind in case.calls:
+            out.append((case, flt, x, f, kind, flt.filter(x, f)))
+    return out
+
+
+def test_fuzz_never_falls_back(fuzz_run):
+    """20,000 calls: every one answered by a solver (OSQP, the DAQP rescue or the exact
+    shortcut), none by the clipped-reference fallback."""
+    assert len(fuzz_run) == 4 * N_CASES
+    by = collections.Counter((res.status, res.solver) for *_, res in fuzz_run)
+    bad = {k: v for k, v in by.items() if k[0] not in ("solved", "solved_with_slack")}
+    assert not bad, bad
+    assert all(res.solved and not res.fallback for *_, res in fuzz_run)
+    assert by[("solved", "shortcut")] > 0 and by[("solved_with_slack", "osqp")] > 0
+    assert sum(v for k, v in by.items() if k[1] == "osqp") > 0.8 * len(fuzz_run) - sum(
+        v for k, v in by.items() if k[1] == "shortcut")
+
+
+def test_fuzz_box_upper_part_and_rows_hold_up_to_the_reported_slack(fuzz_run):
+    """Box and upper-part equality exact; every row, rebuilt from its definition, holds up to
+    the reported slack; ``solved`` only where no row is short by more than the tolerance."""
+    for case, flt, x, f, kind, res in fuzz_run:
+        z = res.velocity
+        assert np.isfinite(z).all()
+        up = list(case.upper)
+        assert np.array_equal(z[up], f[up]), (case.index, kind)
+        low = list(flt.lower)
+        if case.lb is not None:
+            assert np.all(z[low] >= case.lb) and np.all(z[low] <= case.ub), (case.index, kind)
+        grad, ht, bound = rows_of(case, x, f)
+        norm = np.linalg.norm(grad, axis=1)
+        ok = norm > 1e-12
+        rate = grad @ z + ht
+        mag = np.abs(bound) + np.abs(grad) @ np.abs(z) + 1e-300
+        # round-off of z = z0 + σ δ: relative to the call's scale and the clipped reference
+        d = flt.problem_data(x, f)
+        z0 = np.clip(res.reference, d.zl, d.zu)
+        slop = 1e-9 * (mag[ok] / norm[ok] + res.scale + np.abs(z0).max())
+        assert np.all((rate - bound + res.slack)[ok] >= -slop * norm[ok]), (case.index, kind)
+        short = np.maximum(bound - rate, 0.0)[ok] / norm[ok]  # unit-normal rows [state units/s]
+        tol = flt.slack_tol * res.scale
+        if res.status == "solved":
+            assert np.all(short <= tol + slop), (case.index, kind, short.max(), tol)
+        v = res.violated[ok]
+        assert np.all(short[v] > tol - slop[v]), (case.index, kind)
+        assert np.all(short[~v] <= tol + slop[~v]), (case.index, kind)
+
+
+def test_fuzz_optimum_matches_clarabel(fuzz_run):
+    """Every 10th call (2,000): the filter's answer is the normalised QP's optimum, to 1e-5 of
+    the call's scale, against Clarabel at 1e-10."""
+    worst = 0.0
+    for _case, flt, x, f, _kind, res in fuzz_run[::10]:
+        nd = normalise(flt.problem_data(x, f))
+        if not nd.scale > 0:
+            assert res.solver == "shortcut"
+            np.testing.assert_array_equal(res.velocity, nd.z0)
+            continue
+        assert res.scale == pytest.approx(nd.scale, rel=1e-12)
+        got = (res.velocity - nd.z0) / nd.scale
+        worst = max(worst, assert_optimal(flt.spec, nd, got, 1e-5))
+    assert worst > 0.0
+
+
+@pytest.mark.parametrize("factor", [1e-6, 1e6])
+def test_scaled_copies_give_the_same_answer(factor):
+    """A case and its copy scaled by 1e-6 / 1e6: same status, same ``violated``, solution
+    scaled.  Half-space "edsm" rows are left out: their ``ξ(h)`` sees the unscaled ``h``."""
+    cases = [c for c in fuzz_cases(400, seed=7, many=0.05)
+             if c.rows == "cbf" or c.centres is not None]
+    mismatched = 0
+    for case in cases:
+        base = case.scaled(1.0 / case.scale)
+        copy = base.scaled(factor)
+        a, b = build_filter(base), build_filter(copy)
+        for (x, f, _), (xc, fc, _) in zip(base.calls, copy.calls):
+            ra, rb = a.filter(x, f), b.filter(xc, fc)
+            assert ra.solved and rb.solved
+            same = (ra.status == rb.status and np.array_equal(ra.violated, rb.violated)
+                    and np.allclose(rb.velocity / factor, ra.velocity, rtol=1e-6,
+                                    atol=1e-6 * (ra.scale + 1e-300)))
+            mismatched += not same
+    assert mismatched == 0
+
+
+def test_bad_solver_settings_are_input_errors_and_nothing_is_printed(capfd):
+    obs = [Sphere([2.0, 0.0], 1.0)]
+    for kw, name in [({"eps_abs": -1}, "eps_abs"), ({"alpha": 2.5}, "alpha"),
+                     ({"max_iter": 0}, "max_iter"), ({"rho": float("nan")}, "rho"),
+                     ({"polishing": "yes"}, "polishing"), ({"no_such": 1}, "no_such"),
+                     ({"scaling": -1}, "scaling")]:
+        with pytest.raises(InputError, match=name):
+            SafetyFilter(obs, **kw)
+    with pytest.raises(InputError, match="time_limit"):
+        SafetyFilter(obs, time_limit=-1.0)
+    with pytest.raises(InputError, match="time_limit"):
+        SafetyFilter(obs, time_limit=float("inf"))
+    spec = ProjectionSpec(2, 1, (1.0, 1.0), 1.0)
+    with pytest.raises(InputError, match="iter_limit"):
+        DAQPCore(spec, iter_limit=0)
+    with pytest.raises(InputError, match="bogus"):
+        DAQPCore(spec, bogus=1.0)
+    out = capfd.readouterr()
+    assert out.out == "" and out.err == ""
+
+
+def test_rescue_answers_where_osqp_stops_and_matches_clarabel():
+    """OSQP limited to 5 iterations: DAQP answers every call, exactly; the status says so."""
+    cases = fuzz_cases(60, seed=3, many=0.1)
+    rescued = 0
+    for case in cases:
+        flt = build_filter(case, max_iter=5, check_termination=1, polishing=False)
+        for x, f, _ in case.calls:
+            res = flt.filter(x, f)
+            assert res.solved and not res.fallback
+            nd = normalise(flt.problem_data(x, f))
+            if not nd.scale > 0:
+                continue
+            rescued += res.solver == "daqp"
+            assert_optimal(flt.spec, nd, (res.velocity - nd.z0) / nd.scale, 1e-6)
+    assert rescued > 50
+    # without the rescue the same limit is a fallback
+    case = next(c for c in cases if c.n_obstacles >= 50)
+    flt = build_filter(case, max_iter=5, check_termination=1, polishing=False, rescue=False)
+    statuses = {flt.filter(x, f).status for x, f, _ in case.calls}
+    assert "max_iter_reached" in statuses
+
+
+def test_daqp_solver_matches_clarabel():
+    for case in fuzz_cases(80, seed=21, many=0.1):
+        flt = build_filter(case, solver="daqp")
+        for x, f, _ in case.calls:
+            res = flt.filter(x, f)
+            assert res.solved and res.solver in ("daqp", "shortcut")
+            nd = normalise(flt.problem_data(x, f))
+            if nd.scale > 0:
+                assert_optimal(flt.spec, nd, (res.velocity - nd.z0) / nd.scale, 1e-6)
+
+
+def test_time_limit_returns_a_safe_best_effort_answer():
+    """A time limit too short for any solver: status ``time_limit_reached``, the value inside
+    the box and on the upper part, its unmet rows reported; a generous one changes nothing."""
+    case = next(c for c in fuzz_cases(200, seed=5, many=0.5)
+                if c.n_obstacles >= 50 and c.limits == "box" and c.upper)
+    tight = build_filter(case, time_limit=1e-9)
+    free = build_filter(case)
+    loose = build_filter(case, time_limit=10.0)
+    hit = 0
+    for x, f, _ in case.calls:
+        a, b, c = tight.filter(x, f), free.filter(x, f), loose.filter(x, f)
+        np.testing.assert_allclose(c.velocity, b.velocity, atol=1e-12)
+        assert c.status == b.status
+        if a.solver == "shortcut":
+            continue
+        hit += 1
+        assert a.status == "time_limit_reached" and not a.solved and not a.fallback
+        z = a.velocity
+        assert z[0] == f[0]
+        assert np.all(z[1:] >= case.lb) and np.all(z[1:] <= case.ub)
+        grad, ht, bound = rows_of(case, x, f)
+        assert np.all(grad @ z + ht >= bound - a.slack - 1e-9 * (1 + np.abs(bound)))
+    assert hit > 0
