@@ -43,7 +43,7 @@ from edsm_qp.qp.projection import (
     finish,
     slack_linear_weight,
 )
-from edsm_qp.qp.result import FilterResult
+from edsm_qp.qp.result import FilterBatchResult, FilterResult
 
 __all__ = ["NormalisedProblem", "ProjectionData", "SafetyFilter", "normalise"]
 
@@ -335,6 +335,7 @@ class SafetyFilter:
             settings.setdefault("max_iter", RESCUE_MAX_ITER)
         self.backend = make_backend(self.spec, solver, **settings)
         self._rescue: Any = None
+        self._batch_exact: Any = None
         if is_osqp and rescue:
             from edsm_qp.qp.daqp_core import DAQPCore, daqp_available
 
@@ -573,6 +574,123 @@ class SafetyFilter:
             if cost(zc) < cost(best):
                 best = zc
         return RawSolution(best, "time_limit_reached", False, raw.iterations)
+
+    def filter_batch(self, X: Any, F: Any, t: float = 0.0) -> FilterBatchResult:
+        """Filter ``K`` states at once (Monte Carlo, swarms, field plots), exactly.
+
+        The same QP as :meth:`filter` for every state (same normalisation, rows, tolerances),
+        solved by the vectorised active-set method of :mod:`edsm_qp.qp.batch`; states it does
+        not settle within its iteration limit are solved one by one by DAQP.  Stateless: no
+        warm start, no ``z_prev``.
+
+        Parameters
+        ----------
+        X : array_like
+            ``(K, n)`` states.
+        F : array_like
+            ``(K, n)`` nominal velocities ``f(x, t)`` [state units/s].
+        t : float
+            [s] time (one for the whole batch).
+
+        Returns
+        -------
+        FilterBatchResult
+            ``value (K, n)``, ``status (K,)``, ``slack / violated (K, N)``, ``solver (K,)``.
+
+        Raises
+        ------
+        InputError
+            The filter has a ``rate_limit`` (it needs each state's previous output).
+        NonFiniteError, ShapeError
+            NaN/inf or wrong shapes.
+        """
+        from edsm_qp._validate import as_states, as_time
+        from edsm_qp.qp.batch import solve_batch
+        from edsm_qp.qp.daqp_core import DAQPCore
+
+        t0 = time.perf_counter()
+        if self._rate is not None:
+            raise InputError("filter_batch does not support rate_limit (it needs z_prev per "
+                             "state); call filter() in a loop")
+        n = self.dim
+        Xa, _ = as_states(X, "X", n)
+        Fa, _ = as_states(F, "F", n)
+        if Xa.shape != Fa.shape:
+            raise ShapeError(f"X and F must have the same shape, got {Xa.shape} and {Fa.shape}")
+        tf = as_time(t)
+        K, N = Xa.shape[0], self.n_obstacles
+        if self.reference is None:
+            R = Fa.copy()
+        else:
+            R = np.array(self.reference.modulate(Xa, Fa, tf), dtype=float).reshape(K, n)
+            if not np.isfinite(R).all():
+                raise NonFiniteError("reference returned non-finite values")
+        H, Gr, Ht = self._oset.evaluate_batch(Xa, tf)
+        norm = np.sqrt((Gr * Gr).sum(axis=2))
+        if self.rows == "edsm":
+            xi_fn = self._xi_fn
+            Hc = np.maximum(H, 0.0)
+            xi = xi_fn(Hc) if xi_fn is not None else self.scaling.xi(Hc)
+            target = np.minimum(xi * (np.einsum("kin,kn->ki", Gr, Fa) + Ht), H * self._neg_gamma)
+        else:
+            target = H * self._neg_gamma
+        target = target - Ht
+        ok_row = norm > _GRAD_EPS
+        inv = 1.0 / np.where(ok_row, norm, 1.0)
+        b = np.where(ok_row, target * inv, -np.inf)
+        G = Gr * inv[:, :, None]
+        lb, ub = self.input_limits
+        zl = np.empty((K, n))
+        zu = np.empty((K, n))
+        zl[:, self._lo] = lb
+        zu[:, self._lo] = ub
+        if self.upper:
+            zl[:, self._up] = zu[:, self._up] = Fa[:, self._up]
+        z0 = np.minimum(np.maximum(R, zl), zu)
+        gap = b - np.einsum("kin,kn->ki", G, z0)
+        sigma = gap.max(axis=1)
+        solve = sigma > 0.0
+        value = z0.copy()
+        solver = np.full(K, "shortcut", dtype=object)
+        iters = np.zeros(K, dtype=int)
+        idx = np.flatnonzero(solve)
+        if idx.size:
+            sg = sigma[idx, None]
+            with np.errstate(invalid="ignore"):
+                rn = (R[idx] - z0[idx]) / sg
+                zln = np.where(np.isfinite(zl[idx]), (zl[idx] - z0[idx]) / sg, zl[idx])
+                zun = np.where(np.isfinite(zu[idx]), (zu[idx] - z0[idx]) / sg, zu[idx])
+            bn = gap[idx] / sg
+            Gi = G[idx]
+            delta, conv, its = solve_batch(self.spec, rn, zln, zun, Gi, bn)
+            iters[idx] = its
+            solver[idx] = "batch"
+            for j in np.flatnonzero(~conv):  # one by one, exactly
+                if self._batch_exact is None:
+                    self._batch_exact = DAQPCore(self.spec)
+                raw = self._batch_exact.solve(rn[j], zln[j], zun[j], Gi[j], bn[j])
+                if not raw.ok or raw.z is None:  # pragma: no cover - DAQP solves these
+                    raise RuntimeError(f"DAQP failed on a batch state: {raw.status}")
+                delta[j] = raw.z
+                iters[idx[j]] += raw.iterations
+                solver[idx[j]] = "daqp"
+            delta = np.minimum(np.maximum(delta, zln), zun)
+            value[idx] = z0[idx] + sg * delta
+        np.maximum(value, zl, out=value)
+        np.minimum(value, zu, out=value)
+        if self.upper:
+            value[:, self._up] = Fa[:, self._up]
+        rows_gap = gap - np.einsum("kin,kn->ki", G, value - z0)
+        short = np.maximum(rows_gap, 0.0)
+        scale = np.where(solve, sigma, np.maximum(np.abs(z0).max(axis=1), _TINY))
+        violated = short > self.slack_tol * sigma[:, None]
+        violated &= solve[:, None]
+        active = rows_gap >= -self._active_tol * scale[:, None]
+        slack = short * norm
+        status = np.where(violated.any(axis=1), "solved_with_slack", "solved")
+        del N
+        return FilterBatchResult(value, R, status, slack, active, violated, solver.astype(str),
+                                 scale, iters, time.perf_counter() - t0)
 
     def __call__(self, x: Any, f_x: Any, t: float = 0.0) -> np.ndarray:
         """The filtered velocity only (``filter(x, f_x, t).velocity``), ``(n,)``."""

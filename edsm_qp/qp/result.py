@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FilterResult", "SOLVED_STATUSES"]
+__all__ = ["FilterBatchResult", "FilterResult", "SOLVED_STATUSES"]
 
 #: Statuses for which :attr:`FilterResult.value` is the QP solution (not the fallback).
 SOLVED_STATUSES = ("solved", "solved_with_slack")
@@ -91,3 +91,56 @@ class FilterResult:
     def any_violated(self) -> bool:
         """True if any obstacle row is not met (slack above tolerance)."""
         return bool(self.violated.any())
+
+
+@dataclass(frozen=True)
+class FilterBatchResult:
+    """Outcome of :meth:`~edsm_qp.qp.SafetyFilter.filter_batch` for ``K`` states.
+
+    Attributes
+    ----------
+    value : numpy.ndarray
+        ``(K, n)`` filtered velocities (:attr:`velocity` aliases it).
+    reference : numpy.ndarray
+        ``(K, n)`` references ``z_ref``.
+    status : numpy.ndarray
+        ``(K,)`` str, ``"solved"`` or ``"solved_with_slack"`` per state (as
+        :attr:`FilterResult.status`).
+    slack : numpy.ndarray
+        ``(K, N)`` shortfall of each row at :attr:`value`, in ``ḣ`` units.
+    active : numpy.ndarray
+        ``(K, N)`` bool, rows at their bound (within tolerance).
+    violated : numpy.ndarray
+        ``(K, N)`` bool, rows short by more than the tolerance.
+    solver : numpy.ndarray
+        ``(K,)`` str: ``"batch"`` (the vectorised active-set solve, :mod:`edsm_qp.qp.batch`),
+        ``"shortcut"`` (clipped reference already feasible) or ``"daqp"`` (solved one by one
+        where the batch iteration did not converge).
+    scale : numpy.ndarray
+        ``(K,)`` the call scale ``σ`` of each state (see :class:`~edsm_qp.qp.SafetyFilter`).
+    iterations : numpy.ndarray
+        ``(K,)`` int, working-set iterations (plus DAQP's where it answered).
+    total_time : float
+        [s] wall time of the whole batch call.
+    """
+
+    value: np.ndarray
+    reference: np.ndarray
+    status: np.ndarray
+    slack: np.ndarray
+    active: np.ndarray
+    violated: np.ndarray
+    solver: np.ndarray
+    scale: np.ndarray
+    iterations: np.ndarray
+    total_time: float
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The filtered velocities (alias of :attr:`value`), ``(K, n)``."""
+        return self.value
+
+    @property
+    def solved(self) -> np.ndarray:
+        """``(K,)`` bool, every state solved (always True: the batch call has no fallback)."""
+        return np.isin(self.status, SOLVED_STATUSES)
