@@ -10,12 +10,17 @@ constraints ``C y >= d`` stacked as::
     [-I   0 ]  y >= -zu     (finite upper bounds)
 
 each iteration solves, for every instance not yet converged, the equality-constrained QP of
-its working set ``A`` — ``C_A H⁻¹ C_Aᵀ λ_A = d_A + C_A H⁻¹ f``, ``y = H⁻¹ (Cᵀ λ − f)`` — with
-one batched ``numpy.linalg.solve``, then updates ``A`` by the primal-dual rule (keep ``j`` while
-``λ_j >= 0``, add ``j`` where ``C_j y < d_j``; Hintermüller, Ito and Kunisch, "The primal-dual
-active set strategy as a semismooth Newton method", SIAM J. Optim. 2002).  An instance whose
-working set repeats has ``λ >= 0``, ``C y >= d`` and complementarity by construction: the KKT
-conditions of a strictly convex QP, so its exact optimum (to round-off).  Fixed components
+its working set ``A`` — ``C_A H⁻¹ C_Aᵀ λ_A = d_A + C_A H⁻¹ f``, ``y = H⁻¹ (Cᵀ λ − f)`` — by
+Gaussian elimination vectorised over the instances (grouped by ``|A|``), then updates ``A``:
+the first iterations by the primal-dual rule (keep ``j`` while ``λ_j >= 0``, add ``j`` where
+``C_j y < d_j``; Hintermüller, Ito and Kunisch, "The primal-dual active set strategy as a
+semismooth Newton method", SIAM J. Optim. 2002), then one change a step (drop the most
+negative multiplier, else add the most violated constraint), which cycles far less.  The
+initial working set holds every ``s_i >= 0`` and the rows the clipped reference misses.
+An instance whose working set repeats has ``λ >= 0``, ``C y >= d`` (both to ``1e-11`` in the
+normalised units) and complementarity by construction: the KKT conditions of a strictly convex
+QP, so its exact optimum up to round-off and the ``1e-13`` relative regularisation of the
+working-set systems (which keeps dependent active rows solvable).  Fixed components
 (``zl = zu``) are removed by giving them ``H⁻¹ = 0``.  Instances that do not converge within
 ``max_iter`` iterations are reported (``ok = False``) for the caller to solve one by one with
 an exact active-set solver (:class:`~edsm_qp.qp.daqp_core.DAQPCore`).
@@ -34,6 +39,49 @@ _BIG = 1e30
 _TOL = 1e-11
 #: diagonal regularisation of the working-set systems, relative (dependent active rows)
 _REG = 1e-13
+
+
+#: primal-dual (all changes at once) iterations before switching to one change a step
+#: **[our choice]**: on 10^4 random 2-D / 5-circle states 4 was faster than 8 or 12
+_PDAS_ITER = 4
+
+
+def _residual(y: np.ndarray, G: np.ndarray, d: np.ndarray, N: int, n: int) -> np.ndarray:
+    """``C y - d`` for the stacked constraints (without forming ``C``)."""
+    dz, s = y[:, :n], y[:, n:]
+    out = np.empty(d.shape)
+    out[:, :N] = np.einsum("kin,kn->ki", G, dz) + s
+    out[:, N : 2 * N] = s
+    out[:, 2 * N : 2 * N + n] = dz
+    out[:, 2 * N + n :] = -dz
+    return out - d
+
+
+def _transpose_times(lam: np.ndarray, G: np.ndarray, N: int, n: int) -> np.ndarray:
+    """``Cᵀ λ`` for the stacked constraints."""
+    out = np.empty((lam.shape[0], n + N))
+    out[:, :n] = np.einsum("kin,ki->kn", G, lam[:, :N]) + lam[:, 2 * N : 2 * N + n] \
+        - lam[:, 2 * N + n :]
+    out[:, n:] = lam[:, :N] + lam[:, N : 2 * N]
+    return out
+
+
+def _spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve ``K`` small symmetric positive-definite systems ``A x = b`` (``(K, p, p)``,
+    ``(K, p)``) by Gaussian elimination vectorised over ``K`` (no pivoting: SPD); for the
+    sizes here (``p <= 2 (N + n)``) much faster than ``numpy.linalg.solve``'s per-matrix
+    LAPACK calls."""
+    A = A.copy()
+    x = b.copy()
+    p = A.shape[1]
+    for j in range(p):
+        piv = A[:, j, j]
+        fac = A[:, j + 1 :, j] / piv[:, None]
+        A[:, j + 1 :, j:] -= fac[:, :, None] * A[:, j, None, j:]
+        x[:, j + 1 :] -= fac * x[:, j, None]
+    for j in range(p - 1, -1, -1):
+        x[:, j] = (x[:, j] - np.einsum("kq,kq->k", A[:, j, j + 1 :], x[:, j + 1 :])) / A[:, j, j]
+    return x
 
 
 def linear_weights(
@@ -108,33 +156,53 @@ def solve_batch(
     # the fixed components' constant contribution moves into d
     d[:, :N] -= np.where(b > INACTIVE, (G @ y_fixed[:, :, None])[..., 0], 0.0)
     CH = C * hinv[:, None, :]
-    M = CH @ C.transpose(0, 2, 1)  # (K, m, m)
-    g0 = CH @ f[:, :, None]  # C H^-1 f, (K, m, 1)
+    rhs_all = d + np.einsum("kmv,kv->km", CH, f)  # d + C H^-1 f, (K, m)
     y = -hinv * f
-    act = np.einsum("kmv,kv->km", C, y) < d - _TOL
-    lam = np.zeros((K, m))
+    # initial working set: every slack at zero, the rows the clipped reference misses, the
+    # box bounds the reference lies beyond (what the unconstrained point violates)
+    act = _residual(y, G, d, N, n) < -_TOL
+    z0 = np.clip(np.where(fixed, 0.0, r), zl, zu)
+    act[:, :N] = (d[:, :N] - np.einsum("kin,kn->ki", G, z0)) > _TOL
+    act[:, N : 2 * N] = True
     iters = np.zeros(K, dtype=int)
     todo = np.arange(K)
     ok = np.zeros(K, dtype=bool)
-    eye_m = np.eye(m)
-    scale_m = np.maximum(np.abs(M).max(axis=(1, 2)), 1.0)
-    for _ in range(max_iter):
+    for it in range(max_iter):
         if todo.size == 0:
             break
         A = act[todo]
-        Mi = M[todo]
-        AA = A[:, :, None] & A[:, None, :]
-        sys_ = np.where(AA, Mi, 0.0) + eye_m * np.where(A, _REG * scale_m[todo, None], 1.0)[
-            :, None, :
-        ]
-        rhs = np.where(A, d[todo] + g0[todo, :, 0], 0.0)
-        li = np.linalg.solve(sys_, rhs[:, :, None])[:, :, 0]
-        li = np.where(A, li, 0.0)
-        yi = hinv[todo] * (np.einsum("kmv,km->kv", C[todo], li) - f[todo])
-        res = np.einsum("kmv,kv->km", C[todo], yi) - d[todo]
-        new = np.where(A, li >= -_TOL, res < -_TOL)
+        cnt = A.sum(axis=1)
+        # the working set compressed to its first p slots, grouped by its size p: systems
+        # of size p, not m
+        order_all = np.argsort(~A, axis=1, kind="stable")
+        li = np.zeros((todo.size, m))
+        for p in np.unique(cnt):
+            if p == 0:
+                continue
+            sel = np.flatnonzero(cnt == p)
+            order = order_all[sel, :p]
+            rows_k = todo[sel, None]
+            CA = C[rows_k, order]  # (k, p, nv)
+            sys_ = np.einsum("kpv,kqv->kpq", CA * hinv[todo[sel], None, :], CA)
+            dg = np.einsum("kpp->kp", sys_)
+            sys_ += np.eye(p) * (_REG * (1.0 + dg.max(axis=1)))[:, None, None]
+            li[sel[:, None], order] = _spd_solve(sys_, rhs_all[rows_k, order])
+        yi = hinv[todo] * (_transpose_times(li, G[todo], N, n) - f[todo])
+        res = _residual(yi, G[todo], d[todo], N, n)
+        if it < _PDAS_ITER:
+            new = np.where(A, li >= -_TOL, res < -_TOL)
+        else:  # one change a step (drop the most negative multiplier, else add the most
+            # violated row): slower than the primal-dual rule but it rarely cycles
+            new = A.copy()
+            neg = np.where(A, li, np.inf)
+            viol = np.where(A, np.inf, res)
+            jd, ja = neg.argmin(axis=1), viol.argmin(axis=1)
+            rows = np.arange(todo.size)
+            drop = neg[rows, jd] < -_TOL
+            add = ~drop & (viol[rows, ja] < -_TOL)
+            new[rows[drop], jd[drop]] = False
+            new[rows[add], ja[add]] = True
         iters[todo] += 1
-        lam[todo] = li
         y[todo] = yi
         done = (new == A).all(axis=1)
         act[todo] = new
@@ -142,3 +210,4 @@ def solve_batch(
         todo = todo[~done]
     z = y[:, :n] + y_fixed
     return z, ok, iters
+
