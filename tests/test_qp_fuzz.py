@@ -276,3 +276,83 @@ def test_time_limit_returns_a_safe_best_effort_answer():
         grad, ht, bound = rows_of(case, x, f)
         assert np.all(grad @ z + ht >= bound - a.slack - 1e-9 * (1 + np.abs(bound)))
     assert hit > 0
+
+
+def box_of(flt: SafetyFilter, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    lb, ub = flt.input_limits
+    zl, zu = np.empty(flt.dim), np.empty(flt.dim)
+    zl[list(flt.lower)], zu[list(flt.lower)] = lb, ub
+    up = list(flt.upper)
+    zl[up] = zu[up] = f[up]
+    return zl, zu
+
+
+# ---- batch call --------------------------------------------------------------------------------
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_filter_batch_equals_single_exact_calls(seed):
+    """filter_batch against one-by-one exact calls (DAQP) on fuzz cases with 1–7 obstacles
+    and 40 states each: same status and violated rows, values to 1e-7 of the call scale;
+    optimum checked against Clarabel on a tenth of the states."""
+    rng = np.random.default_rng(100 + seed)
+    cases = [c for c in fuzz_cases(60, seed=seed, many=0.0)]
+    checked = 0
+    for case in cases:
+        flt = build_filter(case)
+        exact = build_filter(case, solver="daqp")
+        X = np.array([x for x, _, _ in case.calls] * 10)
+        F = np.array([f for _, f, _ in case.calls] * 10)
+        X = X + rng.standard_normal(X.shape) * 0.3 * case.scale
+        res = flt.filter_batch(X, F)
+        assert res.value.shape == X.shape and res.slack.shape == (X.shape[0], case.n_obstacles)
+        assert res.solved.all()
+        for k in range(X.shape[0]):
+            one = exact.filter(X[k], F[k])
+            assert res.status[k] == one.status, (case.index, k)
+            assert np.array_equal(res.violated[k], one.violated), (case.index, k)
+            dz = np.abs(one.velocity - np.clip(one.reference, *box_of(flt, F[k]))).max()
+            tol = 1e-7 * (one.scale + dz) + 1e-12 * np.abs(one.velocity).max()
+            assert np.abs(res.value[k] - one.velocity).max() <= tol, (case.index, k)
+            np.testing.assert_allclose(res.slack[k], one.slack, rtol=1e-6,
+                                       atol=1e-6 * (one.scale + dz) * 10)
+            if k % 10 == 0 and res.solver[k] != "shortcut":
+                nd = normalise(flt.problem_data(X[k], F[k]))
+                assert_optimal(flt.spec, nd, (res.value[k] - nd.z0) / nd.scale, 1e-6)
+                checked += 1
+    assert checked > 50
+
+
+def test_filter_batch_with_edsm_reference_and_upper_part():
+    from edsm_qp import EDSM
+
+    rng = np.random.default_rng(4)
+    obs = [Sphere(rng.uniform(-3.0, 3.0, 3), float(rng.uniform(0.4, 1.0))) for _ in range(5)]
+    ref = EDSM(obs, upper=[0])
+    flt = SafetyFilter(obs, upper=[0], input_limits=([-1.0, -1.0], [1.0, 1.0]),
+                       reference=ref, rows="edsm")
+    exact = SafetyFilter(obs, upper=[0], input_limits=([-1.0, -1.0], [1.0, 1.0]),
+                         reference=ref, rows="edsm", solver="daqp")
+    X = rng.uniform(-4.0, 4.0, (300, 3))
+    F = -X + rng.standard_normal(X.shape)
+    res = flt.filter_batch(X, F)
+    np.testing.assert_array_equal(res.value[:, 0], F[:, 0])
+    for k in range(0, 300, 3):
+        one = exact.filter(X[k], F[k])
+        assert res.status[k] == one.status
+        np.testing.assert_allclose(res.value[k], one.velocity, atol=1e-7)
+        np.testing.assert_allclose(res.reference[k], one.reference, atol=1e-12)
+
+
+def test_filter_batch_input_errors():
+    from edsm_qp.errors import NonFiniteError, ShapeError
+
+    obs = [Sphere([2.0, 0.0], 1.0)]
+    flt = SafetyFilter(obs)
+    with pytest.raises(ShapeError):
+        flt.filter_batch(np.zeros((3, 2)), np.zeros((4, 2)))
+    with pytest.raises(ShapeError):
+        flt.filter_batch(np.zeros((3, 3)), np.zeros((3, 3)))
+    with pytest.raises(NonFiniteError):
+        flt.filter_batch(np.array([[np.nan, 0.0]]), np.zeros((1, 2)))
+    with pytest.raises(InputError, match="rate_limit"):
+        SafetyFilter(obs, rate_limit=1.0, dt=0.1).filter_batch(np.zeros((1, 2)),
+                                                                 np.zeros((1, 2)))

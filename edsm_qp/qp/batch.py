@@ -19,8 +19,9 @@ negative multiplier, else add the most violated constraint), which cycles far le
 initial working set holds every ``s_i >= 0`` and the rows the clipped reference misses.
 An instance whose working set repeats has ``λ >= 0``, ``C y >= d`` (both to ``1e-11`` in the
 normalised units) and complementarity by construction: the KKT conditions of a strictly convex
-QP, so its exact optimum up to round-off and the ``1e-13`` relative regularisation of the
-working-set systems (which keeps dependent active rows solvable).  Fixed components
+QP, so its exact optimum up to round-off (the working-set systems carry a ``1e-13`` relative
+regularisation, which keeps dependent active rows solvable, followed by one step of iterative
+refinement against the unregularised system).  Fixed components
 (``zl = zu``) are removed by giving them ``H⁻¹ = 0``.  Instances that do not converge within
 ``max_iter`` iterations are reported (``ok = False``) for the caller to solve one by one with
 an exact active-set solver (:class:`~edsm_qp.qp.daqp_core.DAQPCore`).
@@ -183,10 +184,15 @@ def solve_batch(
             order = order_all[sel, :p]
             rows_k = todo[sel, None]
             CA = C[rows_k, order]  # (k, p, nv)
-            sys_ = np.einsum("kpv,kqv->kpq", CA * hinv[todo[sel], None, :], CA)
-            dg = np.einsum("kpp->kp", sys_)
-            sys_ += np.eye(p) * (_REG * (1.0 + dg.max(axis=1)))[:, None, None]
-            li[sel[:, None], order] = _spd_solve(sys_, rhs_all[rows_k, order])
+            sys0 = np.einsum("kpv,kqv->kpq", CA * hinv[todo[sel], None, :], CA)
+            dg = np.einsum("kpp->kp", sys0)
+            sys_ = sys0 + np.eye(p) * (_REG * (1.0 + dg.max(axis=1)))[:, None, None]
+            rhs = rhs_all[rows_k, order]
+            x = _spd_solve(sys_, rhs)
+            # one step of iterative refinement against the unregularised system: removes
+            # the regularisation's error (reg · λ, large where multipliers are large)
+            x += _spd_solve(sys_, rhs - np.einsum("kpq,kq->kp", sys0, x))
+            li[sel[:, None], order] = x
         yi = hinv[todo] * (_transpose_times(li, G[todo], N, n) - f[todo])
         res = _residual(yi, G[todo], d[todo], N, n)
         if it < _PDAS_ITER:

@@ -24,7 +24,7 @@ import numpy as np
 from edsm_qp.errors import InputError
 from edsm_qp.qp.projection import INACTIVE, ProjectionSpec, RawSolution, slack_linear_weight
 
-__all__ = ["DAQP_SETTINGS", "DAQPCore", "daqp_available"]
+__all__ = ["DAQP_DEFAULTS", "DAQP_SETTINGS", "DAQPCore", "daqp_available"]
 
 #: DAQP's bound at or beyond which a bound is inactive.
 DAQP_INF = 1e30
@@ -42,6 +42,11 @@ DAQP_SETTINGS: dict[str, tuple[type, float, bool]] = {
     "iter_limit": (int, 1.0, False),
     "time_limit": (float, 0.0, False),
 }
+
+#: Defaults **[our choice]** over DAQP's own: ``primal_tol`` 1e-10 instead of 1e-6 (the
+#: filter's QP is normalised to scale 1, so DAQP's absolute tolerance is relative to the call;
+#: at 1e-6 answers differed from the batch solver and Clarabel by ~5e-7 of the call scale).
+DAQP_DEFAULTS: dict[str, Any] = {"primal_tol": 1e-10}
 
 _EXIT = {
     1: "solved",
@@ -109,7 +114,7 @@ class DAQPCore:
 
         self._solve = daqp.solve
         self.spec = spec
-        self.settings = check_daqp_settings(settings)
+        self.settings = {**DAQP_DEFAULTS, **check_daqp_settings(settings)}
         nz, N = spec.nz, spec.n_rows
         self._nz, self._N = nz, N
         nv = nz + N

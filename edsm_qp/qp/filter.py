@@ -56,6 +56,9 @@ _SHORTCUT_TOL = 1e-9
 #: ``edsm_qp.bench.qp_fuzz`` (600 cases, 2,400 calls) 4000 gave a worst call of 21.8 ms, 1000
 #: gave 7.7 ms with 36 rescues (1.5 %), 200 gave 7.7 ms with 378; see ``benchmarks/bench_qp.py``
 RESCUE_MAX_ITER = 1000
+#: relative round-off floor of the call scale: a largest row shortfall at the clipped reference
+#: below ``_ROUNDOFF · max(|z0|, |b|)`` is round-off, and the clipped reference is returned
+_ROUNDOFF = 1e-13
 #: smallest scale used for tolerances
 _TINY = 1e-300
 
@@ -99,13 +102,17 @@ class NormalisedProblem(NamedTuple):
 
 def normalise(d: ProjectionData) -> NormalisedProblem:
     """The normalised QP of one call (the plain reference of what :meth:`SafetyFilter.filter`
-    does in place): ``z0 = clip(r, zl, zu)``, ``σ = max_i (b_i − G_i z0)`` and every quantity
+    does in place): ``z0 = clip(r, zl, zu)``, ``σ = max_i (b_i − G_i z0)`` (reported as
+    ``scale = σ`` but treated as feasible, ``z0`` the answer, when ``σ`` is at most
+    ``1e-13 max(|z0|, |b|)``: round-off) and every quantity
     in units of ``σ`` relative to ``z0``: ``(r − z0)/σ``, ``(zl − z0)/σ``, ``(zu − z0)/σ``,
     ``(b − G z0)/σ``; the answer is ``z = z0 + σ δ``."""
     z0 = np.clip(d.r, d.zl, d.zu)
     gap = d.b - d.G @ z0
     sigma = float(gap.max()) if gap.size else 0.0
-    if not sigma > 0.0:
+    act = d.b > INACTIVE
+    floor = _ROUNDOFF * max(float(np.abs(z0).max()), float(np.abs(d.b[act]).max(initial=0.0)))
+    if not sigma > floor:
         return NormalisedProblem(d.r.copy(), d.zl.copy(), d.zu.copy(), d.G.copy(), d.b.copy(),
                                  z0, sigma)
     with np.errstate(invalid="ignore"):
@@ -189,9 +196,9 @@ class SafetyFilter:
     **Normalisation [our choice].**  Each call solves the QP in the correction
     ``δ = (z − z₀)/σ`` with ``z₀ = clip(z_ref, box)`` the clipped reference and
     ``σ = max_i (b_i − n̂_iᵀ z₀)`` the largest shortfall of the rows at ``z₀`` [state units/s]
-    (how much the call has to correct).  If ``σ <= 0`` the clipped reference meets every row
-    and is the optimum (diagonal ``W``): it is returned without a solve
-    (``solver == "shortcut"``).  So a problem and its copy scaled by any ``c > 0`` (states,
+    (how much the call has to correct).  If ``σ <= 0`` — or below the round-off floor
+    ``1e-13 · max(|z₀|, |b|)`` — the clipped reference meets every row and is the optimum
+    (diagonal ``W``): it is returned without a solve (``solver == "shortcut"``).  So a problem and its copy scaled by any ``c > 0`` (states,
     rates, limits and rows) are the same normalised QP: the same status and ``violated``, and
     the solution scaled by ``c``.  The slack weights apply to the normalised problem
     (``ρ_1`` [dimensionless], ``ρ_s`` [dimensionless]).  Tolerances are relative to ``σ``:
@@ -513,11 +520,13 @@ class SafetyFilter:
         sigma = float(gap.max())
         common: dict[str, Any] = {"row_scale": d.row_scale, "t_qp": t2, "pre_time": t1 - t0,
                                   "t_call": t0}
-        tol = _SHORTCUT_TOL * float(np.abs(z0).max()) if self.feasible_shortcut else 0.0
+        mag = float(np.abs(z0).max())
+        tol = max(_ROUNDOFF * max(mag, float(np.abs(b[b > INACTIVE]).max(initial=0.0))),
+                  _SHORTCUT_TOL * mag if self.feasible_shortcut else 0.0)
         if not sigma > tol or not math.isfinite(sigma):
             # the clipped reference meets every row: it is the optimum (diagonal W)
             raw = RawSolution(z0, "solved", True, 0)
-            scale = max(float(np.abs(z0).max()), _TINY)
+            scale = max(mag, _TINY)
             return finish(raw, r, zl, zu, G, b, slack_tol=math.inf,
                           active_tol=self._active_tol * scale, solver="shortcut", **common)
         big = self._big
@@ -649,7 +658,9 @@ class SafetyFilter:
         z0 = np.minimum(np.maximum(R, zl), zu)
         gap = b - np.einsum("kin,kn->ki", G, z0)
         sigma = gap.max(axis=1)
-        solve = sigma > 0.0
+        bfin = np.where(b > INACTIVE, np.abs(b), 0.0)
+        floor = _ROUNDOFF * np.maximum(np.abs(z0).max(axis=1), bfin.max(axis=1))
+        solve = sigma > floor
         value = z0.copy()
         solver = np.full(K, "shortcut", dtype=object)
         iters = np.zeros(K, dtype=int)
