@@ -198,11 +198,20 @@ class SafetyFilter:
     ``σ = max_i (b_i − n̂_iᵀ z₀)`` the largest shortfall of the rows at ``z₀`` [state units/s]
     (how much the call has to correct).  If ``σ <= 0`` — or below the round-off floor
     ``1e-13 · max(|z₀|, |b|)`` — the clipped reference meets every row and is the optimum
-    (diagonal ``W``): it is returned without a solve (``solver == "shortcut"``).  So a problem and its copy scaled by any ``c > 0`` (states,
-    rates, limits and rows) are the same normalised QP: the same status and ``violated``, and
-    the solution scaled by ``c``.  The slack weights apply to the normalised problem
-    (``ρ_1`` [dimensionless], ``ρ_s`` [dimensionless]).  Tolerances are relative to ``σ``:
-    ``violated`` (``slack_tol``) and ``active`` (``max(10 eps_abs, 1e-6) · σ``).
+    (diagonal ``W``): it is returned without a solve (``solver == "shortcut"``).  So a
+    problem and its copy scaled by any ``c > 0`` (states, rates, limits and rows) are the same
+    normalised QP: the same status and ``violated``, and the solution scaled by ``c``
+    (``tests/test_qp_fuzz.py`` checks 1e-6 and 1e6).  The slack weights apply to the
+    normalised problem (``ρ_1`` [dimensionless], ``ρ_s`` [dimensionless]): a row is met
+    exactly while its multiplier stays below ``ρ_1 σ`` in state units.  Tolerances are
+    relative to ``σ``: ``violated`` (``slack_tol · σ``) and ``active``
+    (``max(10 eps_abs, 1e-6) · σ``).
+
+    **No fallback.**  With ``solver="osqp"`` and ``rescue=True`` (the default) a call that
+    OSQP does not solve within ``max_iter`` (1000 by default here) is answered by DAQP on the
+    same normalised QP (``FilterResult.solver == "daqp"``); the clipped-reference fallback is
+    left only for a DAQP failure, which the fuzz of ``tests/test_qp_fuzz.py`` (20,000 calls)
+    never produced.
 
     Examples
     --------
