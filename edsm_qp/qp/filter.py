@@ -148,11 +148,13 @@ class SafetyFilter:
     weights : array_like or None
         ``(n,)`` diagonal of ``W``, each ``> 0``.  Default ones.
     slack_weight : float
-        ``ρ_s > 0`` [(s/state unit)^2] quadratic slack weight.  Default 1e2.
+        ``ρ_s > 0`` [dimensionless: it weighs the normalised slack, see Notes] quadratic slack
+        weight.  Default 1e2.
     slack_linear : float
-        ``ρ_1 >= 0`` [s/state unit] linear slack weight **[our choice]**.  Default 1e2: a row
-        that the limits allow to be met is met exactly while its multiplier (about the size
-        of the correction it asks, in ``W``-weighted state units/s) stays below ``ρ_1``.
+        ``ρ_1 >= 0`` [dimensionless, on the normalised problem] linear slack weight **[our
+        choice]**.  Default 1e2: a row that the limits allow to be met is met exactly while its
+        multiplier (about the size of the correction it asks, in ``W``-weighted units of the
+        call scale ``σ``) stays below ``ρ_1``.
         Much larger weights slow OSQP down (large multipliers; see
         :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS`).
     slack_tol : float
