@@ -126,6 +126,8 @@ class DAQPCore:
         self._bu = np.full(nv + N, DAQP_INF)
         self._bl = np.full(nv + N, -DAQP_INF)
         self._bl[nz:nv] = 0.0
+        self._bl_z, self._bu_z = self._bl[:nz], self._bu[:nz]
+        self._bl_rows = self._bl[nv:]
         self._sense = np.zeros(nv + N, dtype=np.intc)
         self._sense[list(spec.fixed)] = 5  # equality
         self._negw = -spec.w
@@ -146,19 +148,20 @@ class DAQPCore:
         np.multiply(self._negw, r, out=self._f[:nz])
         if N:
             self._f[nz:] = slack_linear_weight(self.spec, r, zl, zu)
-        bl, bu = self._bl, self._bu
-        np.clip(zl, -DAQP_INF, DAQP_INF, out=bl[:nz])
-        np.clip(zu, -DAQP_INF, DAQP_INF, out=bu[:nz])
-        rows = bl[nz + N :]
+        bl, bu = self._bl_z, self._bu_z
+        np.maximum(zl, -DAQP_INF, out=bl)
+        np.minimum(zu, DAQP_INF, out=bu)
+        rows = self._bl_rows
         np.maximum(b, -DAQP_INF, out=rows)
-        rows[b <= INACTIVE] = -DAQP_INF
+        if rows.min() <= INACTIVE:
+            rows[rows <= INACTIVE] = -DAQP_INF
         self._Gv[:] = G
         settings = self.settings
         if time_limit is not None:
             settings = {**settings, "time_limit": max(float(time_limit), 1e-9)}
         try:
             x, _, flag, info = self._solve(
-                self._H, self._f, self._A, bu, bl, self._sense, **settings
+                self._H, self._f, self._A, self._bu, self._bl, self._sense, **settings
             )
         except Exception as exc:  # any failure of the extension is a status
             return RawSolution(None, f"solver_error: {type(exc).__name__}", False, 0)

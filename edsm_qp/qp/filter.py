@@ -104,14 +104,14 @@ def normalise(d: ProjectionData) -> NormalisedProblem:
     """The normalised QP of one call (the plain reference of what :meth:`SafetyFilter.filter`
     does in place): ``z0 = clip(r, zl, zu)``, ``σ = max_i (b_i − G_i z0)`` (reported as
     ``scale = σ`` but treated as feasible, ``z0`` the answer, when ``σ`` is at most
-    ``1e-13 max(|z0|, |b|)``: round-off) and every quantity
+    ``1e-13 (|z0|_∞ + |b_i*|)`` with ``i*`` the row of the largest shortfall: round-off) and
+    every quantity
     in units of ``σ`` relative to ``z0``: ``(r − z0)/σ``, ``(zl − z0)/σ``, ``(zu − z0)/σ``,
     ``(b − G z0)/σ``; the answer is ``z = z0 + σ δ``."""
     z0 = np.clip(d.r, d.zl, d.zu)
     gap = d.b - d.G @ z0
     sigma = float(gap.max()) if gap.size else 0.0
-    act = d.b > INACTIVE
-    floor = _ROUNDOFF * max(float(np.abs(z0).max()), float(np.abs(d.b[act]).max(initial=0.0)))
+    floor = _ROUNDOFF * (float(np.abs(z0).max()) + abs(float(d.b[int(gap.argmax())])))
     if not sigma > floor:
         return NormalisedProblem(d.r.copy(), d.zl.copy(), d.zu.copy(), d.G.copy(), d.b.copy(),
                                  z0, sigma)
@@ -199,7 +199,7 @@ class SafetyFilter:
     ``δ = (z − z₀)/σ`` with ``z₀ = clip(z_ref, box)`` the clipped reference and
     ``σ = max_i (b_i − n̂_iᵀ z₀)`` the largest shortfall of the rows at ``z₀`` [state units/s]
     (how much the call has to correct).  If ``σ <= 0`` — or below the round-off floor
-    ``1e-13 · max(|z₀|, |b|)`` — the clipped reference meets every row and is the optimum
+    ``1e-13 · (|z₀|_∞ + |b_i*|)``, ``i*`` the row of the largest shortfall — the clipped reference meets every row and is the optimum
     (diagonal ``W``): it is returned without a solve (``solver == "shortcut"``).  So a
     problem and its copy scaled by any ``c > 0`` (states, rates, limits and rows) are the same
     normalised QP: the same status and ``violated``, and the solution scaled by ``c``
@@ -383,6 +383,11 @@ class SafetyFilter:
         self._zl[self._lo], self._zu[self._lo] = self._box
         # the physical box, copied into the buffers every call (the solve normalises them)
         self._zl0, self._zu0 = self._zl.copy(), self._zu.copy()
+        # unbounded components (without a rate limit; the upper part is always fixed)
+        self._inf_l = np.zeros(n, dtype=bool)
+        self._inf_u = np.zeros(n, dtype=bool)
+        self._inf_l[self._lo] = ~np.isfinite(lb)
+        self._inf_u[self._lo] = ~np.isfinite(ub)
         up = self.upper
         self._up_sl: Any = None
         if up:  # a slice when the indices are contiguous and increasing (cheaper than fancy)
@@ -532,8 +537,9 @@ class SafetyFilter:
         common: dict[str, Any] = {"row_scale": d.row_scale, "t_qp": t2, "pre_time": t1 - t0,
                                   "t_call": t0}
         mag = float(np.abs(z0).max())
-        tol = max(_ROUNDOFF * max(mag, float(np.abs(b[b > INACTIVE]).max(initial=0.0))),
-                  _SHORTCUT_TOL * mag if self.feasible_shortcut else 0.0)
+        tol = _ROUNDOFF * (mag + abs(float(b[int(gap.argmax())])))
+        if self.feasible_shortcut:
+            tol = max(tol, _SHORTCUT_TOL * mag)
         if not sigma > tol or not math.isfinite(sigma):
             # the clipped reference meets every row: it is the optimum (diagonal W)
             raw = RawSolution(z0, "solved", True, 0)
@@ -544,11 +550,26 @@ class SafetyFilter:
         inv = 1.0 / sigma
         box = (zl.copy(), zu.copy())
         # the normalised problem, written in place (OSQP buffers hold ±OSQP_INFTY for inf)
-        for a in (zl, zu):
-            fin = np.abs(a) < big
-            np.copyto(a, np.clip((a - z0) * inv, -big, big), where=fin)
-        np.maximum(gap * inv, -big, out=b)
-        rn = np.clip((r - z0) * inv, -big, big)
+        if self._rate is None:
+            inf_l, inf_u = self._inf_l, self._inf_u
+        else:
+            inf_l, inf_u = ~(np.abs(zl) < big), ~(np.abs(zu) < big)
+        zl -= z0
+        zl *= inv
+        zu -= z0
+        zu *= inv
+        np.maximum(zl, -big, out=zl)
+        np.minimum(zu, big, out=zu)
+        if inf_l.any():
+            zl[inf_l] = -big if self._direct else -np.inf
+        if inf_u.any():
+            zu[inf_u] = big if self._direct else np.inf
+        np.multiply(gap, inv, out=b)
+        np.maximum(b, -big, out=b)
+        rn = r - z0
+        rn *= inv
+        np.maximum(rn, -big, out=rn)
+        np.minimum(rn, big, out=rn)
         limit = self.time_limit
         raw = self._backend_solve(rn, zl, zu, G, b)
         solver = self.backend.name
@@ -669,8 +690,8 @@ class SafetyFilter:
         z0 = np.minimum(np.maximum(R, zl), zu)
         gap = b - np.einsum("kin,kn->ki", G, z0)
         sigma = gap.max(axis=1)
-        bfin = np.where(b > INACTIVE, np.abs(b), 0.0)
-        floor = _ROUNDOFF * np.maximum(np.abs(z0).max(axis=1), bfin.max(axis=1))
+        istar = gap.argmax(axis=1)
+        floor = _ROUNDOFF * (np.abs(z0).max(axis=1) + np.abs(b[np.arange(K), istar]))
         solve = sigma > floor
         value = z0.copy()
         solver = np.full(K, "shortcut", dtype=object)
