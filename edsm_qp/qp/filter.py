@@ -201,9 +201,10 @@ class SafetyFilter:
     (how much the call has to correct).  If ``σ <= 0`` — or below the round-off floor
     ``1e-13 · (|z₀|_∞ + |b_i*|)``, ``i*`` the row of the largest shortfall — the clipped
     reference meets every row and is the optimum (diagonal ``W``): it is returned without a
-    solve (``solver == "shortcut"``).  So a problem and its copy scaled by any ``c > 0`` (states, rates, limits and rows) are the same
-    normalised QP: the same status and ``violated``, and the solution scaled by ``c``
-    (``tests/test_qp_fuzz.py`` checks 1e-6 and 1e6).  The slack weights apply to the
+    solve (``solver == "shortcut"``).  So a problem and its copy scaled by any ``c > 0``
+    (states, rates, limits and rows) are the same normalised QP: the same status and
+    ``violated``, and the solution scaled by ``c`` (``tests/test_qp_fuzz.py`` checks 1e-6 and
+    1e6).  The slack weights apply to the
     normalised problem (``ρ_1`` [dimensionless], ``ρ_s`` [dimensionless]): a row is met
     exactly while its multiplier stays below ``ρ_1 σ`` in state units.  Tolerances are
     relative to ``σ``: ``violated`` (``slack_tol · σ``) and ``active``
