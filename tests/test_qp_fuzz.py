@@ -356,3 +356,18 @@ def test_filter_batch_input_errors():
     with pytest.raises(InputError, match="rate_limit"):
         SafetyFilter(obs, rate_limit=1.0, dt=0.1).filter_batch(np.zeros((1, 2)),
                                                                  np.zeros((1, 2)))
+
+
+def test_filter_batch_many_obstacles_uses_daqp_per_state():
+    from edsm_qp.bench.cbf_scenes import scenes
+
+    sc = scenes(200)[2]  # 20 circles
+    obs = [Sphere(c, float(r)) for c, r in zip(sc["centres"], sc["radii"])]
+    kw = {"input_limits": (-2.0, 2.0), "rows": "cbf"}
+    res = SafetyFilter(obs, **kw).filter_batch(sc["X"], sc["U_des"])
+    exact = SafetyFilter(obs, solver="daqp", **kw)
+    assert set(res.solver) <= {"daqp", "shortcut"}
+    for k in range(0, 200, 5):
+        one = exact.filter(sc["X"][k], sc["U_des"][k])
+        assert res.status[k] == one.status
+        np.testing.assert_allclose(res.value[k], one.velocity, atol=1e-9)

@@ -364,6 +364,173 @@ def _sweep(cases: list[dict[str, Any]], steps: int) -> list[dict[str, Any]]:
     return rows
 
 
+def _pct(a: Any) -> dict[str, float]:
+    a = np.asarray(a, dtype=float)
+    if a.size == 0:
+        return {}
+    p50, p99, p999 = np.percentile(a, [50, 99, 99.9])
+    return {"p50": float(p50), "p99": float(p99), "p99.9": float(p999), "max": float(a.max()),
+            "p99.9_over_p50": float(p999 / p50) if p50 > 0 else float("inf"), "n": int(a.size)}
+
+
+def _fuzz(quick: bool) -> dict[str, Any]:
+    """Iteration and latency percentiles of :class:`SafetyFilter` on the seeded fuzz of
+    :mod:`edsm_qp.bench.qp_fuzz` (the one ``tests/test_qp_fuzz.py`` checks), by obstacle
+    count, for the default filter and with ``time_limit``."""
+    from collections import Counter
+
+    from edsm_qp.bench.qp_fuzz import build_filter, fuzz_cases
+
+    cases = fuzz_cases(1000 if quick else 5000, seed=13)
+    out: dict[str, Any] = {"cases": len(cases), "calls": 4 * len(cases),
+                           "note": "per call; latency = FilterResult.total_time [us], "
+                                   "qp = FilterResult.solve_time without obstacle evaluation "
+                                   "not separated (the fuzz's half-spaces are evaluated one "
+                                   "by one by ObstacleSet)"}
+    for label, kw in (("default", {}), ("time_limit_1ms", {"time_limit": 1e-3})):
+        rows: dict[str, dict[str, list[float]]] = {}
+        counts: Counter[str] = Counter()
+        for case in cases:
+            flt = build_filter(case, **kw)
+            group = "lt8_obstacles" if case.n_obstacles < 8 else "ge50_obstacles"
+            g = rows.setdefault(group, {"it": [], "lat": [], "qp": []})
+            for x, f, _ in case.calls:
+                res = flt.filter(x, f)
+                counts[f"{res.status}/{res.solver}"] += 1
+                g["it"].append(res.iterations)
+                g["lat"].append(res.total_time * 1e6)
+                g["qp"].append(res.solve_time * 1e6)
+        out[label] = {
+            "status_solver_counts": dict(counts),
+            **{grp: {"iterations": _pct(v["it"]), "latency_us": _pct(v["lat"]),
+                     "qp_part_us": _pct(v["qp"])} for grp, v in rows.items()},
+        }
+    return out
+
+
+def _cbf_comparison(quick: bool) -> dict[str, Any]:
+    """The CBF-QP of ``benchmarks/bench_cbfpy.py`` (2-D single integrator, circles, |u| <= 2,
+    γ = 1, ``u_des = −x``) through edsm_qp: the OSQP default, the exact DAQP path
+    (``solver="daqp"``: DAQP called directly), bare ``daqp.solve`` on the same data, cvxpy
+    (DPP), ``filter_batch`` and a loop of ``filter``; cbfpy's numbers are read from
+    ``benchmarks/results/cbfpy.json`` when present (written by that script in its own JAX
+    environment)."""
+    import json
+    from pathlib import Path
+
+    import daqp
+
+    from edsm_qp import Sphere
+    from edsm_qp.bench.cbf_scenes import GAMMA, U_MAX, scenes
+    from edsm_qp.qp import SafetyFilter
+
+    n_states = 600 if quick else 3000
+    data = scenes(n_states)
+    cbfpy_file = Path(__file__).resolve().parents[2] / "benchmarks" / "results" / "cbfpy.json"
+    cbfpy = json.loads(cbfpy_file.read_text()) if cbfpy_file.exists() else None
+    rows = []
+    clock = time.perf_counter
+    for sc in data:
+        N = int(sc["N"])
+        obs = [Sphere(c, float(r)) for c, r in zip(sc["centres"], sc["radii"])]
+        X, U = sc["X"], sc["U_des"]
+
+        def make(solver: str, obs: list[Any] = obs) -> Any:
+            return SafetyFilter(obs, input_limits=(-U_MAX, U_MAX), rows="cbf", gamma=GAMMA,
+                                solver=solver)
+
+        row: dict[str, Any] = {"n_obstacles": N, "states": len(X)}
+        zs = {}
+        for name, solver, count in (("edsm_qp_osqp", "osqp", len(X)),
+                                    ("edsm_qp_daqp", "daqp", len(X)),
+                                    ("edsm_qp_cvxpy", "cvxpy", min(len(X), 300))):
+            flt = make(solver)
+            for k in range(min(200, count)):
+                flt.filter(X[k], U[k])
+            ts = np.empty(count)
+            z = np.empty((count, 2))
+            solvers: dict[str, int] = {}
+            for k in range(count):
+                t0 = clock()
+                res = flt.filter(X[k], U[k])
+                ts[k] = clock() - t0
+                z[k] = res.velocity
+                key = f"{res.status}/{res.solver}"
+                solvers[key] = solvers.get(key, 0) + 1
+            zs[name] = z
+            row[name] = {**_stats(ts), "p99.9_us": float(np.percentile(ts * 1e6, 99.9)),
+                         "status_solver_counts": solvers}
+        # bare daqp.solve on the normalised data the filter hands DAQP (the solver's floor)
+        flt = make("daqp")
+        core = flt.backend
+        from edsm_qp.qp import normalise
+
+        probs = []
+        for k in range(len(X)):
+            nd = normalise(flt.problem_data(X[k], U[k]))
+            if nd.scale > 0:
+                core.solve(nd.r, nd.zl, nd.zu, nd.G, nd.b)  # fills core's arrays
+                probs.append((core._H.copy(), core._f.copy(), core._A.copy(), core._bu.copy(),
+                              core._bl.copy(), core._sense.copy()))
+        tb = np.empty(len(probs))
+        for k, (H, f, A, bu, bl, sense) in enumerate(probs):
+            t0 = clock()
+            daqp.solve(H, f, A, bu, bl, sense, primal_tol=1e-10)
+            tb[k] = clock() - t0
+        row["bare_daqp_solve"] = _stats(tb) if len(tb) else {}
+        row["max_dev_osqp_vs_daqp"] = float(np.abs(zs["edsm_qp_osqp"] - zs["edsm_qp_daqp"]).max())
+        # batch: filter_batch vs a loop of filter, 10^4 states
+        K = 2000 if quick else 10_000
+        reps = int(np.ceil(K / len(X)))
+        XB, UB = np.tile(X, (reps, 1))[:K], np.tile(U, (reps, 1))[:K]
+        flt = make("osqp")
+        flt.filter_batch(XB[:100], UB[:100])
+        tbatch = []
+        for _ in range(3):
+            t0 = clock()
+            bres = flt.filter_batch(XB, UB)
+            tbatch.append(clock() - t0)
+        nloop = min(K, 3000)
+        t0 = clock()
+        for k in range(nloop):
+            flt.filter(XB[k], UB[k])
+        tloop = clock() - t0
+        row["filter_batch"] = {
+            "states": K, "states_per_s": float(K / np.median(tbatch)),
+            "loop_of_filter_states_per_s": float(nloop / tloop),
+            "solver_counts": {str(k): int(v) for k, v in zip(*np.unique(bres.solver,
+                                                                         return_counts=True))},
+            "max_dev_vs_daqp_calls": float(np.abs(bres.value[: len(X)]
+                                                  - zs["edsm_qp_daqp"][: min(K, len(X))]).max()),
+        }
+        if cbfpy is not None:
+            for r in cbfpy["results"]:
+                if r["n_obstacles"] != N:
+                    continue
+                key = f"cbfpy_{r['backend']}"
+                u = np.asarray(r["outputs_first_500"])
+                dev = np.abs(u - zs["edsm_qp_daqp"][: len(u)]).max(axis=1)
+                row[key] = {**r["per_call"], "vmap_states_per_s": r["vmap_states_per_s"],
+                            "max_dev_from_edsm_qp_daqp": float(dev.max()),
+                            "states_dev_above_1e-4": int((dev > 1e-4).sum()),
+                            "compared_states": int(len(u))}
+        med = {k: v["median_us"] for k, v in row.items() if isinstance(v, dict)
+               and "median_us" in v}
+        ratios = {"osqp_over_daqp": med["edsm_qp_osqp"] / med["edsm_qp_daqp"],
+                  "cvxpy_over_osqp": med["edsm_qp_cvxpy"] / med["edsm_qp_osqp"]}
+        if "cbfpy_elastiqp" in med:
+            ratios["daqp_over_cbfpy_elastiqp"] = med["edsm_qp_daqp"] / med["cbfpy_elastiqp"]
+            ratios["osqp_over_cbfpy_elastiqp"] = med["edsm_qp_osqp"] / med["cbfpy_elastiqp"]
+        row["ratios"] = ratios
+        rows.append(row)
+    return {"problem": "2-D single integrator, circles, |u| <= 2, gamma = 1, u_des = -x "
+                       "(edsm_qp/bench/cbf_scenes.py)",
+            "cbfpy_results": str(cbfpy_file) if cbfpy is not None else
+            "not found: run benchmarks/bench_cbfpy.py in a JAX environment first",
+            "cbfpy_machine": None if cbfpy is None else cbfpy.get("machine"),
+            "rows": rows}
+
+
 def run(quick: bool = False) -> dict[str, Any]:
     """Run the QP filter benchmark; JSON-ready result (times in µs per call)."""
     import osqp
@@ -387,9 +554,30 @@ def run(quick: bool = False) -> dict[str, Any]:
         },
         "2d_5obs_ge_10khz": two["whole_call_rate_khz"] >= RATE_TARGET_KHZ,
     }
+    fuzz = _fuzz(quick)
+    cbf = _cbf_comparison(quick)
+    d = fuzz["default"]
+    targets["fuzz_no_fallback"] = all(
+        k.split("/")[0] in ("solved", "solved_with_slack") for k in d["status_solver_counts"])
+    targets["fuzz_latency_p99.9_le_5x_median"] = {
+        g: d[g]["latency_us"]["p99.9_over_p50"] <= 5.0 for g in ("lt8_obstacles",
+                                                                 "ge50_obstacles") if g in d}
+    for row in cbf["rows"]:
+        r = row["ratios"]
+        key = f"cbf_{row['n_obstacles']}obs"
+        if "daqp_over_cbfpy_elastiqp" in r:
+            targets[f"{key}_daqp_le_cbfpy_elastiqp"] = r["daqp_over_cbfpy_elastiqp"] <= 1.0
+            targets[f"{key}_osqp_le_2.5x_cbfpy_elastiqp"] = r["osqp_over_cbfpy_elastiqp"] <= 2.5
+        targets[f"{key}_whole_call_ge_25x_faster_than_cvxpy"] = r["cvxpy_over_osqp"] >= 25.0
+        if row["n_obstacles"] == 5:
+            targets["filter_batch_2d_5obs_ge_3e5_states_per_s"] = (
+                row["filter_batch"]["states_per_s"] >= 3e5)
     return {
         "benchmark": "qp",
         "quick": quick,
+        "note": "timings on a shared machine (2 cores, other jobs running): see load_avg_1min",
+        "fuzz": fuzz,
+        "cbf_comparison": cbf,
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
                     "cpus": os.cpu_count(), "osqp": osqp.__version__,
                     "load_avg_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None},

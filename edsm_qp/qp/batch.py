@@ -72,6 +72,8 @@ def _spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     ``(K, p)``) by Gaussian elimination vectorised over ``K`` (no pivoting: SPD); for the
     sizes here (``p <= 2 (N + n)``) much faster than ``numpy.linalg.solve``'s per-matrix
     LAPACK calls."""
+    if A.shape[0] < 32:  # few systems: LAPACK per matrix is cheaper than p² numpy calls
+        return np.linalg.solve(A, b[:, :, None])[:, :, 0]
     A = A.copy()
     x = b.copy()
     p = A.shape[1]

@@ -59,6 +59,11 @@ RESCUE_MAX_ITER = 1000
 #: relative round-off floor of the call scale: a largest row shortfall at the clipped reference
 #: below ``_ROUNDOFF · max(|z0|, |b|)`` is round-off, and the clipped reference is returned
 _ROUNDOFF = 1e-13
+#: filter_batch solves all states at once (:mod:`edsm_qp.qp.batch`) up to this many obstacle
+#: rows, one DAQP solve per state above **[our choice]**: on the 2-D cbfpy scenes
+#: (``edsm_qp/bench/cbf_scenes.py``) the vectorised solve ran ~3e4 states/s with 5 circles but
+#: ~2e3 with 20 (more iterations, larger working sets), below a DAQP loop
+BATCH_MAX_ROWS = 10
 #: smallest scale used for tolerances
 _TINY = 1e-300
 
@@ -621,8 +626,10 @@ class SafetyFilter:
         """Filter ``K`` states at once (Monte Carlo, swarms, field plots), exactly.
 
         The same QP as :meth:`filter` for every state (same normalisation, rows, tolerances),
-        solved by the vectorised active-set method of :mod:`edsm_qp.qp.batch`; states it does
-        not settle within its iteration limit are solved one by one by DAQP.  Stateless: no
+        solved by the vectorised active-set method of :mod:`edsm_qp.qp.batch` (up to
+        :data:`BATCH_MAX_ROWS` obstacles); states it does not settle within its iteration
+        limit, and every state of a filter with more obstacles, are solved one by one by
+        DAQP.  Stateless: no
         warm start, no ``z_prev``.
 
         Parameters
@@ -706,9 +713,13 @@ class SafetyFilter:
                 zun = np.where(np.isfinite(zu[idx]), (zu[idx] - z0[idx]) / sg, zu[idx])
             bn = gap[idx] / sg
             Gi = G[idx]
-            delta, conv, its = solve_batch(self.spec, rn, zln, zun, Gi, bn)
-            iters[idx] = its
-            solver[idx] = "batch"
+            if N <= BATCH_MAX_ROWS:
+                delta, conv, its = solve_batch(self.spec, rn, zln, zun, Gi, bn)
+                iters[idx] = its
+                solver[idx] = "batch"
+            else:  # many rows: one exact DAQP solve per state is faster
+                delta = np.empty_like(rn)
+                conv = np.zeros(idx.size, dtype=bool)
             for j in np.flatnonzero(~conv):  # one by one, exactly
                 if self._batch_exact is None:
                     self._batch_exact = DAQPCore(self.spec)
