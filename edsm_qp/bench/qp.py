@@ -405,7 +405,22 @@ def _fuzz(quick: bool) -> dict[str, Any]:
             **{grp: {"iterations": _pct(v["it"]), "latency_us": _pct(v["lat"]),
                      "qp_part_us": _pct(v["qp"])} for grp, v in rows.items()},
         }
+    out["summary"] = fuzz_summary(out)
     return out
+
+
+def fuzz_summary(fuzz: dict[str, Any]) -> dict[str, str]:
+    """One line of percentiles per configuration, group and quantity of :func:`_fuzz`."""
+    summary = {}
+    for label in ("default", "time_limit_1ms"):
+        for grp in ("lt8_obstacles", "ge50_obstacles"):
+            for what in ("iterations", "latency_us"):
+                q = fuzz.get(label, {}).get(grp, {}).get(what)
+                if q:
+                    summary[f"{label}.{grp}.{what}"] = (
+                        f"p50 {q['p50']:.4g} / p99 {q['p99']:.4g} / p99.9 {q['p99.9']:.4g} / "
+                        f"max {q['max']:.4g}")
+    return summary
 
 
 def _cbf_comparison(quick: bool) -> dict[str, Any]:
@@ -576,6 +591,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         "benchmark": "qp",
         "quick": quick,
         "note": "timings on a shared machine (2 cores, other jobs running): see load_avg_1min",
+        "fuzz_summary": fuzz["summary"],
         "fuzz": fuzz,
         "cbf_comparison": cbf,
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
