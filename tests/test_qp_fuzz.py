@@ -371,3 +371,18 @@ def test_filter_batch_many_obstacles_uses_daqp_per_state():
         one = exact.filter(sc["X"][k], sc["U_des"][k])
         assert res.status[k] == one.status
         np.testing.assert_allclose(res.value[k], one.velocity, atol=1e-9)
+
+
+def test_time_limit_never_falls_back_on_the_fuzz():
+    """With time_limit=100 µs every fuzz call is solved or returns the best effort, marked
+    ``time_limit_reached``; none returns the plain clipped-reference fallback."""
+    seen: collections.Counter[str] = collections.Counter()
+    for case in fuzz_cases(300, seed=17, many=0.3):
+        flt = build_filter(case, time_limit=1e-4)
+        for x, f, _ in case.calls:
+            res = flt.filter(x, f)
+            seen[res.status] += 1
+            assert not res.fallback, res.status
+            assert res.status in ("solved", "solved_with_slack", "time_limit_reached")
+            assert np.isfinite(res.velocity).all()
+    assert seen["time_limit_reached"] > 0

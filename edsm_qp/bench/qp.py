@@ -12,8 +12,10 @@ one closed-loop run are recorded and replayed, in order, through
 * ``bare_osqp`` — ``osqp.OSQP.update(q, l, u, Ax)`` + ``solve()`` (public API) on exactly the
   vectors the filter sends, with the same settings (``bare_osqp_ext``: the same through OSQP's
   extension object, as the filter does);
-* ``cvxpy`` — the same filter with the DPP cvxpy/Clarabel problem (whole call; compiled once,
-  only Parameter values change); ``cvxpy_rebuilt`` — a cvxpy filter written the direct way,
+* ``cvxpy`` — the cvxpy DPP filter as a user writes it (the reference and rows, then one solve
+  of the compiled Parameter problem with Clarabel, every call: no shortcut); its accuracy
+  figure (``max_dev_from_cvxpy``) uses ``SafetyFilter(solver="cvxpy")``, the same normalised
+  QP; ``cvxpy_rebuilt`` — a cvxpy filter written the direct way,
   the Problem built and solved every call (on a fifth of the calls);
 * every installed qpsolvers backend (whole call; the problem is rebuilt each call).
 
@@ -102,15 +104,21 @@ def _record(sc: dict[str, Any], steps: int, dt: float = 0.01) -> list[Step]:
     return out
 
 
-def _bare_data(sc: dict[str, Any], seq: list[Step]) -> list[tuple[Any, ...]]:
-    """The exact ``q, l, u, Ax`` the filter's OSQP core sends, per recorded call."""
+def _bare_data(sc: dict[str, Any], seq: list[Step]) -> list[tuple[Any, ...] | None]:
+    """The exact ``q, l, u, Ax`` the filter's OSQP core is sent, per recorded call: the
+    normalised QP (:func:`~edsm_qp.qp.normalise`); None for the calls the filter answers
+    without a solve (the clipped reference is feasible)."""
+    from edsm_qp.qp import normalise
     from edsm_qp.qp.projection import slack_linear_weight
 
     flt = _filter(sc)
     core = flt.backend
-    out = []
+    out: list[tuple[Any, ...] | None] = []
     for x, fx, t in seq:
-        d = flt.problem_data(x, fx, t)
+        d = normalise(flt.problem_data(x, fx, t))
+        if not d.scale > 0:
+            out.append(None)
+            continue
         np.multiply(core._negw, d.r, out=core._qz)
         np.maximum(d.zl, -core._inf, out=core._lz)
         np.minimum(d.zu, core._inf, out=core._uz)
@@ -152,12 +160,17 @@ def _time_obstacles(flt: Any, seq: list[Step]) -> np.ndarray:
     return out
 
 
-def _time_bare(solver: Any, data: list[tuple[Any, ...]], ext: bool) -> tuple[np.ndarray, ...]:
-    n = len(data)
+def _time_bare(
+    solver: Any, data: list[tuple[Any, ...] | None], ext: bool
+) -> tuple[np.ndarray, ...]:
+    """Bare OSQP ``update`` + ``solve`` on the calls the filter sends to OSQP (the others are
+    left out)."""
+    todo = [d for d in data if d is not None]
+    n = len(todo)
     out, its = np.empty(n), np.empty(n)
     clock = time.perf_counter
     low = solver._solver
-    for i, (q, l, u, Ax) in enumerate(data):
+    for i, (q, l, u, Ax) in enumerate(todo):
         if ext:
             t0 = clock()
             low.update_data_vec(q=q, l=l, u=u)
@@ -172,6 +185,26 @@ def _time_bare(solver: Any, data: list[tuple[Any, ...]], ext: bool) -> tuple[np.
             out[i] = clock() - t0
             its[i] = res.info.iter
     return out, its
+
+
+def _time_cvxpy_dpp(flt: Any, seq: list[Step]) -> tuple[np.ndarray, np.ndarray]:
+    """The cvxpy DPP filter as a user writes it: every call the reference and rows
+    (``problem_data``, the same work as the filter's) and one solve of the compiled
+    Parameter problem (:class:`~edsm_qp.qp.CvxpyFilter`, Clarabel) — no shortcut, no
+    normalisation.  Returns times and solutions."""
+    from edsm_qp.qp import CvxpyFilter
+
+    cvx = CvxpyFilter(flt.spec)
+    out = np.empty(len(seq))
+    zs = np.empty((len(seq), flt.dim))
+    clock = time.perf_counter
+    for i, (x, fx, t) in enumerate(seq):
+        t0 = clock()
+        d = flt.problem_data(x, fx, t)
+        raw = cvx.solve(d.r, d.zl, d.zu, d.G, d.b)
+        out[i] = clock() - t0
+        zs[i] = raw.z if raw.z is not None else np.nan
+    return out, zs
 
 
 def _time_cvxpy_rebuilt(flt: Any, seq: list[Step]) -> np.ndarray:
@@ -237,6 +270,8 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
         whole, qp, its, zs, ok = _time_filter(ours, seq)
         add("edsm_qp.whole", whole)
         add("edsm_qp.qp_part", qp)
+        solved_calls = np.array([dd is not None for dd in data])
+        add("edsm_qp.qp_part_osqp_calls", qp[solved_calls])
         add("edsm_qp.reference_part", whole - qp)
         add("edsm_qp.iterations", its)
         add("edsm_qp.obstacle_evaluation", _time_obstacles(ours, seq))
@@ -253,7 +288,8 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
         add("bare_osqp_ext", t)
         if rnd == 0:
             add("cvxpy_rebuilt", _time_cvxpy_rebuilt(ours, seq[: max(20, len(seq) // 5)]))
-            cw, _, _, cz, cok = _time_filter(cvx, seq)
+            _, _, _, cz, cok = _time_filter(cvx, seq)  # the same (normalised) QP, for accuracy
+            cw, _ = _time_cvxpy_dpp(ours, seq)  # the plain DPP filter, for speed
             add("cvxpy", cw)
             z_ref = cz
             add("cvxpy.solved", cok)
@@ -270,7 +306,8 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
                            "n_obstacles": len(sc["obstacles"]), "calls_per_round": len(seq),
                            "rounds": rounds}
     timing = {}
-    for key in ("edsm_qp.whole", "edsm_qp.qp_part", "edsm_qp.reference_part",
+    for key in ("edsm_qp.whole", "edsm_qp.qp_part", "edsm_qp.qp_part_osqp_calls",
+                "edsm_qp.reference_part",
                 "edsm_qp.obstacle_evaluation", "edsm_qp_shortcut.whole",
                 "edsm_qp_shortcut.qp_part", "bare_osqp",
                 "bare_osqp_ext", "cvxpy", "cvxpy_rebuilt", *(f"qpsolvers.{n}" for n in others)):
@@ -289,11 +326,14 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
     }
     out["shortcut_fraction_of_calls_without_solve"] = float(cat["edsm_qp_shortcut.skipped"][0])
     out["shortcut_max_dev_from_edsm_qp"] = float(cat["edsm_qp_shortcut.max_dev"][0])
+    out["fraction_of_calls_sent_to_osqp"] = float(np.mean([dd is not None for dd in data]))
     out["ratios"] = {
-        "qp_part_over_bare_osqp": med["edsm_qp.qp_part"] / med["bare_osqp"],
-        "qp_part_over_bare_osqp_ext": med["edsm_qp.qp_part"] / med["bare_osqp_ext"],
+        # both over the calls the filter sends to OSQP (the others need no solve)
+        "qp_part_over_bare_osqp": med["edsm_qp.qp_part_osqp_calls"] / med["bare_osqp"],
+        "qp_part_over_bare_osqp_ext": med["edsm_qp.qp_part_osqp_calls"] / med["bare_osqp_ext"],
         "qp_part_without_obstacle_evaluation_over_bare_osqp": (
-            med["edsm_qp.qp_part"] - med["edsm_qp.obstacle_evaluation"]) / med["bare_osqp"],
+            med["edsm_qp.qp_part_osqp_calls"] - med["edsm_qp.obstacle_evaluation"])
+        / med["bare_osqp"],
         "cvxpy_over_whole_call": med["cvxpy"] / med["edsm_qp.whole"],
         "cvxpy_rebuilt_over_whole_call": med["cvxpy_rebuilt"] / med["edsm_qp.whole"],
         "whole_call_rate_khz": 1e3 / med["edsm_qp.whole"],
@@ -426,8 +466,9 @@ def fuzz_summary(fuzz: dict[str, Any]) -> dict[str, str]:
 def _cbf_comparison(quick: bool) -> dict[str, Any]:
     """The CBF-QP of ``benchmarks/bench_cbfpy.py`` (2-D single integrator, circles, |u| <= 2,
     γ = 1, ``u_des = −x``) through edsm_qp: the OSQP default, the exact DAQP path
-    (``solver="daqp"``: DAQP called directly), bare ``daqp.solve`` on the same data, cvxpy
-    (DPP), ``filter_batch`` and a loop of ``filter``; cbfpy's numbers are read from
+    (``solver="daqp"``: DAQP called directly), bare ``daqp.solve`` on the same data, the cvxpy
+    DPP filter (solve every call), ``filter_batch`` and a loop of ``filter``; cbfpy's numbers
+    are read from
     ``benchmarks/results/cbfpy.json`` when present (written by that script in its own JAX
     environment)."""
     import json
@@ -457,8 +498,7 @@ def _cbf_comparison(quick: bool) -> dict[str, Any]:
         row: dict[str, Any] = {"n_obstacles": N, "states": len(X)}
         zs = {}
         for name, solver, count in (("edsm_qp_osqp", "osqp", len(X)),
-                                    ("edsm_qp_daqp", "daqp", len(X)),
-                                    ("edsm_qp_cvxpy", "cvxpy", min(len(X), 300))):
+                                    ("edsm_qp_daqp", "daqp", len(X))):
             flt = make(solver)
             for k in range(min(200, count)):
                 flt.filter(X[k], U[k])
@@ -475,6 +515,9 @@ def _cbf_comparison(quick: bool) -> dict[str, Any]:
             zs[name] = z
             row[name] = {**_stats(ts), "p99.9_us": float(np.percentile(ts * 1e6, 99.9)),
                          "status_solver_counts": solvers}
+        seq = [(X[k], U[k], 0.0) for k in range(min(len(X), 300))]
+        tc, _ = _time_cvxpy_dpp(make("osqp"), seq)
+        row["cvxpy_dpp"] = _stats(tc)
         # bare daqp.solve on the normalised data the filter hands DAQP (the solver's floor)
         flt = make("daqp")
         core = flt.backend
@@ -532,7 +575,7 @@ def _cbf_comparison(quick: bool) -> dict[str, Any]:
         med = {k: v["median_us"] for k, v in row.items() if isinstance(v, dict)
                and "median_us" in v}
         ratios = {"osqp_over_daqp": med["edsm_qp_osqp"] / med["edsm_qp_daqp"],
-                  "cvxpy_over_osqp": med["edsm_qp_cvxpy"] / med["edsm_qp_osqp"]}
+                  "cvxpy_dpp_over_osqp": med["cvxpy_dpp"] / med["edsm_qp_osqp"]}
         if "cbfpy_elastiqp" in med:
             ratios["daqp_over_cbfpy_elastiqp"] = med["edsm_qp_daqp"] / med["cbfpy_elastiqp"]
             ratios["osqp_over_cbfpy_elastiqp"] = med["edsm_qp_osqp"] / med["cbfpy_elastiqp"]
@@ -583,7 +626,7 @@ def run(quick: bool = False) -> dict[str, Any]:
         if "daqp_over_cbfpy_elastiqp" in r:
             targets[f"{key}_daqp_le_cbfpy_elastiqp"] = r["daqp_over_cbfpy_elastiqp"] <= 1.0
             targets[f"{key}_osqp_le_2.5x_cbfpy_elastiqp"] = r["osqp_over_cbfpy_elastiqp"] <= 2.5
-        targets[f"{key}_whole_call_ge_25x_faster_than_cvxpy"] = r["cvxpy_over_osqp"] >= 25.0
+        targets[f"{key}_whole_call_ge_25x_faster_than_cvxpy"] = r["cvxpy_dpp_over_osqp"] >= 25.0
         if row["n_obstacles"] == 5:
             targets["filter_batch_2d_5obs_ge_3e5_states_per_s"] = (
                 row["filter_batch"]["states_per_s"] >= 3e5)

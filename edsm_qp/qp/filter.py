@@ -583,11 +583,14 @@ class SafetyFilter:
             left = None if limit is None else limit - (time.perf_counter() - t2)
             if left is None or left > 0.0:
                 exact = self._rescue.solve(rn, zl, zu, G, b, time_limit=left)
-                if exact.ok or raw.status != "time_limit_reached":
+                if exact.ok or limit is None:
                     raw = RawSolution(exact.z, exact.status, exact.ok,
                                       raw.iterations + exact.iterations)
                     solver = "daqp"
-        if raw.status == "time_limit_reached":
+        if not raw.ok and (raw.status == "time_limit_reached" or (
+                limit is not None and time.perf_counter() - t2 >= limit)):
+            # out of time (OSQP stopped at its limit, or stopped otherwise with no time left
+            # for DAQP): the best point found, never the plain fallback
             raw = self._best_effort(raw, rn, zl, zu, G, b)
         return finish(raw, rn, zl, zu, G, b, slack_tol=self.slack_tol,
                       active_tol=self._active_tol, scale=sigma, offset=z0, reference=r,
