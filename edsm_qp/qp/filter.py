@@ -173,12 +173,13 @@ class SafetyFilter:
         ``"osqp"`` (default; fixed sparsity, warm start), ``"cvxpy"`` (the DPP reference) or a
         qpsolvers backend (``"clarabel"``, ``"daqp"``, ``"quadprog"``, ``"highs"``, ...).
     feasible_shortcut : bool
-        If True, a call whose reference clipped to the box already meets every obstacle row
-        returns that point without calling the solver (iterations 0) **[our choice]**.  Exact,
-        not an approximation: for a diagonal ``W`` the clipped reference minimises the cost
-        over the box, so when it is feasible it is the QP's optimum.  Off by default (every
-        call then updates and solves the OSQP problem); it saves the solve on calls far from
-        the obstacles.
+        A call whose reference clipped to the box meets every obstacle row returns that point
+        without calling the solver (iterations 0, ``solver == "shortcut"``) whatever this
+        flag says (see Notes: the normalisation needs a positive shortfall); exact, because
+        for a diagonal ``W`` the clipped reference minimises the cost over the box.  True
+        also takes the shortcut where the rows are short by at most ``1e-9 |z₀|_∞`` (an EDSM
+        reference sits on the "edsm" bound of the obstacles it selected, up to round-off).
+        Default False.
     rescue : bool
         With ``solver="osqp"``: where OSQP does not return ``solved`` (iteration limit,
         ``solved_inaccurate``, ``non_convex``...), solve the same normalised QP exactly with
