@@ -52,10 +52,13 @@ _GRAD_EPS = 1e-12
 #: round-off allowance of the feasibility shortcut (normalised rows) [state units/s]: the EDSM
 #: reference sits exactly on the "edsm" bound of the obstacles it selected
 _SHORTCUT_TOL = 1e-9
-#: OSQP's iteration limit when the DAQP rescue is on **[our choice]**: on the fuzz of
-#: ``edsm_qp.bench.qp_fuzz`` (600 cases, 2,400 calls) 4000 gave a worst call of 21.8 ms, 1000
-#: gave 7.7 ms with 36 rescues (1.5 %), 200 gave 7.7 ms with 378; see ``benchmarks/bench_qp.py``
-RESCUE_MAX_ITER = 1000
+#: OSQP's iteration limit when the DAQP rescue is on **[our choice]**: on the calls of 1,500
+#: fuzz cases with < 8 obstacles (``edsm_qp.bench.qp_fuzz``, seed 13, loaded machine) the
+#: limits 1000 / 400 / 250 / 150 gave iteration p99.9 1017 / 428 / 281 / 185 and latency
+#: p99.9 4.3 ms / 645 µs / 613 µs / 653 µs (median 132–145 µs) with 1 / 4 / 12 / 27 % of the
+#: solved calls answered by DAQP; DAQP is exact and fast on these small QPs, so the tail
+#: is cut where OSQP is slow, not where it is inaccurate
+RESCUE_MAX_ITER = 250
 #: relative round-off floor of the call scale: a largest row shortfall at the clipped reference
 #: below ``_ROUNDOFF · max(|z0|, |b|)`` is round-off, and the clipped reference is returned
 _ROUNDOFF = 1e-13
@@ -217,7 +220,7 @@ class SafetyFilter:
     (``max(10 eps_abs, 1e-6) · σ``).
 
     **No fallback.**  With ``solver="osqp"`` and ``rescue=True`` (the default) a call that
-    OSQP does not solve within ``max_iter`` (1000 by default here) is answered by DAQP on the
+    OSQP does not solve within ``max_iter`` (250 by default here, :data:`RESCUE_MAX_ITER`) is answered by DAQP on the
     same normalised QP (``FilterResult.solver == "daqp"``); the clipped-reference fallback is
     left only for a DAQP failure, which the fuzz of ``tests/test_qp_fuzz.py`` (20,000 calls)
     never produced.
