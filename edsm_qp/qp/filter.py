@@ -220,10 +220,10 @@ class SafetyFilter:
     (``max(10 eps_abs, 1e-6) · σ``).
 
     **No fallback.**  With ``solver="osqp"`` and ``rescue=True`` (the default) a call that
-    OSQP does not solve within ``max_iter`` (250 by default here, :data:`RESCUE_MAX_ITER`) is answered by DAQP on the
-    same normalised QP (``FilterResult.solver == "daqp"``); the clipped-reference fallback is
-    left only for a DAQP failure, which the fuzz of ``tests/test_qp_fuzz.py`` (20,000 calls)
-    never produced.
+    OSQP does not solve within ``max_iter`` (250 by default here, :data:`RESCUE_MAX_ITER`)
+    is answered by DAQP on the same normalised QP (``FilterResult.solver == "daqp"``); the
+    clipped-reference fallback is left only for a DAQP failure, which the fuzz of
+    ``tests/test_qp_fuzz.py`` (20,000 calls) never produced.
 
     Examples
     --------
