@@ -386,3 +386,15 @@ def test_time_limit_never_falls_back_on_the_fuzz():
             assert res.status in ("solved", "solved_with_slack", "time_limit_reached")
             assert np.isfinite(res.velocity).all()
     assert seen["time_limit_reached"] > 0
+
+
+def test_solvers_print_nothing_on_the_fuzz(capfd):
+    """OSQP (with its DAQP rescue) and DAQP print nothing on 800 fuzz calls (file-descriptor
+    level: the C libraries' own output would show)."""
+    for case in fuzz_cases(100, seed=99, many=0.2):
+        for kw in ({}, {"solver": "daqp"}, {"max_iter": 5, "polishing": False}):
+            flt = build_filter(case, **kw)
+            for x, f, _ in case.calls:
+                flt.filter(x, f)
+    out = capfd.readouterr()
+    assert out.out == "" and out.err == ""
