@@ -398,3 +398,29 @@ def test_solvers_print_nothing_on_the_fuzz(capfd):
                 flt.filter(x, f)
     out = capfd.readouterr()
     assert out.out == "" and out.err == ""
+
+
+def test_the_two_batch_solvers_agree():
+    """solve_batch_rows (slacks eliminated, used by filter_batch) and solve_batch (the stacked
+    formulation) on the normalised QPs of fuzz states: same optimum where both settle."""
+    from edsm_qp.qp.batch import solve_batch, solve_batch_rows
+
+    rng = np.random.default_rng(8)
+    settled = 0
+    for case in fuzz_cases(40, seed=8, many=0.0):
+        flt = build_filter(case)
+        X = np.array([x for x, _, _ in case.calls] * 10)
+        F = np.array([f for _, f, _ in case.calls] * 10)
+        X = X + rng.standard_normal(X.shape) * 0.3 * case.scale
+        nds = [normalise(flt.problem_data(x, f)) for x, f in zip(X, F)]
+        nds = [d for d in nds if d.scale > 0]
+        if not nds:
+            continue
+        data = [np.array([getattr(d, a) for d in nds]) for a in ("r", "zl", "zu", "G", "b")]
+        z1, ok1, _ = solve_batch(flt.spec, *data)
+        z2, ok2, _ = solve_batch_rows(flt.spec, *data)
+        both = ok1 & ok2
+        settled += int(both.sum())
+        scale = 1.0 + np.abs(z1).max(axis=1)
+        assert np.all(np.abs(z1 - z2).max(axis=1)[both] <= 1e-8 * scale[both]), case.index
+    assert settled > 500

@@ -1,4 +1,9 @@
-r"""The projection QP of many states at once: a vectorised primal-dual active-set method.
+r"""The projection QP of many states at once: vectorised primal-dual active-set methods.
+
+Two implementations of the same method, held equal by ``tests/test_qp_fuzz.py``:
+:func:`solve_batch_rows` (the slacks eliminated, systems of the size of the row count; used by
+:meth:`~edsm_qp.qp.SafetyFilter.filter_batch`) and :func:`solve_batch` (the plain stacked
+formulation below, systems of up to ``2 (N + n)``), which reads like the QP.
 
 For ``K`` independent instances of the (normalised) projection QP of
 :mod:`edsm_qp.qp.projection`, with ``y = [δ (n); s (N)]``, ``H = diag(w, ρ_s 1)`` and the
@@ -33,7 +38,7 @@ import numpy as np
 
 from edsm_qp.qp.projection import INACTIVE, ProjectionSpec
 
-__all__ = ["linear_weights", "solve_batch"]
+__all__ = ["linear_weights", "solve_batch", "solve_batch_rows"]
 
 _BIG = 1e30
 #: complementarity / feasibility tolerance of the working-set update (normalised units)
@@ -43,7 +48,9 @@ _REG = 1e-13
 
 
 #: primal-dual (all changes at once) iterations before switching to one change a step
-#: **[our choice]**: on 10^4 random 2-D / 5-circle states 4 was faster than 8 or 12
+#: **[our choice]**: on 10^4 random 2-D / 5-circle states 4 was faster than 8 or 12 (both
+#: solvers; :func:`solve_batch_rows` on the cbfpy scenes: 4 / 8 / 15 gave 7.2 / 7.1 / 6.1
+#: × 10^4 states/s)
 _PDAS_ITER = 4
 
 
@@ -219,3 +226,116 @@ def solve_batch(
     z = y[:, :n] + y_fixed
     return z, ok, iters
 
+
+
+def solve_batch_rows(
+    spec: ProjectionSpec,
+    r: np.ndarray,
+    zl: np.ndarray,
+    zu: np.ndarray,
+    G: np.ndarray,
+    b: np.ndarray,
+    max_iter: int = 40,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""The same ``K`` QPs as :func:`solve_batch`, with the slacks eliminated: systems of size
+    ``N`` (rows) instead of ``2 (N + n)``.
+
+    Each row is *inactive* (``λ_i = 0``, ``s_i = 0``), *tight* (``G_i δ = b_i``, ``s_i = 0``,
+    ``0 <= λ_i <= ρ₁``) or *slackened* (``s_i = (λ_i − ρ₁)/ρ_s > 0``); each component is free
+    or at a bound.  For a working set, stationarity ``W (δ − r) = Gᵀ λ + μ`` gives
+    ``δ_F = r_F + W_F⁻¹ G_Fᵀ λ`` on the free components and the ``N × N`` system
+    ``(G_{R,F} W_F⁻¹ G_{R,F}ᵀ + diag(slackened / ρ_s)) λ_R = b_R − G_{R,B} δ_B − G_{R,F} r_F
+    + slackened · ρ₁/ρ_s`` on the tight and slackened rows ``R``.  The working set is updated
+    by the primal-dual rule (a row enters where it is violated, leaves where ``λ_i < 0``,
+    becomes slackened where ``λ_i > ρ₁`` and tight again where ``λ_i < ρ₁``; a component goes
+    to a bound it passes and leaves it where its multiplier ``μ_j`` changes sign), for the
+    first iterations all at once, then one change a step.  An instance whose working set
+    repeats meets every KKT condition (to ``1e-11 (1 + ρ₁)``): its exact optimum.  Same
+    arguments and returns as :func:`solve_batch`.
+    """
+    K, n = r.shape
+    N = spec.n_rows
+    w = spec.w
+    rho_s = spec.slack_weight
+    rho1 = linear_weights(spec, r, zl, zu)  # (K,)
+    tol = _TOL * (1.0 + rho1)[:, None]
+    fixed = np.isfinite(zl) & (zl == zu)
+    live = b > INACTIVE
+    bb = np.where(live, b, 0.0)
+    z0 = np.minimum(np.maximum(np.where(fixed, zl, r), zl), zu)
+    mode = np.where(live & (bb - np.einsum("kin,kn->ki", G, z0) > _TOL), 1, 0)  # 0 / 1 / 2
+    side = np.where(fixed | (r <= zl), -1, np.where(r >= zu, 1, 0))  # -1 lower, +1 upper
+    delta = z0.copy()
+    iters = np.zeros(K, dtype=int)
+    ok = np.zeros(K, dtype=bool)
+    todo = np.arange(K)
+    eyeN = np.eye(N)
+    for it in range(max_iter):
+        if todo.size == 0:
+            break
+        md, sd = mode[todo], side[todo]
+        Gi, ri, rho1i, tl = G[todo], r[todo], rho1[todo], tol[todo]
+        zli, zui = zl[todo], zu[todo]
+        free = sd == 0
+        dB = np.where(sd < 0, zli, np.where(sd > 0, zui, 0.0))
+        Gf = Gi * (free / w)[:, None, :]
+        M = np.einsum("kin,kjn->kij", Gi * free[:, None, :], Gf)
+        inR = md > 0
+        slk = md == 2
+        M = M + eyeN * np.where(slk, 1.0 / rho_s, 0.0)[:, None, :]
+        rhs = bb[todo] - np.einsum("kin,kn->ki", Gi, dB + np.where(free, ri, 0.0)) \
+            + np.where(slk, rho1i[:, None] / rho_s, 0.0)
+        RR = inR[:, :, None] & inR[:, None, :]
+        sys0 = np.where(RR, M, 0.0) + eyeN * np.where(inR, 0.0, 1.0)[:, None, :]
+        dg = np.abs(np.einsum("kii->ki", sys0)).max(axis=1)
+        sys_ = sys0 + eyeN * (_REG * (1.0 + dg))[:, None, None]
+        rh = np.where(inR, rhs, 0.0)
+        lam = _spd_solve(sys_, rh)
+        lam += _spd_solve(sys_, rh - np.einsum("kpq,kq->kp", sys0, lam))
+        lam = np.where(inR, lam, 0.0)
+        dl = np.where(free, ri + np.einsum("kin,ki->kn", Gf, lam), dB)
+        s = np.where(slk, (lam - rho1i[:, None]) / rho_s, 0.0)
+        g = np.einsum("kin,kn->ki", Gi, dl) + s - bb[todo]  # row residual (>= 0 feasible)
+        mu = w * (dl - ri) - np.einsum("kin,ki->kn", Gi, lam)  # box multipliers
+        # candidate changes and how strongly each is called for
+        new_md = md.copy()
+        v_md = np.zeros(md.shape)
+        enter = live[todo] & (md == 0) & (g < -tl)
+        leave = (md == 1) & (lam < -tl)
+        to_slk = (md == 1) & (lam > rho1i[:, None] + tl)
+        to_tgt = (md == 2) & (lam < rho1i[:, None] - tl)
+        new_md[enter | to_slk] = np.where(enter, 1, 2)[enter | to_slk]
+        new_md[leave] = 0
+        new_md[to_tgt] = 1
+        v_md[enter] = -g[enter]
+        v_md[leave] = -lam[leave]
+        v_md[to_slk] = (lam - rho1i[:, None])[to_slk]
+        v_md[to_tgt] = (rho1i[:, None] - lam)[to_tgt]
+        new_sd = sd.copy()
+        v_sd = np.zeros(sd.shape)
+        lo_hit = free & (dl < zli - tl)
+        up_hit = free & (dl > zui + tl)
+        lo_off = (sd < 0) & ~fixed[todo] & (mu < -tl)
+        up_off = (sd > 0) & ~fixed[todo] & (mu > tl)
+        new_sd[lo_hit] = -1
+        new_sd[up_hit] = 1
+        new_sd[lo_off | up_off] = 0
+        v_sd[lo_hit] = (zli - dl)[lo_hit]
+        v_sd[up_hit] = (dl - zui)[up_hit]
+        v_sd[lo_off] = -mu[lo_off]
+        v_sd[up_off] = mu[up_off]
+        if it >= _PDAS_ITER:  # one change a step: the most violated condition only
+            allv = np.concatenate([v_md, v_sd], axis=1)
+            j = allv.argmax(axis=1)
+            keep_md = np.arange(N)[None, :] == j[:, None]
+            keep_sd = np.arange(n)[None, :] == (j - N)[:, None]
+            new_md = np.where(keep_md, new_md, md)
+            new_sd = np.where(keep_sd, new_sd, sd)
+        iters[todo] += 1
+        delta[todo] = dl
+        done = (new_md == md).all(axis=1) & (new_sd == sd).all(axis=1)
+        mode[todo] = new_md
+        side[todo] = new_sd
+        ok[todo[done]] = True
+        todo = todo[~done]
+    return delta, ok, iters

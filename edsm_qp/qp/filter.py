@@ -62,10 +62,11 @@ RESCUE_MAX_ITER = 250
 #: relative round-off floor of the call scale: a largest row shortfall at the clipped reference
 #: below ``_ROUNDOFF · max(|z0|, |b|)`` is round-off, and the clipped reference is returned
 _ROUNDOFF = 1e-13
-#: filter_batch solves all states at once (:mod:`edsm_qp.qp.batch`) up to this many obstacle
-#: rows, one DAQP solve per state above **[our choice]**: on the 2-D cbfpy scenes
-#: (``edsm_qp/bench/cbf_scenes.py``) the vectorised solve ran ~3e4 states/s with 5 circles but
-#: ~2e3 with 20 (more iterations, larger working sets), below a DAQP loop
+#: filter_batch solves all states at once (:func:`edsm_qp.qp.batch.solve_batch_rows`) up to
+#: this many obstacle rows, one DAQP solve per state above **[our choice]**: on the 2-D cbfpy
+#: scenes (``edsm_qp/bench/cbf_scenes.py``, 2,000 states, loaded machine) the vectorised
+#: solve ran ~6e4 states/s with 5 circles but ~2.5e3 with 20 (more iterations, larger
+#: working sets), where a DAQP loop ran ~3.7e4
 BATCH_MAX_ROWS = 10
 #: smallest scale used for tolerances
 _TINY = 1e-300
@@ -633,7 +634,8 @@ class SafetyFilter:
         """Filter ``K`` states at once (Monte Carlo, swarms, field plots), exactly.
 
         The same QP as :meth:`filter` for every state (same normalisation, rows, tolerances),
-        solved by the vectorised active-set method of :mod:`edsm_qp.qp.batch` (up to
+        solved by the vectorised active-set method of
+        :func:`edsm_qp.qp.batch.solve_batch_rows` (up to
         :data:`BATCH_MAX_ROWS` obstacles); states it does not settle within its iteration
         limit, and every state of a filter with more obstacles, are solved one by one by
         DAQP.  Stateless: no
@@ -661,7 +663,7 @@ class SafetyFilter:
             NaN/inf or wrong shapes.
         """
         from edsm_qp._validate import as_states, as_time
-        from edsm_qp.qp.batch import solve_batch
+        from edsm_qp.qp.batch import solve_batch_rows
         from edsm_qp.qp.daqp_core import DAQPCore
 
         t0 = time.perf_counter()
@@ -721,7 +723,7 @@ class SafetyFilter:
             bn = gap[idx] / sg
             Gi = G[idx]
             if N <= BATCH_MAX_ROWS:
-                delta, conv, its = solve_batch(self.spec, rn, zln, zun, Gi, bn)
+                delta, conv, its = solve_batch_rows(self.spec, rn, zln, zun, Gi, bn)
                 iters[idx] = its
                 solver[idx] = "batch"
             else:  # many rows: one exact DAQP solve per state is faster
