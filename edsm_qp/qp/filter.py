@@ -35,21 +35,41 @@ from edsm_qp.errors import InputError, NonFiniteError, ShapeError
 from edsm_qp.qp.backends import make_backend
 from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS, OSQPCore
 from edsm_qp.qp.projection import (
+    INACTIVE,
     ProjectionSpec,
     RawSolution,
     as_index_tuple,
     check_vector,
     finish,
+    slack_linear_weight,
 )
-from edsm_qp.qp.result import FilterResult
+from edsm_qp.qp.result import FilterBatchResult, FilterResult
 
-__all__ = ["ProjectionData", "SafetyFilter"]
+__all__ = ["NormalisedProblem", "ProjectionData", "SafetyFilter", "normalise"]
 
 _ROWS = ("edsm", "cbf")
 _GRAD_EPS = 1e-12
 #: round-off allowance of the feasibility shortcut (normalised rows) [state units/s]: the EDSM
 #: reference sits exactly on the "edsm" bound of the obstacles it selected
 _SHORTCUT_TOL = 1e-9
+#: OSQP's iteration limit when the DAQP rescue is on **[our choice]**: on the calls of 1,500
+#: fuzz cases with < 8 obstacles (``edsm_qp.bench.qp_fuzz``, seed 13, loaded machine) the
+#: limits 1000 / 400 / 250 / 150 gave iteration p99.9 1017 / 428 / 281 / 185 and latency
+#: p99.9 4.3 ms / 645 µs / 613 µs / 653 µs (median 132–145 µs) with 1 / 4 / 12 / 27 % of the
+#: solved calls answered by DAQP; DAQP is exact and fast on these small QPs, so the tail
+#: is cut where OSQP is slow, not where it is inaccurate
+RESCUE_MAX_ITER = 250
+#: relative round-off floor of the call scale: a largest row shortfall at the clipped reference
+#: below ``_ROUNDOFF · max(|z0|, |b|)`` is round-off, and the clipped reference is returned
+_ROUNDOFF = 1e-13
+#: filter_batch solves all states at once (:func:`edsm_qp.qp.batch.solve_batch_rows`) up to
+#: this many obstacle rows, one DAQP solve per state above **[our choice]**: on the 2-D cbfpy
+#: scenes (``edsm_qp/bench/cbf_scenes.py``, 2,000 states, loaded machine) the vectorised
+#: solve ran ~6e4 states/s with 5 circles but ~2.5e3 with 20 (more iterations, larger
+#: working sets), where a DAQP loop ran ~3.7e4
+BATCH_MAX_ROWS = 10
+#: smallest scale used for tolerances
+_TINY = 1e-300
 
 
 class _Reference(Protocol):
@@ -70,6 +90,44 @@ class ProjectionData(NamedTuple):
     G: np.ndarray
     b: np.ndarray
     row_scale: np.ndarray
+
+
+class NormalisedProblem(NamedTuple):
+    """The QP a :class:`SafetyFilter` call solves, in the correction ``δ = (z − z0)/scale``.
+
+    ``r, zl, zu (n,)``, ``G (N, n)``, ``b (N,)`` as in :class:`ProjectionData` (``±inf`` for
+    absent bounds); ``z0 (n,)`` the clipped reference; ``scale`` the call's ``σ`` (``<= 0``:
+    ``z0`` meets every row and is the answer, the other fields are then the raw data).
+    """
+
+    r: np.ndarray
+    zl: np.ndarray
+    zu: np.ndarray
+    G: np.ndarray
+    b: np.ndarray
+    z0: np.ndarray
+    scale: float
+
+
+def normalise(d: ProjectionData) -> NormalisedProblem:
+    """The normalised QP of one call (the plain reference of what :meth:`SafetyFilter.filter`
+    does in place): ``z0 = clip(r, zl, zu)``, ``σ = max_i (b_i − G_i z0)`` (reported as
+    ``scale = σ`` but treated as feasible, ``z0`` the answer, when ``σ`` is at most
+    ``1e-13 (|z0|_∞ + |b_i*|)`` with ``i*`` the row of the largest shortfall: round-off) and
+    every quantity
+    in units of ``σ`` relative to ``z0``: ``(r − z0)/σ``, ``(zl − z0)/σ``, ``(zu − z0)/σ``,
+    ``(b − G z0)/σ``; the answer is ``z = z0 + σ δ``."""
+    z0 = np.clip(d.r, d.zl, d.zu)
+    gap = d.b - d.G @ z0
+    sigma = float(gap.max()) if gap.size else 0.0
+    floor = _ROUNDOFF * (float(np.abs(z0).max()) + abs(float(d.b[int(gap.argmax())])))
+    if not sigma > floor:
+        return NormalisedProblem(d.r.copy(), d.zl.copy(), d.zu.copy(), d.G.copy(), d.b.copy(),
+                                 z0, sigma)
+    with np.errstate(invalid="ignore"):
+        zl = np.where(np.isfinite(d.zl), (d.zl - z0) / sigma, d.zl)
+        zu = np.where(np.isfinite(d.zu), (d.zu - z0) / sigma, d.zu)
+    return NormalisedProblem((d.r - z0) / sigma, zl, zu, d.G.copy(), gap / sigma, z0, sigma)
 
 
 class SafetyFilter:
@@ -99,31 +157,74 @@ class SafetyFilter:
     weights : array_like or None
         ``(n,)`` diagonal of ``W``, each ``> 0``.  Default ones.
     slack_weight : float
-        ``ρ_s > 0`` [(s/state unit)^2] quadratic slack weight.  Default 1e2.
+        ``ρ_s > 0`` [dimensionless: it weighs the normalised slack, see Notes] quadratic slack
+        weight.  Default 1e2.
     slack_linear : float
-        ``ρ_1 >= 0`` [s/state unit] linear slack weight **[our choice]**.  Default 1e2: a row
-        that the limits allow to be met is met exactly while its multiplier (about the size
-        of the correction it asks, in ``W``-weighted state units/s) stays below ``ρ_1``.
+        ``ρ_1 >= 0`` [dimensionless, on the normalised problem] linear slack weight **[our
+        choice]**.  Default 1e2: a row that the limits allow to be met is met exactly while its
+        multiplier (about the size of the correction it asks, in ``W``-weighted units of the
+        call scale ``σ``) stays below ``ρ_1``.
         Much larger weights slow OSQP down (large multipliers; see
         :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS`).
     slack_tol : float
-        Shortfall of a normalised row above which the row is ``violated`` [state units/s].
-        Default 1e-5.
+        Relative shortfall above which a row is ``violated`` [dimensionless]: row ``i`` is
+        violated when ``b_i − n̂_iᵀ z > slack_tol · σ``, with ``n̂_i`` the unit normal, ``b_i``
+        the row bound divided by ``|n_i|`` [state units/s] and ``σ`` the call's scale (see
+        Notes).  ``status == "solved"`` only if no row is violated.  Default 1e-5.
     scaling : ScaleFactors or None
         ``ξ`` for the "edsm" rows.  Default: the reference's ``scaling``, else ``power(1.0)``.
     solver : str
         ``"osqp"`` (default; fixed sparsity, warm start), ``"cvxpy"`` (the DPP reference) or a
         qpsolvers backend (``"clarabel"``, ``"daqp"``, ``"quadprog"``, ``"highs"``, ...).
     feasible_shortcut : bool
-        If True, a call whose reference clipped to the box already meets every obstacle row
-        returns that point without calling the solver (iterations 0) **[our choice]**.  Exact,
-        not an approximation: for a diagonal ``W`` the clipped reference minimises the cost
-        over the box, so when it is feasible it is the QP's optimum.  Off by default (every
-        call then updates and solves the OSQP problem); it saves the solve on calls far from
-        the obstacles.
+        A call whose reference clipped to the box meets every obstacle row returns that point
+        without calling the solver (iterations 0, ``solver == "shortcut"``) whatever this
+        flag says (see Notes: the normalisation needs a positive shortfall); exact, because
+        for a diagonal ``W`` the clipped reference minimises the cost over the box.  True
+        also takes the shortcut where the rows are short by at most ``1e-9 |z₀|_∞`` (an EDSM
+        reference sits on the "edsm" bound of the obstacles it selected, up to round-off).
+        Default False.
+    rescue : bool
+        With ``solver="osqp"``: where OSQP does not return ``solved`` (iteration limit,
+        ``solved_inaccurate``, ``non_convex``...), solve the same normalised QP exactly with
+        the dual active-set solver DAQP (:class:`~edsm_qp.qp.daqp_core.DAQPCore`) and return
+        its answer (``FilterResult.solver == "daqp"``) instead of the clipped reference.
+        Default True.
+    time_limit : float or None
+        [s] budget of the solver part of one call (OSQP's ``time_limit``, then what is left
+        for the DAQP rescue).  When it runs out the call returns with status
+        ``"time_limit_reached"``: the value is the better (lower QP cost) of OSQP's last
+        iterate and the clipped reference, both inside the box and on the upper-part
+        equality, with ``slack``/``violated`` computed from it (so unmet rows are reported).
+        Default None (no limit).  Not measured by an external clock: a call can exceed it by
+        the row assembly and one solver iteration.
     **solver_settings
         For OSQP: overrides of :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS` (``eps_abs``,
-        ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``, ``time_limit``...).
+        ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``...); a bad name or
+        value raises :class:`~edsm_qp.errors.InputError` naming it.
+
+    Notes
+    -----
+    **Normalisation [our choice].**  Each call solves the QP in the correction
+    ``δ = (z − z₀)/σ`` with ``z₀ = clip(z_ref, box)`` the clipped reference and
+    ``σ = max_i (b_i − n̂_iᵀ z₀)`` the largest shortfall of the rows at ``z₀`` [state units/s]
+    (how much the call has to correct).  If ``σ <= 0`` — or below the round-off floor
+    ``1e-13 · (|z₀|_∞ + |b_i*|)``, ``i*`` the row of the largest shortfall — the clipped
+    reference meets every row and is the optimum (diagonal ``W``): it is returned without a
+    solve (``solver == "shortcut"``).  So a problem and its copy scaled by any ``c > 0``
+    (states, rates, limits and rows) are the same normalised QP: the same status and
+    ``violated``, and the solution scaled by ``c`` (``tests/test_qp_fuzz.py`` checks 1e-6 and
+    1e6).  The slack weights apply to the
+    normalised problem (``ρ_1`` [dimensionless], ``ρ_s`` [dimensionless]): a row is met
+    exactly while its multiplier stays below ``ρ_1 σ`` in state units.  Tolerances are
+    relative to ``σ``: ``violated`` (``slack_tol · σ``) and ``active``
+    (``max(10 eps_abs, 1e-6) · σ``).
+
+    **No fallback.**  With ``solver="osqp"`` and ``rescue=True`` (the default) a call that
+    OSQP does not solve within ``max_iter`` (250 by default here, :data:`RESCUE_MAX_ITER`)
+    is answered by DAQP on the same normalised QP (``FilterResult.solver == "daqp"``); the
+    clipped-reference fallback is left only for a DAQP failure, which the fuzz of
+    ``tests/test_qp_fuzz.py`` (20,000 calls) never produced.
 
     Examples
     --------
@@ -151,6 +252,8 @@ class SafetyFilter:
         scaling: Any = None,
         solver: str = "osqp",
         feasible_shortcut: bool = False,
+        rescue: bool = True,
+        time_limit: float | None = None,
         **solver_settings: Any,
     ) -> None:
         from edsm_qp.obstacles import Obstacle, ObstacleSet
@@ -241,7 +344,32 @@ class SafetyFilter:
             fixed=self.upper,
         )
         self.solver = solver
-        self.backend = make_backend(self.spec, solver, **solver_settings)
+        if time_limit is not None:
+            tl = float(time_limit)
+            if not (math.isfinite(tl) and tl > 0):
+                raise InputError(f"time_limit must be finite and > 0 [s], got {time_limit!r}")
+            self.time_limit: float | None = tl
+        else:
+            self.time_limit = None
+        settings = dict(solver_settings)
+        is_osqp = isinstance(solver, str) and solver.lower() == "osqp"
+        if "time_limit" in settings:
+            raise InputError("give time_limit [s] as SafetyFilter(time_limit=...), not as a "
+                             f"solver setting (got time_limit={settings['time_limit']!r})")
+        if is_osqp and self.time_limit is not None:
+            settings["time_limit"] = self.time_limit
+        if is_osqp and rescue:
+            # DAQP answers where OSQP does not converge: faster than a cold OSQP restart, exact
+            settings.setdefault("restart", False)
+            settings.setdefault("max_iter", RESCUE_MAX_ITER)
+        self.backend = make_backend(self.spec, solver, **settings)
+        self._rescue: Any = None
+        self._batch_exact: Any = None
+        if is_osqp and rescue:
+            from edsm_qp.qp.daqp_core import DAQPCore, daqp_available
+
+            if daqp_available():
+                self._rescue = DAQPCore(self.spec)
         eps = float(solver_settings.get("eps_abs", DEFAULT_OSQP_SETTINGS["eps_abs"]))
         self._active_tol = max(10.0 * eps, 1e-6)
         self._up = np.asarray(self.upper, dtype=int)
@@ -255,13 +383,22 @@ class SafetyFilter:
             big = self.backend.infinity
             self._zl, self._zu, self._b, self._G = bufs.l_box, bufs.u_box, bufs.l_rows, bufs.G
             self._inactive = -big
+            self._big = big
         else:
             big = np.inf
             self._zl, self._zu = np.empty(n), np.empty(n)
             self._G, self._b = np.empty((N, n)), np.empty(N)
             self._inactive = -np.inf
+            self._big = 1e30
         self._box = (np.maximum(lb, -big), np.minimum(ub, big))  # as stored in the buffers
         self._zl[self._lo], self._zu[self._lo] = self._box
+        # the physical box, copied into the buffers every call (the solve normalises them)
+        self._zl0, self._zu0 = self._zl.copy(), self._zu.copy()
+        # unbounded components (without a rate limit; the upper part is always fixed)
+        self._inf_l = np.zeros(n, dtype=bool)
+        self._inf_u = np.zeros(n, dtype=bool)
+        self._inf_l[self._lo] = ~np.isfinite(lb)
+        self._inf_u[self._lo] = ~np.isfinite(ub)
         up = self.upper
         self._up_sl: Any = None
         if up:  # a slice when the indices are contiguous and increasing (cheaper than fancy)
@@ -327,6 +464,8 @@ class SafetyFilter:
             b[~ok] = self._inactive
             np.multiply(Gr, inv[:, None], out=G)
         zl, zu = self._zl, self._zu
+        np.copyto(zl, self._zl0)
+        np.copyto(zu, self._zu0)
         if self._up_sl is not None:
             zl[self._up_sl] = zu[self._up_sl] = f[self._up_sl]
         if self._rate is not None:
@@ -350,7 +489,8 @@ class SafetyFilter:
         xa, fa, tf = self._check(x, f_x, t)
         zp = self._prev(z_prev)
         d = self._data(xa, fa, tf, self._reference(xa, fa, tf), zp)
-        zl, zu, b = (np.where(np.abs(a) >= 1e30, np.sign(a) * np.inf, a) for a in d[1:3] + d[4:5])
+        zl, zu, b = (np.where(a >= 1e30, np.inf, np.where(a <= -1e30, -np.inf, a))
+                     for a in d[1:3] + d[4:5])
         return ProjectionData(d.r.copy(), zl, zu, d.G.copy(), b, d.row_scale.copy())
 
     def _prev(self, z_prev: Any) -> np.ndarray | None:
@@ -394,29 +534,227 @@ class SafetyFilter:
         r = self._reference(xa, fa, tf)
         t2 = time.perf_counter()
         d = self._data(xa, fa, tf, r, zp)
-        raw = None
-        if self.feasible_shortcut:
-            # the box projection (exact for diagonal W) meeting every row is the optimum
-            zc = np.minimum(np.maximum(d.r, d.zl), d.zu)
-            if (d.G @ zc - d.b >= -_SHORTCUT_TOL).all():
-                raw = RawSolution(zc, "solved", True, 0)
-        if raw is None:
-            if self._direct:  # the data is already in the OSQP vectors
-                raw = self.backend.solve_prepared(d.r)  # type: ignore[attr-defined]
-            else:
-                raw = self.backend.solve(d.r, d.zl, d.zu, d.G, d.b)
-        res = finish(
-            raw, d.r, d.zl, d.zu, d.G, d.b,
-            slack_tol=self.slack_tol,
-            active_tol=self._active_tol,
-            row_scale=d.row_scale,
-            t_qp=t2,
-            pre_time=t1 - t0,
-            t_call=t0,
-        )
+        res = self._solve(d, t0, t1, t2)
         if self._rate is not None:
             self._z_prev = res.value
         return res
+
+    def _solve(self, d: ProjectionData, t0: float, t1: float, t2: float) -> FilterResult:
+        """Normalise the QP of one call, solve it (OSQP, then DAQP where OSQP fails), finish."""
+        r, zl, zu, G, b = d.r, d.zl, d.zu, d.G, d.b
+        z0 = np.minimum(np.maximum(r, zl), zu)
+        gap = b - G @ z0
+        sigma = float(gap.max())
+        common: dict[str, Any] = {"row_scale": d.row_scale, "t_qp": t2, "pre_time": t1 - t0,
+                                  "t_call": t0}
+        mag = float(np.abs(z0).max())
+        tol = _ROUNDOFF * (mag + abs(float(b[int(gap.argmax())])))
+        if self.feasible_shortcut:
+            tol = max(tol, _SHORTCUT_TOL * mag)
+        if not sigma > tol or not math.isfinite(sigma):
+            # the clipped reference meets every row: it is the optimum (diagonal W)
+            raw = RawSolution(z0, "solved", True, 0)
+            scale = max(mag, _TINY)
+            return finish(raw, r, zl, zu, G, b, slack_tol=math.inf,
+                          active_tol=self._active_tol * scale, solver="shortcut", **common)
+        big = self._big
+        inv = 1.0 / sigma
+        box = (zl.copy(), zu.copy())
+        # the normalised problem, written in place (OSQP buffers hold ±OSQP_INFTY for inf)
+        if self._rate is None:
+            inf_l, inf_u = self._inf_l, self._inf_u
+        else:
+            inf_l, inf_u = ~(np.abs(zl) < big), ~(np.abs(zu) < big)
+        zl -= z0
+        zl *= inv
+        zu -= z0
+        zu *= inv
+        np.maximum(zl, -big, out=zl)
+        np.minimum(zu, big, out=zu)
+        if inf_l.any():
+            zl[inf_l] = -big if self._direct else -np.inf
+        if inf_u.any():
+            zu[inf_u] = big if self._direct else np.inf
+        np.multiply(gap, inv, out=b)
+        np.maximum(b, -big, out=b)
+        rn = r - z0
+        rn *= inv
+        np.maximum(rn, -big, out=rn)
+        np.minimum(rn, big, out=rn)
+        limit = self.time_limit
+        raw = self._backend_solve(rn, zl, zu, G, b)
+        solver = self.backend.name
+        if not raw.ok and self._rescue is not None:
+            left = None if limit is None else limit - (time.perf_counter() - t2)
+            if left is None or left > 0.0:
+                exact = self._rescue.solve(rn, zl, zu, G, b, time_limit=left)
+                if exact.ok or limit is None:
+                    raw = RawSolution(exact.z, exact.status, exact.ok,
+                                      raw.iterations + exact.iterations)
+                    solver = "daqp"
+        if not raw.ok and (raw.status == "time_limit_reached" or (
+                limit is not None and time.perf_counter() - t2 >= limit)):
+            # out of time (OSQP stopped at its limit, or stopped otherwise with no time left
+            # for DAQP): the best point found, never the plain fallback
+            raw = self._best_effort(raw, rn, zl, zu, G, b)
+        return finish(raw, rn, zl, zu, G, b, slack_tol=self.slack_tol,
+                      active_tol=self._active_tol, scale=sigma, offset=z0, reference=r,
+                      box=box, solver=solver, **common)
+
+    def _backend_solve(
+        self, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray, b: np.ndarray
+    ) -> RawSolution:
+        if self._direct:  # the data is already in the OSQP vectors
+            return self.backend.solve_prepared(r)  # type: ignore[attr-defined]
+        return self.backend.solve(r, zl, zu, G, b)
+
+    def _best_effort(
+        self, raw: RawSolution, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray,
+        b: np.ndarray,
+    ) -> RawSolution:
+        """Out of time: the better of the solver's last iterate and ``δ = 0`` (the clipped
+        reference) by the QP's cost, status ``"time_limit_reached"``."""
+        w, rho_s = self.spec.w, self.spec.slack_weight
+        act = b > INACTIVE
+        lin = slack_linear_weight(self.spec, r, zl, zu)
+
+        def cost(z: np.ndarray) -> float:
+            s = np.maximum(b[act] - G[act] @ z, 0.0)
+            return float(0.5 * w @ (z - r) ** 2 + 0.5 * rho_s * s @ s + lin * s.sum())
+
+        best = np.zeros_like(r)
+        z = raw.z
+        if z is not None and np.isfinite(z).all():
+            zc = np.minimum(np.maximum(z, zl), zu)
+            if cost(zc) < cost(best):
+                best = zc
+        return RawSolution(best, "time_limit_reached", False, raw.iterations)
+
+    def filter_batch(self, X: Any, F: Any, t: float = 0.0) -> FilterBatchResult:
+        """Filter ``K`` states at once (Monte Carlo, swarms, field plots), exactly.
+
+        The same QP as :meth:`filter` for every state (same normalisation, rows, tolerances),
+        solved by the vectorised active-set method of
+        :func:`edsm_qp.qp.batch.solve_batch_rows` (up to
+        :data:`BATCH_MAX_ROWS` obstacles); states it does not settle within its iteration
+        limit, and every state of a filter with more obstacles, are solved one by one by
+        DAQP.  Stateless: no
+        warm start, no ``z_prev``.
+
+        Parameters
+        ----------
+        X : array_like
+            ``(K, n)`` states.
+        F : array_like
+            ``(K, n)`` nominal velocities ``f(x, t)`` [state units/s].
+        t : float
+            [s] time (one for the whole batch).
+
+        Returns
+        -------
+        FilterBatchResult
+            ``value (K, n)``, ``status (K,)``, ``slack / violated (K, N)``, ``solver (K,)``.
+
+        Raises
+        ------
+        InputError
+            The filter has a ``rate_limit`` (it needs each state's previous output).
+        NonFiniteError, ShapeError
+            NaN/inf or wrong shapes.
+        """
+        from edsm_qp._validate import as_states, as_time
+        from edsm_qp.qp.batch import solve_batch_rows
+        from edsm_qp.qp.daqp_core import DAQPCore
+
+        t0 = time.perf_counter()
+        if self._rate is not None:
+            raise InputError("filter_batch does not support rate_limit (it needs z_prev per "
+                             "state); call filter() in a loop")
+        n = self.dim
+        Xa, _ = as_states(X, "X", n)
+        Fa, _ = as_states(F, "F", n)
+        if Xa.shape != Fa.shape:
+            raise ShapeError(f"X and F must have the same shape, got {Xa.shape} and {Fa.shape}")
+        tf = as_time(t)
+        K, N = Xa.shape[0], self.n_obstacles
+        if self.reference is None:
+            R = Fa.copy()
+        else:
+            R = np.array(self.reference.modulate(Xa, Fa, tf), dtype=float).reshape(K, n)
+            if not np.isfinite(R).all():
+                raise NonFiniteError("reference returned non-finite values")
+        H, Gr, Ht = self._oset.evaluate_batch(Xa, tf)
+        norm = np.sqrt((Gr * Gr).sum(axis=2))
+        if self.rows == "edsm":
+            xi_fn = self._xi_fn
+            Hc = np.maximum(H, 0.0)
+            xi = xi_fn(Hc) if xi_fn is not None else self.scaling.xi(Hc)
+            target = np.minimum(xi * (np.einsum("kin,kn->ki", Gr, Fa) + Ht), H * self._neg_gamma)
+        else:
+            target = H * self._neg_gamma
+        target = target - Ht
+        ok_row = norm > _GRAD_EPS
+        inv = 1.0 / np.where(ok_row, norm, 1.0)
+        b = np.where(ok_row, target * inv, -np.inf)
+        G = Gr * inv[:, :, None]
+        lb, ub = self.input_limits
+        zl = np.empty((K, n))
+        zu = np.empty((K, n))
+        zl[:, self._lo] = lb
+        zu[:, self._lo] = ub
+        if self.upper:
+            zl[:, self._up] = zu[:, self._up] = Fa[:, self._up]
+        z0 = np.minimum(np.maximum(R, zl), zu)
+        gap = b - np.einsum("kin,kn->ki", G, z0)
+        sigma = gap.max(axis=1)
+        istar = gap.argmax(axis=1)
+        floor = _ROUNDOFF * (np.abs(z0).max(axis=1) + np.abs(b[np.arange(K), istar]))
+        solve = sigma > floor
+        value = z0.copy()
+        solver = np.full(K, "shortcut", dtype=object)
+        iters = np.zeros(K, dtype=int)
+        idx = np.flatnonzero(solve)
+        if idx.size:
+            sg = sigma[idx, None]
+            with np.errstate(invalid="ignore"):
+                rn = (R[idx] - z0[idx]) / sg
+                zln = np.where(np.isfinite(zl[idx]), (zl[idx] - z0[idx]) / sg, zl[idx])
+                zun = np.where(np.isfinite(zu[idx]), (zu[idx] - z0[idx]) / sg, zu[idx])
+            bn = gap[idx] / sg
+            Gi = G[idx]
+            if N <= BATCH_MAX_ROWS:
+                delta, conv, its = solve_batch_rows(self.spec, rn, zln, zun, Gi, bn)
+                iters[idx] = its
+                solver[idx] = "batch"
+            else:  # many rows: one exact DAQP solve per state is faster
+                delta = np.empty_like(rn)
+                conv = np.zeros(idx.size, dtype=bool)
+            for j in np.flatnonzero(~conv):  # one by one, exactly
+                if self._batch_exact is None:
+                    self._batch_exact = DAQPCore(self.spec)
+                raw = self._batch_exact.solve(rn[j], zln[j], zun[j], Gi[j], bn[j])
+                if not raw.ok or raw.z is None:  # pragma: no cover - DAQP solves these
+                    raise RuntimeError(f"DAQP failed on a batch state: {raw.status}")
+                delta[j] = raw.z
+                iters[idx[j]] += raw.iterations
+                solver[idx[j]] = "daqp"
+            delta = np.minimum(np.maximum(delta, zln), zun)
+            value[idx] = z0[idx] + sg * delta
+        np.maximum(value, zl, out=value)
+        np.minimum(value, zu, out=value)
+        if self.upper:
+            value[:, self._up] = Fa[:, self._up]
+        rows_gap = gap - np.einsum("kin,kn->ki", G, value - z0)
+        short = np.maximum(rows_gap, 0.0)
+        scale = np.where(solve, sigma, np.maximum(np.abs(z0).max(axis=1), _TINY))
+        violated = short > self.slack_tol * sigma[:, None]
+        violated &= solve[:, None]
+        active = rows_gap >= -self._active_tol * scale[:, None]
+        slack = short * norm
+        status = np.where(violated.any(axis=1), "solved_with_slack", "solved")
+        del N
+        return FilterBatchResult(value, R, status, slack, active, violated, solver.astype(str),
+                                 scale, iters, time.perf_counter() - t0)
 
     def __call__(self, x: Any, f_x: Any, t: float = 0.0) -> np.ndarray:
         """The filtered velocity only (``filter(x, f_x, t).velocity``), ``(n,)``."""

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FilterResult", "SOLVED_STATUSES"]
+__all__ = ["FilterBatchResult", "FilterResult", "SOLVED_STATUSES"]
 
 #: Statuses for which :attr:`FilterResult.value` is the QP solution (not the fallback).
 SOLVED_STATUSES = ("solved", "solved_with_slack")
@@ -25,11 +25,14 @@ class FilterResult:
     reference : numpy.ndarray
         ``(nz,)`` what was asked (``z_ref``).
     status : str
-        ``"solved"``; ``"solved_with_slack"`` (solved, but at least one obstacle row needed slack
-        above tolerance, see :attr:`violated`); or the solver's failure status
+        ``"solved"`` (every obstacle row meets its bound within the tolerance, see
+        :attr:`violated`); ``"solved_with_slack"`` (solved, but at least one row is short of its
+        bound by more than the tolerance); ``"time_limit_reached"`` (the call's ``time_limit``
+        ran out before any solver finished: :attr:`value` is the best point found so far, see
+        :class:`~edsm_qp.qp.SafetyFilter`); or a solver's failure status
         (``"solved_inaccurate"``, ``"max_iter_reached"``, ``"primal_infeasible"``,
-        ``"time_limit_reached"``, ``"solver_error"``, ``"non_finite_solution"``, ...), in which
-        case the fallback was returned.
+        ``"solver_error"``, ``"non_finite_solution"``, ...), in which case the fallback was
+        returned.
     solved : bool
         ``status`` is ``"solved"`` or ``"solved_with_slack"``.
     iterations : int
@@ -49,6 +52,15 @@ class FilterResult:
     total_time : float
         [s] wall time of the whole call, reference included (equals ``solve_time`` where the
         reference is given by the caller).
+    solver : str
+        What produced :attr:`value`: the backend's name (``"osqp"``, ``"daqp"``, ...);
+        ``"daqp"`` also where OSQP did not converge and the exact active-set solve answered
+        instead (:class:`~edsm_qp.qp.SafetyFilter`); ``"shortcut"`` for the feasible-reference
+        shortcut; ``"none"`` for the fallback.
+    scale : float
+        The call's scale ``σ`` [units of ``value``]: the filter solved the problem divided by
+        ``σ``, and the tolerances of :attr:`violated` and :attr:`active` are relative to it
+        (1.0 where no normalisation was made).
     """
 
     value: np.ndarray
@@ -62,6 +74,8 @@ class FilterResult:
     violated: np.ndarray
     fallback: bool
     total_time: float = 0.0
+    solver: str = ""
+    scale: float = 1.0
 
     @property
     def velocity(self) -> np.ndarray:
@@ -77,3 +91,56 @@ class FilterResult:
     def any_violated(self) -> bool:
         """True if any obstacle row is not met (slack above tolerance)."""
         return bool(self.violated.any())
+
+
+@dataclass(frozen=True)
+class FilterBatchResult:
+    """Outcome of :meth:`~edsm_qp.qp.SafetyFilter.filter_batch` for ``K`` states.
+
+    Attributes
+    ----------
+    value : numpy.ndarray
+        ``(K, n)`` filtered velocities (:attr:`velocity` aliases it).
+    reference : numpy.ndarray
+        ``(K, n)`` references ``z_ref``.
+    status : numpy.ndarray
+        ``(K,)`` str, ``"solved"`` or ``"solved_with_slack"`` per state (as
+        :attr:`FilterResult.status`).
+    slack : numpy.ndarray
+        ``(K, N)`` shortfall of each row at :attr:`value`, in ``ḣ`` units.
+    active : numpy.ndarray
+        ``(K, N)`` bool, rows at their bound (within tolerance).
+    violated : numpy.ndarray
+        ``(K, N)`` bool, rows short by more than the tolerance.
+    solver : numpy.ndarray
+        ``(K,)`` str: ``"batch"`` (the vectorised active-set solve, :mod:`edsm_qp.qp.batch`),
+        ``"shortcut"`` (clipped reference already feasible) or ``"daqp"`` (solved one by one
+        where the batch iteration did not converge).
+    scale : numpy.ndarray
+        ``(K,)`` the call scale ``σ`` of each state (see :class:`~edsm_qp.qp.SafetyFilter`).
+    iterations : numpy.ndarray
+        ``(K,)`` int, working-set iterations (plus DAQP's where it answered).
+    total_time : float
+        [s] wall time of the whole batch call.
+    """
+
+    value: np.ndarray
+    reference: np.ndarray
+    status: np.ndarray
+    slack: np.ndarray
+    active: np.ndarray
+    violated: np.ndarray
+    solver: np.ndarray
+    scale: np.ndarray
+    iterations: np.ndarray
+    total_time: float
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The filtered velocities (alias of :attr:`value`), ``(K, n)``."""
+        return self.value
+
+    @property
+    def solved(self) -> np.ndarray:
+        """``(K,)`` bool, every state solved (always True: the batch call has no fallback)."""
+        return np.isin(self.status, SOLVED_STATUSES)

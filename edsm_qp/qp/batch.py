@@ -1,0 +1,341 @@
+r"""The projection QP of many states at once: vectorised primal-dual active-set methods.
+
+Two implementations of the same method, held equal by ``tests/test_qp_fuzz.py``:
+:func:`solve_batch_rows` (the slacks eliminated, systems of the size of the row count; used by
+:meth:`~edsm_qp.qp.SafetyFilter.filter_batch`) and :func:`solve_batch` (the plain stacked
+formulation below, systems of up to ``2 (N + n)``), which reads like the QP.
+
+For ``K`` independent instances of the (normalised) projection QP of
+:mod:`edsm_qp.qp.projection`, with ``y = [δ (n); s (N)]``, ``H = diag(w, ρ_s 1)`` and the
+constraints ``C y >= d`` stacked as::
+
+    [ G   I ]  y >= b       (obstacle rows; inactive rows never bind)
+    [ 0   I ]  y >= 0       (slack sign)
+    [ I   0 ]  y >= zl      (finite lower bounds)
+    [-I   0 ]  y >= -zu     (finite upper bounds)
+
+each iteration solves, for every instance not yet converged, the equality-constrained QP of
+its working set ``A`` — ``C_A H⁻¹ C_Aᵀ λ_A = d_A + C_A H⁻¹ f``, ``y = H⁻¹ (Cᵀ λ − f)`` — by
+Gaussian elimination vectorised over the instances (grouped by ``|A|``), then updates ``A``:
+the first iterations by the primal-dual rule (keep ``j`` while ``λ_j >= 0``, add ``j`` where
+``C_j y < d_j``; Hintermüller, Ito and Kunisch, "The primal-dual active set strategy as a
+semismooth Newton method", SIAM J. Optim. 2002), then one change a step (drop the most
+negative multiplier, else add the most violated constraint), which cycles far less.  The
+initial working set holds every ``s_i >= 0`` and the rows the clipped reference misses.
+An instance whose working set repeats has ``λ >= 0``, ``C y >= d`` (both to ``1e-11`` in the
+normalised units) and complementarity by construction: the KKT conditions of a strictly convex
+QP, so its exact optimum up to round-off (the working-set systems carry a ``1e-13`` relative
+regularisation, which keeps dependent active rows solvable, followed by one step of iterative
+refinement against the unregularised system).  Fixed components
+(``zl = zu``) are removed by giving them ``H⁻¹ = 0``.  Instances that do not converge within
+``max_iter`` iterations are reported (``ok = False``) for the caller to solve one by one with
+an exact active-set solver (:class:`~edsm_qp.qp.daqp_core.DAQPCore`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from edsm_qp.qp.projection import INACTIVE, ProjectionSpec
+
+__all__ = ["linear_weights", "solve_batch", "solve_batch_rows"]
+
+_BIG = 1e30
+#: complementarity / feasibility tolerance of the working-set update (normalised units)
+_TOL = 1e-11
+#: diagonal regularisation of the working-set systems, relative (dependent active rows)
+_REG = 1e-13
+
+
+#: primal-dual (all changes at once) iterations before switching to one change a step
+#: **[our choice]**: on 10^4 random 2-D / 5-circle states 4 was faster than 8 or 12 (both
+#: solvers; :func:`solve_batch_rows` on the cbfpy scenes: 4 / 8 / 15 gave 7.2 / 7.1 / 6.1
+#: × 10^4 states/s)
+_PDAS_ITER = 4
+
+
+def _residual(y: np.ndarray, G: np.ndarray, d: np.ndarray, N: int, n: int) -> np.ndarray:
+    """``C y - d`` for the stacked constraints (without forming ``C``)."""
+    dz, s = y[:, :n], y[:, n:]
+    out = np.empty(d.shape)
+    out[:, :N] = np.einsum("kin,kn->ki", G, dz) + s
+    out[:, N : 2 * N] = s
+    out[:, 2 * N : 2 * N + n] = dz
+    out[:, 2 * N + n :] = -dz
+    return out - d
+
+
+def _transpose_times(lam: np.ndarray, G: np.ndarray, N: int, n: int) -> np.ndarray:
+    """``Cᵀ λ`` for the stacked constraints."""
+    out = np.empty((lam.shape[0], n + N))
+    out[:, :n] = np.einsum("kin,ki->kn", G, lam[:, :N]) + lam[:, 2 * N : 2 * N + n] \
+        - lam[:, 2 * N + n :]
+    out[:, n:] = lam[:, :N] + lam[:, N : 2 * N]
+    return out
+
+
+def _spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve ``K`` small symmetric positive-definite systems ``A x = b`` (``(K, p, p)``,
+    ``(K, p)``) by Gaussian elimination vectorised over ``K`` (no pivoting: SPD); for the
+    sizes here (``p <= 2 (N + n)``) much faster than ``numpy.linalg.solve``'s per-matrix
+    LAPACK calls."""
+    if A.shape[0] < 32:  # few systems: LAPACK per matrix is cheaper than p² numpy calls
+        return np.linalg.solve(A, b[:, :, None])[:, :, 0]
+    A = A.copy()
+    x = b.copy()
+    p = A.shape[1]
+    for j in range(p):
+        piv = A[:, j, j]
+        fac = A[:, j + 1 :, j] / piv[:, None]
+        A[:, j + 1 :, j:] -= fac[:, :, None] * A[:, j, None, j:]
+        x[:, j + 1 :] -= fac * x[:, j, None]
+    for j in range(p - 1, -1, -1):
+        x[:, j] = (x[:, j] - np.einsum("kq,kq->k", A[:, j, j + 1 :], x[:, j + 1 :])) / A[:, j, j]
+    return x
+
+
+def linear_weights(
+    spec: ProjectionSpec, r: np.ndarray, zl: np.ndarray, zu: np.ndarray
+) -> np.ndarray:
+    """``(K,)`` the per-instance linear slack weight of
+    :func:`~edsm_qp.qp.projection.slack_linear_weight`."""
+    if not spec.slack_linear:
+        return np.zeros(r.shape[0])
+    with np.errstate(invalid="ignore"):
+        out = spec.w_max * np.maximum((r - zu).max(axis=1), (zl - r).max(axis=1))
+    return spec.slack_linear * np.maximum(np.nan_to_num(out, nan=1.0), 1.0)
+
+
+def solve_batch(
+    spec: ProjectionSpec,
+    r: np.ndarray,
+    zl: np.ndarray,
+    zu: np.ndarray,
+    G: np.ndarray,
+    b: np.ndarray,
+    max_iter: int = 30,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve ``K`` projection QPs.
+
+    Parameters
+    ----------
+    spec : ProjectionSpec
+        Sizes and weights (``spec.nz = n``, ``spec.n_rows = N``).
+    r, zl, zu : numpy.ndarray
+        ``(K, n)`` references and boxes (``±inf`` allowed; ``zl = zu`` fixes a component).
+    G : numpy.ndarray
+        ``(K, N, n)`` row coefficients.
+    b : numpy.ndarray
+        ``(K, N)`` row bounds (``<= -1e20`` inactive).
+    max_iter : int
+        Working-set iterations.
+
+    Returns
+    -------
+    z : numpy.ndarray
+        ``(K, n)`` solutions (meaningful where ``ok``).
+    ok : numpy.ndarray
+        ``(K,)`` bool, converged (KKT met).
+    iterations : numpy.ndarray
+        ``(K,)`` int.
+    """
+    K, n = r.shape
+    N = spec.n_rows
+    nv, m = n + N, 2 * N + 2 * n
+    w = spec.w
+    fixed = np.isfinite(zl) & (zl == zu)
+    hinv = np.empty((K, nv))
+    hinv[:, :n] = np.where(fixed, 0.0, 1.0 / w)
+    hinv[:, n:] = 1.0 / spec.slack_weight
+    f = np.empty((K, nv))
+    f[:, :n] = -w * np.where(fixed, zl, r)
+    f[:, n:] = linear_weights(spec, r, zl, zu)[:, None]
+    y_fixed = np.where(fixed, zl, 0.0)  # fixed components are constants
+    C = np.zeros((K, m, nv))
+    C[:, :N, :n] = G
+    eyeN, eyen = np.eye(N), np.eye(n)
+    C[:, :N, n:] = eyeN
+    C[:, N : 2 * N, n:] = eyeN
+    C[:, 2 * N : 2 * N + n, :n] = eyen
+    C[:, 2 * N + n :, :n] = -eyen
+    d = np.empty((K, m))
+    d[:, :N] = np.where(b > INACTIVE, b, -_BIG)
+    d[:, N : 2 * N] = 0.0
+    d[:, 2 * N : 2 * N + n] = np.where(np.isfinite(zl) & ~fixed, zl, -_BIG)
+    d[:, 2 * N + n :] = np.where(np.isfinite(zu) & ~fixed, -zu, -_BIG)
+    # the fixed components' constant contribution moves into d
+    d[:, :N] -= np.where(b > INACTIVE, (G @ y_fixed[:, :, None])[..., 0], 0.0)
+    CH = C * hinv[:, None, :]
+    rhs_all = d + np.einsum("kmv,kv->km", CH, f)  # d + C H^-1 f, (K, m)
+    y = -hinv * f
+    # initial working set: every slack at zero, the rows the clipped reference misses, the
+    # box bounds the reference lies beyond (what the unconstrained point violates)
+    act = _residual(y, G, d, N, n) < -_TOL
+    z0 = np.clip(np.where(fixed, 0.0, r), zl, zu)
+    act[:, :N] = (d[:, :N] - np.einsum("kin,kn->ki", G, z0)) > _TOL
+    act[:, N : 2 * N] = True
+    iters = np.zeros(K, dtype=int)
+    todo = np.arange(K)
+    ok = np.zeros(K, dtype=bool)
+    for it in range(max_iter):
+        if todo.size == 0:
+            break
+        A = act[todo]
+        cnt = A.sum(axis=1)
+        # the working set compressed to its first p slots, grouped by its size p: systems
+        # of size p, not m
+        order_all = np.argsort(~A, axis=1, kind="stable")
+        li = np.zeros((todo.size, m))
+        for p in np.unique(cnt):
+            if p == 0:
+                continue
+            sel = np.flatnonzero(cnt == p)
+            order = order_all[sel, :p]
+            rows_k = todo[sel, None]
+            CA = C[rows_k, order]  # (k, p, nv)
+            sys0 = np.einsum("kpv,kqv->kpq", CA * hinv[todo[sel], None, :], CA)
+            dg = np.einsum("kpp->kp", sys0)
+            sys_ = sys0 + np.eye(p) * (_REG * (1.0 + dg.max(axis=1)))[:, None, None]
+            rhs = rhs_all[rows_k, order]
+            x = _spd_solve(sys_, rhs)
+            # one step of iterative refinement against the unregularised system: removes
+            # the regularisation's error (reg · λ, large where multipliers are large)
+            x += _spd_solve(sys_, rhs - np.einsum("kpq,kq->kp", sys0, x))
+            li[sel[:, None], order] = x
+        yi = hinv[todo] * (_transpose_times(li, G[todo], N, n) - f[todo])
+        res = _residual(yi, G[todo], d[todo], N, n)
+        if it < _PDAS_ITER:
+            new = np.where(A, li >= -_TOL, res < -_TOL)
+        else:  # one change a step (drop the most negative multiplier, else add the most
+            # violated row): slower than the primal-dual rule but it rarely cycles
+            new = A.copy()
+            neg = np.where(A, li, np.inf)
+            viol = np.where(A, np.inf, res)
+            jd, ja = neg.argmin(axis=1), viol.argmin(axis=1)
+            rows = np.arange(todo.size)
+            drop = neg[rows, jd] < -_TOL
+            add = ~drop & (viol[rows, ja] < -_TOL)
+            new[rows[drop], jd[drop]] = False
+            new[rows[add], ja[add]] = True
+        iters[todo] += 1
+        y[todo] = yi
+        done = (new == A).all(axis=1)
+        act[todo] = new
+        ok[todo[done]] = True
+        todo = todo[~done]
+    z = y[:, :n] + y_fixed
+    return z, ok, iters
+
+
+
+def solve_batch_rows(
+    spec: ProjectionSpec,
+    r: np.ndarray,
+    zl: np.ndarray,
+    zu: np.ndarray,
+    G: np.ndarray,
+    b: np.ndarray,
+    max_iter: int = 40,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""The same ``K`` QPs as :func:`solve_batch`, with the slacks eliminated: systems of size
+    ``N`` (rows) instead of ``2 (N + n)``.
+
+    Each row is *inactive* (``λ_i = 0``, ``s_i = 0``), *tight* (``G_i δ = b_i``, ``s_i = 0``,
+    ``0 <= λ_i <= ρ₁``) or *slackened* (``s_i = (λ_i − ρ₁)/ρ_s > 0``); each component is free
+    or at a bound.  For a working set, stationarity ``W (δ − r) = Gᵀ λ + μ`` gives
+    ``δ_F = r_F + W_F⁻¹ G_Fᵀ λ`` on the free components and the ``N × N`` system
+    ``(G_{R,F} W_F⁻¹ G_{R,F}ᵀ + diag(slackened / ρ_s)) λ_R = b_R − G_{R,B} δ_B − G_{R,F} r_F
+    + slackened · ρ₁/ρ_s`` on the tight and slackened rows ``R``.  The working set is updated
+    by the primal-dual rule (a row enters where it is violated, leaves where ``λ_i < 0``,
+    becomes slackened where ``λ_i > ρ₁`` and tight again where ``λ_i < ρ₁``; a component goes
+    to a bound it passes and leaves it where its multiplier ``μ_j`` changes sign), for the
+    first iterations all at once, then one change a step.  An instance whose working set
+    repeats meets every KKT condition (to ``1e-11 (1 + ρ₁)``): its exact optimum.  Same
+    arguments and returns as :func:`solve_batch`.
+    """
+    K, n = r.shape
+    N = spec.n_rows
+    w = spec.w
+    rho_s = spec.slack_weight
+    rho1 = linear_weights(spec, r, zl, zu)  # (K,)
+    tol = _TOL * (1.0 + rho1)[:, None]
+    fixed = np.isfinite(zl) & (zl == zu)
+    live = b > INACTIVE
+    bb = np.where(live, b, 0.0)
+    z0 = np.minimum(np.maximum(np.where(fixed, zl, r), zl), zu)
+    mode = np.where(live & (bb - np.einsum("kin,kn->ki", G, z0) > _TOL), 1, 0)  # 0 / 1 / 2
+    side = np.where(fixed | (r <= zl), -1, np.where(r >= zu, 1, 0))  # -1 lower, +1 upper
+    delta = z0.copy()
+    iters = np.zeros(K, dtype=int)
+    ok = np.zeros(K, dtype=bool)
+    todo = np.arange(K)
+    eyeN = np.eye(N)
+    for it in range(max_iter):
+        if todo.size == 0:
+            break
+        md, sd = mode[todo], side[todo]
+        Gi, ri, rho1i, tl = G[todo], r[todo], rho1[todo], tol[todo]
+        zli, zui = zl[todo], zu[todo]
+        free = sd == 0
+        dB = np.where(sd < 0, zli, np.where(sd > 0, zui, 0.0))
+        Gf = Gi * (free / w)[:, None, :]
+        M = np.einsum("kin,kjn->kij", Gi * free[:, None, :], Gf)
+        inR = md > 0
+        slk = md == 2
+        M = M + eyeN * np.where(slk, 1.0 / rho_s, 0.0)[:, None, :]
+        rhs = bb[todo] - np.einsum("kin,kn->ki", Gi, dB + np.where(free, ri, 0.0)) \
+            + np.where(slk, rho1i[:, None] / rho_s, 0.0)
+        RR = inR[:, :, None] & inR[:, None, :]
+        sys0 = np.where(RR, M, 0.0) + eyeN * np.where(inR, 0.0, 1.0)[:, None, :]
+        dg = np.abs(np.einsum("kii->ki", sys0)).max(axis=1)
+        sys_ = sys0 + eyeN * (_REG * (1.0 + dg))[:, None, None]
+        rh = np.where(inR, rhs, 0.0)
+        lam = _spd_solve(sys_, rh)
+        lam += _spd_solve(sys_, rh - np.einsum("kpq,kq->kp", sys0, lam))
+        lam = np.where(inR, lam, 0.0)
+        dl = np.where(free, ri + np.einsum("kin,ki->kn", Gf, lam), dB)
+        s = np.where(slk, (lam - rho1i[:, None]) / rho_s, 0.0)
+        g = np.einsum("kin,kn->ki", Gi, dl) + s - bb[todo]  # row residual (>= 0 feasible)
+        mu = w * (dl - ri) - np.einsum("kin,ki->kn", Gi, lam)  # box multipliers
+        # candidate changes and how strongly each is called for
+        new_md = md.copy()
+        v_md = np.zeros(md.shape)
+        enter = live[todo] & (md == 0) & (g < -tl)
+        leave = (md == 1) & (lam < -tl)
+        to_slk = (md == 1) & (lam > rho1i[:, None] + tl)
+        to_tgt = (md == 2) & (lam < rho1i[:, None] - tl)
+        new_md[enter | to_slk] = np.where(enter, 1, 2)[enter | to_slk]
+        new_md[leave] = 0
+        new_md[to_tgt] = 1
+        v_md[enter] = -g[enter]
+        v_md[leave] = -lam[leave]
+        v_md[to_slk] = (lam - rho1i[:, None])[to_slk]
+        v_md[to_tgt] = (rho1i[:, None] - lam)[to_tgt]
+        new_sd = sd.copy()
+        v_sd = np.zeros(sd.shape)
+        lo_hit = free & (dl < zli - tl)
+        up_hit = free & (dl > zui + tl)
+        lo_off = (sd < 0) & ~fixed[todo] & (mu < -tl)
+        up_off = (sd > 0) & ~fixed[todo] & (mu > tl)
+        new_sd[lo_hit] = -1
+        new_sd[up_hit] = 1
+        new_sd[lo_off | up_off] = 0
+        v_sd[lo_hit] = (zli - dl)[lo_hit]
+        v_sd[up_hit] = (dl - zui)[up_hit]
+        v_sd[lo_off] = -mu[lo_off]
+        v_sd[up_off] = mu[up_off]
+        if it >= _PDAS_ITER:  # one change a step: the most violated condition only
+            allv = np.concatenate([v_md, v_sd], axis=1)
+            j = allv.argmax(axis=1)
+            keep_md = np.arange(N)[None, :] == j[:, None]
+            keep_sd = np.arange(n)[None, :] == (j - N)[:, None]
+            new_md = np.where(keep_md, new_md, md)
+            new_sd = np.where(keep_sd, new_sd, sd)
+        iters[todo] += 1
+        delta[todo] = dl
+        done = (new_md == md).all(axis=1) & (new_sd == sd).all(axis=1)
+        mode[todo] = new_md
+        side[todo] = new_sd
+        ok[todo[done]] = True
+        todo = todo[~done]
+    return delta, ok, iters
