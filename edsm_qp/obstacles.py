@@ -475,7 +475,15 @@ class ObstacleSet:
                 np.array([e.exponents for e in el]),  # type: ignore[attr-defined]
                 np.array([e._quadric for e in el]),  # type: ignore[attr-defined]
             )
-        self._slow = sorted(set(range(len(obs))) - set(fast) - set(exp) - set(gen))
+        hs = [i for i, o in enumerate(obs) if type(o) is HalfSpace]
+        self._half: tuple[Any, ...] | None = None
+        if hs:
+            self._half = (
+                np.array(hs, dtype=int),
+                np.array([obs[i].normal for i in hs]),  # type: ignore[attr-defined]
+                np.array([obs[i].offset for i in hs]),  # type: ignore[attr-defined]
+            )
+        self._slow = sorted(set(range(len(obs))) - set(fast) - set(exp) - set(gen) - set(hs))
         self._moving = False
         self._last: tuple[tuple[bytes, float], tuple[FloatArray, FloatArray, FloatArray]] | None
         self._last = None
@@ -487,7 +495,7 @@ class ObstacleSet:
             self._inv_a = 1.0 / np.array([e.axes for e in el])  # type: ignore[attr-defined]
             self._moving = bool(np.any(self._V != 0.0))
             self._two_inv_a = 2.0 * self._inv_a
-        self._all_fast = len(self._slow) == 0 and not exp and not gen
+        self._all_fast = len(self._slow) == 0 and not exp and not gen and not hs
         #: some obstacle may have ∂h/∂t != 0 (moving quadrics or balls, or any other kind)
         self._rates = bool(
             self._moving or self._slow
@@ -515,6 +523,11 @@ class ObstacleSet:
         if self._gen is not None:
             ix = self._gen[0]
             H[:, ix], Gr[:, ix], Ht[:, ix] = _eval_general(X, t, *self._gen[1:])
+        if self._half is not None:
+            ix, Nh, bh = self._half
+            H[:, ix] = X @ Nh.T - bh
+            Gr[:, ix] = Nh
+            Ht[:, ix] = 0.0
         for grp in self._exp_groups:
             ix = grp[0]
             H[:, ix], Gr[:, ix], Ht[:, ix] = _eval_expanded(X, t, *grp[1:])

@@ -46,6 +46,7 @@ PLOT_HINT = 'figures need matplotlib: pip install "edsm_qp[plot]"'
 #: Summary columns of DS and UAV scenarios: (row key, header, aggregation).
 DS_SUMMARY: tuple[tuple[str, str, str], ...] = (
     ("collisions", "collisions", "sum"),
+    ("collision_free", "collision-free [-]", "mean"),
     ("min_clearance", "min clearance", "min"),
     ("upper_violation", "upper viol. [1/s]", "max"),
     ("limit_violation", "limit use [-]", "max"),
@@ -301,6 +302,7 @@ _COLORS = {
     "nominal": "#7f7f7f",
     "dsm": "#d62728",
     "edsm": "#1f77b4",
+    "edsm-nearest": "#17becf",
     "dsm+qp": "#ff7f0e",
     "edsm+qp": "#2ca02c",
     "cbf-qp": "#9467bd",
@@ -357,7 +359,7 @@ def _ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> No
     allx = np.vstack([tr["x"] for t in traces for tr in t["trajectories"]])
     specs = traces[0]["obstacles"]
     if dim == 2:
-        pts = [allx]
+        pts = [allx[:, :2]]
         for s in specs:
             if "center" in s:
                 r = float(s.get("radius", np.max(np.asarray(s.get("axes", 1.0), dtype=float))))

@@ -151,7 +151,8 @@ def test_random_field_is_seeded_and_starts_outside_obstacles() -> None:
 def test_compare_tasks_one_row_per_method_scenario_seed() -> None:
     scens = builtin_ds_scenarios()
     tasks = compare_tasks([scens["fig5-case1"], scens["random-2d"]], seeds=3)
-    assert len(tasks) == 6 * 1 + 6 * 3
+    n_ds = len(DS_METHODS)
+    assert len(tasks) == n_ds * 1 + n_ds * 3
     keys = {(t.scenario_name, t.method, t.seed) for t in tasks}
     assert len(keys) == len(tasks)
     assert [t.index for t in tasks] == list(range(len(tasks)))

@@ -95,8 +95,9 @@ def test_every_example_has_a_tutorial_page_with_its_figure(tmp_path):
     for script, page in zip(scripts, pages):
         text = page.read_text(encoding="utf-8")
         png = DOCS / "img" / "examples" / f"{script.stem}.png"
-        assert png.exists(), f"run `python docs/make_figures.py {script.stem}` and commit {png}"
-        assert f"/img/examples/{png.name}" in text
+        if "savefig" in script.read_text(encoding="utf-8"):  # scripts that draw a figure
+            assert png.exists(), f"run `python docs/make_figures.py {script.stem}` and commit {png}"
+            assert f"/img/examples/{png.name}" in text
         assert f"/../examples/{script.name}" in text
         assert text.splitlines()[2].strip(), "the page needs a title from the script docstring"
     # a scenario family per built-in scenario

@@ -53,6 +53,7 @@ DS_METHOD_PARAMS: dict[str, tuple[str, ...]] = {
     "nominal": (),
     "dsm": ("rho", "tail_effect"),
     "edsm": _EDSM_PARAMS,
+    "edsm-nearest": _EDSM_PARAMS,
     "dsm+qp": ("rho", "tail_effect", "gamma"),
     "edsm+qp": (*_EDSM_PARAMS, "gamma"),
     "cbf-qp": ("gamma",),
@@ -81,7 +82,9 @@ class Method:
 DS_METHODS: tuple[Method, ...] = (
     Method("nominal", "ds", "nominal system f(x), no avoidance"),
     Method("dsm", "ds", "DSM, M(x) f(x) (Khansari-Zadeh & Billard 2012)"),
-    Method("edsm", "ds", "EDSM, G(x) f(x) (Zhang, Wang & Yu 2022)"),
+    Method("edsm", "ds", "EDSM, default safe multi-obstacle rule (blend + completion)"),
+    Method("edsm-nearest", "ds", "EDSM with the paper's rule: m nearest approaching in one H "
+           "(Zhang, Wang & Yu 2022; not impenetrable)"),
     Method("dsm+qp", "ds", "DSM reference + QP safety filter (EDSM rows)"),
     Method("edsm+qp", "ds", "EDSM reference + QP safety filter (EDSM rows)"),
     Method("cbf-qp", "ds", "nominal reference + standard CBF-QP filter"),
@@ -165,6 +168,7 @@ def _modulator(kind: str, real: Realization, mod: Mapping[str, Any]) -> Any:
         m=None if m is None else int(m),
         free=free,
         scaling=_scaling(mod),
+        selection="nearest" if kind == "edsm-nearest" else "safe",
     )
 
 
@@ -200,7 +204,7 @@ def build_ds_step(
 
         return step
 
-    if name in ("dsm", "edsm"):
+    if name in ("dsm", "edsm", "edsm-nearest"):
         modulator = _modulator(name, real, mod)
 
         def step_mod(x: np.ndarray, t: float) -> tuple[np.ndarray, Any]:

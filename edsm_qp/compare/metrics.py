@@ -53,6 +53,7 @@ COLUMNS: tuple[str, ...] = (
     "status",
     "n_traj",
     "collisions",
+    "collision_free",
     "min_clearance",
     "upper_violation",
     "upper_violation_int",
@@ -76,7 +77,8 @@ COLUMNS: tuple[str, ...] = (
 )
 TIMING_COLUMNS: frozenset[str] = frozenset({"t_median_us", "t_p95_us", "t_max_us", "wall_s"})
 #: Metrics where a larger value is better (for highlighting the best method).
-HIGHER_IS_BETTER: frozenset[str] = frozenset({"min_clearance", "converged", "intercepted"})
+HIGHER_IS_BETTER: frozenset[str] = frozenset(
+    {"min_clearance", "converged", "intercepted", "collision_free"})
 #: Metrics where a smaller value is better.
 LOWER_IS_BETTER: frozenset[str] = frozenset(
     {
@@ -97,8 +99,11 @@ LOWER_IS_BETTER: frozenset[str] = frozenset(
     }
 )
 
-#: Collision tolerance on the barrier value h [-].
-COLLISION_TOL = 1e-9
+#: A trajectory *collided* when its clearance (distance to a sphere or ball, ``h`` of other
+#: shapes) falls below ``-COLLISION_TOL``: the fixed-step RK4 of the comparison undershoots a
+#: surface it slides along by up to ~1e-4 at dt = 0.01 (it shrinks like dt²; see
+#: tests/test_clutter_safety.py), which is integration error, not an entry.
+COLLISION_TOL = 1e-4
 
 
 def timing_stats(seconds: np.ndarray) -> dict[str, float | None]:
@@ -139,10 +144,10 @@ def clearance_history(
     h
         Barrier values ``(T, N)`` [-].
     clearance
-        ``(T, N)``: Euclidean distance to the surface for spheres [state units], ``h``
-        for other obstacle types.
+        ``(T, N)``: Euclidean distance to the surface for spheres and for the balls of
+        expanded obstacles (not their barrier) [state units], ``h`` for other obstacle types.
     """
-    from ..obstacles import Sphere
+    from ..obstacles import ExpandedObstacle, Sphere
 
     T = X.shape[0]
     N = len(obstacles)
@@ -155,7 +160,11 @@ def clearance_history(
         else:
             h = np.asarray(obs.evaluate(X, 0.0)[0], dtype=float)
         H[:, j] = h
-        if isinstance(obs, Sphere):
+        if isinstance(obs, ExpandedObstacle):  # the ball itself, not its expanded barrier
+            P = X[:, list(obs.position)]
+            centres = obs.center[None, :] + np.asarray(t, dtype=float)[:, None] * obs.velocity
+            C[:, j] = np.linalg.norm(P - centres, axis=1) - obs.radius
+        elif isinstance(obs, Sphere):
             if moving:
                 centres = np.array([obs.center_at(float(tk)) for tk in t])
             else:

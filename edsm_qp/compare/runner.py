@@ -392,7 +392,7 @@ def _run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         p: dict[str, Any] = {}
         if real.obstacles:
             H, C = clearance_history(real.obstacles, t, X)
-            p["collided"] = bool(np.min(H) < -COLLISION_TOL)
+            p["collided"] = bool(np.min(C) < -COLLISION_TOL)
             p["min_clearance"] = float(np.min(C))
             cmin = C.min(axis=1)
         else:
@@ -449,6 +449,7 @@ def _run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
     if statuses:
         row["status"] = f"stopped: {statuses[0]} in {len(statuses)} trajectories"
     row["collisions"] = sum(int(p["collided"]) for p in per)
+    row["collision_free"] = 1.0 - row["collisions"] / max(len(per), 1)
     row["min_clearance"] = min(p["min_clearance"] for p in per)
     if upper:
         row["upper_violation"] = max(p["upper_violation"] for p in per)
@@ -472,7 +473,8 @@ def _run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         "kind": "ds",
         "scenario": scen.name,
         "method": task.method,
-        "dim": n,
+        "dim": n if not (upper and scen.random and scen.random.get("kind") == "clutter")
+        else len(upper),
         "upper": upper,
         "obstacles": [dict(s) for s in real.obstacle_specs],
         "goal": None if real.goal is None else real.goal,
@@ -505,6 +507,7 @@ def _run_uav(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
     if collided is None:
         collided = clear.size > 0 and float(np.min(clear)) < 0.0
     row["collisions"] = int(bool(collided))
+    row["collision_free"] = 1.0 - row["collisions"]
     for key in ("intercepted", "intercept_time", "miss_distance", "peak_overload_g", "effort",
                 "path_length"):
         row[key] = _metric(m, key)

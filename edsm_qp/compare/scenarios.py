@@ -43,6 +43,9 @@ Schema (every number in the units given; ``[state units]`` are the units of ``x`
     rate_limit = 5.0                 # |z - z_prev| <= rate_limit * dt (first-order DS)
 
     [random]                         # optional: a seeded random obstacle field (Monte Carlo)
+    # kind = "clutter": instead, the scene of edsm_qp.clutter_scene(order, d, seed) — 2-6
+    #     disjoint spheres / rotated ellipsoids / superquadrics (order 1) or expanded balls
+    #     (system type "second-order"), tight gaps; n_starts only
     n_obstacles = 6
     radius = [0.5, 1.2]              # [state units] uniform range
     start_radius = 8.0               # initial states on this sphere around the goal
@@ -83,7 +86,7 @@ __all__ = [
 ]
 
 _SYSTEM_TYPES = ("linear", "second-order", "uniform")
-_OBSTACLE_TYPES = ("sphere", "ellipsoid", "halfspace")
+_OBSTACLE_TYPES = ("sphere", "ellipsoid", "halfspace", "expanded")
 
 
 class UniformFlow:
@@ -181,6 +184,8 @@ class DSScenario:
         system, goal = _build_system(self.system, self.dim)
         specs = list(self.obstacles)
         x0 = np.array(self.x0, dtype=float).reshape(-1, self.dim) if self.x0 else None
+        if self.random is not None and self.random.get("kind") == "clutter":
+            return self._realize_clutter(seed, system, goal)
         if self.random is not None:
             rng = np.random.default_rng(seed)
             centre = goal if goal is not None else np.zeros(self.dim)
@@ -191,6 +196,17 @@ class DSScenario:
             raise ScenarioError(f"scenario {self.name!r}: no initial states (x0 or [random])")
         obstacles = tuple(_build_obstacle(s, self.dim, self.name) for s in specs)
         return Realization(system, obstacles, tuple(specs), x0, goal, self.upper)
+
+
+    def _realize_clutter(self, seed: int, system: Any, goal: Any) -> Realization:
+        """``[random] kind = "clutter"``: the scene of :func:`edsm_qp.clutter_scene`."""
+        from ..clutter import clutter_scene
+
+        order = 2 if self.system["type"] == "second-order" else 1
+        d = self.dim // order
+        sc = clutter_scene(order, d, int(seed), n_starts=int((self.random or {}).get("n_starts", 2)))
+        # the scene's own nominal system (its PD gains are drawn per seed for order 2)
+        return Realization(sc.system, sc.obstacles, sc.specs, sc.x0, sc.goal, sc.upper)
 
 
 # -- construction ---------------------------------------------------------------------------
@@ -431,6 +447,15 @@ def _build_obstacle(spec: Mapping[str, Any], dim: int, scen: str) -> Any:
             rotation=None if rot is None else np.asarray(rot, dtype=float),
             velocity=vel,
         )
+    if otype == "expanded":  # a ball seen by a second-order state [p; v] (ExpandedObstacle)
+        from ..obstacles import ExpandedObstacle
+
+        c = _vector(spec, "center", None, where)
+        R = _float(spec, "radius", None, where)
+        if dim == len(c):  # the ball itself, in position space (plots, clearances)
+            return Sphere(c, R)
+        return ExpandedObstacle(c, R, k=_float(spec, "k", 1.0, where),
+                                alpha=_float(spec, "alpha", 0.0, where), dim=dim)
     return HalfSpace(_vector(spec, "normal", dim, where), _float(spec, "offset", None, where))
 
 
