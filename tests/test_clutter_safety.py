@@ -87,10 +87,11 @@ def test_default_edsm_never_enters_and_converges(order, dim, chunk):
 @pytest.mark.slow
 @pytest.mark.parametrize("dim", [2, 3])
 def test_dsm_never_enters_first_order(dim):
+    # one scene at a time: DSM's weights run over every obstacle (no influence cut-off), so
+    # stacked scenes would see each other (slightly) and cost O(N²)
     outs = []
-    for a in range(0, 60, 10):
-        outs += run_stack(lambda obs, upper: DSM(obs), 1, dim, list(range(a, a + 10)),
-                          goal_tol=2e-2)
+    for seed in range(60):
+        outs += run_stack(lambda obs, upper: DSM(obs), 1, dim, [seed], goal_tol=2e-2)
     _check(outs, 1, dim, lambda obs, upper: DSM(obs))
 
 

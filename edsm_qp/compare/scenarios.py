@@ -204,7 +204,8 @@ class DSScenario:
 
         order = 2 if self.system["type"] == "second-order" else 1
         d = self.dim // order
-        sc = clutter_scene(order, d, int(seed), n_starts=int((self.random or {}).get("n_starts", 2)))
+        n_starts = int((self.random or {}).get("n_starts", 2))
+        sc = clutter_scene(order, d, int(seed), n_starts=n_starts)
         # the scene's own nominal system (its PD gains are drawn per seed for order 2)
         return Realization(sc.system, sc.obstacles, sc.specs, sc.x0, sc.goal, sc.upper)
 
