@@ -138,7 +138,7 @@ def _integrate(field, state, X0, G, T, dt, obs, goal_tol):
         done |= np.linalg.norm(X - G, axis=1) < goal_tol
         # a row that no longer moves sits at an equilibrium: freeze it (certified later)
         still = np.zeros(X.shape[0], dtype=bool)
-        still[act] = np.linalg.norm(X[act] - Z, axis=1) < 1e-10 * dt
+        still[act] = np.linalg.norm(X[act] - Z, axis=1) < 1e-6 * dt  # slower than 1e-6 per s
         done |= still
         xs.append(X)
     conv = np.linalg.norm(X - G, axis=1) < goal_tol
