@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from ._validate import FloatArray, as_vector, positive
 from .errors import InputError
@@ -161,7 +161,7 @@ class BatchTrajectory:
 
     t: FloatArray
     x: FloatArray
-    converged: NDArray[np.bool_]
+    converged: np.ndarray
     min_h: FloatArray
 
     @property

@@ -37,6 +37,8 @@ TOL = {1: 1e-2, 2: 1e-3}
 FINE_TOL = 1e-5
 SCENES = 250
 CHUNK = 50
+#: Scenes integrated side by side per batch (10: larger stacks were slower, measured).
+STACK = {1: 10, 2: 10}
 
 
 def _explained(out, order, dim):
@@ -72,8 +74,9 @@ def test_default_edsm_never_enters_and_converges(order, dim, chunk):
 
     seeds = list(range(chunk * CHUNK, (chunk + 1) * CHUNK))
     outs = []
-    for a in range(0, CHUNK, 10):
-        outs += run_stack(make, order, dim, seeds[a:a + 10], goal_tol=2e-2,
+    stack = STACK[order]
+    for a in range(0, CHUNK, stack):
+        outs += run_stack(make, order, dim, seeds[a:a + stack], goal_tol=2e-2,
                           t_final=15.0 if order == 1 else 30.0)
     assert len(outs) >= 2 * CHUNK - 5
     _check(outs, order, dim, make)

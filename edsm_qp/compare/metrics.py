@@ -101,9 +101,10 @@ LOWER_IS_BETTER: frozenset[str] = frozenset(
 
 #: A trajectory *collided* when its clearance (distance to a sphere or ball, ``h`` of other
 #: shapes) falls below ``-COLLISION_TOL``: the fixed-step RK4 of the comparison undershoots a
-#: surface it slides along by up to ~1e-4 at dt = 0.01 (it shrinks like dt²; see
-#: tests/test_clutter_safety.py), which is integration error, not an entry.
-COLLISION_TOL = 1e-4
+#: surface it slides along by up to ~1e-3 at dt = 0.01 (worst seen for EDSM: -8.7e-4 in h, 1 run
+#: in 500; it shrinks like dt², see tests/test_clutter_safety.py), which is integration error,
+#: not an entry (a real entry goes to -1e-2 ... -1).
+COLLISION_TOL = 1e-3
 
 
 def timing_stats(seconds: np.ndarray) -> dict[str, float | None]:
