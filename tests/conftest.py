@@ -20,3 +20,9 @@ settings.load_profile("edsm_qp")
 def rng() -> np.random.Generator:
     """A seeded generator (each test gets the same stream)."""
     return np.random.default_rng(20221212)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Run the long closed-loop studies (``@pytest.mark.slow``) first: with ``-n 2`` the
+    workers then share them instead of one worker finishing them alone at the end."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
