@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
-from .obstacles import Ellipsoid, ExpandedObstacle, Obstacle, Sphere
+from .obstacles import Ellipsoid, ExpandedObstacle, Obstacle, ObstacleSet, Sphere
 from .systems import LinearAttractor, SecondOrderSystem
 
 __all__ = ["ClutterScene", "clutter_scene"]
@@ -54,7 +54,7 @@ class ClutterScene:
     upper
         Upper-part indices (``()`` for order 1, the positions for order 2).
     gap
-        Smallest distance between two (expanded) bounding balls, over the smaller radius.
+        Smallest distance between two (expanded) bounding balls [state units].
     """
 
     order: int
@@ -166,7 +166,7 @@ def clutter_scene(
             geo = Sphere(c, R)
         made.append((obs, geo, bound, spec))
     gaps = [
-        (np.linalg.norm(ci - cj) - ri - rj) / 1.0
+        np.linalg.norm(ci - cj) - ri - rj
         for a, (ci, ri) in enumerate(placed) for (cj, rj) in placed[a + 1:]
     ]
     if order == 1:
@@ -189,8 +189,6 @@ def clutter_scene(
     X0 = np.array(x0)
     obstacles = tuple(m[0] for m in made)
     # every start strictly outside every obstacle (and its expanded barrier)
-    from .obstacles import ObstacleSet
-
     H = ObstacleSet(obstacles).evaluate_batch(X0, 0.0)[0]
     X0 = X0[np.all(H > 1e-3, axis=1)]
     if X0.shape[0] == 0:  # pragma: no cover - the start region is kept clear above
