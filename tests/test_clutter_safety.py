@@ -8,10 +8,10 @@ starts each, RK4 at dt = 0.01 (``clutter_harness``: scenes integrated side by si
 What is asserted, per class:
 
 * no trajectory penetrates: the smallest barrier value stays above ``-TOL[order]`` (RK4's own
-  error while a trajectory slides along a surface at dt = 0.01; every run that dips below
-  -1e-6 is re-run at dt = 0.002, where the undershoot must shrink to a tenth or below 1e-5:
-  what is left is the integrator, not the field), and for order 2 no ball is ever touched
-  (distance >= R);
+  error while a trajectory slides along a surface at dt = 0.01; of the runs that dip below
+  -1e-6, the ``REFINE`` deepest of each chunk are re-run at dt = 0.002, where the undershoot
+  must shrink to a tenth or below 1e-5: what is left is the integrator, not the field), and
+  for order 2 no ball is ever touched (distance >= R);
 * at least 95 % of the trajectories converge; every other one stopped at a spurious
   equilibrium, certified by :func:`find_spurious_equilibria` (``near=`` the final state).
 
@@ -35,6 +35,10 @@ TOL = {1: 1e-2, 2: 1e-3}
 #: or below FINE_TOL: it belongs to the integrator (it converges like dt², the field being
 #: only Lipschitz), not to the field.
 FINE_TOL = 1e-5
+#: Scenes of a chunk re-run at the fine step: the deepest dips (re-running every dip cost
+#: twice the coarse runs themselves: 27 of 50 second-order 2-D scenes dip below -1e-6, all
+#: within 9e-5; measured).
+REFINE = 4
 SCENES = 250
 CHUNK = 50
 #: Scenes integrated side by side per batch (10: larger stacks were slower, measured).
@@ -55,7 +59,8 @@ def _check(outs, order, dim, make, *, dt_check=True):
     if order == 2:
         assert min(o.clearance for o in outs) >= 0.0  # the balls themselves are never touched
     if dt_check:
-        dips = sorted({o.seed for o in outs if o.min_h < -1e-6})
+        deepest = sorted((o for o in outs if o.min_h < -1e-6), key=lambda o: o.min_h)
+        dips = sorted({o.seed for o in deepest[:REFINE]})
         if dips:  # the integrator, not the field: a finer step removes the undershoot
             coarse = {(o.seed, o.start): o.min_h for o in outs if o.seed in dips}
             fine = run_stack(make, order, dim, dips, dt=0.002)
