@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import _safe
 from ._common import GRAD_TINY, make_set, prepare, unit_normals
 from ._safe import _side_sign
-from ._validate import FloatArray, as_vector, index_tuple
+from ._validate import FloatArray, as_vector, in_open_interval, index_tuple, unit_vector
 from .errors import InputError
 from .obstacles import Obstacle, ObstacleSet
 from .scaling import ScaleFactors, power
@@ -228,12 +228,8 @@ class EDSM:
                 f"scale_factors(xi, eta)), got {scaling!r}"
             )
         self.scaling = scaling
-        if not (0.0 < influence_eps < 1.0):
-            raise InputError(f"influence_eps must lie in (0, 1), got {influence_eps!r}")
-        if not (0.0 < indep_tol < 1.0):
-            raise InputError(f"indep_tol must lie in (0, 1), got {indep_tol!r}")
-        self.influence_eps = float(influence_eps)
-        self.indep_tol = float(indep_tol)
+        self.influence_eps = in_open_interval(influence_eps, "influence_eps", 0.0, 1.0, " [-]")
+        self.indep_tol = in_open_interval(indep_tol, "indep_tol", 0.0, 1.0, " [-]")
         self.dim = n
         self._EU = np.eye(n)[list(self.upper)] if l else np.zeros((0, n))
         lower = [i for i in range(n) if i not in self.upper]
@@ -246,12 +242,11 @@ class EDSM:
             s_vec[lower[-1]] = 1.0
         else:
             s_vec = as_vector(side, "side (free=('biased', beta, side))", n) * self._lowmask
-            s_norm = float(np.linalg.norm(s_vec))
-            if not s_norm > 0.0:
+            if not np.any(s_vec != 0.0):
                 raise InputError(
                     f"side (free=('biased', beta, side)) needs a non-zero lower-part component, "
                     f"got {side!r}")
-            s_vec = s_vec / s_norm
+            s_vec = unit_vector(s_vec, "side (free=('biased', beta, side))")[0]
         self._side = s_vec
         # the lean single-state path of the safe rule applies (see edsm_qp._safe._lean_one)
         self._lean = bool(l == 0 and self.beta is None and scaling.eta_is_two_minus_xi)
@@ -286,8 +281,10 @@ class EDSM:
         if (
             type(x) is np.ndarray and type(f_x) is np.ndarray and x.shape == (n,)
             and f_x.shape == (n,) and x.dtype == np.float64 and f_x.dtype == np.float64
-            and type(t) is float and math.isfinite(float(x.sum()) + float(f_x.sum()) + t)
+            and type(t) is float and math.isfinite(t)
+            and all(map(math.isfinite, x.tolist())) and all(map(math.isfinite, f_x.tolist()))
         ):  # fast validation of the common single-state call; anything else is checked fully
+            # (edsm_qp._validate: the same rules, no numpy warning on inf or huge entries)
             if self.selection == "safe":
                 return _safe.fast_one(self, x, f_x, t)
             return self._one(x, f_x, t)

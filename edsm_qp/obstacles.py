@@ -28,12 +28,17 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import (
     FloatArray,
     as_finite,
+    as_index,
+    as_indices,
+    as_matrix,
+    as_real_array,
     as_states,
     as_time,
     as_vector,
     nonnegative,
     positive,
     readonly,
+    unit_vector,
 )
 from .errors import InputError, ShapeError
 
@@ -148,26 +153,23 @@ class Ellipsoid(Obstacle):
         n = c0.shape[0]
         self.dim = n
         self._c0 = readonly(c0)
-        ax = np.broadcast_to(np.asarray(axes, dtype=float), (n,)).copy() if np.ndim(axes) == 0 \
-            else as_vector(axes, "axes", n)
+        axr = as_real_array(axes, "axes", "a positive number or (n,) positive numbers")
+        ax = np.full(n, float(axr)) if axr.ndim == 0 else as_vector(axr, "axes", n)
         if not np.all(np.isfinite(ax)) or np.any(ax <= 0):
             raise InputError(f"axes must be finite and > 0 [state units], got {ax.tolist()}")
         self.axes = readonly(ax)
-        pe = np.asarray(exponents)
-        pe = np.broadcast_to(pe, (n,)).copy() if pe.ndim == 0 else pe
-        if pe.shape != (n,):
-            raise ShapeError(f"exponents must be a scalar or shape ({n},), got shape {pe.shape}")
-        pf = pe.astype(float)
+        pf = as_real_array(exponents, "exponents", "integers >= 1")
+        pf = np.full(n, float(pf)) if pf.ndim == 0 else pf
+        if pf.shape != (n,):
+            raise ShapeError(f"exponents must be a scalar or shape ({n},), got shape {pf.shape}")
         if not np.all(np.isfinite(pf)) or np.any(pf < 1) or np.any(pf != np.round(pf)):
-            raise InputError(f"exponents must be integers >= 1, got {pe.tolist()}")
-        self.exponents = readonly(pe.astype(float))
+            raise InputError(f"exponents must be integers >= 1, got {pf.tolist()}")
+        self.exponents = readonly(pf.copy())
         if rotation is None:
             self.rotation: FloatArray | None = None
         else:
-            R = np.asarray(rotation, dtype=float)
-            if R.shape != (n, n):
-                raise ShapeError(f"rotation must have shape ({n}, {n}), got shape {R.shape}")
-            if not np.all(np.isfinite(R)) or not np.allclose(R.T @ R, np.eye(n), atol=1e-9):
+            R = as_matrix(rotation, "rotation", (n, n))
+            if not np.allclose(R.T @ R, np.eye(n), atol=1e-9):
                 raise InputError("rotation must be an orthogonal matrix (R^T R = I to 1e-9)")
             self.rotation = readonly(R.copy())
         if velocity is None:
@@ -289,14 +291,11 @@ class HalfSpace(Obstacle):
     """
 
     def __init__(self, normal: ArrayLike, offset: float) -> None:
-        nv = as_vector(normal, "normal")
-        norm = float(np.linalg.norm(nv))
-        if norm == 0.0:
-            raise InputError("normal must be non-zero, got the zero vector")
+        unit, big, ns = unit_vector(normal, "normal")  # |normal| never overflows (1e308 entries)
         off = as_finite(offset, "offset")
-        self.dim = nv.shape[0]
-        self.normal = readonly(nv / norm)
-        self.offset = off / norm
+        self.dim = unit.shape[0]
+        self.normal = readonly(unit)
+        self.offset = (off / big) / ns
 
     def fallback_normal(self) -> FloatArray:
         return self.normal.copy()
@@ -360,8 +359,8 @@ class ExpandedObstacle(Obstacle):
         self.velocity = readonly(
             np.zeros(d) if velocity is None else as_vector(velocity, "velocity", d)
         )
-        pos = tuple(range(d)) if position is None else tuple(int(i) for i in position)
-        spd = tuple(range(d, 2 * d)) if speed is None else tuple(int(i) for i in speed)
+        pos = tuple(range(d)) if position is None else as_indices(position, "position")
+        spd = tuple(range(d, 2 * d)) if speed is None else as_indices(speed, "speed")
         if len(pos) != d or len(spd) != d:
             raise ShapeError(
                 f"position and speed must list {d} indices each (len(center)), "
@@ -370,7 +369,7 @@ class ExpandedObstacle(Obstacle):
         if len(set(pos + spd)) != 2 * d or min(pos + spd) < 0:
             raise InputError(f"position {pos} and speed {spd} must be distinct indices >= 0")
         need = max(pos + spd) + 1
-        self.dim = need if dim is None else int(dim)
+        self.dim = need if dim is None else as_index(dim, "dim")
         if self.dim < need:
             raise InputError(f"dim must be >= {need} for indices {pos + spd}, got {dim}")
         self.position = pos

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, positive
+from ._validate import FloatArray, as_real_array, nonnegative, positive
 from .errors import ScaleFactorError
 
 __all__ = ["ScaleFactors", "exponential", "power", "scale_factors"]
@@ -59,11 +59,13 @@ class ScaleFactors:
 
     def xi(self, h: ArrayLike) -> FloatArray:
         r"""Normal scale factor :math:`\xi(h)` for ``h`` of any shape (``h < 0`` clamped to 0)."""
-        return np.asarray(self.xi_fn(np.maximum(np.asarray(h, dtype=float), 0.0)), dtype=float)
+        return as_real_array(self.xi_fn(np.maximum(as_real_array(h, "h"), 0.0)),
+                             f"xi of {self.name}")
 
     def eta(self, h: ArrayLike) -> FloatArray:
         r"""Free-vector scale factor :math:`\eta(h)` (``h < 0`` clamped to 0)."""
-        return np.asarray(self.eta_fn(np.maximum(np.asarray(h, dtype=float), 0.0)), dtype=float)
+        return as_real_array(self.eta_fn(np.maximum(as_real_array(h, "h"), 0.0)),
+                             f"eta of {self.name}")
 
     def __repr__(self) -> str:
         return self.name
@@ -130,11 +132,13 @@ def scale_factors(
     """
     if not callable(xi) or not callable(eta):
         raise ScaleFactorError(f"xi and eta must be callables of h, got {xi!r}, {eta!r}")
+    atol = nonnegative(atol, "atol", " [-]")
+    far = positive(far, "far", " [-]")
     grid = CHECK_GRID
     try:
         with np.errstate(all="ignore"):  # non-finite values are reported below, not warned
-            xv = np.asarray(xi(grid.copy()), dtype=float)
-            ev = np.asarray(eta(grid.copy()), dtype=float)
+            xv = as_real_array(xi(grid.copy()), "xi(h)")  # complex output is an error
+            ev = as_real_array(eta(grid.copy()), "eta(h)")
     except Exception as exc:  # noqa: BLE001 - report any failure of user code the same way
         raise ScaleFactorError(f"scale factors {name!r} failed on an array of h: {exc}") from exc
     if xv.shape != grid.shape or ev.shape != grid.shape:

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, as_vector, positive
-from .errors import InputError
+from ._validate import FloatArray, as_real_array, as_vector, field_output, positive
+from .errors import InputError, NonFiniteError, ShapeError
 from .obstacles import Obstacle, ObstacleSet, evaluate_obstacles
 
 __all__ = ["BatchTrajectory", "Trajectory", "simulate_ivp", "simulate_rk4", "simulate_rk4_batch"]
@@ -105,6 +105,12 @@ def simulate_rk4(
         if hold < 1 or abs(hold * h - cdt) > 1e-9 * cdt:
             raise InputError(f"control_dt must be a multiple of dt={h:g} s, got {cdt:g} s")
     g = None if goal is None else as_vector(goal, "goal", x.shape[0])
+    tol = positive(goal_tol, "goal_tol", " [state units]")
+    shape = x.shape
+
+    def fld(z: FloatArray, t: float) -> FloatArray:
+        return field_output(field(z, t), field, shape, "the shape of x0")
+
     steps = int(np.ceil(T / h - 1e-12))
     ts = np.empty(steps + 1)
     xs = np.empty((steps + 1, x.shape[0]))
@@ -113,30 +119,36 @@ def simulate_rk4(
     status = "completed"
     u = np.zeros_like(x)
     k = 0
-    for k in range(steps):
-        t = k * h
-        if hold > 1:
-            if k % hold == 0:
-                u = np.asarray(field(x, t), dtype=float)
-            k1 = k2 = k3 = k4 = u
+    # a field that blows up ends the run with status "non-finite" (reported, not a warning)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(steps):
+            t = k * h
+            if hold > 1:
+                if k % hold == 0:
+                    u = fld(x, t)
+                k1 = k2 = k3 = k4 = u
+            else:
+                k1 = fld(x, t)
+                k2 = fld(x + 0.5 * h * k1, t + 0.5 * h)
+                k3 = fld(x + 0.5 * h * k2, t + 0.5 * h)
+                k4 = fld(x + h * k3, t + h)
+            inc = (k1 + 2 * k2 + 2 * k3 + k4) / 6.0
+            if not np.all(np.isfinite(inc)):
+                status = "non-finite"
+                break
+            vs[k] = k1
+            x = x + h * inc
+            ts[k + 1], xs[k + 1] = t + h, x
+            if not np.all(np.isfinite(x)):
+                status = "non-finite"
+                k += 1
+                break
+            if g is not None and np.linalg.norm(x - g) < tol:
+                status = "converged"
+                k += 1
+                break
         else:
-            k1 = np.asarray(field(x, t), dtype=float)
-            k2 = np.asarray(field(x + 0.5 * h * k1, t + 0.5 * h), dtype=float)
-            k3 = np.asarray(field(x + 0.5 * h * k2, t + 0.5 * h), dtype=float)
-            k4 = np.asarray(field(x + h * k3, t + h), dtype=float)
-        inc = (k1 + 2 * k2 + 2 * k3 + k4) / 6.0
-        if not np.all(np.isfinite(inc)):
-            status = "non-finite"
-            break
-        vs[k] = k1
-        x = x + h * inc
-        ts[k + 1], xs[k + 1] = t + h, x
-        if g is not None and np.linalg.norm(x - g) < goal_tol:
-            status = "converged"
-            k += 1
-            break
-    else:
-        k = steps
+            k = steps
     end = k + 1
     vs[end - 1] = vs[max(end - 2, 0)]
     tt, xx = ts[:end], xs[:end]
@@ -185,11 +197,14 @@ def simulate_rk4_batch(
     for all trajectories. Trajectories within ``goal_tol`` of ``goal`` are frozen; the run ends
     when all are (or at ``t_final``). ``min_h`` is tracked at every step.
     """
-    X = np.array(X0, dtype=float, ndmin=2)
-    if X.ndim != 2 or not np.all(np.isfinite(X)):
-        raise InputError(f"X0 must be a finite (K, n) array, got shape {np.shape(X0)}")
+    X = np.array(as_real_array(X0, "X0"), ndmin=2)
+    if X.ndim != 2 or X.shape[0] == 0 or X.shape[1] == 0:
+        raise ShapeError(f"X0 must be a (K, n) array, got shape {np.shape(X0)}")
+    if not np.isfinite(X).all():
+        raise NonFiniteError(f"X0 must be finite, got shape {X.shape} with NaN/inf entries")
     T = positive(t_final, "t_final", " [s]")
     h = positive(dt, "dt", " [s]")
+    tol = positive(goal_tol, "goal_tol", " [state units]")
     oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
     g = None if goal is None else as_vector(goal, "goal", X.shape[1])
     steps = int(np.ceil(T / h - 1e-12))
@@ -198,13 +213,10 @@ def simulate_rk4_batch(
     min_h = oset.evaluate_batch(X, 0.0)[0] if N else np.zeros((K, 0))
     xs = [X.copy()]
     ts = [0.0]
-    done = np.zeros(K, dtype=bool) if g is None else np.linalg.norm(X - g, axis=1) < goal_tol
+    done = np.zeros(K, dtype=bool) if g is None else np.linalg.norm(X - g, axis=1) < tol
 
     def fld(Z: FloatArray, t: float) -> FloatArray:
-        out = np.asarray(field(Z, t), dtype=float)
-        if out.shape != Z.shape:
-            raise InputError(f"field must return shape {Z.shape}, got {out.shape}")
-        return out
+        return field_output(field(Z, t), field, Z.shape, "the shape of its (K, n) input")
 
     for k in range(steps):
         if done.all():
@@ -221,10 +233,10 @@ def simulate_rk4_batch(
         if N:
             min_h[act] = np.minimum(min_h[act], oset.evaluate_batch(X[act], t + h)[0])
         if g is not None:
-            done |= np.linalg.norm(X - g, axis=1) < goal_tol
+            done |= np.linalg.norm(X - g, axis=1) < tol
         xs.append(X)
         ts.append(t + h)
-    conv = np.zeros(K, dtype=bool) if g is None else np.linalg.norm(X - g, axis=1) < goal_tol
+    conv = np.zeros(K, dtype=bool) if g is None else np.linalg.norm(X - g, axis=1) < tol
     return BatchTrajectory(np.array(ts), np.array(xs), conv, min_h)
 
 
@@ -264,6 +276,10 @@ def simulate_ivp(
 
     x = as_vector(x0, "x0")
     T = positive(t_final, "t_final", " [s]")
+    tol = positive(goal_tol, "goal_tol", " [state units]")
+    rtol = positive(rtol, "rtol")
+    atol = positive(atol, "atol")
+    max_step = positive(max_step, "max_step", " [s]") if max_step != np.inf else np.inf
     oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
     events: list[Callable[..., float]] = []
     for i in range(len(oset)):
@@ -276,13 +292,13 @@ def simulate_ivp(
         gv = as_vector(goal, "goal", x.shape[0])
 
         def goal_ev(t: float, y: FloatArray) -> float:
-            return float(np.linalg.norm(y - gv) - goal_tol)
+            return float(np.linalg.norm(y - gv) - tol)
         goal_ev.terminal = True  # type: ignore[attr-defined]
         goal_ev.direction = -1  # type: ignore[attr-defined]
         events.append(goal_ev)
 
     def rhs(t: float, y: FloatArray) -> FloatArray:
-        return np.asarray(field(y, t), dtype=float)
+        return field_output(field(y, t), field, x.shape, "the shape of x0")
 
     sol = solve_ivp(rhs, (0.0, T), x, method=method, rtol=rtol, atol=atol,
                     max_step=max_step, events=events or None)

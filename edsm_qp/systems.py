@@ -12,8 +12,18 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, as_states, as_vector, readonly
-from .errors import InputError, ShapeError
+from ._validate import (
+    FloatArray,
+    as_finite,
+    as_index,
+    as_matrix,
+    as_real_array,
+    as_states,
+    as_vector,
+    positive,
+    readonly,
+)
+from .errors import InputError
 
 __all__ = ["LinearAttractor", "SecondOrderSystem", "VectorField"]
 
@@ -36,13 +46,10 @@ class LinearAttractor:
     def __init__(self, x_star: ArrayLike, A: ArrayLike = -1.0) -> None:
         xs = as_vector(x_star, "x_star")
         n = xs.shape[0]
-        Am = np.asarray(A, dtype=float)
+        Am = as_real_array(A, "A", "a real number or an (n, n) matrix of real numbers")
         if Am.ndim == 0:
-            Am = float(Am) * np.eye(n)
-        if Am.shape != (n, n):
-            raise ShapeError(f"A must be a scalar or shape ({n}, {n}), got shape {Am.shape}")
-        if not np.all(np.isfinite(Am)):
-            raise InputError("A must be finite")
+            Am = as_finite(Am, "A", " [1/s]") * np.eye(n)
+        Am = as_matrix(Am, "A", (n, n))
         self.A = readonly(Am.copy())
         self.x_star = readonly(xs)
         self.dim = n
@@ -77,14 +84,13 @@ class SecondOrderSystem:
     def __init__(
         self, dim: int, kp: float = 1.0, kd: float = 1.0, goal: ArrayLike | None = None
     ) -> None:
-        if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim < 1:
+        d = as_index(dim, "dim")
+        if d < 1:
             raise InputError(f"dim must be an integer >= 1, got {dim!r}")
-        self.d = int(dim)
+        self.d = d
         self.dim = 2 * self.d
-        if not (np.isfinite(kp) and kp > 0 and np.isfinite(kd) and kd > 0):
-            raise InputError(f"kp and kd must be finite and > 0, got kp={kp!r}, kd={kd!r}")
-        self.kp = float(kp)
-        self.kd = float(kd)
+        self.kp = positive(kp, "kp", " [1/s^2]")
+        self.kd = positive(kd, "kd", " [1/s]")
         self.goal = readonly(np.zeros(self.d) if goal is None else as_vector(goal, "goal", self.d))
         self.upper: tuple[int, ...] = tuple(range(self.d))
         self.lower: tuple[int, ...] = tuple(range(self.d, 2 * self.d))

@@ -70,6 +70,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._validate import as_real_array, real_number
 from ..errors import InputError, NonFiniteError, ShapeError
 from .engagement import body_terms
 
@@ -134,7 +135,7 @@ class Snapshot:
 
 def _per_obstacle(value: float | Sequence[float], n: int, name: str, unit: str,
                   minimum: float, strict: bool) -> tuple[float, ...]:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    arr = np.atleast_1d(as_real_array(value, name, f"a number or {n} numbers{unit}"))
     if arr.ndim != 1 or arr.shape[0] not in (1, n):
         raise InputError(f"{name} must be a number or {n} numbers{unit}, got {value!r}")
     if arr.shape[0] == 1:
@@ -147,10 +148,7 @@ def _per_obstacle(value: float | Sequence[float], n: int, name: str, unit: str,
 
 
 def _positive(value: float, name: str, unit: str, allow_inf: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a number > 0{unit}, got {value!r}") from exc
+    v = real_number(value, name, f" > 0{unit}")
     if math.isnan(v) or v <= 0.0 or (math.isinf(v) and not allow_inf):
         raise InputError(f"{name} must be a {'' if allow_inf else 'finite '}number > 0{unit}, "
                          f"got {value!r}")
@@ -309,7 +307,7 @@ class EDSMGuidance(ProportionalNavigation):
         influence_eps: float = 1e-6,
     ) -> None:
         super().__init__(N=N, variant=variant, n_max=n_max)
-        r = np.atleast_1d(np.asarray(radii, dtype=float))
+        r = np.atleast_1d(as_real_array(radii, "radii", "numbers > 0 [m]"))
         if r.ndim != 1 or not np.all(np.isfinite(r)) or np.any(r <= 0):
             raise InputError(f"radii must be finite numbers > 0 [m], got {radii!r}")
         n = r.shape[0]
@@ -320,7 +318,7 @@ class EDSMGuidance(ProportionalNavigation):
         if xi_form not in XI_FORMS:
             raise InputError(f"xi_form must be one of {XI_FORMS}, got {xi_form!r}")
         self.xi_form = xi_form
-        eps = float(influence_eps)
+        eps = real_number(influence_eps, "influence_eps", " [-]")
         if not (0.0 <= eps < 1.0):
             raise InputError(f"influence_eps must lie in [0, 1) [-], got {influence_eps!r}")
         self.influence_eps = eps
@@ -330,7 +328,7 @@ class EDSMGuidance(ProportionalNavigation):
                 raise InputError(f"m must be a positive integer or None, got {m!r}")
             m = int(m)
         self.m = m
-        g_min = float(g_min)
+        g_min = real_number(g_min, "g_min", " [-]")
         if not (0.0 < g_min <= 1.0):
             raise InputError(f"g_min must be in (0, 1] [-], got {g_min!r}")
         self.g_min = g_min

@@ -31,6 +31,14 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
+from edsm_qp._validate import (
+    as_real_array,
+    as_time,
+    index_tuple,
+    nonnegative,
+    positive,
+    real_number,
+)
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
 from edsm_qp.qp.backends import make_backend
 from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS, OSQPCore
@@ -38,7 +46,6 @@ from edsm_qp.qp.projection import (
     INACTIVE,
     ProjectionSpec,
     RawSolution,
-    as_index_tuple,
     check_vector,
     finish,
     slack_linear_weight,
@@ -70,6 +77,7 @@ _ROUNDOFF = 1e-13
 BATCH_MAX_ROWS = 10
 #: smallest scale used for tolerances
 _TINY = 1e-300
+_F8 = np.dtype(np.float64)
 
 
 class _Reference(Protocol):
@@ -271,7 +279,7 @@ class SafetyFilter:
         self.obstacles = self._oset.obstacles
         n = self.dim = int(self._oset.dim)
         N = self.n_obstacles = len(self._oset)
-        self.upper = as_index_tuple("upper", list(upper), n)
+        self.upper = index_tuple(upper, "upper", n)
         self.lower = tuple(j for j in range(n) if j not in set(self.upper))
         if not self.lower:
             raise InputError(f"upper lists all {n} states: at least one lower-part state needed")
@@ -279,14 +287,12 @@ class SafetyFilter:
         if rows not in _ROWS:
             raise InputError(f"rows must be one of {_ROWS}, got {rows!r}")
         self.rows = rows
-        gamma = float(gamma)
-        if not np.isfinite(gamma) or gamma <= 0:
-            raise InputError(f"gamma must be finite and > 0 [1/s], got {gamma!r}")
+        gamma = positive(gamma, "gamma", " [1/s]")
         self.gamma = gamma
         self._neg_gamma = -gamma
-        if not (np.isfinite(slack_tol) and slack_tol > 0):
-            raise InputError(f"slack_tol must be finite and > 0, got {slack_tol!r}")
-        self.slack_tol = float(slack_tol)
+        self.slack_tol = positive(slack_tol, "slack_tol", " [-]")
+        slack_weight = positive(slack_weight, "slack_weight", " [-]")
+        slack_linear = nonnegative(slack_linear, "slack_linear", " [-]")
         if input_limits is None:
             lb, ub = np.full(nl, -np.inf), np.full(nl, np.inf)
         else:
@@ -307,14 +313,14 @@ class SafetyFilter:
         self._rate: np.ndarray | None
         if rate_limit is None:
             self._rate = None
-            self.dt = None if dt is None else float(dt)
+            self.dt = None if dt is None else positive(dt, "dt", " [s]")
         else:
             a = check_vector("rate_limit", rate_limit, nl)
             if not np.all(np.isfinite(a)) or np.any(a <= 0):
                 raise InputError(f"rate_limit must be finite and > 0, got {a.tolist()}")
-            if dt is None or not np.isfinite(dt) or dt <= 0:
+            if dt is None:
                 raise InputError(f"rate_limit needs dt > 0 [s], got dt={dt!r}")
-            self.dt = float(dt)
+            self.dt = positive(dt, "dt (needed by rate_limit)", " [s]")
             self._rate = a * self.dt
         self.rate_limit = None if self._rate is None else self._rate / self.dt  # type: ignore[operator]
         w = np.ones(n) if weights is None else check_vector("weights", weights, n)
@@ -345,10 +351,7 @@ class SafetyFilter:
         )
         self.solver = solver
         if time_limit is not None:
-            tl = float(time_limit)
-            if not (math.isfinite(tl) and tl > 0):
-                raise InputError(f"time_limit must be finite and > 0 [s], got {time_limit!r}")
-            self.time_limit: float | None = tl
+            self.time_limit: float | None = positive(time_limit, "time_limit", " [s]")
         else:
             self.time_limit = None
         settings = dict(solver_settings)
@@ -370,7 +373,8 @@ class SafetyFilter:
 
             if daqp_available():
                 self._rescue = DAQPCore(self.spec)
-        eps = float(solver_settings.get("eps_abs", DEFAULT_OSQP_SETTINGS["eps_abs"]))
+        eps = real_number(solver_settings.get("eps_abs", DEFAULT_OSQP_SETTINGS["eps_abs"]),
+                          "eps_abs")
         self._active_tol = max(10.0 * eps, 1e-6)
         self._up = np.asarray(self.upper, dtype=int)
         self._lo = np.asarray(self.lower, dtype=int)
@@ -411,31 +415,33 @@ class SafetyFilter:
 
     # ------------------------------------------------------------------------------------------
     def _check(self, x: Any, f_x: Any, t: float) -> tuple[np.ndarray, np.ndarray, float]:
+        # the rules of edsm_qp._validate; plain float64 arrays skip the conversion
         n = self.dim
-        xa = np.asarray(x, dtype=float)
-        fa = np.asarray(f_x, dtype=float)
+        xa = x if type(x) is np.ndarray and x.dtype == _F8 else as_real_array(x, "x")
+        fa = f_x if type(f_x) is np.ndarray and f_x.dtype == _F8 else as_real_array(f_x, "f_x")
         if xa.shape != (n,):
             raise ShapeError(f"x must have shape ({n},), got {xa.shape}")
         if fa.shape != (n,):
             raise ShapeError(f"f_x must have shape ({n},), got {fa.shape}")
-        tf = float(t)
-        # one dot product: any NaN/inf entry of x or f makes x.f non-finite (inf * 0 is NaN;
-        # an overflow only costs the exact check below)
-        if not math.isfinite(float(xa @ fa) + tf):
-            if not np.isfinite(tf):
-                raise NonFiniteError(f"t must be finite [s], got {t!r}")
-            if not (np.isfinite(xa).all() and np.isfinite(fa).all()):
-                raise NonFiniteError(
-                    f"x and f_x must be finite, got x={xa.tolist()}, f_x={fa.tolist()}"
-                )
+        tf = as_time(t)
+        xl, fl = xa.tolist(), fa.tolist()
+        if not (all(map(math.isfinite, xl)) and all(map(math.isfinite, fl))):
+            raise NonFiniteError(f"x and f_x must be finite, got x={xl}, f_x={fl}")
         return xa, fa, tf
 
     def _reference(self, x: np.ndarray, f: np.ndarray, t: float) -> np.ndarray:
         if self.reference is None:
-            return f.copy()
-        r = np.array(self.reference.modulate(x, f, t), dtype=float).reshape(-1)  # own copy
-        if r.shape != (self.dim,) or not np.isfinite(r.sum()):
-            raise NonFiniteError(f"reference returned {r.tolist()}, expected finite ({self.dim},)")
+            r = f.copy()
+        else:
+            r = np.array(as_real_array(self.reference.modulate(x, f, t), "reference output"))
+            if r.shape != (self.dim,):  # own copy above
+                raise ShapeError(f"reference returned shape {r.shape}, expected ({self.dim},)")
+        # the solver's box holds ±big for "unbounded": a velocity beyond it would be clipped
+        if not max(float(np.abs(r).max()), float(np.abs(f).max())) < self._big:
+            raise NonFiniteError(
+                f"f_x {f.tolist()} and the reference {r.tolist()} must be finite and below "
+                f"the solver's range |z| < {self._big:g} [state units/s]"
+            )
         return r
 
     def _data(
@@ -444,14 +450,22 @@ class SafetyFilter:
         """Rows and box of one call, written into preallocated buffers (valid until the next
         call; :meth:`problem_data` copies them)."""
         H, Gr, Ht = self._oset.evaluate_one(x, t)
-        norm = np.sqrt((Gr * Gr).sum(axis=1))
-        if self.rows == "edsm":
-            xi_fn = self._xi_fn
-            xi = xi_fn(np.maximum(H, 0.0)) if xi_fn is not None else self.scaling.xi(H)
-            target = np.minimum(xi * (Gr @ f + Ht), H * self._neg_gamma)
-        else:
-            target = H * self._neg_gamma
-        target -= Ht
+        # far from an obstacle (|x|, |f| ~ 1e200) a product may overflow to ±inf; the row
+        # bound is a minimum, so only a bound of +inf or NaN is an error (checked below)
+        with np.errstate(over="ignore", invalid="ignore"):
+            norm = np.sqrt((Gr * Gr).sum(axis=1))
+            if self.rows == "edsm":
+                xi_fn = self._xi_fn
+                xi = xi_fn(np.maximum(H, 0.0)) if xi_fn is not None else self.scaling.xi(H)
+                target = np.minimum(xi * (Gr @ f + Ht), H * self._neg_gamma)
+            else:
+                target = H * self._neg_gamma
+            target -= Ht
+        if not ((target < np.inf).all() and (norm < np.inf).all()):
+            raise NonFiniteError(
+                f"the obstacle rows at x={x.tolist()}, f_x={f.tolist()}, t={t} overflow "
+                f"float64 (row bounds {target.tolist()}, gradient norms {norm.tolist()})"
+            )
         G = self._G
         b = self._b
         if norm.min() > _GRAD_EPS:
@@ -496,7 +510,7 @@ class SafetyFilter:
     def _prev(self, z_prev: Any) -> np.ndarray | None:
         if z_prev is None:
             return self._z_prev
-        zp = np.asarray(z_prev, dtype=float)
+        zp = as_real_array(z_prev, "z_prev")
         if zp.shape != (self.dim,):
             raise ShapeError(f"z_prev must have shape ({self.dim},), got {zp.shape}")
         if not np.isfinite(zp).all():
@@ -662,7 +676,7 @@ class SafetyFilter:
         NonFiniteError, ShapeError
             NaN/inf or wrong shapes.
         """
-        from edsm_qp._validate import as_states, as_time
+        from edsm_qp._validate import as_states
         from edsm_qp.qp.batch import solve_batch_rows
         from edsm_qp.qp.daqp_core import DAQPCore
 
@@ -680,19 +694,27 @@ class SafetyFilter:
         if self.reference is None:
             R = Fa.copy()
         else:
-            R = np.array(self.reference.modulate(Xa, Fa, tf), dtype=float).reshape(K, n)
+            R = np.array(as_real_array(self.reference.modulate(Xa, Fa, tf), "reference output"))
+            if R.shape != (K, n):
+                raise ShapeError(f"reference returned shape {R.shape}, expected {(K, n)}")
             if not np.isfinite(R).all():
                 raise NonFiniteError("reference returned non-finite values")
         H, Gr, Ht = self._oset.evaluate_batch(Xa, tf)
-        norm = np.sqrt((Gr * Gr).sum(axis=2))
-        if self.rows == "edsm":
-            xi_fn = self._xi_fn
-            Hc = np.maximum(H, 0.0)
-            xi = xi_fn(Hc) if xi_fn is not None else self.scaling.xi(Hc)
-            target = np.minimum(xi * (np.einsum("kin,kn->ki", Gr, Fa) + Ht), H * self._neg_gamma)
-        else:
-            target = H * self._neg_gamma
-        target = target - Ht
+        with np.errstate(over="ignore", invalid="ignore"):  # as in _data: checked below
+            norm = np.sqrt((Gr * Gr).sum(axis=2))
+            if self.rows == "edsm":
+                xi_fn = self._xi_fn
+                Hc = np.maximum(H, 0.0)
+                xi = xi_fn(Hc) if xi_fn is not None else self.scaling.xi(Hc)
+                target = np.minimum(xi * (np.einsum("kin,kn->ki", Gr, Fa) + Ht),
+                                    H * self._neg_gamma)
+            else:
+                target = H * self._neg_gamma
+            target = target - Ht
+        if not ((target < np.inf).all() and (norm < np.inf).all()):
+            k = int(np.argmax(~((target < np.inf) & (norm < np.inf)).all(axis=1)))
+            raise NonFiniteError(f"the obstacle rows of state {k} (x={Xa[k].tolist()}, "
+                                 f"f_x={Fa[k].tolist()}) overflow float64")
         ok_row = norm > _GRAD_EPS
         inv = 1.0 / np.where(ok_row, norm, 1.0)
         b = np.where(ok_row, target * inv, -np.inf)

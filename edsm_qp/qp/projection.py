@@ -26,12 +26,12 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
 import numpy as np
 
+from edsm_qp._validate import as_real_array
 from edsm_qp.errors import InputError, ShapeError
 from edsm_qp.qp.result import FilterResult
 
@@ -267,21 +267,14 @@ def finite_box(
 
 
 def check_vector(name: str, v: object, size: int) -> np.ndarray:
-    """``v`` as a float array of shape ``(size,)`` (a scalar broadcasts); raises on bad shape."""
-    a = np.asarray(v, dtype=float)
+    """``v`` as a float array of shape ``(size,)`` (a scalar broadcasts); raises on bad shape.
+
+    Real numbers only (:func:`edsm_qp._validate.as_real_array`); ``±inf`` and NaN pass (the
+    caller checks what it allows).
+    """
+    a = as_real_array(v, name, f"a real number or ({size},) real numbers")
     if a.ndim == 0:
         return np.full(size, float(a))
     if a.shape != (size,):
         raise ShapeError(f"{name} must have shape ({size},) or be a scalar, got {a.shape}")
     return a
-
-
-def as_index_tuple(name: str, idx: Sequence[int] | np.ndarray, n: int) -> tuple[int, ...]:
-    """Validate a list of distinct indices into ``range(n)``."""
-    out = tuple(int(i) for i in np.asarray(idx, dtype=int).reshape(-1))
-    for i in out:
-        if not 0 <= i < n:
-            raise InputError(f"{name} index {i} out of range 0..{n - 1}")
-    if len(set(out)) != len(out):
-        raise InputError(f"{name} indices must be distinct, got {out}")
-    return out
