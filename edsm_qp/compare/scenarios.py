@@ -69,7 +69,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ScenarioError
+from .._validate import as_index, as_real_array, real_number
+from ..errors import InputError, ScenarioError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -217,8 +218,8 @@ def _float(d: Mapping[str, Any], key: str, default: float | None, where: str) ->
             raise ScenarioError(f"{where}: missing required key {key!r}")
         return default
     try:
-        v = float(d[key])
-    except (TypeError, ValueError):
+        v = real_number(d[key], key)  # no bools or strings: a real number
+    except InputError:
         raise ScenarioError(f"{where}: {key} must be a number, got {d[key]!r}") from None
     if not np.isfinite(v):
         raise ScenarioError(f"{where}: {key} must be finite, got {v}")
@@ -229,8 +230,8 @@ def _vector(d: Mapping[str, Any], key: str, n: int | None, where: str) -> list[f
     if key not in d:
         raise ScenarioError(f"{where}: missing required key {key!r}")
     try:
-        v = np.asarray(d[key], dtype=float)
-    except (TypeError, ValueError):
+        v = as_real_array(d[key], key)  # no bools or strings: real numbers
+    except InputError:
         raise ScenarioError(f"{where}: {key} must be a list of numbers, got {d[key]!r}") from None
     if v.ndim != 1 or (n is not None and v.shape[0] != n) or not np.all(np.isfinite(v)):
         want = f"{n} finite numbers" if n is not None else "finite numbers"
@@ -254,9 +255,10 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     if kind != "ds":
         raise ScenarioError(f"{where}: kind must be 'ds' here, got {kind!r}")
     try:
-        dim = int(data["dim"])
-    except (KeyError, TypeError, ValueError):
-        raise ScenarioError(f"{where}: 'dim' must be an integer >= 1") from None
+        dim = as_index(data["dim"], "dim")  # 2.5 or true is an error, not 2 or 1
+    except (KeyError, InputError):
+        raise ScenarioError(f"{where}: 'dim' must be an integer >= 1, got "
+                            f"{data.get('dim')!r}") from None
     if dim < 1:
         raise ScenarioError(f"{where}: 'dim' must be >= 1, got {dim}")
     t_final = _float(data, "t_final", None, where)
@@ -278,10 +280,10 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
         obstacles.append(o)
     x0_raw = data.get("x0", [])
     try:
-        x0 = np.asarray(x0_raw, dtype=float).reshape(-1, dim) if len(x0_raw) else np.zeros(
+        x0 = as_real_array(x0_raw, "x0").reshape(-1, dim) if len(x0_raw) else np.zeros(
             (0, dim)
         )
-    except (TypeError, ValueError):
+    except (TypeError, ValueError):  # InputError is a ValueError
         raise ScenarioError(
             f"{where}: x0 must be a list of {dim}-vectors, got {x0_raw!r}"
         ) from None
@@ -291,7 +293,12 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     if random is not None:
         random = dict(random)
         for key in ("n_obstacles", "n_starts"):
-            if int(random.get(key, 1)) < (0 if key == "n_obstacles" else 1):
+            try:
+                count = as_index(random.get(key, 1), f"random.{key}")
+            except InputError:
+                raise ScenarioError(f"{where}: random.{key} must be an integer, got "
+                                    f"{random.get(key)!r}") from None
+            if count < (0 if key == "n_obstacles" else 1):
                 raise ScenarioError(f"{where}: random.{key} out of range: {random.get(key)!r}")
     if x0.shape[0] == 0 and random is None:
         raise ScenarioError(f"{where}: needs initial states 'x0' (a list of {dim}-vectors)")
@@ -344,8 +351,10 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     # build once for seed 0 so that every mistake shows up at load time
     try:
         real = scen.realize(0)
-    except ScenarioError:
-        raise
+    except ScenarioError as exc:
+        if str(exc).startswith(where):
+            raise
+        raise ScenarioError(f"{where}: {exc}") from None  # name the file
     except (ValueError, TypeError, KeyError) as exc:
         raise ScenarioError(f"{where}: {exc}") from None
     if real.obstacles and x0.shape[0]:
@@ -412,14 +421,18 @@ def _build_system(spec: Mapping[str, Any], dim: int) -> tuple[Any, np.ndarray | 
     stype = spec["type"]
     where = f"system ({stype})"
     if stype == "linear":
-        A = np.asarray(spec.get("A", -np.eye(dim)), dtype=float)
+        try:
+            A = as_real_array(spec.get("A", -np.eye(dim)), "A")
+        except InputError:
+            raise ScenarioError(f"{where}: A must be a finite {dim}x{dim} matrix [1/s], got "
+                                f"{spec.get('A')!r}") from None
         if A.shape != (dim, dim) or not np.all(np.isfinite(A)):
             raise ScenarioError(f"{where}: A must be a finite {dim}x{dim} matrix [1/s]")
         x_star = np.asarray(_vector(spec, "x_star", dim, where) if "x_star" in spec
                             else np.zeros(dim))
         return LinearAttractor(x_star=x_star, A=A), x_star
     if stype == "second-order":
-        dp = int(spec.get("dim_p", dim // 2))
+        dp = as_index(spec.get("dim_p", dim // 2), f"{where}: dim_p")
         if 2 * dp != dim:
             raise ScenarioError(f"{where}: dim must be 2*dim_p, got dim={dim}, dim_p={dp}")
         goal = np.asarray(_vector(spec, "goal", dp, where) if "goal" in spec else np.zeros(dp))
@@ -471,7 +484,7 @@ def _random_field(
     where = "random field"
     n_obs = int(spec.get("n_obstacles", 6))
     n_starts = int(spec.get("n_starts", 4))
-    r_lo, r_hi = (float(a) for a in spec.get("radius", [0.5, 1.2]))
+    r_lo, r_hi = _vector(spec, "radius", 2, where) if "radius" in spec else (0.5, 1.2)
     start_r = _float(spec, "start_radius", 8.0, where)
     field_r = _float(spec, "field_radius", 0.75 * start_r, where)
     keep = _float(spec, "keep_out", 1.0, where)
