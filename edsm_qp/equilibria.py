@@ -15,7 +15,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, as_vector, index_tuple, positive
+from ._validate import (
+    FloatArray,
+    as_index,
+    as_time,
+    as_vector,
+    field_output,
+    index_tuple,
+    positive,
+)
 from .errors import InputError
 from .obstacles import Ellipsoid, Obstacle, ObstacleSet
 
@@ -67,7 +75,7 @@ def _residual(obs: Ellipsoid, field: Callable[[FloatArray, float], FloatArray],
     """``(|f - (n̂ᵀf) n̂| / |f|, n̂ᵀf / |f|)`` at ``p``."""
     _, g, _ = obs._evaluate(p[None, :], t)
     n = g[0] / max(np.linalg.norm(g[0]), 1e-300)
-    f = np.asarray(field(p, t), dtype=float)
+    f = field_output(field(p, t), field, p.shape)
     fn = np.linalg.norm(f)
     if fn == 0.0:
         return 0.0, -1.0
@@ -122,11 +130,15 @@ def find_spurious_equilibria(
     list of SpuriousEquilibrium
         Deduplicated, sorted by obstacle index.
     """
+    t = as_time(t)
+    tol = positive(tol, "tol", " [-]")
     if near is not None:
-        return _certify(field, obstacles, near, t, tol, upper, h_tol)
+        return _certify(field, obstacles, near, t, tol, upper, positive(h_tol, "h_tol"))
     from scipy.optimize import brentq, least_squares
 
-    positive(samples, "samples")
+    if as_index(samples, "samples") < 1:
+        raise InputError(f"samples must be an integer >= 1, got {samples!r}")
+    seed = as_index(seed, "seed")
     out: list[SpuriousEquilibrium] = []
     for i, obs in enumerate(obstacles):
         if not isinstance(obs, Ellipsoid):
@@ -138,7 +150,7 @@ def find_spurious_equilibria(
             def cross(a: float, obs: Ellipsoid = obs) -> float:
                 p = _surface_point(obs, np.array([np.cos(a), np.sin(a)]), t)
                 _, g, _ = obs._evaluate(p[None, :], t)
-                f = np.asarray(field(p, t), dtype=float)
+                f = field_output(field(p, t), field, p.shape)
                 return float(g[0, 0] * f[1] - g[0, 1] * f[0])
 
             angles = np.linspace(0.0, 2 * np.pi, int(samples) + 1)
@@ -160,7 +172,7 @@ def find_spurious_equilibria(
                 p = _surface_point(obs, u, t)
                 _, g, _ = obs._evaluate(p[None, :], t)
                 nn = g[0] / max(np.linalg.norm(g[0]), 1e-300)
-                f = np.asarray(field(p, t), dtype=float)
+                f = field_output(field(p, t), field, p.shape)
                 return f / max(np.linalg.norm(f), 1e-300) + nn  # 0 when f is anti-parallel to n
 
             for _ in range(max(int(samples) // 20, 8)):
@@ -189,7 +201,7 @@ def _certify(
     h, G, _ = oset.evaluate_batch(x[None, :], t)
     h, G = h[0], G[0]
     act = np.flatnonzero(h <= h_tol)
-    f = np.asarray(field(x, t), dtype=float)
+    f = field_output(field(x, t), field, x.shape)
     fn = float(np.linalg.norm(f))
     if act.size == 0 or fn == 0.0:
         return []

@@ -37,6 +37,7 @@ from edsm_qp import (
     Sphere,
     evaluate_obstacles,
     exponential,
+    find_spurious_equilibria,
     power,
     scale_factors,
     simulate_ivp,
@@ -46,6 +47,7 @@ from edsm_qp import (
 from edsm_qp.compare.scenarios import ds_scenario_from_dict
 from edsm_qp.guidance import EDSMGuidance, ProportionalNavigation, QPGuidance
 from edsm_qp.guidance.scenarios import GuidanceScenario
+from edsm_qp.qp import UAVSafetyFilter
 
 pytestmark = pytest.mark.filterwarnings("error")
 
@@ -404,6 +406,27 @@ BAD: list[Case] = [
      InputError),
     ("ivp.max_step_complex",
      lambda: simulate_ivp(LinearAttractor([0, 0]), X, 1.0, max_step=1j), InputError),
+    ("uav_filter.a_max_str", lambda: UAVSafetyFilter(1, a_max="a"), InputError),
+    ("uav_filter.n_obstacles_float", lambda: UAVSafetyFilter(1.5, a_max=1.0), InputError),
+    ("uav_filter.dims_bool", lambda: UAVSafetyFilter(1, a_max=1.0, dims=True), InputError),
+    ("uav_filter.slack_tol_complex", lambda: UAVSafetyFilter(1, a_max=1.0, slack_tol=1j),
+     InputError),
+    ("uav_filter.a_ref_complex", lambda: UAVSafetyFilter(1, a_max=1.0).filter(
+        1j, [1.0], [0.0]), InputError),
+    ("uav_filter.G_str", lambda: UAVSafetyFilter(1, a_max=1.0).filter(0.0, ["a"], [0.0]),
+     InputError),
+    ("equilibria.samples_float",
+     lambda: find_spurious_equilibria(LinearAttractor([0, 0]), OBS, samples=360.0), InputError),
+    ("equilibria.samples_bool",
+     lambda: find_spurious_equilibria(LinearAttractor([0, 0]), OBS, samples=True), InputError),
+    ("equilibria.tol_str",
+     lambda: find_spurious_equilibria(LinearAttractor([0, 0]), OBS, tol="a"), InputError),
+    ("equilibria.t_complex",
+     lambda: find_spurious_equilibria(LinearAttractor([0, 0]), OBS, t=1j), InputError),
+    ("equilibria.near_complex",
+     lambda: find_spurious_equilibria(LinearAttractor([0, 0]), OBS, near=CX), InputError),
+    ("equilibria.field_wrong_shape",
+     lambda: find_spurious_equilibria(_wrong_shape, OBS, near=[1.0, 0.0]), ShapeError),
     # --- guidance laws and loaders ---------------------------------------------------------------
     ("pn.N_str", lambda: ProportionalNavigation(N="a"), InputError),
     ("pn.n_max_complex", lambda: ProportionalNavigation(n_max=1j), InputError),

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -266,7 +266,7 @@ def finite_box(
     return np.maximum(zl, r - radius), np.minimum(zu, r + radius)
 
 
-def check_vector(name: str, v: object, size: int) -> np.ndarray:
+def check_vector(name: str, v: Any, size: int) -> np.ndarray:
     """``v`` as a float array of shape ``(size,)`` (a scalar broadcasts); raises on bad shape.
 
     Real numbers only (:func:`edsm_qp._validate.as_real_array`); ``±inf`` and NaN pass (the

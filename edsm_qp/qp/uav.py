@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from edsm_qp._validate import as_index, as_real_array, nonnegative, positive, real_number
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
 from edsm_qp.qp.backends import make_backend
 from edsm_qp.qp.projection import ProjectionSpec, finish
@@ -69,25 +70,22 @@ class UAVSafetyFilter:
         solver: str = "osqp",
         **osqp_settings: Any,
     ) -> None:
-        if int(n_obstacles) != n_obstacles or n_obstacles < 0:
+        n_obs, nd = as_index(n_obstacles, "n_obstacles"), as_index(dims, "dims")
+        if n_obs < 0:
             raise InputError(f"n_obstacles must be an integer >= 0, got {n_obstacles!r}")
-        if int(dims) != dims or dims < 1:
+        if nd < 1:
             raise InputError(f"dims must be an integer >= 1, got {dims!r}")
-        a_max = float(a_max)
-        if not np.isfinite(a_max) or a_max <= 0:
-            raise InputError(f"a_max must be finite and > 0 [m/s^2], got {a_max!r}")
-        if not slack_tol > 0:
-            raise InputError(f"slack_tol must be > 0, got {slack_tol!r}")
-        self.n_obstacles = int(n_obstacles)
-        self.dims = int(dims)
+        a_max = positive(a_max, "a_max", " [m/s^2]")
+        self.n_obstacles = n_obs
+        self.dims = nd
         self.a_max = a_max
-        self.slack_tol = float(slack_tol)
+        self.slack_tol = positive(slack_tol, "slack_tol", " [-]")
         self.spec = ProjectionSpec(
             nz=self.dims,
             n_rows=self.n_obstacles,
             weights=(1.0,) * self.dims,
-            slack_weight=float(slack_weight),
-            slack_linear=float(slack_linear),
+            slack_weight=positive(slack_weight, "slack_weight", " [-]"),
+            slack_linear=nonnegative(slack_linear, "slack_linear", " [-]"),
         )
         settings = dict(osqp_settings)
         if solver == "osqp":
@@ -96,7 +94,7 @@ class UAVSafetyFilter:
         self.backend = make_backend(self.spec, solver, **settings)
         self._zl = np.full(self.dims, -a_max)
         self._zu = np.full(self.dims, a_max)
-        self._active_tol = max(10.0 * float(eps_abs), 1e-6)
+        self._active_tol = max(10.0 * real_number(eps_abs, "eps_abs"), 1e-6)
 
     def filter(self, a_ref: float | np.ndarray, G: np.ndarray, lower: np.ndarray) -> FilterResult:
         """Filter one reference acceleration.
@@ -125,15 +123,15 @@ class UAVSafetyFilter:
         """
         t0 = time.perf_counter()
         d, N = self.dims, self.n_obstacles
-        r = np.array(a_ref, dtype=float).reshape(-1)  # own copy: stored in the result
+        r = np.array(as_real_array(a_ref, "a_ref")).reshape(-1)  # own copy: stored in the result
         if r.shape != (d,):
             raise ShapeError(f"a_ref must be a scalar or have shape ({d},), got {r.shape}")
-        Gm = np.asarray(G, dtype=float)
+        Gm = as_real_array(G, "G")
         if d == 1 and Gm.shape == (N,):
             Gm = Gm.reshape(N, 1)
         if Gm.shape != (N, d):
             raise ShapeError(f"G must have shape ({N}, {d}), got {Gm.shape}")
-        lo = np.asarray(lower, dtype=float).reshape(-1)
+        lo = as_real_array(lower, "lower").reshape(-1)
         if lo.shape != (N,):
             raise ShapeError(f"lower must have shape ({N},), got {lo.shape}")
         if not np.all(np.isfinite(r)):
