@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from ._validate import as_index
 from .errors import InputError
 from .obstacles import Ellipsoid, ExpandedObstacle, Obstacle, ObstacleSet, Sphere
 from .systems import LinearAttractor, SecondOrderSystem
@@ -92,8 +93,11 @@ def clutter_scene(
     moving
         Order 1 only: obstacles drift with constant velocities up to 0.3 [state units/s].
     """
-    if order not in (1, 2) or dim not in (2, 3):
+    if as_index(order, "order") not in (1, 2) or as_index(dim, "dim") not in (2, 3):
         raise InputError(f"order must be 1 or 2 and dim 2 or 3, got order={order!r}, dim={dim!r}")
+    order, dim, seed = int(order), int(dim), as_index(seed, "seed")
+    if as_index(n_starts, "n_starts") < 1:
+        raise InputError(f"n_starts must be an integer >= 1, got {n_starts!r}")
     if moving and order != 1:
         raise InputError("moving clutter is defined for order=1")
     rng = np.random.default_rng(seed)

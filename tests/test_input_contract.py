@@ -35,6 +35,7 @@ from edsm_qp import (
     SecondOrderSystem,
     ShapeError,
     Sphere,
+    clutter_scene,
     evaluate_obstacles,
     exponential,
     find_spurious_equilibria,
@@ -427,6 +428,10 @@ BAD: list[Case] = [
      lambda: find_spurious_equilibria(LinearAttractor([0, 0]), OBS, near=CX), InputError),
     ("equilibria.field_wrong_shape",
      lambda: find_spurious_equilibria(_wrong_shape, OBS, near=[1.0, 0.0]), ShapeError),
+    ("clutter.order_float", lambda: clutter_scene(1.0, 2, 0), InputError),
+    ("clutter.dim_bool", lambda: clutter_scene(1, True, 0), InputError),
+    ("clutter.seed_float", lambda: clutter_scene(1, 2, 0.5), InputError),
+    ("clutter.n_starts_zero", lambda: clutter_scene(1, 2, 0, n_starts=0), InputError),
     # --- guidance laws and loaders ---------------------------------------------------------------
     ("pn.N_str", lambda: ProportionalNavigation(N="a"), InputError),
     ("pn.n_max_complex", lambda: ProportionalNavigation(n_max=1j), InputError),
