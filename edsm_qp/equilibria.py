@@ -173,7 +173,8 @@ def find_spurious_equilibria(
                 _, g, _ = obs._evaluate(p[None, :], t)
                 nn = g[0] / max(np.linalg.norm(g[0]), 1e-300)
                 f = field_output(field(p, t), field, p.shape)
-                return f / max(np.linalg.norm(f), 1e-300) + nn  # 0 when f is anti-parallel to n
+                # 0 when f is anti-parallel to n
+                return f / max(float(np.linalg.norm(f)), 1e-300) + nn
 
             for _ in range(max(int(samples) // 20, 8)):
                 r = least_squares(vec, rng.normal(size=n), xtol=1e-15, ftol=1e-15, gtol=1e-15)
