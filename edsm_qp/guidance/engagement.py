@@ -1,4 +1,30 @@
-"""Planar UAV-target-obstacle engagement kinematics (Zhang, Wang & Yu 2022, Section 4).
+"""UAV-target-obstacle engagement kinematics in 2 or 3 dimensions (Zhang, Wang & Yu 2022, Sec. 4).
+
+**One model for d = 2 and d = 3.**  The UAV is a point of constant speed ``v`` [m/s] whose
+velocity direction ``v_hat`` is turned by an acceleration normal to it, ``a = sum_j a_j e_j``
+(``d - 1`` components in the orthonormal basis ``e_j`` of the plane normal to ``v_hat``,
+:func:`normal_basis`).  In 3-D the direction is given by the heading ``psi`` and the flight-path
+angle ``gamma`` (climb positive)::
+
+    v_hat = (cos g cos psi, cos g sin psi, sin g)
+    e_1   = (-sin psi, cos psi, 0)                     (horizontal, to the left)
+    e_2   = (-sin g cos psi, -sin g sin psi, cos g)    (up, in the normal plane)
+    psi_dot = a_1 / (v cos g),   gamma_dot = a_2 / v   (v_hat, e_1, e_2 right-handed)
+
+and the planar model is the case ``d = 2``: ``v_hat = (cos psi, sin psi)``, ``e_1`` the left
+normal, ``psi_dot = a_1 / v`` -- exactly the 3-D model restricted to ``gamma = 0``, ``a_2 = 0``
+(every expression below reduces to its planar form with the same floating-point operations;
+``tests/test_guidance_3d.py`` checks a 3-D run in a plane against the planar run).  The
+point-mass parametrisation is singular at ``gamma = +-90 deg`` (vertical flight), as usual.
+For a body at distance ``d`` with unit LOS ``e`` and relative velocity ``w = v_body - v_uav``::
+
+    d_dot = w . e,     Omega = (e x w) / d     (LOS rate vector)
+    d_ddot = b + g . a,   g_j = -e_j . e,   b = a_body . e + |e x w|^2 / d
+
+The rest of this docstring describes the planar (``d = 2``) names, which the 3-D forms
+generalise (``theta`` the LOS azimuth, ``theta_dot`` the vector ``Omega``, ``g`` a vector).
+
+Planar (d = 2) form.
 
 The UAV is a point of constant speed ``v`` [m/s] and heading ``sigma`` [rad] turned by a
 normal acceleration ``a`` [m/s^2] (``sigma_dot = a / v``, positive ``a`` turns left).  Every
@@ -24,16 +50,22 @@ inf ever leaves this module.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..errors import ShapeError
+
 __all__ = [
     "Engagement",
     "RelativeKinematics",
     "body_terms",
+    "body_terms_3d",
     "engagement",
+    "frame_3d",
+    "normal_basis",
     "relative_kinematics",
 ]
 
@@ -108,6 +140,37 @@ class Engagement:
         return np.asarray(k) * (self.d - np.asarray(radius) - np.asarray(alpha)) + self.d_dot
 
 
+def normal_basis(heading: ArrayLike,
+                 flight_path: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity direction and normal-plane basis of the UAV (module docstring), vectorised.
+
+    Parameters
+    ----------
+    heading : float or (...) array
+        Heading ``psi`` [rad].
+    flight_path : float or (...) array, optional
+        Flight-path angle ``gamma`` [rad]; ``None`` gives the planar (``d = 2``) basis.
+
+    Returns
+    -------
+    v_hat : (..., d) ndarray
+        Unit velocity direction.
+    E : (..., d - 1, d) ndarray
+        Rows ``e_1`` (left, horizontal) and, in 3-D, ``e_2`` (up): the basis in which the
+        normal acceleration ``a`` is given.
+    """
+    psi = np.asarray(heading, dtype=float)
+    cs, sn = np.cos(psi), np.sin(psi)
+    if flight_path is None:
+        return np.stack((cs, sn), axis=-1), np.stack((-sn, cs), axis=-1)[..., None, :]
+    gam = np.broadcast_to(np.asarray(flight_path, dtype=float), psi.shape)
+    cg, sg = np.cos(gam), np.sin(gam)
+    v_hat = np.stack((cg * cs, cg * sn, sg), axis=-1)
+    e1 = np.stack((-sn, cs, np.zeros_like(cs)), axis=-1)
+    e2 = np.stack((-sg * cs, -sg * sn, cg), axis=-1)
+    return v_hat, np.stack((e1, e2), axis=-2)
+
+
 def relative_kinematics(
     uav_pos: ArrayLike,
     heading: ArrayLike,
@@ -115,56 +178,73 @@ def relative_kinematics(
     body_pos: ArrayLike,
     body_vel: ArrayLike,
     body_acc: ArrayLike | None = None,
+    flight_path: ArrayLike | None = None,
 ) -> RelativeKinematics:
-    """LOS kinematics of bodies relative to the UAV (vectorised).
+    """LOS kinematics of bodies relative to the UAV, in 2 or 3 dimensions (vectorised).
 
     Parameters
     ----------
-    uav_pos : (..., 2) array
-        UAV position [m].
+    uav_pos : (..., d) array
+        UAV position [m], ``d`` = 2 or 3 (sets the dimension).
     heading : float or (...) array
-        UAV heading ``sigma`` [rad].
+        UAV heading ``psi`` [rad].
     speed : float or (...) array
         UAV speed ``v`` [m/s].
-    body_pos, body_vel : (..., K, 2) arrays
+    body_pos, body_vel : (..., K, d) arrays
         Body positions [m] and velocities [m/s].
-    body_acc : (..., K, 2) array, optional
+    body_acc : (..., K, d) array, optional
         Body accelerations [m/s^2]; zero if omitted.
+    flight_path : float or (...) array, optional
+        UAV flight-path angle ``gamma`` [rad] (3-D only; default 0).
 
     Returns
     -------
     RelativeKinematics
-        Arrays of shape ``(..., K)``.
+        Arrays of shape ``(..., K)``; in 3-D ``theta`` is the LOS azimuth, ``theta_dot`` the
+        LOS-rate vector ``Omega`` ``(..., K, 3)`` and ``g`` has shape ``(..., K, 2)``.
+
+    Raises
+    ------
+    ShapeError
+        ``uav_pos`` does not end in 2 or 3 components, or ``flight_path`` given in 2-D.
     """
     p = np.asarray(uav_pos, dtype=float)
-    sig = np.asarray(heading, dtype=float)
+    dim = p.shape[-1] if p.ndim else 0
+    if dim not in (2, 3):
+        raise ShapeError(f"uav_pos must end in 2 or 3 components [m], got shape {p.shape}")
+    if dim == 2 and flight_path is not None:
+        raise ShapeError("flight_path is a 3-D quantity; the positions are planar (d = 2)")
+    if dim == 3 and flight_path is None:
+        flight_path = 0.0
+    v_hat, E = normal_basis(heading, flight_path)
     v = np.asarray(speed, dtype=float)
     bp = np.asarray(body_pos, dtype=float)
     bv = np.asarray(body_vel, dtype=float)
-    cs = np.cos(sig)[..., None]
-    sn = np.sin(sig)[..., None]
-    rx = bp[..., 0] - p[..., None, 0]
-    ry = bp[..., 1] - p[..., None, 1]
-    d = np.hypot(rx, ry)
+    vh = v_hat[..., None, :]
+    r = bp - p[..., None, :]
+    d = np.sqrt(np.sum(r * r, axis=-1))
     coincident = d < _TINY
     safe_d = np.where(coincident, 1.0, d)
-    ex = np.where(coincident, cs, rx / safe_d)
-    ey = np.where(coincident, sn, ry / safe_d)
-    vu = v[..., None]
-    wx = bv[..., 0] - vu * cs
-    wy = bv[..., 1] - vu * sn
-    d_dot = wx * ex + wy * ey
-    w_perp = wy * ex - wx * ey
+    e = np.where(coincident[..., None], vh, r / safe_d[..., None])
+    w = bv - v[..., None, None] * vh
+    d_dot = np.sum(w * e, axis=-1)
     inv_d = np.where(coincident, 0.0, 1.0 / safe_d)
-    b = w_perp * w_perp * inv_d
+    if dim == 2:
+        cross = e[..., 0] * w[..., 1] - e[..., 1] * w[..., 0]  # (e x w) . z
+        cross2 = cross * cross
+        omega = cross * inv_d
+    else:
+        cvec = np.cross(e, w)
+        cross2 = np.sum(cvec * cvec, axis=-1)
+        omega = cvec * inv_d[..., None]
+    b = cross2 * inv_d
     if body_acc is not None:
-        ba = np.asarray(body_acc, dtype=float)
-        b = b + ba[..., 0] * ex + ba[..., 1] * ey
-    g = sn * ex - cs * ey
-    theta = np.arctan2(ey, ex)
-    return RelativeKinematics(
-        d=d, theta=theta, d_dot=d_dot, theta_dot=w_perp * inv_d, b=b, g=g
-    )
+        b = b + np.sum(np.asarray(body_acc, dtype=float) * e, axis=-1)
+    g = -np.einsum("...jd,...kd->...kj", E, e)
+    if dim == 2:
+        g = g[..., 0]
+    theta = np.arctan2(e[..., 1], e[..., 0])
+    return RelativeKinematics(d=d, theta=theta, d_dot=d_dot, theta_dot=omega, b=b, g=g)
 
 
 def engagement(
@@ -176,35 +256,44 @@ def engagement(
     obstacle_pos: ArrayLike,
     obstacle_vel: ArrayLike,
     obstacle_acc: ArrayLike | None = None,
+    flight_path: ArrayLike | None = None,
 ) -> Engagement:
     """Target and obstacle kinematics relative to the UAV (vectorised over leading axes).
 
     Parameters
     ----------
-    uav_pos : (..., 2) array
-        UAV position [m].
+    uav_pos : (..., d) array
+        UAV position [m], ``d`` = 2 or 3.
     heading : float or (...) array
         UAV heading [rad].
     speed : float or (...) array
         UAV speed [m/s].
-    target_pos, target_vel : (..., 2) arrays
+    target_pos, target_vel : (..., d) arrays
         Target position [m] and velocity [m/s].
-    obstacle_pos, obstacle_vel : (..., N, 2) arrays
+    obstacle_pos, obstacle_vel : (..., N, d) arrays
         Obstacle centre positions [m] and velocities [m/s].
-    obstacle_acc : (..., N, 2) array, optional
+    obstacle_acc : (..., N, d) array, optional
         Obstacle accelerations [m/s^2]; zero if omitted.
+    flight_path : float or (...) array, optional
+        UAV flight-path angle [rad] (3-D only; default 0).
 
     Returns
     -------
     Engagement
+        In 3-D ``q`` is the LOS azimuth, ``q_dot`` / ``theta_dot`` the LOS-rate vectors
+        ``(..., 3)`` / ``(..., N, 3)`` and ``g`` has shape ``(..., N, 2)``.
     """
     tp = np.asarray(target_pos, dtype=float)[..., None, :]
     tv = np.asarray(target_vel, dtype=float)[..., None, :]
     op = np.asarray(obstacle_pos, dtype=float)
     ov = np.asarray(obstacle_vel, dtype=float)
+    dim = tp.shape[-1]
+    if op.size == 0:
+        op = op.reshape(op.shape[:-1] + (dim,)) if op.ndim >= 2 else np.zeros((0, dim))
+        ov = ov.reshape(op.shape)
     shape = np.broadcast_shapes(tp.shape[:-2], op.shape[:-2])
-    tp = np.broadcast_to(tp, shape + (1, 2))
-    tv = np.broadcast_to(tv, shape + (1, 2))
+    tp = np.broadcast_to(tp, shape + (1, dim))
+    tv = np.broadcast_to(tv, shape + (1, dim))
     op = np.broadcast_to(op, shape + op.shape[-2:])
     ov = np.broadcast_to(ov, shape + ov.shape[-2:])
     bp = np.concatenate((tp, op), axis=-2)
@@ -213,18 +302,18 @@ def engagement(
     if obstacle_acc is not None:
         oa = np.broadcast_to(np.asarray(obstacle_acc, dtype=float), op.shape)
         ba = np.concatenate((np.zeros_like(tp), oa), axis=-2)
-    rk = relative_kinematics(uav_pos, heading, speed, bp, bv, ba)
+    rk = relative_kinematics(uav_pos, heading, speed, bp, bv, ba, flight_path)
     return Engagement(
         r=rk.d[..., 0],
         q=rk.theta[..., 0],
         r_dot=rk.d_dot[..., 0],
-        q_dot=rk.theta_dot[..., 0],
+        q_dot=rk.theta_dot[..., 0, :] if dim == 3 else rk.theta_dot[..., 0],
         d=rk.d[..., 1:],
         theta=rk.theta[..., 1:],
         d_dot=rk.d_dot[..., 1:],
-        theta_dot=rk.theta_dot[..., 1:],
+        theta_dot=rk.theta_dot[..., 1:, :] if dim == 3 else rk.theta_dot[..., 1:],
         b=rk.b[..., 1:],
-        g=rk.g[..., 1:],
+        g=rk.g[..., 1:, :] if dim == 3 else rk.g[..., 1:],
     )
 
 
@@ -266,4 +355,77 @@ def body_terms(
         w_perp / d,
         bax * ex + bay * ey + w_perp * w_perp / d,
         sn * ex - cs * ey,
+    )
+
+
+def frame_3d(heading: float, flight_path: float) -> tuple[float, ...]:
+    """Scalar 3-D basis ``(v_hat, e_1, e_2)`` as 9 floats (the hot-path :func:`normal_basis`).
+
+    Parameters
+    ----------
+    heading, flight_path : float
+        Heading ``psi`` and flight-path angle ``gamma`` [rad].
+
+    Returns
+    -------
+    tuple of float
+        ``(vx, vy, vz, e1x, e1y, e1z, e2x, e2y, e2z)`` [-].
+    """
+    cs = math.cos(heading)
+    sn = math.sin(heading)
+    cg = math.cos(flight_path)
+    sg = math.sin(flight_path)
+    return (cg * cs, cg * sn, sg, -sn, cs, 0.0, -sg * cs, -sg * sn, cg)
+
+
+def body_terms_3d(
+    p: Sequence[float], f: Sequence[float], v: float,
+    bp: Sequence[float], bv: Sequence[float], ba: Sequence[float] = (0.0, 0.0, 0.0),
+) -> tuple[float, float, float, float, float, float, float, float]:
+    """Scalar 3-D LOS kinematics of one body (the hot-path form of :func:`relative_kinematics`).
+
+    In a plane (``z`` components and the flight-path angle zero) every returned value equals
+    :func:`body_terms`' with the same floating-point operations: ``Omega = (0, 0, theta_dot)``,
+    ``g = (g, 0)``.
+
+    Parameters
+    ----------
+    p : 3 floats
+        UAV position [m].
+    f : 9 floats
+        The UAV basis from :func:`frame_3d`.
+    v : float
+        UAV speed [m/s].
+    bp, bv, ba : 3 floats each
+        Body position [m], velocity [m/s] and acceleration [m/s^2].
+
+    Returns
+    -------
+    tuple of float
+        ``(d, d_dot, Omega_x, Omega_y, Omega_z, b, g_1, g_2)`` in [m], [m/s], [rad/s] (three),
+        [m/s^2], [-], [-].
+    """
+    rx = bp[0] - p[0]
+    ry = bp[1] - p[1]
+    rz = bp[2] - p[2]
+    d = math.sqrt(rx * rx + ry * ry + rz * rz)
+    wx = bv[0] - v * f[0]
+    wy = bv[1] - v * f[1]
+    wz = bv[2] - v * f[2]
+    if d < _TINY:
+        return (d, wx * f[0] + wy * f[1] + wz * f[2], 0.0, 0.0, 0.0,
+                ba[0] * f[0] + ba[1] * f[1] + ba[2] * f[2], 0.0, 0.0)
+    ex = rx / d
+    ey = ry / d
+    ez = rz / d
+    cx = ey * wz - ez * wy
+    cy = ez * wx - ex * wz
+    cz = ex * wy - ey * wx
+    return (
+        d,
+        wx * ex + wy * ey + wz * ez,
+        cx / d, cy / d, cz / d,
+        ba[0] * ex + ba[1] * ey + ba[2] * ez + (cx * cx + cy * cy + cz * cz) / d,
+        -(f[3] * ex + f[4] * ey + f[5] * ez),
+        -(f[6] * ex + f[7] * ey + f[8] * ez),
     )

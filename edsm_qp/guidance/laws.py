@@ -71,7 +71,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InputError, NonFiniteError, ShapeError
-from .engagement import body_terms
+from .engagement import body_terms, body_terms_3d, frame_3d
 
 if TYPE_CHECKING:
     from .scenarios import GuidanceScenario
@@ -119,6 +119,15 @@ class Snapshot:
         Target position [m] and velocity [m/s].
     obstacle_pos, obstacle_vel, obstacle_acc : (N, 2) ndarray
         Obstacle centre positions [m], velocities [m/s] and accelerations [m/s^2].
+    flight_path : float
+        UAV flight-path angle ``gamma`` [rad] (3-D only; default 0).
+
+    Notes
+    -----
+    A 3-D snapshot has ``(3,)`` / ``(N, 3)`` arrays (the dimension is read from ``uav_pos``);
+    every law then returns the two normal-acceleration components ``(a_1, a_2)`` [m/s^2] in the
+    basis ``e_1`` (left, horizontal), ``e_2`` (up) of :func:`~edsm_qp.guidance.normal_basis`
+    instead of the planar scalar.
     """
 
     t: float
@@ -130,6 +139,7 @@ class Snapshot:
     obstacle_pos: np.ndarray
     obstacle_vel: np.ndarray
     obstacle_acc: np.ndarray
+    flight_path: float = 0.0
 
 
 def _per_obstacle(value: float | Sequence[float], n: int, name: str, unit: str,
@@ -159,6 +169,10 @@ def _positive(value: float, name: str, unit: str, allow_inf: bool = False) -> fl
 
 def _gamma_then_index(row: tuple[float, float, float, float, int, float]) -> tuple[float, int]:
     return row[0], row[4]
+
+
+def _gamma_then_index_3d(row: tuple[Any, ...]) -> tuple[float, int]:
+    return row[0], row[7]
 
 
 class GuidanceLaw:
@@ -200,6 +214,21 @@ class GuidanceLaw:
         am = self._a_max
         return am if a > am else (-am if a < -am else a)
 
+    def _clip_3d(self, a1: float, a2: float) -> np.ndarray:
+        """The 3-D command scaled back radially to ``|a| <= n_max G0`` (the cap is on ``|a|``).
+
+        In a plane (``a2 == 0``) this is :meth:`_clip` exactly (``a1 / |a1| = +-1``).
+        """
+        if not (math.isfinite(a1) and math.isfinite(a2)):
+            raise NonFiniteError(f"the {self.name} command is {(a1, a2)!r}: the snapshot must "
+                                 "hold finite positions, velocities and accelerations")
+        am = self._a_max
+        n = math.hypot(a1, a2)
+        if n > am:
+            a1 = a1 / n * am
+            a2 = a2 / n * am
+        return np.array((a1, a2))
+
 
 class ProportionalNavigation(GuidanceLaw):
     """Proportional navigation ``a0 = N v q_dot`` (pure) or ``a0 = N V_c q_dot`` (true).
@@ -230,8 +259,28 @@ class ProportionalNavigation(GuidanceLaw):
             return self.N * v * q_dot
         return self.N * (-r_dot) * q_dot
 
-    def __call__(self, s: Snapshot) -> float:
-        """Return the PN command clipped to the overload cap [m/s^2]."""
+    def nominal_3d(self, p: list[float], f: tuple[float, ...], v: float,
+                   tp: list[float], tv: list[float]) -> tuple[float, float]:
+        """Unsaturated 3-D PN command ``(a_1, a_2)`` [m/s^2] (basis ``f`` of ``frame_3d``).
+
+        Pure PN ``a = N v (Omega x v_hat)``, true PN ``a = N V_c (Omega x v_hat)`` with the LOS
+        rate vector ``Omega = (r x r_dot) / |r|^2`` and ``V_c = -r_dot``; ``Omega x v_hat`` is
+        normal to the velocity, with components ``(Omega . e_2, -Omega . e_1)`` (``v_hat, e_1,
+        e_2`` right-handed).  In a plane ``Omega = (0, 0, q_dot)`` and this is ``(N v q_dot,
+        0)``: the planar law.
+        """
+        _, r_dot, ox, oy, oz, _, _, _ = body_terms_3d(p, f, v, tp, tv)
+        gain = self.N * (v if self.variant == "pure" else -r_dot)
+        return (gain * (ox * f[6] + oy * f[7] + oz * f[8]),
+                -gain * (ox * f[3] + oy * f[4] + oz * f[5]))
+
+    def __call__(self, s: Snapshot) -> Any:
+        """Return the PN command clipped to the overload cap [m/s^2] (``(2,)`` in 3-D)."""
+        if len(s.uav_pos) == 3:
+            f = frame_3d(s.heading, s.flight_path)
+            a1, a2 = self.nominal_3d(s.uav_pos.tolist(), f, s.speed, s.target_pos.tolist(),
+                                     s.target_vel.tolist())
+            return self._clip_3d(a1, a2)
         px, py = s.uav_pos.tolist()
         h = s.heading
         a0 = self.nominal(px, py, math.cos(h), math.sin(h), s.speed,
@@ -427,10 +476,113 @@ class EDSMGuidance(ProportionalNavigation):
             a -= w * (c + g * a0) / ge
         return a
 
-    def __call__(self, s: Snapshot) -> float:
-        """Return the EDSM avoidance command clipped to the overload cap [m/s^2]."""
+    def __call__(self, s: Snapshot) -> Any:
+        """Return the EDSM avoidance command clipped to the overload cap [m/s^2] (``(2,)`` in
+        3-D)."""
+        if len(s.uav_pos) == 3:
+            a03, rows3 = self._rows_3d(s)
+            return self._clip_3d(*self._avoid_3d(a03, rows3, s.speed))
         a0, rows = self._rows(s)
         return self._clip(self._avoid(a0, rows, s.speed))
+
+    # -- 3-D ---------------------------------------------------------------------------------
+    def _rows_3d(self, s: Snapshot) -> tuple[tuple[float, float], list[tuple[Any, ...]]]:
+        """3-D nominal command and per-obstacle ``(Gamma, c, g1, g2, u1, u2, g_eff, i)`` rows.
+
+        ``g = (g1, g2)`` is the input gain of ``d_ddot = b + g . a`` (a vector in the plane
+        normal to the velocity); the correction is applied along the unit vector ``u`` with
+        gain ``g_eff`` [-]:
+
+        * ``|g| >= g_min``: ``u = g / |g|``, ``g_eff = |g|`` -- the minimum-norm correction,
+          exact: ``g . (a - a0) = (xi - 1) Gamma_dot0``;
+        * ``|g| < g_min`` (flying almost straight at the centre): ``g_eff = g_min`` and ``u``
+          by ``side`` **[our choice]**: ``"auto"`` keeps the direction of ``g`` (away from the
+          obstacle) and, for ``g == 0`` exactly (head-on), turns towards the target: ``u`` is
+          the target LOS projected on the normal plane (``e_1``, left, if that vanishes too);
+          ``"left"`` / ``"right"`` always use ``+e_1`` / ``-e_1``.
+
+        In a plane this is the planar rule with the same floating-point operations.
+        """
+        p = s.uav_pos.tolist()
+        f = frame_3d(s.heading, s.flight_path)
+        v = s.speed
+        tp = s.target_pos.tolist()
+        a0 = self.nominal_3d(p, f, v, tp, s.target_vel.tolist())
+        rows: list[tuple[Any, ...]] = []
+        g_min = self.g_min
+        side = self.side
+        try:
+            for i, (op, ov, oa, ki, rki) in enumerate(zip(
+                s.obstacle_pos.tolist(), s.obstacle_vel.tolist(), s.obstacle_acc.tolist(),
+                self.k, self._rk, strict=True,
+            )):
+                d, dd, _, _, _, b, g1, g2 = body_terms_3d(p, f, v, op, ov, oa)
+                gam = ki * d - rki + dd
+                c = ki * dd + b
+                gn = math.hypot(g1, g2)
+                if gn >= g_min:
+                    rows.append((gam, c, g1, g2, g1 / gn, g2 / gn, gn, i))
+                    continue
+                if side == "left":
+                    u1, u2 = 1.0, 0.0
+                elif side == "right":
+                    u1, u2 = -1.0, 0.0
+                elif gn > 0.0:
+                    u1, u2 = g1 / gn, g2 / gn
+                else:
+                    rx, ry, rz = tp[0] - p[0], tp[1] - p[1], tp[2] - p[2]
+                    t1 = rx * f[3] + ry * f[4] + rz * f[5]
+                    t2 = rx * f[6] + ry * f[7] + rz * f[8]
+                    tn = math.hypot(t1, t2)
+                    u1, u2 = (t1 / tn, t2 / tn) if tn > 0.0 else (1.0, 0.0)
+                rows.append((gam, c, g1, g2, u1, u2, g_min, i))
+        except (ValueError, TypeError, IndexError) as exc:
+            raise ShapeError(
+                f"3-D snapshot obstacle arrays must have shape ({self.n_obstacles}, 3), got "
+                f"{np.shape(s.obstacle_pos)}, {np.shape(s.obstacle_vel)}, "
+                f"{np.shape(s.obstacle_acc)}") from exc
+        return a0, rows
+
+    def _active_3d(self, a0: tuple[float, float], rows: list[tuple[Any, ...]],
+                   speed: float) -> list[tuple[Any, ...]]:
+        """3-D rows of the acting obstacles with ``(Gamma_dot0, 1 - xi)`` appended (the
+        planar :meth:`_active` rule)."""
+        omx = self.one_minus_xi
+        eps = self.influence_eps
+        a01, a02 = a0
+        act = []
+        for row in rows:
+            gd0 = row[1] + row[2] * a01 + row[3] * a02
+            if gd0 < 0.0:
+                w = omx(row[0], speed)
+                if w > eps:
+                    act.append((*row, gd0, w))
+        m = self.m
+        if m is not None and len(act) > m:
+            act.sort(key=_gamma_then_index_3d)
+            del act[m:]
+        return act
+
+    def _avoid_3d(self, a0: tuple[float, float], rows: list[tuple[Any, ...]],
+                  speed: float) -> tuple[float, float]:
+        """Unsaturated 3-D EDSM command ``a0 + sum (xi_i - 1) Gamma_dot0_i u_i / g_eff_i``.
+
+        Invariance (one active obstacle, no saturation, ``|g| >= g_min``): with
+        ``u = g / |g|``, ``g . (a - a0) = -(1 - xi) Gamma_dot0``, so ``Gamma_dot = c + g . a =
+        xi(Gamma) Gamma_dot0`` exactly as in the plane, and the Gronwall argument of the module
+        docstring keeps ``Gamma = k (d - R - alpha) + d_dot`` from crossing zero: while the
+        obstacle is approached ``Gamma_dot >= -L Gamma |Gamma_dot0|`` (``xi(Gamma) <= L Gamma``,
+        ``xi(0) = 0``), so ``Gamma`` can decay towards 0 but never reach it.  With ``|g| <
+        g_min`` the correction is ``|g| / g_min`` times too weak along ``g`` and the argument
+        does not hold (as in the plane).
+        """
+        a1, a2 = a0
+        for row in self._active_3d(a0, rows, speed):
+            corr = row[9] * row[8]
+            ge = row[6]
+            a1 -= corr * row[4] / ge
+            a2 -= corr * row[5] / ge
+        return a1, a2
 
 
 class QPGuidance(EDSMGuidance):
@@ -458,9 +610,17 @@ class QPGuidance(EDSMGuidance):
         CBF rate ``gamma`` [1/s], > 0; default 1.
     slack_weight : float
         Weight of the squared slack [-], > 0; default 1e4.
+    polygon : int
+        3-D only: number of sides ``M >= 4`` of the regular polygon inscribed in the overload
+        circle ``|a| <= n_max G0`` that bounds the two acceleration components (the QP needs
+        linear constraints).  Inscribed, so the cap holds exactly; it gives away at most
+        ``1 - cos(pi / M)`` of the cap between vertices (0.86 % for the default 24).
 
     Notes
     -----
+    In 3-D the decision variable is ``a = (a_1, a_2)`` and the rows read ``g_i . a >=
+    lower_i``, the same bounds as in the plane (:class:`~edsm_qp.qp.UAVPolygonFilter`).
+
     Solver trouble is counted in :attr:`solver_failures` (the filter then returns the reference
     clipped to the box); the largest slack is kept in :attr:`max_slack`.
     """
@@ -482,6 +642,7 @@ class QPGuidance(EDSMGuidance):
         slack_weight: float = 1e4,
         xi_form: str = "power",
         influence_eps: float = 1e-6,
+        polygon: int = 24,
     ) -> None:
         super().__init__(radii, N=N, variant=variant, k=k, alpha=alpha, tau=tau, m=m,
                          g_min=g_min, side=side, n_max=n_max, xi_form=xi_form,
@@ -500,6 +661,13 @@ class QPGuidance(EDSMGuidance):
         self._filter = UAVSafetyFilter(self.n_obstacles, self._a_max, dims=1,
                                        slack_weight=self.slack_weight)
         self._G = np.zeros((self.n_obstacles, 1))
+        self._G3 = np.zeros((self.n_obstacles, 2))
+        if isinstance(polygon, bool) or not isinstance(polygon, (int, float, np.number)) \
+                or not float(polygon).is_integer() or polygon < 4:
+            raise InputError(f"polygon must be an integer >= 4 (sides of the polygon inscribed "
+                             f"in the 3-D overload circle), got {polygon!r}")
+        self.polygon = int(polygon)
+        self._filter3: Any = None
         self._lower = np.full(self.n_obstacles, -np.inf)
         self.last_result: Any = None
 
@@ -508,8 +676,61 @@ class QPGuidance(EDSMGuidance):
         super().reset()
         self.last_result = None
 
-    def __call__(self, s: Snapshot) -> float:
-        """Return the filtered command [m/s^2]."""
+    def _filter_3d(self) -> Any:
+        if self._filter3 is None:
+            from ..qp import UAVPolygonFilter
+
+            self._filter3 = UAVPolygonFilter(self.n_obstacles, self._a_max, sides=self.polygon,
+                                             slack_weight=self.slack_weight)
+        return self._filter3
+
+    def _call_3d(self, s: Snapshot) -> np.ndarray:
+        """The 3-D filter: decision variable ``(a_1, a_2)``, the cap by an inscribed polygon."""
+        a0, rows = self._rows_3d(s)
+        G = self._G3
+        lower = self._lower
+        gamma = self.gamma
+        if self.rows == "cbf":
+            a_ref = a0
+            for row in rows:
+                i = row[7]
+                G[i, 0] = row[2]
+                G[i, 1] = row[3]
+                lower[i] = -gamma * row[0] - row[1]
+        else:
+            acting = self._active_3d(a0, rows, s.speed)
+            a1, a2 = a0
+            act = {}
+            for row in acting:
+                corr = row[9] * row[8]
+                a1 -= corr * row[4] / row[6]
+                a2 -= corr * row[5] / row[6]
+                act[row[7]] = (row[8], 1.0 - row[9])
+            a_ref = (a1, a2)
+            for row in rows:
+                i = row[7]
+                G[i, 0] = row[2]
+                G[i, 1] = row[3]
+                if i in act:
+                    gd0, xi = act[i]
+                    lower[i] = min(xi * gd0, -gamma * row[0]) - row[1]
+                else:
+                    lower[i] = -np.inf
+        res = self._filter_3d().filter(np.array(a_ref), G, lower)
+        self.last_result = res
+        if not res.solved or res.fallback:
+            self.solver_failures += 1
+        if res.slack.size:
+            self.max_slack = max(self.max_slack, float(np.max(res.slack)))
+        a = np.asarray(res.value, dtype=float).reshape(-1)
+        if a.shape == (2,) and np.all(np.isfinite(a)):
+            return self._clip_3d(float(a[0]), float(a[1]))
+        return self._clip_3d(*a_ref)
+
+    def __call__(self, s: Snapshot) -> Any:
+        """Return the filtered command [m/s^2] (``(2,)`` in 3-D)."""
+        if len(s.uav_pos) == 3:
+            return self._call_3d(s)
         a0, rows = self._rows(s)
         G = self._G
         lower = self._lower

@@ -46,6 +46,7 @@ __all__ = [
 _GUIDANCE_KEYS = {
     "N": float, "k": float, "alpha": float, "tau": float, "m": int, "g_min": float,
     "side": str, "n_max": float, "gamma": float, "slack_weight": float, "xi_form": str,
+    "polygon": int,
 }
 _SWEEP_PARAMETERS = ("alpha", "tau", "k", "N", "n_max", "gamma")
 
@@ -86,44 +87,57 @@ def _number(data: Mapping[str, Any], key: str, where: str, default: float | None
     return v
 
 
-def _point(data: Mapping[str, Any], key: str, where: str) -> tuple[float, float]:
+def _point(data: Mapping[str, Any], key: str, where: str) -> tuple[float, ...]:
     if key not in data:
-        raise ScenarioError(f"{where}.{key} is missing (a pair [x, y] in m is required)")
+        raise ScenarioError(f"{where}.{key} is missing (a pair [x, y] or a triple [x, y, z] "
+                            "in m is required)")
     val = data[key]
-    if not isinstance(val, (list, tuple)) or len(val) != 2:
-        raise ScenarioError(f"{where}.{key} must be a pair [x, y] [m], got {val!r}")
+    if not isinstance(val, (list, tuple)) or len(val) not in (2, 3):
+        raise ScenarioError(f"{where}.{key} must be a pair [x, y] or a triple [x, y, z] [m], "
+                            f"got {val!r}")
     out = []
     for j, c in enumerate(val):
         if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c):
             raise ScenarioError(f"{where}.{key}[{j}] must be a finite number [m], got {c!r}")
         out.append(float(c))
-    return out[0], out[1]
+    return tuple(out)
 
 
 # ----------------------------------------------------------------------------- specs
 @dataclass(frozen=True)
 class UAVSpec:
-    """UAV initial state: position [m], heading [rad], constant speed [m/s] (> 0)."""
+    """UAV initial state: position [m] (2 or 3 numbers), heading [rad], constant speed [m/s]
+    (> 0) and, in 3-D, flight-path angle [rad] (``climb_deg`` in the file, |.| < 90 deg)."""
 
-    position: tuple[float, float]
+    position: tuple[float, ...]
     heading: float
     speed: float
+    flight_path: float = 0.0
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "uav") -> UAVSpec:
-        """Build from the ``[uav]`` table (``position``, ``heading_deg``, ``speed``)."""
+        """Build from the ``[uav]`` table (``position``, ``heading_deg``, ``speed``,
+        ``climb_deg``)."""
         d = _table(data, where)
-        _check_keys(d, {"position", "heading_deg", "speed"}, where)
+        _check_keys(d, {"position", "heading_deg", "speed", "climb_deg"}, where)
+        climb = _number(d, "climb_deg", where, 0.0)
+        if abs(climb) >= 90.0:
+            raise ScenarioError(f"{where}.climb_deg must lie in (-90, 90) [deg] (the model is "
+                                f"singular in vertical flight), got {climb!r}")
         return cls(
             position=_point(d, "position", where),
             heading=math.radians(_number(d, "heading_deg", where, 0.0)),
             speed=_number(d, "speed", where, minimum=0.0, strict=True),
+            flight_path=math.radians(climb),
         )
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[uav]`` table."""
-        return {"position": list(self.position), "heading_deg": math.degrees(self.heading),
-                "speed": self.speed}
+        out = {"position": list(self.position), "heading_deg": math.degrees(self.heading),
+               "speed": self.speed}
+        if len(self.position) == 3:
+            out["climb_deg"] = math.degrees(self.flight_path)
+        return out
 
 
 @dataclass(frozen=True)
@@ -131,27 +145,43 @@ class TargetSpec:
     """Target: position [m], heading [rad], speed [m/s] (>= 0), and manoeuvre.
 
     The heading follows ``sigma_t(t) = sigma_t0 + turn_rate t + A sin(2 pi t / P)``
-    (``A = weave_amplitude`` [rad], ``P = weave_period`` [s]; ``P = 0``: no weave).
+    (``A = weave_amplitude`` [rad], ``P = weave_period`` [s]; ``P = 0``: no weave).  In 3-D the
+    flight-path angle follows ``gamma_t(t) = gamma_t0 + A_v sin(2 pi t / P_v)``
+    (``climb_weave_amplitude``, ``climb_weave_period``; ``climb_deg`` in the file sets
+    ``gamma_t0``), the velocity being ``speed (cos g cos s, cos g sin s, sin g)``.
     """
 
-    position: tuple[float, float]
+    position: tuple[float, ...]
     heading: float
     speed: float
     turn_rate: float = 0.0
     weave_amplitude: float = 0.0
     weave_period: float = 0.0
+    flight_path: float = 0.0
+    climb_weave_amplitude: float = 0.0
+    climb_weave_period: float = 0.0
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "target") -> TargetSpec:
         """Build from the ``[target]`` table."""
         d = _table(data, where)
         _check_keys(d, {"position", "heading_deg", "speed", "turn_rate_deg",
-                        "weave_amplitude_deg", "weave_period"}, where)
+                        "weave_amplitude_deg", "weave_period", "climb_deg",
+                        "climb_weave_amplitude_deg", "climb_weave_period"}, where)
         amp = math.radians(_number(d, "weave_amplitude_deg", where, 0.0))
         period = _number(d, "weave_period", where, 0.0, minimum=0.0)
         if amp != 0.0 and period == 0.0:
             raise ScenarioError(f"{where}.weave_period must be > 0 [s] when "
                                 f"weave_amplitude_deg is set, got {period!r}")
+        climb = _number(d, "climb_deg", where, 0.0)
+        vamp = _number(d, "climb_weave_amplitude_deg", where, 0.0)
+        vper = _number(d, "climb_weave_period", where, 0.0, minimum=0.0)
+        if vamp != 0.0 and vper == 0.0:
+            raise ScenarioError(f"{where}.climb_weave_period must be > 0 [s] when "
+                                f"climb_weave_amplitude_deg is set, got {vper!r}")
+        if abs(climb) + abs(vamp) >= 90.0:
+            raise ScenarioError(f"{where}: |climb_deg| + |climb_weave_amplitude_deg| must be "
+                                f"< 90 [deg], got {climb!r} and {vamp!r}")
         return cls(
             position=_point(d, "position", where),
             heading=math.radians(_number(d, "heading_deg", where, 0.0)),
@@ -159,7 +189,17 @@ class TargetSpec:
             turn_rate=math.radians(_number(d, "turn_rate_deg", where, 0.0)),
             weave_amplitude=amp,
             weave_period=period,
+            flight_path=math.radians(climb),
+            climb_weave_amplitude=math.radians(vamp),
+            climb_weave_period=vper,
         )
+
+    def climb_rate(self, t: float) -> float:
+        """``gamma_t_dot(t)`` [rad/s] (3-D)."""
+        if self.climb_weave_period > 0.0 and self.climb_weave_amplitude != 0.0:
+            w = 2.0 * math.pi / self.climb_weave_period
+            return self.climb_weave_amplitude * w * math.cos(w * t)
+        return 0.0
 
     def heading_rate(self, t: float) -> float:
         """``sigma_t_dot(t)`` [rad/s]."""
@@ -170,41 +210,53 @@ class TargetSpec:
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[target]`` table."""
-        return {"position": list(self.position), "heading_deg": math.degrees(self.heading),
-                "speed": self.speed, "turn_rate_deg": math.degrees(self.turn_rate),
-                "weave_amplitude_deg": math.degrees(self.weave_amplitude),
-                "weave_period": self.weave_period}
+        out = {"position": list(self.position), "heading_deg": math.degrees(self.heading),
+               "speed": self.speed, "turn_rate_deg": math.degrees(self.turn_rate),
+               "weave_amplitude_deg": math.degrees(self.weave_amplitude),
+               "weave_period": self.weave_period}
+        if len(self.position) == 3:
+            out.update(climb_deg=math.degrees(self.flight_path),
+                       climb_weave_amplitude_deg=math.degrees(self.climb_weave_amplitude),
+                       climb_weave_period=self.climb_weave_period)
+        return out
 
 
 @dataclass(frozen=True)
 class ObstacleSpec:
-    """Circular obstacle: centre [m], safety radius [m] (> 0), speed [m/s], heading [rad], turn
-    rate [rad/s]."""
+    """Circular (spherical in 3-D) obstacle: centre [m], safety radius [m] (> 0), horizontal
+    speed [m/s], heading [rad], turn rate [rad/s] and, in 3-D, a constant vertical speed [m/s]
+    (velocity ``(speed cos h, speed sin h, vertical_speed)``)."""
 
-    position: tuple[float, float]
+    position: tuple[float, ...]
     radius: float
     speed: float = 0.0
     heading: float = 0.0
     turn_rate: float = 0.0
+    vertical_speed: float = 0.0
 
     @classmethod
     def from_dict(cls, data: Any, where: str = "obstacles[0]") -> ObstacleSpec:
         """Build from one ``[[obstacles]]`` entry."""
         d = _table(data, where)
-        _check_keys(d, {"position", "radius", "speed", "heading_deg", "turn_rate_deg"}, where)
+        _check_keys(d, {"position", "radius", "speed", "heading_deg", "turn_rate_deg",
+                        "vertical_speed"}, where)
         return cls(
             position=_point(d, "position", where),
             radius=_number(d, "radius", where, minimum=0.0, strict=True),
             speed=_number(d, "speed", where, 0.0, minimum=0.0),
             heading=math.radians(_number(d, "heading_deg", where, 0.0)),
             turn_rate=math.radians(_number(d, "turn_rate_deg", where, 0.0)),
+            vertical_speed=_number(d, "vertical_speed", where, 0.0),
         )
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[[obstacles]]`` entry."""
-        return {"position": list(self.position), "radius": self.radius, "speed": self.speed,
-                "heading_deg": math.degrees(self.heading),
-                "turn_rate_deg": math.degrees(self.turn_rate)}
+        out = {"position": list(self.position), "radius": self.radius, "speed": self.speed,
+               "heading_deg": math.degrees(self.heading),
+               "turn_rate_deg": math.degrees(self.turn_rate)}
+        if len(self.position) == 3:
+            out["vertical_speed"] = self.vertical_speed
+        return out
 
 
 @dataclass(frozen=True)
@@ -381,6 +433,32 @@ class GuidanceScenario:
         if not isinstance(self.guidance, LawParameters):
             object.__setattr__(self, "guidance", _guidance(dict(self.guidance)))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        dim = len(self.uav.position)
+        if dim not in (2, 3):
+            raise ScenarioError(f"uav.position must have 2 or 3 components, got {dim}")
+        for where, pos in (("target", self.target.position),
+                           *((f"obstacles[{j}]", o.position)
+                             for j, o in enumerate(self.obstacles))):
+            if len(pos) != dim:
+                want = "a pair [x, y]" if dim == 2 else "a triple [x, y, z]"
+                raise ScenarioError(f"{where}.position must be {want} [m] like uav.position "
+                                    f"(every position 2-D or every one 3-D), got {len(pos)} "
+                                    "components")
+        if dim == 2:
+            planar_bad = [name for name, val in (
+                ("uav.climb_deg", self.uav.flight_path),
+                ("target.climb_deg", self.target.flight_path),
+                ("target.climb_weave_amplitude_deg", self.target.climb_weave_amplitude),
+                *((f"obstacles[{j}].vertical_speed", o.vertical_speed)
+                  for j, o in enumerate(self.obstacles))) if val != 0.0]
+            if planar_bad:
+                raise ScenarioError(f"{planar_bad} are 3-D fields; give [x, y, z] positions "
+                                    "to use them")
+
+    @property
+    def dim(self) -> int:
+        """Dimension of the engagement: 2 (planar) or 3, from the positions' length."""
+        return len(self.uav.position)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], name: str | None = None) -> GuidanceScenario:

@@ -1,9 +1,14 @@
-"""Closed-loop simulation of the planar engagement.
+"""Closed-loop simulation of the engagement, planar (d = 2) or 3-D (d = 3).
 
 The guidance law is called at ``control_rate`` [Hz] (default 100 Hz, the paper's) and its
 command is held (zero-order hold) while the kinematics of every body (UAV, target, obstacles:
 ``p_dot = s [cos h, sin h]``, ``h_dot`` = turn rate; the UAV's is ``a / v``) are integrated by
-RK4 at ``substeps`` steps per control period.  The run stops
+RK4 at ``substeps`` steps per control period.  In 3-D every body's state is
+``(x, y, z, psi, gamma)`` with ``p_dot = s (cos g cos psi, cos g sin psi, sin g) + (0, 0, w_z)``
+(``w_z`` an obstacle's vertical speed), the UAV turned by ``psi_dot = a_1 / (v cos g)``,
+``gamma_dot = a_2 / v`` (:mod:`edsm_qp.guidance.engagement`); with ``z``, ``gamma`` and ``a_2``
+zero these are the planar equations with the same floating-point operations, so one loop runs
+both.  The run stops
 
 * at interception: the range, tracked on every RK4 step with the relative motion taken as
   linear within the step, falls to ``hit_radius`` (default 1 m);
@@ -22,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, ShapeError
 from .engagement import Engagement, engagement
 from .laws import G0, GuidanceLaw, Snapshot, make_law
 from .scenarios import GuidanceScenario
@@ -104,20 +109,21 @@ class GuidanceResult:
     ----------
     t : (T,) ndarray
         Time [s].
-    uav : (T, 2) ndarray
-        UAV position [m].
+    uav : (T, d) ndarray
+        UAV position [m] (``d`` = 2 or 3, the scenario's dimension).
     heading : (T,) ndarray
         UAV heading [rad].
-    target : (T, 2) ndarray
+    target : (T, d) ndarray
         Target position [m].
     target_heading : (T,) ndarray
         Target heading [rad].
-    obstacles : (T, N, 2) ndarray
+    obstacles : (T, N, d) ndarray
         Obstacle centres [m].
     obstacle_heading : (T, N) ndarray
         Obstacle headings [rad].
-    accel : (T,) ndarray
-        Command held on ``[t_k, t_{k+1})`` [m/s^2] (the last one repeated at the end).
+    accel : (T,) or (T, 2) ndarray
+        Command held on ``[t_k, t_{k+1})`` [m/s^2] (the last one repeated at the end); in 3-D
+        the components ``(a_1, a_2)`` along ``e_1`` (left) and ``e_2`` (up).
     range_ : (T,) ndarray
         Range to the target [m].
     obstacle_distance : (T, N) ndarray
@@ -128,6 +134,8 @@ class GuidanceResult:
     scenario : GuidanceScenario
     notes : tuple of str
         Flags raised on the way (target inside an obstacle, start inside an obstacle, ...).
+    flight_path, target_flight_path : (T,) ndarray
+        UAV and target flight-path angles [rad] (zeros in the plane).
     """
 
     t: np.ndarray
@@ -144,19 +152,42 @@ class GuidanceResult:
     law: str
     scenario: GuidanceScenario = field(repr=False)
     notes: tuple[str, ...] = ()
+    flight_path: np.ndarray | None = None
+    target_flight_path: np.ndarray | None = None
+
+    @property
+    def dim(self) -> int:
+        """Dimension of the engagement (2 or 3)."""
+        return int(self.uav.shape[-1])
+
+    @property
+    def accel_norm(self) -> np.ndarray:
+        """``|a|`` along the run [m/s^2], ``(T,)`` (the planar ``|accel|``)."""
+        a = np.asarray(self.accel)
+        return np.abs(a) if a.ndim == 1 else np.hypot(a[:, 0], a[:, 1])
 
     def engagement(self) -> Engagement:
-        """Relative kinematics along the run (shapes ``(T,)`` / ``(T, N)``)."""
+        """Relative kinematics along the run (shapes ``(T,)`` / ``(T, N)``; 3-D as in
+        :func:`~edsm_qp.guidance.engagement`)."""
         sc = self.scenario
-        tv = sc.target.speed * np.stack(
-            (np.cos(self.target_heading), np.sin(self.target_heading)), axis=-1)
+        th, gt = self.target_heading, self.target_flight_path
         spd = np.array([o.speed for o in sc.obstacles])
         om = np.array([o.turn_rate for o in sc.obstacles])
         ch, sh = np.cos(self.obstacle_heading), np.sin(self.obstacle_heading)
-        ov = np.stack((spd * ch, spd * sh), axis=-1)
-        oa = np.stack((-spd * om * sh, spd * om * ch), axis=-1)
+        if self.dim == 2:
+            tv = sc.target.speed * np.stack((np.cos(th), np.sin(th)), axis=-1)
+            ov = np.stack((spd * ch, spd * sh), axis=-1)
+            oa = np.stack((-spd * om * sh, spd * om * ch), axis=-1)
+            return engagement(self.uav, self.heading, sc.uav.speed, self.target, tv,
+                              self.obstacles, ov, oa)
+        assert gt is not None and self.flight_path is not None
+        tv = sc.target.speed * np.stack((np.cos(gt) * np.cos(th), np.cos(gt) * np.sin(th),
+                                         np.sin(gt)), axis=-1)
+        wz = np.broadcast_to(np.array([o.vertical_speed for o in sc.obstacles]), ch.shape)
+        ov = np.stack((spd * ch, spd * sh, wz), axis=-1)
+        oa = np.stack((-spd * om * sh, spd * om * ch, np.zeros_like(ch)), axis=-1)
         return engagement(self.uav, self.heading, sc.uav.speed, self.target, tv,
-                          self.obstacles, ov, oa)
+                          self.obstacles, ov, oa, flight_path=self.flight_path)
 
     def gamma(self, k: float | Sequence[float] | None = None,
               alpha: float | Sequence[float] | None = None) -> np.ndarray:
@@ -171,22 +202,21 @@ class GuidanceResult:
         return self.engagement().gamma(radii, kk, aa)
 
 
-def _segment_min(p0x: float, p0y: float, p1x: float, p1y: float) -> tuple[float, float]:
-    """Smallest norm on the segment p0 -> p1 and its parameter s in [0, 1]."""
-    dx = p1x - p0x
-    dy = p1y - p0y
-    aa = dx * dx + dy * dy
-    s = 0.0 if aa == 0.0 else min(1.0, max(0.0, -(p0x * dx + p0y * dy) / aa))
-    return math.hypot(p0x + s * dx, p0y + s * dy), s
+def _segment_min(p0: tuple[float, ...], p1: tuple[float, ...]) -> float:
+    """Smallest norm on the segment p0 -> p1 (2 or 3 components)."""
+    dd = [b - a for a, b in zip(p0, p1, strict=True)]
+    aa = sum(x * x for x in dd)
+    pd = sum(a * x for a, x in zip(p0, dd, strict=True))
+    s = 0.0 if aa == 0.0 else min(1.0, max(0.0, -pd / aa))
+    return math.hypot(*(a + s * x for a, x in zip(p0, dd, strict=True)))
 
 
-def _entry(p0x: float, p0y: float, p1x: float, p1y: float, radius: float) -> float:
+def _entry(p0: tuple[float, ...], p1: tuple[float, ...], radius: float) -> float:
     """First s in [0, 1] with |p0 + s (p1 - p0)| = radius (0 if already inside)."""
-    dx = p1x - p0x
-    dy = p1y - p0y
-    aa = dx * dx + dy * dy
-    bb = p0x * dx + p0y * dy
-    cc = p0x * p0x + p0y * p0y - radius * radius
+    dd = [b - a for a, b in zip(p0, p1, strict=True)]
+    aa = sum(x * x for x in dd)
+    bb = sum(a * x for a, x in zip(p0, dd, strict=True))
+    cc = sum(a * a for a in p0) - radius * radius
     if cc <= 0.0 or aa == 0.0:
         return 0.0
     disc = max(bb * bb - aa * cc, 0.0)
@@ -223,6 +253,8 @@ def simulate(
     if not callable(law):
         raise InputError(f"law must be a law name or a callable GuidanceLaw, got {law!r}")
     sim = scenario.simulation
+    dim = scenario.dim
+    three = dim == 3
     n_obs = len(scenario.obstacles)
     nb = n_obs + 2
     v = scenario.uav.speed
@@ -232,21 +264,44 @@ def simulate(
     h = dt_c / n_sub
     n_steps = max(1, int(math.ceil(sim.t_max / dt_c - 1e-9)))
     hit = sim.hit_radius
+    ih = dim  # column of the heading; 3-D: flight-path angle in column dim + 1
 
     radii = np.array([o.radius for o in scenario.obstacles], dtype=float)
     spd = np.array([v, tgt.speed] + [o.speed for o in scenario.obstacles], dtype=float)
     rates = np.array([0.0, 0.0] + [o.turn_rate for o in scenario.obstacles], dtype=float)
+    wz = np.array([0.0, 0.0] + [o.vertical_speed for o in scenario.obstacles], dtype=float)
     o_spd = spd[2:]
+    o_wz = wz[2:]
     o_acc_gain = spd[2:] * rates[2:]
-    S = np.empty((nb, 3))
-    S[0] = (*scenario.uav.position, scenario.uav.heading)
-    S[1] = (*tgt.position, tgt.heading)
-    for j, o in enumerate(scenario.obstacles):
-        S[2 + j] = (*o.position, o.heading)
+    S = np.empty((nb, 2 * dim - 1))
+    if three:
+        S[0] = (*scenario.uav.position, scenario.uav.heading, scenario.uav.flight_path)
+        S[1] = (*tgt.position, tgt.heading, tgt.flight_path)
+        for j, o in enumerate(scenario.obstacles):
+            S[2 + j] = (*o.position, o.heading, 0.0)
+    else:
+        S[0] = (*scenario.uav.position, scenario.uav.heading)
+        S[1] = (*tgt.position, tgt.heading)
+        for j, o in enumerate(scenario.obstacles):
+            S[2 + j] = (*o.position, o.heading)
 
-    def deriv(X: np.ndarray, tt: float, a: float) -> np.ndarray:
-        hd = X[:, 2]
-        out = np.empty((nb, 3))
+    def deriv(X: np.ndarray, tt: float, a: Any) -> np.ndarray:
+        hd = X[:, ih]
+        out = np.empty((nb, 2 * dim - 1))
+        if three:
+            gm = X[:, ih + 1]
+            cg = np.cos(gm)
+            sc_ = spd * cg
+            out[:, 0] = sc_ * np.cos(hd)
+            out[:, 1] = sc_ * np.sin(hd)
+            out[:, 2] = spd * np.sin(gm) + wz
+            out[:, 3] = rates
+            out[:, 4] = 0.0
+            out[0, 3] = a[0] / (v * cg[0])
+            out[0, 4] = a[1] / v
+            out[1, 3] = tgt.heading_rate(tt)
+            out[1, 4] = tgt.climb_rate(tt)
+            return out
         out[:, 0] = spd * np.cos(hd)
         out[:, 1] = spd * np.sin(hd)
         out[:, 2] = rates
@@ -254,26 +309,32 @@ def simulate(
         out[1, 2] = tgt.heading_rate(tt)
         return out
 
+    def norms(rel: np.ndarray) -> np.ndarray:
+        if three:
+            return np.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2 + rel[:, 2] ** 2)
+        return np.hypot(rel[:, 0], rel[:, 1])
+
     cap = n_steps + 2
     t_hist = np.empty(cap)
-    s_hist = np.empty((cap, nb, 3))
-    a_hist = np.zeros(cap)
+    s_hist = np.empty((cap, nb, 2 * dim - 1))
+    a_hist = np.zeros((cap, 2)) if three else np.zeros(cap)
     times = np.empty(n_steps + 1)
 
     notes: list[str] = []
     t = 0.0
-    rel0 = S[1:, :2] - S[0, :2]
-    dist0 = np.hypot(rel0[:, 0], rel0[:, 1])
+    rel0 = S[1:, :dim] - S[0, :dim]
+    dist0 = norms(rel0)
     dmin = dist0[1:].copy()
+    shape = "sphere" if three else "circle"
     for jj in np.flatnonzero(dist0[1:] < radii).tolist():
-        notes.append(f"UAV starts inside obstacle {jj}'s safety circle "
+        notes.append(f"UAV starts inside obstacle {jj}'s safety {shape} "
                      f"(distance {dist0[1 + jj]:.3g} m < R = {radii[jj]:.3g} m)")
-    tgt_in = np.hypot(*(S[2:, :2] - S[1, :2]).T) < radii if n_obs else np.zeros(0, bool)
+    tgt_in = norms(S[2:, :dim] - S[1, :dim]) < radii if n_obs else np.zeros(0, bool)
     for jj in np.flatnonzero(tgt_in).tolist():
-        notes.append(f"target starts inside obstacle {jj}'s safety circle: interception and "
+        notes.append(f"target starts inside obstacle {jj}'s safety {shape}: interception and "
                      "avoidance conflict")
-    rx, ry = float(rel0[0, 0]), float(rel0[0, 1])
-    r_prev = math.hypot(rx, ry)
+    r_vec = tuple(float(x) for x in rel0[0])
+    r_prev = math.hypot(*r_vec)
     miss = r_prev
     intercept_time: float | None = None
     stop = "time_limit"
@@ -285,27 +346,43 @@ def simulate(
     if hasattr(law, "reset"):
         law.reset()
     k = 0
-    a = 0.0
+    a: Any = (0.0, 0.0) if three else 0.0
     n_calls = 0
     for i_ctrl in range(n_steps):
         t_hist[k] = t
         s_hist[k] = S
-        hd = S[2:, 2]
+        hd = S[2:, ih]
         ch, sh = np.cos(hd), np.sin(hd)
-        snap = Snapshot(
-            t=t, uav_pos=S[0, :2].copy(), heading=float(S[0, 2]), speed=v,
-            target_pos=S[1, :2].copy(),
-            target_vel=np.array([tgt.speed * math.cos(S[1, 2]), tgt.speed * math.sin(S[1, 2])]),
-            obstacle_pos=S[2:, :2].copy(),
-            obstacle_vel=np.stack((o_spd * ch, o_spd * sh), axis=-1),
-            obstacle_acc=np.stack((-o_acc_gain * sh, o_acc_gain * ch), axis=-1),
-        )
+        if three:
+            th, tg = float(S[1, 3]), float(S[1, 4])
+            cgt = math.cos(tg)
+            snap = Snapshot(
+                t=t, uav_pos=S[0, :3].copy(), heading=float(S[0, 3]), speed=v,
+                target_pos=S[1, :3].copy(),
+                target_vel=tgt.speed * np.array([cgt * math.cos(th), cgt * math.sin(th),
+                                                 math.sin(tg)]),
+                obstacle_pos=S[2:, :3].copy(),
+                obstacle_vel=np.stack((o_spd * ch, o_spd * sh, o_wz), axis=-1),
+                obstacle_acc=np.stack((-o_acc_gain * sh, o_acc_gain * ch, np.zeros(n_obs)),
+                                      axis=-1),
+                flight_path=float(S[0, 4]),
+            )
+        else:
+            snap = Snapshot(
+                t=t, uav_pos=S[0, :2].copy(), heading=float(S[0, 2]), speed=v,
+                target_pos=S[1, :2].copy(),
+                target_vel=np.array([tgt.speed * math.cos(S[1, 2]),
+                                     tgt.speed * math.sin(S[1, 2])]),
+                obstacle_pos=S[2:, :2].copy(),
+                obstacle_vel=np.stack((o_spd * ch, o_spd * sh), axis=-1),
+                obstacle_acc=np.stack((-o_acc_gain * sh, o_acc_gain * ch), axis=-1),
+            )
         t0 = time.perf_counter()
         a_new = law(snap)
         times[n_calls] = time.perf_counter() - t0
         n_calls += 1
-        a_new = float(a_new)
-        if not math.isfinite(a_new):
+        a_new = _command(a_new, three)
+        if not all(math.isfinite(x) for x in (a_new if three else (a_new,))):
             if not any(n.startswith("law returned") for n in notes):
                 notes.append(f"law returned a non-finite command at t = {t:.3f} s; "
                              "the previous command was held")
@@ -321,22 +398,28 @@ def simulate(
             k3 = deriv(S + (0.5 * h) * k2, t + 0.5 * h, a)
             k4 = deriv(S + h * k3, t + h, a)
             S = S + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-            rel = S[1:, :2] - S[0, :2]
-            dist = np.hypot(rel[:, 0], rel[:, 1])
+            rel = S[1:, :dim] - S[0, :dim]
+            dist = norms(rel)
             np.minimum(dmin, dist[1:], out=dmin)
-            nx, ny = float(rel[0, 0]), float(rel[0, 1])
-            seg, s_par = _segment_min(rx, ry, nx, ny)
+            n_vec = tuple(float(x) for x in rel[0])
+            seg = _segment_min(r_vec, n_vec)
             miss = min(miss, seg)
             if seg <= hit:
-                intercept_time = t + h * _entry(rx, ry, nx, ny, hit)
+                intercept_time = t + h * _entry(r_vec, n_vec, hit)
                 stop = "intercepted"
-            r_now = math.hypot(nx, ny)
+            r_now = math.hypot(*n_vec)
             if stop != "intercepted" and r_now > r_prev:
                 # the target is behind the UAV and the range grows: closest approach passed
-                if nx * math.cos(S[0, 2]) + ny * math.sin(S[0, 2]) < 0.0:
+                if three:
+                    cgu = math.cos(S[0, 4])
+                    ahead = (n_vec[0] * cgu * math.cos(S[0, 3]) + n_vec[1] * cgu
+                             * math.sin(S[0, 3]) + n_vec[2] * math.sin(S[0, 4]))
+                else:
+                    ahead = n_vec[0] * math.cos(S[0, 2]) + n_vec[1] * math.sin(S[0, 2])
+                if ahead < 0.0:
                     stop = "passed"
             t = (i_ctrl * n_sub + i_sub + 1) * h
-            rx, ry, r_prev = nx, ny, r_now
+            r_vec, r_prev = n_vec, r_now
             if stop != "time_limit":
                 break
         if stop != "time_limit":
@@ -350,18 +433,24 @@ def simulate(
     tt = t_hist[:T].copy()
     sh_ = s_hist[:T]
     acc = a_hist[:T].copy()
-    uav = sh_[:, 0, :2].copy()
-    target = sh_[:, 1, :2].copy()
-    obst = sh_[:, 2:, :2].copy()
-    rng = np.hypot(*(target - uav).T)
-    odist = np.hypot((obst - uav[:, None, :])[..., 0], (obst - uav[:, None, :])[..., 1])
+    uav = sh_[:, 0, :dim].copy()
+    target = sh_[:, 1, :dim].copy()
+    obst = sh_[:, 2:, :dim].copy()
+    rng = np.sqrt(np.sum((target - uav) ** 2, axis=-1)) if three else np.hypot(*(target - uav).T)
+    orel = obst - uav[:, None, :]
+    odist = np.sqrt(np.sum(orel ** 2, axis=-1)) if three else np.hypot(orel[..., 0],
+                                                                        orel[..., 1])
     if n_obs:
-        tin = np.hypot(*(obst - target[:, None, :]).transpose(2, 0, 1)) < radii
+        trel = obst - target[:, None, :]
+        tdist = np.sqrt(np.sum(trel ** 2, axis=-1)) if three else np.hypot(trel[..., 0],
+                                                                            trel[..., 1])
+        tin = tdist < radii
         for jj in np.flatnonzero(tin.any(axis=0) & ~tgt_in).tolist():
-            notes.append(f"target enters obstacle {jj}'s safety circle during the run")
+            notes.append(f"target enters obstacle {jj}'s safety {shape} during the run")
 
-    applied = acc[:-1] if T > 1 else acc
-    effort = float(np.sum(acc[:-1] ** 2 * np.diff(tt))) if T > 1 else 0.0
+    amag = np.hypot(acc[:, 0], acc[:, 1]) if three else np.abs(acc)
+    applied = amag[:-1] if T > 1 else amag
+    effort = float(np.sum(amag[:-1] ** 2 * np.diff(tt))) if T > 1 else 0.0
     ct = times[:n_calls]
     clearance = dmin - radii
     metrics = GuidanceMetrics(
@@ -370,7 +459,7 @@ def simulate(
         miss_distance=float(miss),
         min_clearance=_ro(clearance),
         collided=bool(np.any(clearance < 0.0)),
-        peak_overload_g=float(np.max(np.abs(applied)) / G0),
+        peak_overload_g=float(np.max(applied) / G0),
         effort=effort,
         path_length=float(v * tt[-1]),
         flight_time=float(tt[-1]),
@@ -383,13 +472,26 @@ def simulate(
         max_slack=float(getattr(law, "max_slack", 0.0)),
     )
     return GuidanceResult(
-        t=_ro(tt), uav=_ro(uav), heading=_ro(sh_[:, 0, 2].copy()), target=_ro(target),
-        target_heading=_ro(sh_[:, 1, 2].copy()), obstacles=_ro(obst),
-        obstacle_heading=_ro(sh_[:, 2:, 2].copy()), accel=_ro(acc), range_=_ro(rng),
+        t=_ro(tt), uav=_ro(uav), heading=_ro(sh_[:, 0, ih].copy()), target=_ro(target),
+        target_heading=_ro(sh_[:, 1, ih].copy()), obstacles=_ro(obst),
+        obstacle_heading=_ro(sh_[:, 2:, ih].copy()), accel=_ro(acc), range_=_ro(rng),
         obstacle_distance=_ro(odist), metrics=metrics,
         law=str(getattr(law, "name", type(law).__name__)), scenario=scenario,
         notes=tuple(notes),
+        flight_path=_ro(sh_[:, 0, ih + 1].copy() if three else np.zeros(T)),
+        target_flight_path=_ro(sh_[:, 1, ih + 1].copy() if three else np.zeros(T)),
     )
+
+
+def _command(a: Any, three: bool) -> Any:
+    """A law's return value as the command the loop holds: a float (2-D) or 2 floats (3-D)."""
+    if not three:
+        return float(a)
+    arr = np.asarray(a, dtype=float).reshape(-1)
+    if arr.shape != (2,):
+        raise ShapeError(f"a 3-D guidance law must return the two normal-acceleration "
+                         f"components (a_1, a_2) [m/s^2], got shape {np.shape(a)}")
+    return float(arr[0]), float(arr[1])
 
 
 def run_sweep(scenario: GuidanceScenario, law: str | None = None,

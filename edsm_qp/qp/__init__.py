@@ -3,6 +3,8 @@
 * :class:`SafetyFilter` — state-space systems (MATH §6): upper-part equality, input box or rate
   limit, one slackened obstacle row per obstacle ("edsm" or "cbf" rows).
 * :class:`UAVSafetyFilter` — the UAV's normal acceleration with the overload cap.
+* :class:`UAVPolygonFilter` — the 3-D UAV's two normal-acceleration components, the overload
+  circle as an inscribed polygon.
 * :class:`CvxpyFilter` — the same projection QP in cvxpy (DPP), the test reference.
 * :class:`OSQPCore` — the OSQP problem with fixed sparsity that both filters use.
 * :class:`DAQPCore` — the same QP solved exactly by DAQP's dual active-set method
@@ -18,7 +20,7 @@ from edsm_qp.qp.daqp_core import DAQPCore
 from edsm_qp.qp.filter import NormalisedProblem, ProjectionData, SafetyFilter, normalise
 from edsm_qp.qp.projection import ProjectionSpec, RawSolution
 from edsm_qp.qp.result import FilterResult
-from edsm_qp.qp.uav import UAVSafetyFilter
+from edsm_qp.qp.uav import UAVPolygonFilter, UAVSafetyFilter
 
 __all__ = [
     "DEFAULT_OSQP_SETTINGS",
@@ -32,6 +34,7 @@ __all__ = [
     "QpsolversBackend",
     "RawSolution",
     "SafetyFilter",
+    "UAVPolygonFilter",
     "UAVSafetyFilter",
     "available_solvers",
     "make_backend",

@@ -13,6 +13,7 @@ default (MATH §6's objective).
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -23,7 +24,7 @@ from edsm_qp.qp.backends import make_backend
 from edsm_qp.qp.projection import ProjectionSpec, finish
 from edsm_qp.qp.result import FilterResult
 
-__all__ = ["UAVSafetyFilter"]
+__all__ = ["UAVPolygonFilter", "UAVSafetyFilter"]
 
 
 class UAVSafetyFilter:
@@ -161,3 +162,159 @@ class UAVSafetyFilter:
         reset = getattr(self.backend, "reset", None)
         if reset is not None:
             reset()
+
+
+class UAVPolygonFilter:
+    r"""The 3-D UAV filter: two normal-acceleration components, the overload *circle* as a polygon.
+
+    .. math::
+
+        \min_{a, s}\ \tfrac12 \|a - a_{ref}\|^2 + \tfrac12 \rho_s \|s\|^2
+        \quad\text{s.t.}\quad G a \ge \ell - s,\quad s \ge 0,\quad
+        n_k^\top a \le a_{max} \cos(\pi / M),\ k = 0..M-1
+
+    with ``n_k = (cos((2k + 1) pi / M), sin((2k + 1) pi / M))``: the regular ``M``-gon with
+    vertices ``a_max (cos(2 k pi / M), sin(2 k pi / M))`` on the circle ``|a| = a_max``.  The
+    polygon is **inscribed**, so every point it allows has ``|a| <= a_max`` (the cap holds
+    exactly, up to the solver tolerance, which the guidance law removes by a radial clip); the
+    price is at most ``1 - cos(pi / M)`` of the cap between two vertices (0.86 % for
+    ``M = 24``).  The vertices include ``(+-a_max, 0)``, so in a plane (``a_2 = 0``) the full
+    planar cap is available.  The polygon rows are hard; the obstacle rows are slackened as in
+    :class:`UAVSafetyFilter`.  OSQP with a fixed sparsity pattern, warm-started.
+
+    Parameters
+    ----------
+    n_obstacles : int
+        Number of obstacle rows ``N >= 0``.
+    a_max : float
+        [m/s^2] radius of the overload circle, ``> 0``.
+    sides : int
+        ``M >= 4`` sides of the inscribed polygon; default 24.
+    slack_weight : float
+        ``rho_s > 0`` quadratic slack weight, default 1e4.
+    eps_abs, eps_rel : float
+        OSQP tolerances, default 1e-6.
+    slack_tol : float
+        [m/s^2] a row whose shortfall exceeds this is reported ``violated``, default 1e-2.
+    **osqp_settings
+        Further OSQP settings (see :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS`).
+    """
+
+    def __init__(
+        self,
+        n_obstacles: int,
+        a_max: float,
+        sides: int = 24,
+        slack_weight: float = 1e4,
+        eps_abs: float = 1e-6,
+        eps_rel: float = 1e-6,
+        *,
+        slack_tol: float = 1e-2,
+        **osqp_settings: Any,
+    ) -> None:
+        import osqp
+        import scipy.sparse as sp
+
+        from edsm_qp.qp.core import resolve_settings
+        from edsm_qp.qp.projection import ProjectionSpec
+
+        if int(n_obstacles) != n_obstacles or n_obstacles < 0:
+            raise InputError(f"n_obstacles must be an integer >= 0, got {n_obstacles!r}")
+        if isinstance(sides, bool) or int(sides) != sides or sides < 4:
+            raise InputError(f"sides must be an integer >= 4, got {sides!r}")
+        a_max = float(a_max)
+        if not np.isfinite(a_max) or a_max <= 0:
+            raise InputError(f"a_max must be finite and > 0 [m/s^2], got {a_max!r}")
+        if not slack_tol > 0:
+            raise InputError(f"slack_tol must be > 0, got {slack_tol!r}")
+        N, M = int(n_obstacles), int(sides)
+        self.n_obstacles, self.sides, self.a_max = N, M, a_max
+        self.dims = 2
+        self.slack_tol = float(slack_tol)
+        self.spec = ProjectionSpec(nz=2, n_rows=N, weights=(1.0, 1.0),
+                                   slack_weight=float(slack_weight))
+        settings = resolve_settings(self.spec, {"eps_abs": eps_abs, "eps_rel": eps_rel,
+                                                **osqp_settings})
+        phi = (2.0 * np.arange(M) + 1.0) * math.pi / M
+        #: (M, 2) outward normals of the polygon's edges
+        self.normals = np.column_stack((np.cos(phi), np.sin(phi)))
+        #: distance of every edge from the origin [m/s^2]
+        self.edge = a_max * math.cos(math.pi / M)
+        nv, m = 2 + N, M + 2 * N
+        P = sp.diags(np.concatenate(([1.0, 1.0], np.full(N, self.spec.slack_weight)))).tocsc()
+        # columns: a_1, a_2 (polygon rows then obstacle rows), s_i (obstacle row, slack row)
+        rows_a = np.concatenate((np.arange(M), M + np.arange(N)))
+        indices = np.concatenate((rows_a, rows_a,
+                                  np.ravel(np.column_stack((M + np.arange(N),
+                                                            M + N + np.arange(N)))))).astype(
+            np.int64)
+        indptr = np.concatenate(([0, M + N, 2 * (M + N)],
+                                 2 * (M + N) + 2 * np.arange(1, N + 1))).astype(np.int64)
+        data = np.concatenate((self.normals[:, 0], np.ones(N), self.normals[:, 1], np.ones(N),
+                               np.ones(2 * N)))
+        A = sp.csc_matrix((data, indices, indptr), shape=(m, nv))
+        self._Ax = data.copy()
+        self._q = np.zeros(nv)
+        self._l = np.concatenate((np.full(M, -np.inf), np.full(N, -np.inf), np.zeros(N)))
+        self._u = np.concatenate((np.full(M, self.edge), np.full(2 * N, np.inf)))
+        self._solver = osqp.OSQP()
+        try:
+            self._solver.setup(P, self._q, A, self._l, self._u, **settings)
+        except Exception as exc:  # bad settings
+            raise InputError(f"bad OSQP settings {osqp_settings!r}: {exc}") from exc
+        self._inf = float(self._solver.constant("OSQP_INFTY"))
+        np.maximum(self._l, -self._inf, out=self._l)
+        np.minimum(self._u, self._inf, out=self._u)
+        self._zl = np.full(2, -a_max)
+        self._zu = np.full(2, a_max)
+        self._active_tol = max(10.0 * float(eps_abs), 1e-6)
+        self._M, self._N = M, N
+
+    def filter(self, a_ref: np.ndarray, G: np.ndarray, lower: np.ndarray) -> FilterResult:
+        """Filter one reference ``a_ref`` ``(2,)`` [m/s^2] with rows ``G`` ``(N, 2)`` and bounds
+        ``lower`` ``(N,)`` [m/s^2] (``-inf`` = inactive row).
+
+        Returns
+        -------
+        FilterResult
+            ``value`` is ``a`` ``(2,)``; slack in [m/s^2] per row.
+
+        Raises
+        ------
+        NonFiniteError
+            NaN/inf in ``a_ref`` or ``G``, NaN in ``lower``.
+        ShapeError
+            Wrong shapes.
+        """
+        from edsm_qp.qp.core import osqp_status
+        from edsm_qp.qp.projection import RawSolution
+
+        t0 = time.perf_counter()
+        N, M = self._N, self._M
+        r = np.array(a_ref, dtype=float).reshape(-1)
+        if r.shape != (2,):
+            raise ShapeError(f"a_ref must have shape (2,), got {r.shape}")
+        Gm = np.asarray(G, dtype=float)
+        if Gm.shape != (N, 2):
+            raise ShapeError(f"G must have shape ({N}, 2), got {Gm.shape}")
+        lo = np.asarray(lower, dtype=float).reshape(-1)
+        if lo.shape != (N,):
+            raise ShapeError(f"lower must have shape ({N},), got {lo.shape}")
+        if not np.all(np.isfinite(r)):
+            raise NonFiniteError(f"a_ref must be finite, got {r.tolist()}")
+        if not np.all(np.isfinite(Gm)):
+            raise NonFiniteError("G must be finite, got NaN/inf entries")
+        if np.isnan(lo).any() or np.isposinf(lo).any():
+            raise NonFiniteError(f"lower must be finite or -inf, got {lo.tolist()}")
+        self._q[:2] = -r
+        np.maximum(lo, -self._inf, out=self._l[M : M + N])
+        self._Ax[M : M + N] = Gm[:, 0]
+        self._Ax[2 * M + N : 2 * (M + N)] = Gm[:, 1]
+        self._solver.update(q=self._q, l=self._l, Ax=self._Ax)
+        out = self._solver.solve()
+        status = osqp_status(str(out.info.status))
+        ok = status == "solved"
+        z = None if out.x is None else np.array(out.x[:2], dtype=float)
+        raw = RawSolution(z, status, ok, int(out.info.iter))
+        return finish(raw, r, self._zl, self._zu, Gm, lo, slack_tol=self.slack_tol,
+                      active_tol=self._active_tol, t_qp=t0, t_call=t0, solver="osqp")
