@@ -431,6 +431,62 @@ def _uav_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> N
     plt.close(fig)
 
 
+def _uav_3d_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> None:
+    """3-D guidance scenarios: the paths in 3-D, a top view (x-y) and a side view (x-z).
+
+    Obstacles: their centre tracks (grey dashed) and their safety spheres at the start (light)
+    and at the end (darker), as wireframes in 3-D and as circles in the two views.
+    """
+    plt = _plt()
+    fig = plt.figure(figsize=(15, 4.8))
+    ax3 = fig.add_subplot(1, 3, 1, projection="3d")
+    top = fig.add_subplot(1, 3, 2)
+    side = fig.add_subplot(1, 3, 3)
+    first = traces[0]
+    obs = np.asarray(first["obstacles_xy"])
+    radii = first.get("radii") or [0.0] * (obs.shape[1] if obs.ndim == 3 else 0)
+    u, v = np.mgrid[0 : 2 * np.pi : 16j, 0 : np.pi : 9j]
+    sphere = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1)
+    if obs.ndim == 3 and obs.shape[-1] == 3:
+        for j in range(obs.shape[1]):
+            c = obs[:, j]
+            ax3.plot(c[:, 0], c[:, 1], c[:, 2], color="0.6", lw=0.8, ls="--")
+            top.plot(c[:, 0], c[:, 1], color="0.6", lw=0.8, ls="--")
+            side.plot(c[:, 0], c[:, 2], color="0.6", lw=0.8, ls="--")
+            for k, alpha in ((0, 0.25), (-1, 0.5)):
+                pts = sphere * radii[j] + c[k]
+                ax3.plot_wireframe(pts[..., 0], pts[..., 1], pts[..., 2], color="0.6",
+                                   linewidth=0.3, alpha=alpha + 0.2)
+                top.add_patch(plt.Circle((c[k, 0], c[k, 1]), radii[j], color="0.7",
+                                         alpha=alpha))
+                side.add_patch(plt.Circle((c[k, 0], c[k, 2]), radii[j], color="0.7",
+                                          alpha=alpha))
+    tgt = np.asarray(first["target"])
+    ax3.plot(tgt[:, 0], tgt[:, 1], tgt[:, 2], "k:", lw=1.2, label="target")
+    top.plot(tgt[:, 0], tgt[:, 1], "k:", lw=1.2, label="target")
+    side.plot(tgt[:, 0], tgt[:, 2], "k:", lw=1.2, label="target")
+    for tr in traces:
+        p = np.asarray(tr["uav"])
+        col = _COLORS.get(str(tr["method"]), None)
+        ax3.plot(p[:, 0], p[:, 1], p[:, 2], color=col, lw=1.4, label=str(tr["method"]))
+        top.plot(p[:, 0], p[:, 1], color=col, lw=1.4, label=str(tr["method"]))
+        side.plot(p[:, 0], p[:, 2], color=col, lw=1.4, label=str(tr["method"]))
+    ax3.set_xlabel("x [m]")
+    ax3.set_ylabel("y [m]")
+    ax3.set_zlabel("z [m]")
+    ax3.set_title("3-D")
+    for ax, ylab, title in ((top, "y [m]", "top view (x-y)"), (side, "z [m]", "side view (x-z)")):
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel(ylab)
+        ax.set_title(title)
+    top.legend(fontsize=7)
+    fig.suptitle(f"{first['scenario']}: UAV paths (obstacle spheres at start and end, grey)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def _history_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> None:
     plt = _plt()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.8))
@@ -484,6 +540,8 @@ def make_figures(traces: Sequence[Mapping[str, Any]], fig_dir: Path) -> dict[str
         p2 = fig_dir / f"{_slug(scen)}_histories.png"
         if trs[0]["kind"] == "ds":
             _ds_trajectory_figure(trs, p1)
+        elif trs[0].get("dim") == 3:
+            _uav_3d_trajectory_figure(trs, p1)
         else:
             _uav_trajectory_figure(trs, p1)
         _history_figure(trs, p2)

@@ -544,7 +544,9 @@ def _run_uav(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         "target": np.asarray(res.target)[k],
         "obstacles_xy": np.asarray(res.obstacles)[k],
         "clearance": clearance[k],
-        "overload_g": np.abs(accel).max(axis=1)[k] / G0,
+        # |a|: the planar |a|, the norm of the two normal components in 3-D
+        "overload_g": np.sqrt(np.sum(accel * accel, axis=1))[k] / G0,
+        "dim": int(np.asarray(res.uav).shape[-1]),
     }
 
 

@@ -204,11 +204,20 @@ class GuidanceResult:
 
 def _segment_min(p0: tuple[float, ...], p1: tuple[float, ...]) -> float:
     """Smallest norm on the segment p0 -> p1 (2 or 3 components)."""
-    dd = [b - a for a, b in zip(p0, p1, strict=True)]
-    aa = sum(x * x for x in dd)
-    pd = sum(a * x for a, x in zip(p0, dd, strict=True))
-    s = 0.0 if aa == 0.0 else min(1.0, max(0.0, -pd / aa))
-    return math.hypot(*(a + s * x for a, x in zip(p0, dd, strict=True)))
+    if len(p0) == 2:
+        p0x, p0y = p0
+        dx = p1[0] - p0x
+        dy = p1[1] - p0y
+        aa = dx * dx + dy * dy
+        s = 0.0 if aa == 0.0 else min(1.0, max(0.0, -(p0x * dx + p0y * dy) / aa))
+        return math.hypot(p0x + s * dx, p0y + s * dy)
+    p0x, p0y, p0z = p0
+    dx = p1[0] - p0x
+    dy = p1[1] - p0y
+    dz = p1[2] - p0z
+    aa = dx * dx + dy * dy + dz * dz
+    s = 0.0 if aa == 0.0 else min(1.0, max(0.0, -(p0x * dx + p0y * dy + p0z * dz) / aa))
+    return math.hypot(p0x + s * dx, p0y + s * dy, p0z + s * dz)
 
 
 def _entry(p0: tuple[float, ...], p1: tuple[float, ...], radius: float) -> float:
@@ -285,23 +294,26 @@ def simulate(
         for j, o in enumerate(scenario.obstacles):
             S[2 + j] = (*o.position, o.heading)
 
+    base3 = np.zeros((nb, 5))
+    base3[:, 3] = rates
+
     def deriv(X: np.ndarray, tt: float, a: Any) -> np.ndarray:
-        hd = X[:, ih]
-        out = np.empty((nb, 2 * dim - 1))
         if three:
-            gm = X[:, ih + 1]
-            cg = np.cos(gm)
-            sc_ = spd * cg
-            out[:, 0] = sc_ * np.cos(hd)
-            out[:, 1] = sc_ * np.sin(hd)
-            out[:, 2] = spd * np.sin(gm) + wz
-            out[:, 3] = rates
-            out[:, 4] = 0.0
-            out[0, 3] = a[0] / (v * cg[0])
+            ang = X[:, 3:]
+            ca = np.cos(ang)
+            sa = np.sin(ang)
+            out = base3.copy()
+            sc_ = spd * ca[:, 1]
+            out[:, 0] = sc_ * ca[:, 0]
+            out[:, 1] = sc_ * sa[:, 0]
+            out[:, 2] = spd * sa[:, 1] + wz
+            out[0, 3] = a[0] / (v * ca[0, 1])
             out[0, 4] = a[1] / v
             out[1, 3] = tgt.heading_rate(tt)
             out[1, 4] = tgt.climb_rate(tt)
             return out
+        hd = X[:, ih]
+        out = np.empty((nb, 2 * dim - 1))
         out[:, 0] = spd * np.cos(hd)
         out[:, 1] = spd * np.sin(hd)
         out[:, 2] = rates
