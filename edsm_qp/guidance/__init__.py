@@ -1,7 +1,9 @@
 """UAV guidance with obstacle avoidance: PN, the EDSM avoidance law, QP filters, scenarios.
 
-Planar engagement of Zhang, Wang & Yu (Chinese Journal of Aeronautics 2022), Sections 4-5;
-the maths is in MATH.md sections 4-5.  Quick use::
+Engagement of Zhang, Wang & Yu (Chinese Journal of Aeronautics 2022), Sections 4-5, planar
+as in the paper or in three dimensions (moving spheres; a scenario with ``[x, y, z]``
+positions, e.g. ``paper-case1-3d``); the maths is in MATH.md sections 4-5 and the docstrings
+of :mod:`edsm_qp.guidance.engagement` and :mod:`edsm_qp.guidance.laws`.  Quick use::
 
     from edsm_qp.guidance import load_scenario, simulate
     res = simulate(load_scenario("paper-case1"), "pn+edsm")
@@ -14,7 +16,10 @@ from .engagement import (
     Engagement,
     RelativeKinematics,
     body_terms,
+    body_terms_3d,
     engagement,
+    frame_3d,
+    normal_basis,
     relative_kinematics,
 )
 from .laws import (
@@ -64,11 +69,14 @@ __all__ = [
     "UAVSpec",
     "XI_FORMS",
     "body_terms",
+    "body_terms_3d",
     "engagement",
+    "frame_3d",
     "law_parameters",
     "list_scenarios",
     "load_scenario",
     "make_law",
+    "normal_basis",
     "relative_kinematics",
     "run_sweep",
     "scenario_dir",

@@ -180,7 +180,8 @@ class UAVPolygonFilter:
     price is at most ``1 - cos(pi / M)`` of the cap between two vertices (0.86 % for
     ``M = 24``).  The vertices include ``(+-a_max, 0)``, so in a plane (``a_2 = 0``) the full
     planar cap is available.  The polygon rows are hard; the obstacle rows are slackened as in
-    :class:`UAVSafetyFilter`.  OSQP with a fixed sparsity pattern, warm-started.
+    :class:`UAVSafetyFilter`.  OSQP with a fixed sparsity pattern, warm-started; a call whose
+    warm-started solve fails is solved once more from a cold start (counted in ``restarts``).
 
     Parameters
     ----------
@@ -233,8 +234,11 @@ class UAVPolygonFilter:
         self.slack_tol = float(slack_tol)
         self.spec = ProjectionSpec(nz=2, n_rows=N, weights=(1.0, 1.0),
                                    slack_weight=float(slack_weight))
+        # scaling = 10 (Ruiz iterations) **[our choice]**: on 200 random 3-D snapshots with 5
+        # obstacles the polygon problem reached max_iter 5 times unscaled (the planar filter's
+        # "auto" choice for slack weight 1e4), once with scaling 10
         settings = resolve_settings(self.spec, {"eps_abs": eps_abs, "eps_rel": eps_rel,
-                                                **osqp_settings})
+                                                "scaling": 10, **osqp_settings})
         phi = (2.0 * np.arange(M) + 1.0) * math.pi / M
         #: (M, 2) outward normals of the polygon's edges
         self.normals = np.column_stack((np.cos(phi), np.sin(phi)))
@@ -269,6 +273,8 @@ class UAVPolygonFilter:
         self._zu = np.full(2, a_max)
         self._active_tol = max(10.0 * float(eps_abs), 1e-6)
         self._M, self._N = M, N
+        #: number of calls that needed the cold restart
+        self.restarts = 0
 
     def filter(self, a_ref: np.ndarray, G: np.ndarray, lower: np.ndarray) -> FilterResult:
         """Filter one reference ``a_ref`` ``(2,)`` [m/s^2] with rows ``G`` ``(N, 2)`` and bounds
@@ -311,9 +317,17 @@ class UAVPolygonFilter:
         self._Ax[M : M + N] = Gm[:, 0]
         self._Ax[2 * M + N : 2 * (M + N)] = Gm[:, 1]
         self._solver.update(q=self._q, l=self._l, Ax=self._Ax)
-        out = self._solver.solve()
+        out = self._solver.solve(raise_error=False)
         status = osqp_status(str(out.info.status))
         ok = status == "solved"
+        if not ok:
+            # as OSQPCore: a warm start from a very different previous problem can stall ADMM;
+            # solve once more from a cold start before reporting the failure
+            self.restarts += 1
+            self._solver.warm_start(x=np.zeros(2 + N), y=np.zeros(M + 2 * N))
+            out = self._solver.solve(raise_error=False)
+            status = osqp_status(str(out.info.status))
+            ok = status == "solved"
         z = None if out.x is None else np.array(out.x[:2], dtype=float)
         raw = RawSolution(z, status, ok, int(out.info.iter))
         return finish(raw, r, self._zl, self._zu, Gm, lo, slack_tol=self.slack_tol,
