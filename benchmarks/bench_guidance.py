@@ -1,4 +1,4 @@
-"""Guidance benchmark: law latency with 5 obstacles and a whole paper-case1 run.
+"""Guidance benchmark: law latency with 5 obstacles and a whole paper-case1 run (planar, 3-D).
 
 Usage::
 
@@ -36,7 +36,16 @@ def main() -> None:
     for name, st in result["paper_case1_run"].items():
         if "wall_median_s" in st:
             print(f"paper-case1 {name:12s} {st['wall_median_s']:.3f} s")
-    print(f"targets: {result['targets']}")
+    three = result["three_d"]
+    for name, st in three["law_latency"].items():
+        if "median_us" in st:
+            print(f"3-D {name:12s} median {st['median_us']:7.2f} us  p95 {st['p95_us']:7.2f} us")
+    for name, st in three["paper_case1_3d_run"].items():
+        if "wall_median_s" in st:
+            print(f"paper-case1-3d {name:12s} {st['wall_median_s']:.3f} s "
+                  f"(CPU {st['cpu_median_s']:.3f} s)")
+    print(f"targets: {result['targets']}; 3-D law met {three['law_met']}, "
+          f"run met {three['run_met']}")
     print(f"wrote {args.out}")
 
 

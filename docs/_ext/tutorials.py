@@ -27,6 +27,8 @@ FAMILIES = {
     "fig8": "``paper-case2`` (UAV, moving obstacles, weaving target)",
     "fig9": "``tau-sweep`` (UAV parameter sweep)",
     "fig10": "``alpha-sweep`` (UAV parameter sweep)",
+    "guidance_3d": "``paper-case1-3d``, ``paper-case2-3d`` (UAV in 3-D, moving spheres; "
+                   "constant-velocity and weaving target)",
     "random": "``random-2d``, ``random-3d`` (seeded random clutter); ``clutter-2d``, "
               "``clutter-3d``, ``clutter-2nd-order`` (the seeded tight clutter of the safety "
               "tests, run by ``edsm-qp compare``)",

@@ -181,7 +181,9 @@ class UAVPolygonFilter:
     ``M = 24``).  The vertices include ``(+-a_max, 0)``, so in a plane (``a_2 = 0``) the full
     planar cap is available.  The polygon rows are hard; the obstacle rows are slackened as in
     :class:`UAVSafetyFilter`.  OSQP with a fixed sparsity pattern, warm-started; a call whose
-    warm-started solve fails is solved once more from a cold start (counted in ``restarts``).
+    warm-started solve fails is solved once more from a cold start (counted in ``restarts``);
+    a reference that already meets every row and the polygon is returned without a solve
+    (``solver = "shortcut"``).
 
     Parameters
     ----------
@@ -312,6 +314,13 @@ class UAVPolygonFilter:
             raise NonFiniteError("G must be finite, got NaN/inf entries")
         if np.isnan(lo).any() or np.isposinf(lo).any():
             raise NonFiniteError(f"lower must be finite or -inf, got {lo.tolist()}")
+        if float(np.max(self.normals @ r)) <= self.edge and bool(
+                np.all(Gm @ r >= lo - 1e-9 * (1.0 + np.abs(lo)))):
+            # feasible reference (to round-off: the EDSM reference meets its own row with
+            # equality): it is the optimum -- no solver call
+            return finish(RawSolution(r.copy(), "solved", True, 0), r, self._zl, self._zu, Gm,
+                          lo, slack_tol=self.slack_tol, active_tol=self._active_tol, t_qp=t0,
+                          t_call=t0, solver="shortcut")
         self._q[:2] = -r
         np.maximum(lo, -self._inf, out=self._l[M : M + N])
         self._Ax[M : M + N] = Gm[:, 0]
