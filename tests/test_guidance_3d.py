@@ -412,3 +412,23 @@ def test_bad_3d_law_inputs_raise_input_errors() -> None:
     with pytest.raises(ShapeError, match="flight_path"):
         relative_kinematics(np.zeros(2), 0.0, 30.0, np.ones((1, 2)), np.zeros((1, 2)),
                             flight_path=0.1)
+
+
+# -- comparison and report -------------------------------------------------------------------
+def test_3d_scenarios_are_in_the_default_compare_with_a_3d_trace_and_figure(tmp_path) -> None:
+    from edsm_qp.compare.runner import Task, default_scenarios, run_task
+
+    names = [s for s in default_scenarios() if isinstance(s, str)]
+    assert "paper-case1-3d" in names and "paper-case2-3d" in names
+    row, trace = run_task(Task(0, "pn+edsm", "paper-case1-3d", 0, (), True))
+    assert row["status"] == "ok" and row["collisions"] == 0 and row["intercepted"] is True
+    assert trace is not None and trace["dim"] == 3 and trace["uav"].shape[1] == 3
+    assert trace["obstacles_xy"].shape[-1] == 3
+    # the overload history is |a| (the norm of both components), and its peak is the row's
+    assert float(np.max(trace["overload_g"])) <= row["peak_overload_g"] + 1e-12
+    assert float(np.max(trace["overload_g"])) > 1.0
+    pytest.importorskip("matplotlib")
+    from edsm_qp.report import make_figures
+
+    paths = make_figures([trace], tmp_path)["paper-case1-3d"]
+    assert all(p.is_file() and p.stat().st_size > 10_000 for p in paths)
