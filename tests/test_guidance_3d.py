@@ -402,6 +402,14 @@ def test_3d_fields_in_a_planar_scenario_are_refused() -> None:
 def test_bad_3d_law_inputs_raise_input_errors() -> None:
     with pytest.raises(InputError, match="polygon"):
         make_law("pn+cbf-qp", radii=[10.0], polygon=3)
+    from edsm_qp.qp import UAVPolygonFilter
+
+    with pytest.raises(InputError, match="a_max"):
+        UAVPolygonFilter(2, -1.0)
+    with pytest.raises(InputError, match="sides"):
+        UAVPolygonFilter(2, 5.0, sides=3)
+    with pytest.raises(ShapeError, match=r"G must have shape \(2, 2\)"):
+        UAVPolygonFilter(2, 5.0).filter(np.zeros(2), np.zeros((2, 1)), np.zeros(2))
     law = make_law("pn+edsm", radii=[10.0, 10.0])
     s = _snap3(np.random.default_rng(0), 3)
     with pytest.raises(ShapeError, match=r"\(2, 3\)"):

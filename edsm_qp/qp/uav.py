@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from edsm_qp._validate import positive
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
 from edsm_qp.qp.backends import make_backend
 from edsm_qp.qp.projection import ProjectionSpec, finish
@@ -225,11 +226,9 @@ class UAVPolygonFilter:
             raise InputError(f"n_obstacles must be an integer >= 0, got {n_obstacles!r}")
         if isinstance(sides, bool) or int(sides) != sides or sides < 4:
             raise InputError(f"sides must be an integer >= 4, got {sides!r}")
-        a_max = float(a_max)
-        if not np.isfinite(a_max) or a_max <= 0:
-            raise InputError(f"a_max must be finite and > 0 [m/s^2], got {a_max!r}")
-        if not slack_tol > 0:
-            raise InputError(f"slack_tol must be > 0, got {slack_tol!r}")
+        a_max = positive(a_max, "a_max", " [m/s^2]")
+        slack_weight = positive(slack_weight, "slack_weight", " [-]")
+        slack_tol = positive(slack_tol, "slack_tol", " [m/s^2]")
         N, M = int(n_obstacles), int(sides)
         self.n_obstacles, self.sides, self.a_max = N, M, a_max
         self.dims = 2
