@@ -144,9 +144,9 @@ def build_parser() -> argparse.ArgumentParser:
         "pn+edsm+qp, pn+cbf-qp); repeatable; default: every applicable one",
     )
     c.add_argument(
-        "--seeds", type=_positive_int, default=2, metavar="N",
+        "--seeds", type=_positive_int, default=None, metavar="N",
         help="seeds per random-field scenario [count] (seeds 0..N-1; deterministic scenarios "
-        "run once); default 2",
+        "run once); default 2, and 1 for the multirotor (rotorpy) scenarios",
     )
     c.add_argument("--out", default="edsm_qp_report", metavar="DIR",
                    help="output directory [path]; default edsm_qp_report")
@@ -275,14 +275,17 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     scens = _resolve(args.scenario) if args.scenario else default_scenarios()
     scens = _override(scens, args.t_final, args.dt)
-    tasks = compare_tasks(scens, args.method, seeds=args.seeds, trace=not args.no_figures)
+    seeds = 2 if args.seeds is None else args.seeds
+    tasks = compare_tasks(scens, args.method, seeds=seeds, trace=not args.no_figures,
+                          multirotor_seeds=1 if args.seeds is None else args.seeds)
     if not tasks:
         kinds = sorted({scenario_kind(s) for s in scens})
         valid = [m.name for k in kinds for m in methods_for(k)]
         raise _Fail(f"no method given applies to the scenarios; expected some of {valid}")
     out = Path(args.out)
     meta = run_info(
-        [PROG, *argv], seeds=f"0..{args.seeds - 1} for random fields, 0 otherwise",
+        [PROG, *argv], seeds=f"0..{seeds - 1} for random fields"
+        + ("" if args.seeds is not None else " (0 for multirotor scenarios)") + ", 0 otherwise",
         scenarios=", ".join(dict.fromkeys(t.scenario_name for t in tasks)),
         methods=", ".join(dict.fromkeys(t.method for t in tasks)),
     )
@@ -402,9 +405,14 @@ def cmd_scenarios(args: argparse.Namespace, argv: Sequence[str]) -> int:
         except Exception:  # a broken built-in is listed, not fatal
             desc = "(could not be loaded)"
         lines.append((name, "uav", desc))
+    from .compare.multirotor import builtin_multirotor_scenarios
+
+    for m in builtin_multirotor_scenarios().values():
+        lines.append((m.name, "multirotor", f"{m.description} (needs the sim extra: rotorpy)"))
     w = max(len(n) for n, _, _ in lines) if lines else 4
+    kw = max(len(k) for _, k, _ in lines) if lines else 3
     for n, k, d in lines:
-        print(f"{n.ljust(w)}  {k:<3}  {d}")
+        print(f"{n.ljust(w)}  {k:<{kw}}  {d}")
     return 0
 
 

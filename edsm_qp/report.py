@@ -71,6 +71,17 @@ UAV_SUMMARY: tuple[tuple[str, str, str], ...] = (
     ("solver_failures", "QP failures", "sum"),
     ("max_slack", "max slack", "max"),
 )
+
+
+def _summary_columns(kind: str) -> tuple[tuple[str, str, str], ...]:
+    """Summary columns of a scenario kind (multirotor: :mod:`edsm_qp.compare.multirotor`)."""
+    if kind == "multirotor":
+        from .compare.multirotor import MULTIROTOR_SUMMARY
+
+        return MULTIROTOR_SUMMARY
+    return DS_SUMMARY if kind == "ds" else UAV_SUMMARY
+
+
 #: Columns left out of the terminal table (they stay in the reports and the files).
 TERMINAL_SKIP: frozenset[str] = frozenset({"path_length", "max_slack", "upper_violation_int"})
 TIMING: tuple[tuple[str, str, str], ...] = (
@@ -111,7 +122,7 @@ def summarize(
     out = []
     for (scen, meth), rs in groups.items():
         kind = str(rs[0].get("kind", "ds"))
-        cols = columns if columns is not None else (DS_SUMMARY if kind == "ds" else UAV_SUMMARY)
+        cols = columns if columns is not None else _summary_columns(kind)
         ok = [r for r in rs if str(r.get("status", "ok")) == "ok"]
         s: dict[str, Any] = {
             "scenario": scen,
@@ -196,12 +207,13 @@ def format_table(
     rows
         Tidy result rows.
     kind
-        ``"ds"`` or ``"uav"`` to restrict; ``None`` prints both groups.
+        ``"ds"``, ``"uav"`` or ``"multirotor"`` to restrict; ``None`` prints every group.
     full
         Every summary column; default leaves out :data:`TERMINAL_SKIP`.
     """
     parts = []
-    for k, all_cols in (("ds", DS_SUMMARY), ("uav", UAV_SUMMARY)):
+    for k in ("ds", "uav", "multirotor"):
+        all_cols = _summary_columns(k)
         if kind not in (None, k):
             continue
         cols = all_cols if full else tuple(c for c in all_cols if c[0] not in TERMINAL_SKIP)
@@ -482,11 +494,16 @@ def make_figures(traces: Sequence[Mapping[str, Any]], fig_dir: Path) -> dict[str
     for scen, trs in by_scen.items():
         p1 = fig_dir / f"{_slug(scen)}_trajectories.png"
         p2 = fig_dir / f"{_slug(scen)}_histories.png"
-        if trs[0]["kind"] == "ds":
+        if trs[0]["kind"] == "multirotor":
+            from .compare.multirotor import multirotor_figures
+
+            multirotor_figures(trs, p1, p2)
+        elif trs[0]["kind"] == "ds":
             _ds_trajectory_figure(trs, p1)
+            _history_figure(trs, p2)
         else:
             _uav_trajectory_figure(trs, p1)
-        _history_figure(trs, p2)
+            _history_figure(trs, p2)
         out[scen] = [p1, p2]
     return out
 
@@ -589,6 +606,7 @@ def write_report(
     for kind, cols, heading in (
         ("ds", DS_SUMMARY, "Dynamical-system scenarios"),
         ("uav", UAV_SUMMARY, "UAV guidance scenarios"),
+        ("multirotor", _summary_columns("multirotor"), "Multirotor scenarios (rotorpy)"),
     ):
         sub = [r for r in rows if r.get("kind") == kind]
         if sub:

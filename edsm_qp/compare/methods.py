@@ -115,7 +115,15 @@ def get_method(name: str) -> Method:
 
 
 def methods_for(kind: str) -> tuple[Method, ...]:
-    """All registered methods applicable to a scenario kind (``"ds"`` or ``"uav"``)."""
+    """All registered methods applicable to a scenario kind (``"ds"``, ``"uav"``, ``"multirotor"``).
+
+    Multirotor scenarios fly the DS methods of
+    :data:`~edsm_qp.compare.multirotor.MULTIROTOR_METHODS` (a second-order DS view).
+    """
+    if kind == "multirotor":
+        from .multirotor import MULTIROTOR_METHODS
+
+        return tuple(m for m in DS_METHODS if m.name in MULTIROTOR_METHODS)
     return DS_METHODS if kind == "ds" else UAV_METHODS
 
 

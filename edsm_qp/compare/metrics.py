@@ -20,6 +20,14 @@ Columns (``None`` where a metric does not apply):
                        :math:`\dot x` (first-order DS: :math:`\dot x`) [units^2/s^3 or
                        units^2/s]; UAV: :math:`\int a^2 dt` [m^2/s^3]
 ``path_length``        mean length of the path (position part for second-order systems)
+``time_to_goal``       multirotor: time to enter ``goal_tol`` of the goal [s] (``converged``:
+                       reached the goal, 1 or 0; ``min_clearance``: true vehicle ball to true
+                       obstacle [m])
+``tracking_error``     multirotor: largest gap between the reference position and the flown one
+                       one control period later [m]
+``accel_error``        multirotor: RMS of flown minus commanded acceleration (the lag) [m/s²]
+``peak_thrust``        multirotor: largest collective rotor thrust [× weight]
+``peak_tilt``          multirotor: largest tilt of the body z axis [deg]
 ``t_median_us`` ...    compute time of one step call (median, p95, max) [µs]
 ``solver_failures``    QP calls not solved (status other than solved) or fallen back [count]
 ``max_slack``          largest QP slack [rate units]; ``violated_steps`` calls with slack > tol
@@ -66,6 +74,11 @@ COLUMNS: tuple[str, ...] = (
     "peak_overload_g",
     "effort",
     "path_length",
+    "time_to_goal",
+    "tracking_error",
+    "accel_error",
+    "peak_thrust",
+    "peak_tilt",
     "calls",
     "t_median_us",
     "t_p95_us",
@@ -91,6 +104,11 @@ LOWER_IS_BETTER: frozenset[str] = frozenset(
         "peak_overload_g",
         "effort",
         "path_length",
+        "time_to_goal",
+        "tracking_error",
+        "accel_error",
+        "peak_thrust",
+        "peak_tilt",
         "t_median_us",
         "t_p95_us",
         "t_max_us",

@@ -71,7 +71,7 @@ class Task:
 
     index: int
     method: str
-    scenario: DSScenario | str
+    scenario: DSScenario | str | Any
     seed: int = 0
     params: tuple[tuple[str, Any], ...] = ()
     trace: bool = False
@@ -79,9 +79,9 @@ class Task:
     @property
     def scenario_name(self) -> str:
         """Name of the scenario."""
-        return self.scenario.name if isinstance(self.scenario, DSScenario) else _uav_name(
-            self.scenario
-        )
+        if isinstance(self.scenario, str):
+            return _uav_name(self.scenario)
+        return str(self.scenario.name)
 
 
 # -- scenarios -----------------------------------------------------------------------------
@@ -98,9 +98,11 @@ def _uav_scenarios() -> list[str]:
     return [n if isinstance(n, str) else str(getattr(n, "name", n)) for n in names]
 
 
-def scenario_kind(ref: DSScenario | str) -> str:
-    """``"ds"`` or ``"uav"`` for a resolved scenario reference."""
-    return "ds" if isinstance(ref, DSScenario) else "uav"
+def scenario_kind(ref: DSScenario | str | Any) -> str:
+    """``"ds"``, ``"uav"`` or ``"multirotor"`` for a resolved scenario reference."""
+    if isinstance(ref, DSScenario):
+        return "ds"
+    return "uav" if isinstance(ref, str) else str(getattr(ref, "kind", "uav"))
 
 
 def resolve_scenario(name_or_path: str) -> DSScenario | str:
@@ -117,6 +119,10 @@ def resolve_scenario(name_or_path: str) -> DSScenario | str:
     builtins = builtin_ds_scenarios()
     if name_or_path in builtins:
         return builtins[name_or_path]
+    from .multirotor import builtin_multirotor_scenarios, load_multirotor_scenario
+
+    if name_or_path in builtin_multirotor_scenarios():
+        return _needs_rotorpy(builtin_multirotor_scenarios()[name_or_path])
     if name_or_path.endswith(".toml") or os.sep in name_or_path:
         path = Path(name_or_path)
         if not path.is_file():
@@ -133,21 +139,35 @@ def resolve_scenario(name_or_path: str) -> DSScenario | str:
         kind = data.get("kind", "uav" if "uav" in data and "target" in data else "ds")
         if kind == "ds":
             return load_ds_scenario(path)
+        if kind == "multirotor":
+            return _needs_rotorpy(load_multirotor_scenario(path))
         if kind == "uav":
             from ..guidance import load_scenario
 
             load_scenario(str(path))  # validate now, in the caller's process
             return str(path.resolve())
         raise ScenarioError(
-            f"scenario file {name_or_path!r}: kind must be 'ds' or 'uav', got {kind!r}"
+            f"scenario file {name_or_path!r}: kind must be 'ds', 'uav' or 'multirotor', "
+            f"got {kind!r}"
         )
     uav = _uav_scenarios()
     if name_or_path in uav:
         return name_or_path
-    known = list(builtins) + uav
+    known = list(builtins) + uav + list(builtin_multirotor_scenarios())
     raise ScenarioError(
         f"unknown scenario {name_or_path!r}; expected a TOML file or one of {', '.join(known)}"
     )
+
+
+def _needs_rotorpy(scen: Any) -> Any:
+    """``scen`` when rotorpy is installed; a :class:`ScenarioError` with the install hint else."""
+    from ..sim import rotorpy_available
+
+    if not rotorpy_available():
+        raise ScenarioError(
+            f"scenario {scen.name!r} flies a rotorpy multirotor: pip install \"edsm_qp[sim]\""
+        )
+    return scen
 
 
 def _is_sweep_setup(name: str) -> bool:
@@ -157,17 +177,25 @@ def _is_sweep_setup(name: str) -> bool:
     return load_scenario(name).sweep is not None
 
 
-def default_scenarios() -> list[DSScenario | str]:
-    """Every built-in scenario: the DS ones, then the UAV ones (paper cases first).
+def default_scenarios() -> list[DSScenario | str | Any]:
+    """Every built-in scenario: the DS ones, the UAV ones (paper cases first), the multirotor ones.
+
+    The multirotor scenarios (rotorpy) are included when rotorpy is installed (the ``sim``
+    extra); name them with ``--scenario`` to get the install hint otherwise.
 
     UAV scenarios with a ``[sweep]`` table (``tau-sweep``, ``alpha-sweep``) are left out: one
     row at their default parameters says nothing about the sweep they name; run them with
     ``edsm-qp sweep`` (or name them with ``--scenario`` to get that one row).
     """
-    out: list[DSScenario | str] = list(builtin_ds_scenarios().values())
+    out: list[DSScenario | str | Any] = list(builtin_ds_scenarios().values())
     uav: list[str] = sorted((n for n in _uav_scenarios() if not _is_sweep_setup(n)),
                             key=lambda n: (not n.startswith("paper-"), n))
     out.extend(uav)
+    from ..sim import rotorpy_available
+    from .multirotor import builtin_multirotor_scenarios
+
+    if rotorpy_available():
+        out.extend(builtin_multirotor_scenarios().values())
     return out
 
 
@@ -177,23 +205,30 @@ def compare_tasks(
     methods: Sequence[str] | None = None,
     seeds: int = 1,
     trace: bool = True,
+    multirotor_seeds: int | None = None,
 ) -> list[Task]:
     """Tasks of a comparison: every scenario × applicable method × seed.
 
-    Deterministic scenarios run seed 0 only; random fields run seeds ``0 .. seeds-1``.
+    Deterministic scenarios run seed 0 only; random fields run seeds ``0 .. seeds-1``,
+    multirotor scenarios ``0 .. multirotor_seeds-1`` (default ``seeds``).
     A trace is kept for seed 0 when ``trace`` is true.
     """
     if seeds < 1:
         raise InputError(f"seeds must be >= 1, got {seeds}")
+    if multirotor_seeds is not None and multirotor_seeds < 1:
+        raise InputError(f"multirotor_seeds must be >= 1, got {multirotor_seeds}")
     for m in methods or ():
         get_method(m)
     tasks: list[Task] = []
     for scen in scenarios:
         kind = scenario_kind(scen)
         names = [m.name for m in methods_for(kind) if methods is None or m.name in methods]
-        random = isinstance(scen, DSScenario) and scen.is_random
+        random = not isinstance(scen, str) and bool(scen.is_random)
+        n_seeds = seeds
+        if kind == "multirotor" and multirotor_seeds is not None:
+            n_seeds = multirotor_seeds
         for name in names:
-            for seed in range(seeds if random else 1):
+            for seed in range(n_seeds if random else 1):
                 tasks.append(Task(len(tasks), name, scen, seed, (), trace and seed == 0))
     return tasks
 
@@ -218,7 +253,7 @@ def sweep_tasks(
         Seeds per grid point (deterministic scenarios: 1).
     """
     m = get_method(method)
-    if m.kind != scenario_kind(scenario):
+    if method not in {x.name for x in methods_for(scenario_kind(scenario))}:
         raise InputError(
             f"method {method!r} does not apply to {scenario_kind(scenario).upper()} scenarios; "
             f"expected one of {', '.join(x.name for x in methods_for(scenario_kind(scenario)))}"
@@ -228,7 +263,7 @@ def sweep_tasks(
     _check_params(method, m.kind, grid)
     _check_values(method, m.kind, scenario, grid)
     names = sorted(grid)
-    random = isinstance(scenario, DSScenario) and scenario.is_random
+    random = not isinstance(scenario, str) and bool(scenario.is_random)
     points: list[tuple[tuple[str, Any], ...]] = [()]
     for name in names:
         points = [p + ((name, float(v)),) for p in points for v in grid[name]]
@@ -302,6 +337,10 @@ def run_task(task: Task) -> tuple[dict[str, Any], dict[str, Any] | None]:
     try:
         if isinstance(task.scenario, DSScenario):
             trace = _run_ds(task, row)
+        elif scenario_kind(task.scenario) == "multirotor":
+            from .multirotor import run_multirotor
+
+            trace = run_multirotor(task, row)
         else:
             trace = _run_uav(task, row)
     except KeyboardInterrupt:

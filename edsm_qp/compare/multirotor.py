@@ -1,0 +1,677 @@
+r"""Multirotor scenarios of the comparison: the DS methods flying a rotorpy vehicle.
+
+Scenario kind ``"multirotor"`` (built-ins ``quadrotor-forest`` and ``quadrotor-moving`` in
+``edsm_qp/scenarios/multirotor/*.toml``).  Each DS method of the registry (``nominal``, ``dsm``,
+``edsm``, ``dsm+qp``, ``edsm+qp``, ``cbf-qp``) is built exactly as for a second-order DS scenario
+(:func:`~edsm_qp.compare.methods.build_ds_step`: state ``[p; v]``, ``upper`` = position, a PD
+attractor to the goal as nominal system, one :class:`~edsm_qp.ExpandedObstacle` per obstacle)
+and flown by :func:`edsm_qp.sim.fly` at 100 Hz on a rotorpy multirotor tracked by rotorpy's
+``SE3Control``.  Collisions are judged on the true geometry (sphere / finite vertical column)
+against the true vehicle position and its radius, never on the model's barriers.
+
+Obstacle model and safety margin
+--------------------------------
+A true obstacle of radius ``R`` is seen by the methods as an expanded ball (a sphere) or an
+expanded vertical cylinder (a column: the same barrier on the horizontal position only) of
+radius ``R + r`` (``r`` the vehicle's radius) and margin ``α``:
+
+.. math::  h = k\,(d - R - r - \alpha) + \dot d .
+
+EDSM (and the QP filter with EDSM rows) keep ``h >= 0`` for the *ideal* model
+``ṗ = v, v̇ = a``.  The vehicle flies ``v̇ = a + e`` instead, ``e`` the acceleration tracking
+error (lag of attitude loop and motors, rotor drag), so :math:`\dot h` picks up
+:math:`u^\top e` (``u`` the unit vector from the obstacle).  Along a boundary episode ``h`` can
+therefore fall to :math:`-\delta v`, with :math:`\delta v = |\int u^\top e\,dt|` the velocity
+deficit, and then :math:`\dot d \ge -k (d - R - r - \alpha) - \delta v` gives
+
+.. math::  d \;\ge\; R + r + \alpha - \delta v / k .
+
+The margin that keeps the *true* distance ``d >= R + r`` is ``α = δv / k``.  The velocity
+deficit of the tracked acceleration is measured by :func:`edsm_qp.sim.acceleration_lag`:
+``δv ≈ τ Δa`` with ``τ ≈ 0.15 s`` for the Crazyflie for an acceleration change ``Δa``.
+``margin = "auto"`` in a scenario's ``[barrier]`` table sets ``α = τ · a_brake / k`` with
+``a_brake`` (default 1 m/s²) the acceleration change the avoidance makes when it brakes; a
+number sets ``α`` directly [m].  The built-ins use ``auto`` (``α`` = 0.15 m at ``k = 1``);
+``margin = 0`` is the ideal-model inflation (the vehicle's radius only), for the study of what
+the lag costs (see ``docs/tutorials``).  Drag (``e`` opposite to ``v``) only helps when
+approaching; the lag is what hurts.
+
+Schema (lengths in m, times in s)::
+
+    name = "quadrotor-forest"
+    kind = "multirotor"
+    description = "..."
+    vehicle = "crazyflie"          # rotorpy parameter set ("crazyflie", "hummingbird")
+    radius = 0.1                   # vehicle radius r [m] (Crazyflie rotor tips: 0.066 m)
+    t_final = 12.0                 # longest flight [s]
+    dt = 0.01                      # control period [s] (100 Hz)
+    substeps = 1                   # rotorpy integration steps per period
+    goal_tol = 0.15                # "reached" radius [m]
+    start = [-2.5, 0.0, 1.0]
+    goal = [2.5, 0.0, 1.0]
+
+    [system]                       # nominal PD attractor a = -kp (p - goal) - kd v
+    kp = 1.0                       # [1/s^2]
+    kd = 2.0                       # [1/s]
+
+    [barrier]                      # the expanded obstacles' k [1/s] and margin alpha [m]
+    k = 1.0
+    margin = "auto"                # or a number >= 0 [m]
+    lag = 0.15                     # tau [s] used by "auto"
+    brake = 1.0                    # a_brake [m/s^2] used by "auto"
+
+    [[obstacles]]                  # fixed obstacles (any number)
+    type = "sphere"                # center (3), radius, optional velocity (3) [m/s]
+    # type = "column": center = [x, y], radius, height (from z = 0) [m]
+
+    [random]                       # seeded variations (the seed changes the scene)
+    jitter = 0.3                   # start / goal offsets in y and z [m] (uniform +-)
+    n_spheres = 6                  # static spheres, radius in sphere_radius
+    n_columns = 4                  # vertical columns, radius in column_radius
+    n_crossing = 0                 # spheres crossing the path, speed in speed [m/s]
+    on_path = 2                    # of the spheres, how many sit on the straight path
+    box = [[-1.5, 1.5], [-1.0, 1.0], [0.5, 1.5]]
+    gap = 0.4                      # least free gap between obstacle surfaces [m]
+
+    [modulation]   # as for DS scenarios
+    [filter]       # as for DS scenarios (input_limits on the acceleration [m/s^2])
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ScenarioError
+from .scenarios import Realization
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
+
+__all__ = [
+    "MULTIROTOR_METHODS",
+    "MULTIROTOR_SUMMARY",
+    "MultirotorScenario",
+    "builtin_multirotor_scenarios",
+    "load_multirotor_scenario",
+    "multirotor_scenario_from_dict",
+    "true_clearance",
+]
+
+#: The DS methods flown on multirotor scenarios.
+MULTIROTOR_METHODS: tuple[str, ...] = ("nominal", "dsm", "edsm", "dsm+qp", "edsm+qp", "cbf-qp")
+
+#: Summary columns of multirotor scenarios in the report: (row key, header, aggregation).
+MULTIROTOR_SUMMARY: tuple[tuple[str, str, str], ...] = (
+    ("collisions", "collisions", "sum"),
+    ("min_clearance", "min clearance [m]", "min"),
+    ("converged", "reached goal [-]", "mean"),
+    ("time_to_goal", "time to goal [s]", "mean"),
+    ("tracking_error", "tracking err. [m]", "max"),
+    ("accel_error", "accel. err. rms [m/s²]", "max"),
+    ("peak_thrust", "peak thrust [×weight]", "max"),
+    ("peak_tilt", "peak tilt [deg]", "max"),
+    ("t_median_us", "t median [µs]", "median"),
+    ("t_p95_us", "t p95 [µs]", "max"),
+    ("solver_failures", "QP failures", "sum"),
+)
+
+_OBSTACLE_TYPES = ("sphere", "column")
+_TRACE_POINTS = 400
+
+
+@dataclass(frozen=True)
+class MultirotorScenario:
+    """A multirotor scenario (plain data: picklable; see the module docstring for the schema).
+
+    :meth:`realize` builds the DS view of one seed (what the methods see);
+    :attr:`obstacle_specs` of the realisation hold the true geometry.
+    """
+
+    name: str
+    description: str
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    t_final: float
+    dt: float = 0.01
+    substeps: int = 1
+    vehicle: str = "crazyflie"
+    radius: float = 0.1
+    goal_tol: float = 0.15
+    system: dict[str, Any] = field(default_factory=dict, hash=False)
+    barrier: dict[str, Any] = field(default_factory=dict, hash=False)
+    obstacles: tuple[dict[str, Any], ...] = field(default=(), hash=False)
+    random: dict[str, Any] | None = field(default=None, hash=False)
+    modulation: dict[str, Any] = field(default_factory=dict, hash=False)
+    filter: dict[str, Any] = field(default_factory=dict, hash=False)
+    source: str = "built-in"
+    kind: str = "multirotor"
+
+    @property
+    def is_random(self) -> bool:
+        """True when the seed changes the scene (a ``[random]`` table)."""
+        return self.random is not None
+
+    @property
+    def dim(self) -> int:
+        """State dimension of the DS view (``[p; v]``)."""
+        return 6
+
+    @property
+    def k(self) -> float:
+        """Rate ``k`` of the expanded obstacles [1/s]."""
+        return float(self.barrier.get("k", 1.0))
+
+    @property
+    def margin(self) -> float:
+        """Tracking margin ``α`` [m] (``"auto"``: lag × brake / k, see the module docstring)."""
+        m = self.barrier.get("margin", "auto")
+        if m == "auto":
+            lag = float(self.barrier.get("lag", 0.15))
+            brake = float(self.barrier.get("brake", 1.0))
+            return lag * brake / self.k
+        return float(m)
+
+    def scene(self, seed: int = 0) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """Start [m], goal [m] and the true obstacle specs of ``seed``."""
+        start = np.array(self.start, dtype=float)
+        goal = np.array(self.goal, dtype=float)
+        specs = [dict(o) for o in self.obstacles]
+        if self.random is not None:
+            rng = np.random.default_rng(seed)
+            jit = float(self.random.get("jitter", 0.0))
+            start = start + np.array([0.0, *rng.uniform(-jit, jit, 2)])
+            goal = goal + np.array([0.0, *rng.uniform(-jit, jit, 2)])
+            specs += _random_obstacles(self, start, goal, rng)
+        return start, goal, specs
+
+    def realize(self, seed: int = 0) -> Realization:
+        """The DS view of ``seed``: PD system, inflated expanded obstacles, start state."""
+        from ..obstacles import ExpandedObstacle
+        from ..systems import SecondOrderSystem
+
+        start, goal, specs = self.scene(seed)
+        grow = self.radius
+        k, alpha = self.k, self.margin
+        obs: list[Any] = []
+        for s in specs:
+            vel = s.get("velocity")
+            if s["type"] == "sphere":
+                obs.append(ExpandedObstacle(s["center"], float(s["radius"]) + grow, k=k,
+                                            alpha=alpha, velocity=vel, dim=6))
+            else:
+                obs.append(ExpandedObstacle(s["center"], float(s["radius"]) + grow, k=k,
+                                            alpha=alpha, position=(0, 1), speed=(3, 4), dim=6))
+        system = SecondOrderSystem(3, kp=float(self.system.get("kp", 1.0)),
+                                   kd=float(self.system.get("kd", 2.0)), goal=goal)
+        x0 = np.concatenate([start, np.zeros(3)])[None, :]
+        return Realization(system, tuple(obs), tuple(specs), x0,
+                           np.concatenate([goal, np.zeros(3)]), (0, 1, 2))
+
+
+# -- true geometry -------------------------------------------------------------------------
+def true_clearance(specs: Sequence[Mapping[str, Any]], p: np.ndarray, t: float,
+                   radius: float) -> np.ndarray:
+    """Distance from a vehicle ball (centre ``p`` [m], ``radius`` [m]) to each true obstacle.
+
+    Spheres at their position at time ``t`` [s]; columns as finite vertical cylinders from
+    ``z = 0`` to ``height``.  Negative = overlap (a collision).  Returns ``(N,)`` [m].
+    """
+    out = np.empty(len(specs))
+    for j, s in enumerate(specs):
+        c = np.asarray(s["center"], dtype=float)
+        R = float(s["radius"])
+        if s["type"] == "sphere":
+            vel = np.asarray(s.get("velocity", np.zeros(3)), dtype=float)
+            out[j] = float(np.linalg.norm(p - (c + vel * t))) - R - radius
+        else:
+            H = float(s.get("height", 3.0))
+            rho = float(np.linalg.norm(p[:2] - c))
+            z = float(p[2])
+            if rho <= R and 0.0 <= z <= H:
+                out[j] = -min(R - rho, z, H - z) - radius
+            else:
+                dr = max(rho - R, 0.0)
+                dz = max(z - H, -z, 0.0)
+                out[j] = math.hypot(dr, dz) - radius
+    return out
+
+
+# -- random scenes -------------------------------------------------------------------------
+def _nominal_arrival(scen: MultirotorScenario, start: np.ndarray, goal: np.ndarray,
+                     station: float) -> float:
+    """Time [s] the ideal PD attractor reaches ``station`` (fraction of the way to the goal)."""
+    kp = float(scen.system.get("kp", 1.0))
+    kd = float(scen.system.get("kd", 2.0))
+    s, v, dt = 0.0, 0.0, 0.01
+    for k in range(int(scen.t_final / dt)):
+        if s >= station:
+            return k * dt
+        a = -kp * (s - 1.0) - kd * v
+        v += a * dt
+        s += v * dt
+    return scen.t_final
+
+
+def _random_obstacles(scen: MultirotorScenario, start: np.ndarray, goal: np.ndarray,
+                      rng: np.random.Generator) -> list[dict[str, Any]]:
+    r = dict(scen.random or {})
+    box = np.asarray(r.get("box", [[-1.5, 1.5], [-1.0, 1.0], [0.5, 1.5]]), dtype=float)
+    gap = float(r.get("gap", 0.4))
+    keep = float(r.get("keep_out", 0.5))
+    s_lo, s_hi = (float(a) for a in r.get("sphere_radius", [0.15, 0.3]))
+    c_lo, c_hi = (float(a) for a in r.get("column_radius", [0.08, 0.15]))
+    v_lo, v_hi = (float(a) for a in r.get("speed", [0.3, 1.0]))
+    height = float(r.get("height", 2.5))
+    placed: list[dict[str, Any]] = []
+
+    def free(c: np.ndarray, R: float, column: bool) -> bool:
+        for q in (start, goal):
+            d = float(np.linalg.norm((q - c)[:2]) if column else np.linalg.norm(q - c))
+            if d < R + keep:
+                return False
+        for o in placed:
+            if o.get("velocity") is not None:
+                continue  # crossing spheres are timed, not separated
+            oc = np.asarray(o["center"], dtype=float)
+            if column or o["type"] == "column":
+                d = float(np.linalg.norm(c[:2] - oc[:2]))
+            else:
+                d = float(np.linalg.norm(c - oc))
+            if d < R + float(o["radius"]) + gap:
+                return False
+        return True
+
+    # spheres on the straight path (the nominal flight hits them), then anywhere in the box
+    n_on = int(r.get("on_path", 0))
+    stations = np.linspace(0.3, 0.7, max(n_on, 1)) if n_on > 1 else np.array([0.5])
+    for i in range(n_on):
+        for _ in range(200):
+            R = float(rng.uniform(s_lo, s_hi))
+            frac = float(stations[i] + rng.uniform(-0.05, 0.05))
+            c = start + frac * (goal - start) + rng.uniform(-0.3, 0.3, 3) * R
+            if free(c, R, False):
+                placed.append({"type": "sphere", "center": c.tolist(), "radius": R})
+                break
+    for kind, n in (("sphere", int(r.get("n_spheres", 0)) - n_on),
+                    ("column", int(r.get("n_columns", 0)))):
+        count = 0
+        for _ in range(400 * max(n, 1)):
+            if count >= n:
+                break
+            c = rng.uniform(box[:, 0], box[:, 1])
+            if kind == "sphere":
+                R = float(rng.uniform(s_lo, s_hi))
+                if free(c, R, False):
+                    placed.append({"type": "sphere", "center": c.tolist(), "radius": R})
+                    count += 1
+            else:
+                R = float(rng.uniform(c_lo, c_hi))
+                if free(c, R, True):
+                    placed.append({"type": "column", "center": c[:2].tolist(), "radius": R,
+                                   "height": height})
+                    count += 1
+    n_cross = int(r.get("n_crossing", 0))
+    if n_cross:
+        stations = np.linspace(0.3, 0.7, n_cross) if n_cross > 1 else np.array([0.5])
+        for i in range(n_cross):
+            R = float(rng.uniform(s_lo, s_hi))
+            frac = float(stations[i])
+            meet = start + frac * (goal - start)
+            t_meet = _nominal_arrival(scen, start, goal, frac) + float(rng.uniform(-0.3, 0.3))
+            speed = float(rng.uniform(v_lo, v_hi))
+            side = 1.0 if rng.uniform() < 0.5 else -1.0
+            direction = np.array([0.0, side, float(rng.uniform(-0.2, 0.2))])
+            direction /= np.linalg.norm(direction)
+            vel = speed * direction
+            c0 = meet - vel * t_meet
+            placed.append({"type": "sphere", "center": c0.tolist(), "radius": R,
+                           "velocity": vel.tolist()})
+    return placed
+
+
+# -- loading ---------------------------------------------------------------------------------
+def _num(d: Mapping[str, Any], key: str, default: float | None, where: str, *,
+         positive: bool = True) -> float:
+    if key not in d:
+        if default is None:
+            raise ScenarioError(f"{where}: missing required key {key!r}")
+        return default
+    v = d[key]
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    if not ok or (positive and v <= 0) or (not positive and v < 0):
+        want = "> 0" if positive else ">= 0"
+        raise ScenarioError(f"{where}: {key} must be a finite number {want}, got {v!r}")
+    return float(v)
+
+
+def _vec(d: Mapping[str, Any], key: str, n: int, where: str) -> tuple[float, ...]:
+    v = d.get(key)
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.zeros(0)
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{where}: {key} must be a list of {n} finite numbers [m], got {v!r}")
+    return tuple(float(a) for a in arr)
+
+
+def _range(d: Mapping[str, Any], key: str, where: str) -> None:
+    if key not in d:
+        return
+    v = d[key]
+    ok = (isinstance(v, list) and len(v) == 2
+          and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v)
+          and all(math.isfinite(a) for a in v) and 0 < v[0] <= v[1])
+    if not ok:
+        raise ScenarioError(f"{where}: random.{key} must be [lo, hi] with 0 < lo <= hi, got {v!r}")
+
+
+def multirotor_scenario_from_dict(data: Mapping[str, Any],
+                                  source: str = "dict") -> MultirotorScenario:
+    """Validate a multirotor scenario dictionary (schema in the module docstring).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the bad key or value and what was expected.
+    """
+    from .scenarios import _check_numbers
+
+    name = str(data.get("name", "")).strip()
+    where = f"scenario {name or '?'} ({source})"
+    if not name:
+        raise ScenarioError(f"{where}: missing 'name'")
+    if data.get("kind") != "multirotor":
+        raise ScenarioError(f"{where}: kind must be 'multirotor', got {data.get('kind')!r}")
+    t_final = _num(data, "t_final", None, where)
+    dt = _num(data, "dt", 0.01, where)
+    if dt > t_final:
+        raise ScenarioError(f"{where}: need dt <= t_final [s], got dt={dt}, t_final={t_final}")
+    substeps = data.get("substeps", 1)
+    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+        raise ScenarioError(f"{where}: substeps must be an integer >= 1, got {substeps!r}")
+    from ..sim.rotorpy_loop import VEHICLES
+
+    vehicle = data.get("vehicle", "crazyflie")
+    if vehicle not in VEHICLES:
+        raise ScenarioError(f"{where}: vehicle must be one of {', '.join(VEHICLES)}, "
+                            f"got {vehicle!r}")
+    system = dict(data.get("system", {}))
+    _check_numbers(system, "system", where, positive=("kp", "kd"), real=())
+    barrier = dict(data.get("barrier", {}))
+    _check_numbers(barrier, "barrier", where, positive=("k", "lag", "brake"), real=())
+    margin = barrier.get("margin", "auto")
+    if margin != "auto" and (isinstance(margin, bool) or not isinstance(margin, (int, float))
+                             or not math.isfinite(margin) or margin < 0):
+        raise ScenarioError(f"{where}: barrier.margin must be 'auto' or a number >= 0 [m], "
+                            f"got {margin!r}")
+    obstacles = []
+    for i, o in enumerate(data.get("obstacles", [])):
+        o = dict(o)
+        w = f"{where}: obstacles[{i}]"
+        if o.get("type") not in _OBSTACLE_TYPES:
+            raise ScenarioError(f"{w}.type must be one of {_OBSTACLE_TYPES}, got {o.get('type')!r}")
+        col = o["type"] == "column"
+        o["center"] = list(_vec(o, "center", 2 if col else 3, w))
+        o["radius"] = _num(o, "radius", None, w)
+        if col:
+            o["height"] = _num(o, "height", 3.0, w)
+        elif "velocity" in o:
+            o["velocity"] = list(_vec(o, "velocity", 3, w))
+        obstacles.append(o)
+    random = data.get("random")
+    if random is not None:
+        random = dict(random)
+        for key in ("n_spheres", "n_columns", "n_crossing", "on_path"):
+            v = random.get(key, 0)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ScenarioError(f"{where}: random.{key} must be an integer >= 0, got {v!r}")
+        if random.get("on_path", 0) > random.get("n_spheres", 0):
+            raise ScenarioError(f"{where}: random.on_path must not exceed random.n_spheres")
+        for key in ("sphere_radius", "column_radius", "speed"):
+            _range(random, key, where)
+        _check_numbers(random, "random", where, positive=("gap", "height", "keep_out"),
+                       real=("jitter",))
+    filt = dict(data.get("filter", {}))
+    _check_numbers(filt, "filter", where, positive=("gamma",), real=())
+    scen = MultirotorScenario(
+        name=name,
+        description=str(data.get("description", "")),
+        start=_vec(data, "start", 3, where),
+        goal=_vec(data, "goal", 3, where),
+        t_final=t_final,
+        dt=dt,
+        substeps=int(substeps),
+        vehicle=str(vehicle),
+        radius=_num(data, "radius", 0.1, where),
+        goal_tol=_num(data, "goal_tol", 0.15, where),
+        system=system,
+        barrier=barrier,
+        obstacles=tuple(obstacles),
+        random=random,
+        modulation=dict(data.get("modulation", {})),
+        filter=filt,
+        source=source,
+    )
+    start, goal, specs = scen.scene(0)
+    for p, what in ((start, "start"), (goal, "goal")):
+        c = true_clearance(specs, p, 0.0, scen.radius + scen.margin)
+        if c.size and float(c.min()) <= 0.0:
+            j = int(np.argmin(c))
+            raise ScenarioError(f"{where}: {what} {p.tolist()} is inside obstacles[{j}] "
+                                f"(inflated by the vehicle radius and margin)")
+    return scen
+
+
+def load_multirotor_scenario(path: str | Path) -> MultirotorScenario:
+    """Load a multirotor scenario from a TOML file.
+
+    Raises
+    ------
+    ScenarioError
+        Missing file, invalid TOML or schema.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError(f"scenario file not found: {str(p)!r}")
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from None
+    return multirotor_scenario_from_dict(data, source=str(p))
+
+
+@cache
+def builtin_multirotor_scenarios() -> dict[str, MultirotorScenario]:
+    """The built-in multirotor scenarios by name (``edsm_qp/scenarios/multirotor``)."""
+    out: dict[str, MultirotorScenario] = {}
+    root = resources.files("edsm_qp") / "scenarios" / "multirotor"
+    for entry in sorted(root.iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            data = tomllib.loads(entry.read_text(encoding="utf-8"))
+            scen = multirotor_scenario_from_dict(data, source=f"built-in:{entry.name}")
+            out[scen.name] = scen
+    return out
+
+
+# -- running one task -------------------------------------------------------------------------
+def run_multirotor(task: Any, row: dict[str, Any]) -> dict[str, Any] | None:
+    """Fly ``task.method`` on ``task.scenario``; fill ``row``; return the trace (or ``None``)."""
+    from typing import cast
+
+    from ..sim import fly
+    from .methods import build_ds_step
+    from .metrics import timing_stats
+    from .scenarios import DSScenario
+
+    scen: MultirotorScenario = task.scenario
+    real = scen.realize(task.seed)
+    # build_ds_step reads .modulation, .filter and .dt only
+    step = build_ds_step(task.method, cast(DSScenario, scen), real, dict(task.params))
+    specs = list(real.obstacle_specs)
+    goal = np.asarray(real.goal, dtype=float)[:3]
+    start = real.x0[0, :3]
+    clear: list[float] = [float(np.min(true_clearance(specs, start, 0.0, scen.radius)))
+                          if specs else math.inf]
+
+    def stop(t: float, p: np.ndarray, v: np.ndarray) -> str | None:
+        c = float(np.min(true_clearance(specs, p, t, scen.radius))) if specs else math.inf
+        clear.append(c)
+        return "collision" if c < 0.0 else None
+
+    fl = fly(step, start, scen.t_final, dt=scen.dt, substeps=scen.substeps,
+             vehicle=scen.vehicle, goal=goal, goal_tol=scen.goal_tol, stop=stop)
+    C = np.asarray(clear[: len(fl.t)])
+    collided = bool(C.size and C.min() < 0.0)
+    row["n_traj"] = 1
+    row["collisions"] = int(collided)
+    row["collision_free"] = 0.0 if collided else 1.0
+    row["min_clearance"] = float(C.min()) if C.size else None
+    reached = fl.status == "reached"
+    row["converged"] = 1.0 if reached else 0.0
+    row["final_error"] = float(np.linalg.norm(fl.p[-1] - goal))
+    row["time_to_goal"] = float(fl.t[-1]) if reached else None
+    row["tracking_error"] = float(fl.tracking_error.max()) if fl.tracking_error.size else 0.0
+    ae = fl.accel_error
+    row["accel_error"] = float(np.sqrt(np.mean(ae * ae))) if ae.size else 0.0
+    row["peak_thrust"] = float(fl.thrust.max() / fl.weight)
+    row["peak_tilt"] = float(np.degrees(fl.tilt.max()))
+    if fl.z_upper.size:
+        row["upper_violation"] = float(np.max(np.abs(fl.z_upper - fl.v[:-1])))
+    a2 = np.sum(fl.a_cmd * fl.a_cmd, axis=1)
+    row["effort"] = float(np.sum(a2) * scen.dt)
+    row["path_length"] = float(np.sum(np.linalg.norm(np.diff(fl.p, axis=0), axis=1)))
+    row["calls"] = int(fl.compute_s.size)
+    row.update(timing_stats(fl.compute_s))
+    if fl.status == "diverged":
+        row["status"] = "stopped: the vehicle diverged"
+    qp = [i for i in fl.infos if i is not None]
+    if qp:
+        row["solver_failures"] = sum(
+            1 for i in qp
+            if (not bool(getattr(i, "solved", True))) or bool(getattr(i, "fallback", False)))
+        slack = [float(np.max(s)) for i in qp
+                 if np.size(s := np.asarray(getattr(i, "slack", np.zeros(0)), dtype=float))]
+        row["max_slack"] = max(slack) if slack else 0.0
+        row["violated_steps"] = sum(
+            1 for i in qp if getattr(i, "violated", None) is not None
+            and np.size(i.violated) and bool(np.any(i.violated)))
+    if not task.trace:
+        return None
+    idx = np.unique(np.linspace(0, len(fl.t) - 1, min(len(fl.t), _TRACE_POINTS))
+                    .round().astype(int))
+    return {
+        "kind": "multirotor",
+        "scenario": scen.name,
+        "method": task.method,
+        "obstacles": [dict(s) for s in specs],
+        "radius": scen.radius,
+        "start": start.tolist(),
+        "goal": goal.tolist(),
+        "status": fl.status,
+        "t": fl.t[idx],
+        "p": fl.p[idx],
+        "clearance": C[idx],
+        "tilt_deg": np.degrees(fl.tilt[idx]),
+    }
+
+
+# -- figures ----------------------------------------------------------------------------------
+def _draw_true_obstacles(ax: Any, specs: Sequence[Mapping[str, Any]], t_end: float) -> None:
+    u, v = np.mgrid[0 : 2 * np.pi : 20j, 0 : np.pi : 10j]
+    ball = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1)
+    th = np.linspace(0, 2 * np.pi, 20)
+    for s in specs:
+        c = np.asarray(s["center"], dtype=float)
+        R = float(s["radius"])
+        if s["type"] == "column":
+            zz = np.linspace(0.0, float(s.get("height", 3.0)), 2)
+            TH, ZZ = np.meshgrid(th, zz)
+            ax.plot_surface(c[0] + R * np.cos(TH), c[1] + R * np.sin(TH), ZZ, color="0.6",
+                            alpha=0.35, linewidth=0)
+            continue
+        vel = np.asarray(s.get("velocity", np.zeros(3)), dtype=float)
+        if np.any(vel):
+            path = np.array([c, c + vel * t_end])
+            ax.plot(path[:, 0], path[:, 1], path[:, 2], color="0.5", ls="--", lw=0.8)
+        pts = ball * R + c
+        ax.plot_surface(pts[..., 0], pts[..., 1], pts[..., 2], color="0.55", alpha=0.35,
+                        linewidth=0)
+
+
+def multirotor_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -> None:
+    """Write the 3-D flown paths (``p1``) and the clearance / tilt histories (``p2``)."""
+    from ..report import _COLORS, _plt
+
+    plt = _plt()
+    first = traces[0]
+    t_end = max(float(np.asarray(tr["t"])[-1]) for tr in traces)
+    fig = plt.figure(figsize=(11, 5.2))
+    ax = fig.add_subplot(1, 2, 1, projection="3d")
+    top = fig.add_subplot(1, 2, 2)
+    _draw_true_obstacles(ax, first["obstacles"], t_end)
+    for s in first["obstacles"]:
+        c = np.asarray(s["center"], dtype=float)
+        vel = np.asarray(s.get("velocity", np.zeros(3)), dtype=float)
+        top.add_patch(plt.Circle(c[:2], float(s["radius"]), color="0.6", alpha=0.5))
+        if np.any(vel):
+            top.plot([c[0], c[0] + vel[0] * t_end], [c[1], c[1] + vel[1] * t_end], color="0.6",
+                     ls="--", lw=0.8)
+    for tr in traces:
+        P = np.asarray(tr["p"])
+        color = _COLORS.get(str(tr["method"]), None)
+        label = str(tr["method"]) + ("" if tr["status"] == "reached" else f" ({tr['status']})")
+        ax.plot(P[:, 0], P[:, 1], P[:, 2], color=color, lw=1.4, label=label)
+        top.plot(P[:, 0], P[:, 1], color=color, lw=1.4, label=label)
+        if str(tr["status"]).endswith("collision"):
+            ax.scatter(*P[-1], color=color, marker="x", s=40)
+            top.plot(P[-1, 0], P[-1, 1], "x", color=color, ms=8)
+    ax.scatter(*first["start"], color="k", s=15)
+    ax.scatter(*first["goal"], color="k", marker="*", s=80)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    lims = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])
+    ax.set_box_aspect(tuple(lims[:, 1] - lims[:, 0]))  # equal scale: spheres look round
+    top.plot(first["start"][0], first["start"][1], "k.", ms=6)
+    top.plot(first["goal"][0], first["goal"][1], "k*", ms=11)
+    top.set_aspect("equal")
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.set_title("top view (moving spheres at t = 0, dashed: their paths)", fontsize=9)
+    top.legend(fontsize=7, loc="best")
+    ax.set_title("flown paths (rotorpy)", fontsize=9)
+    fig.suptitle(f"{first['scenario']}: flown paths, vehicle radius {first['radius']} m")
+    fig.tight_layout()
+    fig.savefig(p1, dpi=90)
+    plt.close(fig)
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.8))
+    for tr in traces:
+        color = _COLORS.get(str(tr["method"]), None)
+        a1.plot(tr["t"], tr["clearance"], color=color, lw=1.2, label=str(tr["method"]))
+        a2.plot(tr["t"], tr["tilt_deg"], color=color, lw=1.2, label=str(tr["method"]))
+    a1.axhline(0.0, color="k", lw=0.8)
+    a1.set_xlabel("t [s]")
+    a2.set_xlabel("t [s]")
+    a1.set_ylabel("clearance [m]")
+    a2.set_ylabel("tilt [deg]")
+    a1.set_title("true clearance: vehicle ball to the nearest obstacle", fontsize=9)
+    a2.set_title("tilt of the vehicle", fontsize=9)
+    lo, hi = a1.get_ylim()
+    a1.set_ylim(lo, min(hi, 1.5))
+    a1.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(p2, dpi=90)
+    plt.close(fig)
