@@ -19,7 +19,8 @@ DOCS = ROOT / "docs"
 sys.path.insert(0, str(DOCS / "_ext"))
 sys.path.insert(0, str(DOCS))
 
-PUBLIC_MODULES = ("edsm_qp", "edsm_qp.qp", "edsm_qp.guidance", "edsm_qp.compare", "edsm_qp.bench")
+PUBLIC_MODULES = ("edsm_qp", "edsm_qp.qp", "edsm_qp.guidance", "edsm_qp.compare", "edsm_qp.bench",
+                  "edsm_qp.sim")
 
 _DIRECTIVE = re.compile(
     r"^\.\. (?:auto(?:class|function|exception|data|module)|py:(?:data|module|function|class))"

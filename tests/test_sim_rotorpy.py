@@ -217,3 +217,31 @@ def test_moving_flight_through_the_cli(tmp_path):
     if (out / "figures").exists():
         assert (out / "figures" / "quadrotor-moving_trajectories.png").stat().st_size > 0
         assert (out / "figures" / "quadrotor-moving_histories.png").stat().st_size > 0
+
+
+@needs_rotorpy
+def test_example_quadrotor_forest(tmp_path, monkeypatch, capsys):
+    pytest.importorskip("matplotlib")
+    import importlib.util
+    import re
+    from pathlib import Path
+
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    monkeypatch.syspath_prepend(str(examples))
+    import _plotting
+
+    monkeypatch.setattr(_plotting, "OUTPUT", tmp_path)
+    spec = importlib.util.spec_from_file_location("quadrotor_forest",
+                                                  examples / "quadrotor_forest.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "quadrotor_forest", mod)
+    spec.loader.exec_module(mod)
+    mod.main()
+    assert (tmp_path / "quadrotor_forest.png").read_bytes()[:4] == b"\x89PNG"
+    out = capsys.readouterr().out
+    rows = dict(re.findall(r"^(nominal|edsm\+qp|edsm)\s+(.*)$", out, re.M))
+    assert rows["nominal"].startswith("stopped: collision")
+    for m in ("edsm", "edsm+qp"):
+        assert rows[m].startswith("reached")
+        assert float(re.search(r"min clearance = ([+-][0-9.]+)", rows[m]).group(1)) > 0.0

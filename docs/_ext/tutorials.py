@@ -30,6 +30,8 @@ FAMILIES = {
     "random": "``random-2d``, ``random-3d`` (seeded random clutter); ``clutter-2d``, "
               "``clutter-3d``, ``clutter-2nd-order`` (the seeded tight clutter of the safety "
               "tests, run by ``edsm-qp compare``)",
+    "quadrotor": "``quadrotor-forest``, ``quadrotor-moving`` (a rotorpy Crazyflie, the ``sim`` "
+                 "extra)",
 }
 
 

@@ -9,11 +9,9 @@ and flown by :func:`edsm_qp.sim.fly` at 100 Hz on a rotorpy multirotor tracked b
 ``SE3Control``.  Collisions are judged on the true geometry (sphere / finite vertical column)
 against the true vehicle position and its radius, never on the model's barriers.
 
-Obstacle model and safety margin
---------------------------------
-A true obstacle of radius ``R`` is seen by the methods as an expanded ball (a sphere) or an
-expanded vertical cylinder (a column: the same barrier on the horizontal position only) of
-radius ``R + r`` (``r`` the vehicle's radius) and margin ``α``:
+**Obstacle model and safety margin.**  A true obstacle of radius ``R`` is seen by the methods
+as an expanded ball (a sphere) or an expanded vertical cylinder (a column: the same barrier on
+the horizontal position only) of radius ``R + r`` (``r`` the vehicle's radius) and margin ``α``:
 
 .. math::  h = k\,(d - R - r - \alpha) + \dot d .
 
