@@ -3,12 +3,13 @@
 Subcommands::
 
     edsm-qp compare   every method on every scenario -> report.md/.html, results.csv/.json
+    edsm-qp report    rebuild the report of a compare / sweep directory from its results
     edsm-qp sweep     a parameter grid x seeds for one method on one scenario
-    edsm-qp bench     latency benchmarks of the library (table + JSON)
-    edsm-qp scenarios list the built-in scenarios, one line each
+    edsm-qp bench     latency benchmarks of the library (table, or JSON with --json)
+    edsm-qp scenarios list the built-in scenarios (--show NAME prints one to copy)
 
 Bad arguments or files give exit code 2 and a one-line message; Ctrl-C keeps the rows already
-written (exit code 130).
+written and ends with one line (exit code 130).
 """
 
 from __future__ import annotations
@@ -35,6 +36,10 @@ class _Parser(argparse.ArgumentParser):
 
 class _Fail(Exception):
     """A user-facing error: printed as one line, exit code 2."""
+
+
+#: Sweeps with more runs than this ask for ``--yes`` before they start [runs].
+SWEEP_CONFIRM = 2000
 
 
 def _int_at_least(text: str, minimum: int) -> int:
@@ -111,6 +116,18 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
         help="address of an existing dask scheduler, e.g. tcp://host:8786 (overrides --workers)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the finished rows already in DIR (results of an interrupted run "
+                   "with the same arguments) and run only the missing ones")
+    _add_output_options(p)
+
+
+def _add_output_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--quiet", "-q", action="store_true",
+                   help="print only the one-line outcome (the files are written as usual)")
+    g.add_argument("--json", action="store_true",
+                   help="print the summary as JSON on stdout instead of tables")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -157,6 +174,17 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--no-figures", action="store_true", help="write the report without figures")
     _add_run_options(c)
 
+    r = sub.add_parser(
+        "report",
+        help="rebuild the report of a compare or sweep directory",
+        description="Rebuild report.md / report.html (or sweep.md / sweep.html) of DIR from its "
+        "results.json (or results.csv), e.g. after Ctrl-C stopped a run. Figures are redrawn "
+        "from DIR/traces/ when present (seed 0 of each scenario × method [s, state units]).",
+    )
+    r.add_argument("dir", metavar="DIR", help="directory of an edsm-qp compare or sweep run")
+    r.add_argument("--no-figures", action="store_true", help="write the report without figures")
+    _add_output_options(r)
+
     s = sub.add_parser(
         "sweep",
         help="parameter grid x seeds for one method on one scenario",
@@ -182,6 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="edsm_qp_sweep", metavar="DIR",
                    help="output directory [path]; default edsm_qp_sweep")
     s.add_argument("--no-figures", action="store_true", help="write the report without figures")
+    s.add_argument("--yes", "-y", action="store_true",
+                   help=f"run a sweep of more than {SWEEP_CONFIRM} runs without asking")
     _add_run_options(s)
 
     b = sub.add_parser(
@@ -197,13 +227,19 @@ def build_parser() -> argparse.ArgumentParser:
                    "name); repeatable; default: all available")
     b.add_argument("--out", default="edsm_qp_bench", metavar="DIR",
                    help="output directory for the JSON files [path]; default edsm_qp_bench")
+    b.add_argument("--json", action="store_true",
+                   help="print the results as JSON on stdout instead of the table")
+    b.add_argument("--quiet", "-q", action="store_true", help="print only the written files")
 
-    sub.add_parser(
+    sc = sub.add_parser(
         "scenarios",
         help="list the built-in scenarios",
         description="List the built-in scenarios (name, kind, one-line description). DS "
         "scenarios are in state units and seconds [s], UAV scenarios in metres [m] and [s].",
     )
+    sc.add_argument("--show", metavar="NAME", default=None,
+                    help="print the TOML file of a built-in scenario (and its path) to copy")
+    sc.add_argument("--json", action="store_true", help="print the list as JSON")
     return parser
 
 
@@ -240,39 +276,89 @@ def _override(scens: list[Any], t_final: float | None, dt: float | None) -> list
     return out
 
 
-def _run(tasks: list[Any], writer: Any, args: argparse.Namespace, desc: str) -> tuple[list, str]:
+def _out_dir(text: str) -> Path:
+    """``--out`` as a directory: a one-line error if it names an existing file."""
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise _Fail(f"--out {text!r} is an existing file, not a directory; give a directory")
+    return out
+
+
+def _task_key(task: Any) -> tuple[str, str, int, str]:
+    return (task.scenario_name, task.method, int(task.seed),
+            json.dumps(dict(task.params), sort_keys=True))
+
+
+def _row_key(row: dict[str, Any]) -> tuple[str, str, int, str]:
+    return (str(row["scenario"]), str(row["method"]), int(row.get("seed") or 0),
+            json.dumps(dict(row.get("params") or {}), sort_keys=True))
+
+
+def _resumed(tasks: list[Any], out: Path, stem: str) -> dict[int, dict[str, Any]]:
+    """Finished (status ok) rows of ``out/<stem>.json`` by the index of their task."""
+    from .report import load_results
+
+    try:
+        _, rows = load_results(out, stem)
+    except FileNotFoundError:
+        return {}
+    done = {_row_key(r): r for r in rows if str(r.get("status", "ok")) == "ok"}
+    return {t.index: done[_task_key(t)] for t in tasks if _task_key(t) in done}
+
+
+def _run(
+    tasks: list[Any], writer: Any, args: argparse.Namespace, desc: str,
+    done: dict[int, dict[str, Any]] | None = None,
+) -> tuple[list, str]:
     from .compare.runner import run_task
     from .distributed import run_tasks
+    from .report import load_traces, save_trace
 
     traces: dict[int, Any] = {}
+    trace_dir = writer.out / "traces"
+    if done:
+        for i, row in done.items():
+            writer.add(i, row)
+        old = load_traces(writer.out)
+        traces.update({i: old[i] for i in done if i in old})
+    todo = [t for t in tasks if not done or t.index not in done]
 
     def on_result(i: int, result: Any) -> None:
         row, trace = result
-        writer.add(tasks[i].index, row)
+        writer.add(todo[i].index, row)
         if trace is not None:
-            traces[tasks[i].index] = trace
+            traces[todo[i].index] = trace
+            save_trace(trace, trace_dir / f"{todo[i].index}.json")
 
     try:
         _, mode = run_tasks(
-            run_task, tasks, workers=args.workers, scheduler=args.scheduler,
+            run_task, todo, workers=args.workers, scheduler=args.scheduler,
             on_result=on_result, progress=not args.no_progress and sys.stderr.isatty(),
             desc=desc,
         )
     except KeyboardInterrupt:
         writer.finalize()
         print(
-            f"\n{PROG}: interrupted; {len(writer.rows)} finished rows kept in {writer.csv_path}",
-            file=sys.stderr,
+            f"{PROG}: interrupted; {len(writer.rows)} of {len(tasks)} rows kept in "
+            f"{writer.csv_path} (rebuild the report: {PROG} report {writer.out}; finish: "
+            f"--resume)", file=sys.stderr,
         )
         raise SystemExit(130) from None
+    if done:
+        mode += f", {len(done)} rows resumed"
     return [traces[i] for i in sorted(traces)], mode
+
+
+def _print_json(obj: Any) -> None:
+    print(json.dumps(obj, indent=1, default=_json_default))
 
 
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .compare.methods import methods_for
     from .compare.runner import ResultWriter, compare_tasks, default_scenarios, scenario_kind
-    from .report import format_table, run_info, write_report
+    from .report import format_table, run_info, verdict_sections, write_report
 
+    out = _out_dir(args.out)
     scens = _resolve(args.scenario) if args.scenario else default_scenarios()
     scens = _override(scens, args.t_final, args.dt)
     tasks = compare_tasks(scens, args.method, seeds=args.seeds, trace=not args.no_figures)
@@ -280,7 +366,7 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
         kinds = sorted({scenario_kind(s) for s in scens})
         valid = [m.name for k in kinds for m in methods_for(k)]
         raise _Fail(f"no method given applies to the scenarios; expected some of {valid}")
-    out = Path(args.out)
+    done = _resumed(tasks, out, "results") if args.resume else {}
     meta = run_info(
         [PROG, *argv], seeds=f"0..{args.seeds - 1} for random fields, 0 otherwise",
         scenarios=", ".join(dict.fromkeys(t.scenario_name for t in tasks)),
@@ -288,27 +374,95 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     )
     t0 = time.perf_counter()
     writer = ResultWriter(out, meta=meta)
-    traces, mode = _run(tasks, writer, args, "compare")
+    traces, mode = _run(tasks, writer, args, "compare", done)
     rows = writer.finalize()
     wall = time.perf_counter() - t0
     meta.update(execution=mode, wall_time_s=round(wall, 1))
     writer.meta = meta
     writer.finalize()
     rep = write_report(rows, traces, out, meta, figures=not args.no_figures)
-    print(format_table(rows))
     errors = sum(1 for r in rows if r.get("status") != "ok")
-    print(f"\n{len(rows)} runs ({mode}) in {wall:.1f} s"
-          + (f", {errors} with errors (see the report)" if errors else ""))
+    outcome = (f"{len(rows)} runs ({mode}) in {wall:.1f} s"
+               + (f", {errors} with errors (see the report)" if errors else ""))
+    files = f"wrote {rep['markdown']}, {rep['html']}, {writer.csv_path}, {writer.json_path}"
+    if args.json:
+        _print_json({"summary": verdict_sections(rows)["data"], "runs": len(rows),
+                     "errors": errors, "execution": mode, "wall_time_s": round(wall, 1),
+                     "files": [str(rep["markdown"]), str(rep["html"]), str(writer.csv_path),
+                               str(writer.json_path)]})
+        return 0
+    if args.quiet:
+        print(f"{outcome}; {files}")
+        return 0
+    print(verdict_sections(rows)["text"])
+    print()
+    print(format_table(rows))
+    print(f"\n{outcome}")
     if rep["note"]:
         print(f"note: {rep['note']}")
-    print(f"wrote {rep['markdown']}, {rep['html']}, {writer.csv_path}, {writer.json_path}")
+    print(files)
     return 0
+
+
+def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .report import (
+        load_results,
+        load_traces,
+        verdict_sections,
+        write_report,
+        write_sweep_report,
+    )
+
+    d = Path(args.dir)
+    if not d.is_dir():
+        raise _Fail(f"{args.dir!r} is not a directory (give the --out of a compare or sweep run)")
+    stem = "sweep" if (d / "sweep.json").is_file() or (d / "sweep.csv").is_file() else "results"
+    try:
+        meta, rows = load_results(d, stem)
+    except FileNotFoundError:
+        raise _Fail(f"no results.json / results.csv (or sweep.*) in {args.dir!r}") from None
+    if not rows:
+        raise _Fail(f"{args.dir!r} holds no finished rows yet")
+    if stem == "sweep":
+        params = sorted({p for r in rows for p in (r.get("params") or {})})
+        rep = write_sweep_report(rows, params, d, meta, figures=not args.no_figures)
+    else:
+        traces = load_traces(d) if not args.no_figures else {}
+        rep = write_report(rows, [traces[i] for i in sorted(traces)], d, meta,
+                           figures=not args.no_figures)
+    if args.json:
+        _print_json({"summary": verdict_sections(rows)["data"] if stem == "results" else None,
+                     "runs": len(rows), "files": [str(rep["markdown"]), str(rep["html"])]})
+        return 0
+    if not args.quiet and stem == "results":
+        print(verdict_sections(rows)["text"])
+        print()
+    print(f"{len(rows)} rows; wrote {rep['markdown']}, {rep['html']}"
+          + (f"; note: {rep['note']}" if rep["note"] else ""))
+    return 0
+
+
+def _estimate(tasks: list[Any], args: argparse.Namespace) -> str:
+    """Rough wall time of ``tasks`` from timing the first one here [s] (text)."""
+    from .compare.runner import run_task
+    from .distributed import dask_available, default_workers
+
+    t0 = time.perf_counter()
+    run_task(tasks[0])
+    one = time.perf_counter() - t0
+    workers = 1 if args.workers == 0 or not dask_available() else (
+        args.workers or default_workers())
+    total = one * len(tasks) / max(1, workers)
+    text = f"{total:.0f} s" if total < 120 else (
+        f"{total / 60:.0f} min" if total < 7200 else f"{total / 3600:.1f} h")
+    return f"~{text} ({one:.2g} s per run on {workers} worker{'s' if workers != 1 else ''})"
 
 
 def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .compare.runner import ResultWriter, scenario_kind, sweep_tasks
     from .report import run_info, write_sweep_report
 
+    out = _out_dir(args.out)
     scen = _resolve([args.scenario])[0]
     kind = scenario_kind(scen)
     method = args.method or ("edsm" if kind == "ds" else "pn+edsm")
@@ -317,41 +471,63 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
         if name in grid:
             raise _Fail(f"--param {name} given twice")
         grid[name] = values
+    n_runs = 1
+    for values in grid.values():
+        n_runs *= len(values)
+    random = getattr(scen, "is_random", False)
+    n_runs *= args.seeds if random else 1
+    if n_runs > SWEEP_CONFIRM and not args.yes:
+        raise _Fail(f"this sweep is {n_runs} runs (more than {SWEEP_CONFIRM}); pass --yes to "
+                    "run it, or use fewer values / seeds")
     tasks = sweep_tasks(scen, method, grid, seeds=args.seeds)
+    if not args.quiet and not args.json and len(tasks) >= 20:
+        print(f"sweep: {len(tasks)} runs, estimated {_estimate(tasks, args)}", flush=True)
     params = sorted(grid)
+    done = _resumed(tasks, out, "sweep") if args.resume else {}
     meta = run_info([PROG, *argv], seeds=f"0..{args.seeds - 1}", grid=json.dumps(grid))
-    writer = ResultWriter(Path(args.out), extra_columns=[f"param_{p}" for p in params],
+    writer = ResultWriter(out, extra_columns=[f"param_{p}" for p in params],
                           meta=meta, stem="sweep")
     t0 = time.perf_counter()
-    _, mode = _run(tasks, writer, args, "sweep")
+    _, mode = _run(tasks, writer, args, "sweep", done)
     rows = writer.finalize()
     wall = time.perf_counter() - t0
     meta.update(execution=mode, wall_time_s=round(wall, 1))
     writer.meta = meta
     writer.finalize()
-    rep = write_sweep_report(rows, params, Path(args.out), meta, figures=not args.no_figures)
+    rep = write_sweep_report(rows, params, out, meta, figures=not args.no_figures)
+    errors = sum(1 for r in rows if r.get("status") != "ok")
+    outcome = (f"{len(rows)} runs ({mode}) in {wall:.1f} s"
+               + (f", {errors} with errors" if errors else ""))
+    files = f"wrote {rep['markdown']}, {rep['html']}, {writer.csv_path}, {writer.json_path}"
+    if args.json:
+        _print_json({"points": rep["points"], "runs": len(rows), "errors": errors,
+                     "execution": mode, "wall_time_s": round(wall, 1)})
+        return 0
+    if args.quiet:
+        print(f"{outcome}; {files}")
+        return 0
     print(Path(rep["markdown"]).read_text(encoding="utf-8").split("## Results", 1)[1]
           .split("##", 1)[0].strip())
-    errors = sum(1 for r in rows if r.get("status") != "ok")
-    print(f"\n{len(rows)} runs ({mode}) in {wall:.1f} s"
-          + (f", {errors} with errors" if errors else ""))
+    print(f"\n{outcome}")
     if rep["note"]:
         print(f"note: {rep['note']}")
-    print(f"wrote {rep['markdown']}, {rep['html']}, {writer.csv_path}, {writer.json_path}")
+    print(files)
     return 0
 
 
 def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .bench import available_areas, format_results, run_area
+    from .bench import available_areas, format_results, run_area, write_bench_report
 
     areas = available_areas()
     chosen = args.area or areas
     for a in chosen:
         if a not in areas:
             raise _Fail(f"unknown benchmark area {a!r}; expected one of {', '.join(areas)}")
-    out = Path(args.out)
+    out = _out_dir(args.out)
     out.mkdir(parents=True, exist_ok=True)
     failed = []
+    results: dict[str, Any] = {}
+    say = (lambda *a: None) if (args.json or args.quiet) else print
     for a in chosen:
         t0 = time.perf_counter()
         try:
@@ -360,14 +536,21 @@ def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
             raise
         except Exception as exc:  # one broken area does not stop the others
             failed.append(a)
-            print(f"== {a} FAILED after {time.perf_counter() - t0:.1f} s: "
-                  f"{type(exc).__name__}: {exc}\n")
+            say(f"== {a} FAILED after {time.perf_counter() - t0:.1f} s: "
+                f"{type(exc).__name__}: {exc}\n")
             continue
         path = out / f"bench_{a}.json"
         path.write_text(json.dumps(result, indent=1, default=_json_default), encoding="utf-8")
-        print(f"== {a} ({time.perf_counter() - t0:.1f} s) -> {path}")
-        print(format_results(result))
-        print()
+        results[a] = result
+        say(f"== {a} ({time.perf_counter() - t0:.1f} s) -> {path}")
+        say(format_results(result))
+        say()
+    rep = write_bench_report(results, out) if results else None
+    if args.json:
+        _print_json(results)
+    elif rep is not None:
+        print(f"wrote {rep['markdown']}, {rep['html']}"
+              + (f"; note: {rep['note']}" if rep["note"] else ""))
     if failed:
         print(f"{PROG}: error: benchmark area(s) failed: {', '.join(failed)}", file=sys.stderr)
         return 1
@@ -384,10 +567,38 @@ def _json_default(obj: Any) -> Any:
     return str(obj)
 
 
+def _builtin_files() -> dict[str, Path]:
+    """Built-in scenario name -> its TOML file (DS, then UAV)."""
+    from importlib import resources
+
+    from .compare.runner import _uav_scenarios
+    from .compare.scenarios import builtin_ds_scenarios
+
+    files: dict[str, Path] = {}
+    root = Path(str(resources.files("edsm_qp") / "scenarios"))
+    for s in builtin_ds_scenarios().values():
+        files[s.name] = root / s.source.split(":", 1)[1]
+    if _uav_scenarios():
+        from .guidance.scenarios import scenario_dir
+
+        for name in _uav_scenarios():
+            files[name] = scenario_dir() / f"{name}.toml"
+    return files
+
+
 def cmd_scenarios(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .compare.runner import _uav_scenarios
     from .compare.scenarios import builtin_ds_scenarios
 
+    if args.show is not None:
+        files = _builtin_files()
+        if args.show not in files:
+            raise _Fail(f"unknown scenario {args.show!r}; expected one of {', '.join(files)}")
+        path = files[args.show]
+        print(f"# {path}")
+        print(f"# copy it, edit it and pass the copy: {PROG} compare --scenario my.toml")
+        print(path.read_text(encoding="utf-8").rstrip())
+        return 0
     lines = []
     for s in builtin_ds_scenarios().values():
         extra = f" [{s.paper}, in its spirit]" if s.paper else ""
@@ -402,9 +613,13 @@ def cmd_scenarios(args: argparse.Namespace, argv: Sequence[str]) -> int:
         except Exception:  # a broken built-in is listed, not fatal
             desc = "(could not be loaded)"
         lines.append((name, "uav", desc))
+    if args.json:
+        _print_json([{"name": n, "kind": k, "description": d} for n, k, d in lines])
+        return 0
     w = max(len(n) for n, _, _ in lines) if lines else 4
     for n, k, d in lines:
         print(f"{n.ljust(w)}  {k:<3}  {d}")
+    print(f"\n(print one to copy: {PROG} scenarios --show NAME)")
     return 0
 
 
@@ -418,6 +633,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     commands = {
         "compare": cmd_compare,
+        "report": cmd_report,
         "sweep": cmd_sweep,
         "bench": cmd_bench,
         "scenarios": cmd_scenarios,
@@ -429,6 +645,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (_Fail, InputError, FileNotFoundError, ImportError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"{PROG}: error: {msg}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # e.g. --out below a file, no permission, disk full
+        where = f": {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"{PROG}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"\n{PROG}: interrupted", file=sys.stderr)

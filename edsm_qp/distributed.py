@@ -22,9 +22,12 @@ point with ``if __name__ == "__main__":`` (the ``edsm-qp`` command does).
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
-from collections.abc import Callable, Sequence
+import signal
+import warnings
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
 __all__ = ["dask_available", "default_workers", "run_tasks"]
@@ -168,14 +171,15 @@ def _run_dask(
         mode = f"scheduler:{scheduler}"
     else:
         n = min(workers or default_workers(), len(tasks))
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        )
-        client = Client(cluster)
+        with _workers_ignore_sigint(), _quiet_start():
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.CRITICAL,
+            )
+            client = Client(cluster)
         mode = f"local-cluster:{n}"
     bar = _progress(len(tasks), progress, desc)
     results: dict[int, R] = {}
@@ -192,13 +196,64 @@ def _run_dask(
             if bar is not None:
                 bar.update(1)
     except KeyboardInterrupt:
-        for f in futures:
-            f.cancel()
+        # a second Ctrl-C while shutting down would print dask's tracebacks: ignore it
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            with _quiet_start():
+                for f in futures:
+                    f.cancel()
+                _close(client, cluster)
+        finally:
+            signal.signal(signal.SIGINT, previous)
         raise
     finally:
         if bar is not None:
             bar.close()
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    _close(client, cluster)
     return [results[i] for i in range(len(tasks))], mode
+
+
+def _close(client: Any, cluster: Any) -> None:
+    """Close the client and the cluster (idempotent), without dask's shutdown chatter."""
+    with _quiet_start():
+        try:
+            client.close()
+        finally:
+            if cluster is not None:
+                cluster.close()
+
+
+@contextlib.contextmanager
+def _workers_ignore_sigint() -> Iterator[None]:
+    """Start worker processes with SIGINT ignored (inherited through spawn).
+
+    Ctrl-C in a terminal reaches every process of the foreground group; the workers would
+    each print a KeyboardInterrupt traceback.  Only this process reacts to it (it cancels the
+    tasks and shuts the cluster down).
+    """
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
+def _quiet_start() -> Iterator[None]:
+    """No dask warnings (e.g. "Port 8787 is already in use") or log lines on the terminal."""
+    loggers = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        for lg, lv in zip(loggers, levels, strict=True):
+            lg.setLevel(lv)

@@ -9,6 +9,8 @@ Columns (``None`` where a metric does not apply):
 ``collisions``         trajectories that entered an obstacle (any ``h_i < -1e-9``)  [count]
 ``min_clearance``      smallest distance to an obstacle surface: Euclidean for spheres/circles
                        [state units, m for UAV], the barrier value ``h`` for other shapes [-]
+``clearance_measure``  what ``min_clearance`` is in that scenario: ``"distance"`` (every
+                       obstacle a sphere / circle / ball), ``"h"`` (none), ``"mixed"``
 ``upper_violation``    :math:`\max |\dot x_U - f_U(x)|` over every call [state units/s]
 ``upper_violation_int`` :math:`\int |\dot x_U - f_U(x)|\,dt` (worst trajectory) [state units]
 ``limit_violation``    :math:`\max |u| / u_{max}` (>1 means the limit was exceeded) [-]
@@ -20,7 +22,7 @@ Columns (``None`` where a metric does not apply):
                        :math:`\dot x` (first-order DS: :math:`\dot x`) [units^2/s^3 or
                        units^2/s]; UAV: :math:`\int a^2 dt` [m^2/s^3]
 ``path_length``        mean length of the path (position part for second-order systems)
-``t_median_us`` ...    compute time of one step call (median, p95, max) [µs]
+``t_median_us`` ...    compute time of one step call (median, p95, p99, max) [µs]
 ``solver_failures``    QP calls not solved (status other than solved) or fallen back [count]
 ``max_slack``          largest QP slack [rate units]; ``violated_steps`` calls with slack > tol
 =====================  ==========================================================================
@@ -55,6 +57,7 @@ COLUMNS: tuple[str, ...] = (
     "collisions",
     "collision_free",
     "min_clearance",
+    "clearance_measure",
     "upper_violation",
     "upper_violation_int",
     "limit_violation",
@@ -69,13 +72,15 @@ COLUMNS: tuple[str, ...] = (
     "calls",
     "t_median_us",
     "t_p95_us",
+    "t_p99_us",
     "t_max_us",
     "solver_failures",
     "max_slack",
     "violated_steps",
     "wall_s",
 )
-TIMING_COLUMNS: frozenset[str] = frozenset({"t_median_us", "t_p95_us", "t_max_us", "wall_s"})
+TIMING_COLUMNS: frozenset[str] = frozenset(
+    {"t_median_us", "t_p95_us", "t_p99_us", "t_max_us", "wall_s"})
 #: Metrics where a larger value is better (for highlighting the best method).
 HIGHER_IS_BETTER: frozenset[str] = frozenset(
     {"min_clearance", "converged", "intercepted", "collision_free"})
@@ -93,9 +98,11 @@ LOWER_IS_BETTER: frozenset[str] = frozenset(
         "path_length",
         "t_median_us",
         "t_p95_us",
+        "t_p99_us",
         "t_max_us",
         "solver_failures",
         "max_slack",
+        "violated_steps",
     }
 )
 
@@ -108,7 +115,7 @@ COLLISION_TOL = 1e-3
 
 
 def timing_stats(seconds: np.ndarray) -> dict[str, float | None]:
-    """Median, 95th percentile and maximum of per-call times, in microseconds.
+    """Median, 95th and 99th percentile and maximum of per-call times, in microseconds.
 
     Parameters
     ----------
@@ -117,11 +124,12 @@ def timing_stats(seconds: np.ndarray) -> dict[str, float | None]:
     """
     s = np.asarray(seconds, dtype=float)
     if s.size == 0:
-        return {"t_median_us": None, "t_p95_us": None, "t_max_us": None}
+        return {"t_median_us": None, "t_p95_us": None, "t_p99_us": None, "t_max_us": None}
     us = s * 1e6
     return {
         "t_median_us": float(np.median(us)),
         "t_p95_us": float(np.percentile(us, 95)),
+        "t_p99_us": float(np.percentile(us, 99)),
         "t_max_us": float(np.max(us)),
     }
 

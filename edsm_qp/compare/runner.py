@@ -451,6 +451,7 @@ def _run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
     row["collisions"] = sum(int(p["collided"]) for p in per)
     row["collision_free"] = 1.0 - row["collisions"] / max(len(per), 1)
     row["min_clearance"] = min(p["min_clearance"] for p in per)
+    row["clearance_measure"] = _clearance_measure(real.obstacles)
     if upper:
         row["upper_violation"] = max(p["upper_violation"] for p in per)
         row["upper_violation_int"] = max(p["upper_violation_int"] for p in per)
@@ -483,6 +484,16 @@ def _run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
     }
 
 
+def _clearance_measure(obstacles: Sequence[Any]) -> str | None:
+    """``"distance"``, ``"h"`` or ``"mixed"``: what :func:`clearance_history` reports."""
+    from ..obstacles import ExpandedObstacle, Sphere
+
+    if not obstacles:
+        return None
+    euclid = [isinstance(o, (Sphere, ExpandedObstacle)) for o in obstacles]
+    return "distance" if all(euclid) else "h" if not any(euclid) else "mixed"
+
+
 def _metric(metrics: Any, *names: str) -> Any:
     for name in names:
         if isinstance(metrics, Mapping) and name in metrics:
@@ -503,6 +514,7 @@ def _run_uav(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
     clear = np.atleast_1d(np.asarray(_metric(m, "min_clearance"), dtype=float))
     row["n_traj"] = 1
     row["min_clearance"] = float(np.min(clear)) if clear.size else None
+    row["clearance_measure"] = "distance" if clear.size else None
     collided = _metric(m, "collided")
     if collided is None:
         collided = clear.size > 0 and float(np.min(clear)) < 0.0
@@ -519,6 +531,7 @@ def _run_uav(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         row["limit_violation"] = float(row["peak_overload_g"]) / float(n_max)
     row["t_median_us"] = _us(_metric(m, "compute_time_median", "compute_median", "t_median"))
     row["t_p95_us"] = _us(_metric(m, "compute_time_p95", "compute_p95", "t_p95"))
+    row["t_p99_us"] = _us(_metric(m, "compute_time_p99", "compute_p99", "t_p99"))
     row["t_max_us"] = _us(_metric(m, "compute_time_max", "compute_max", "t_max"))
     row["calls"] = int(np.asarray(res.t).shape[0])
     if row["intercepted"] is not None:

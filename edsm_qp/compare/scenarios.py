@@ -88,6 +88,65 @@ __all__ = [
 _SYSTEM_TYPES = ("linear", "second-order", "uniform")
 _OBSTACLE_TYPES = ("sphere", "ellipsoid", "halfspace", "expanded")
 
+#: Every key a DS scenario file may hold, per table (anything else is a ScenarioError).
+ALLOWED_KEYS: dict[str, tuple[str, ...]] = {
+    "": ("name", "description", "kind", "dim", "t_final", "dt", "goal_tol", "x0", "paper",
+         "system", "obstacles", "modulation", "filter", "random"),
+    "system.linear": ("type", "A", "x_star"),
+    "system.second-order": ("type", "dim_p", "kp", "kd", "goal"),
+    "system.uniform": ("type", "velocity"),
+    "obstacles.sphere": ("type", "center", "radius", "velocity"),
+    "obstacles.ellipsoid": ("type", "center", "axes", "exponents", "rotation", "velocity"),
+    "obstacles.halfspace": ("type", "normal", "offset"),
+    "obstacles.expanded": ("type", "center", "radius", "k", "alpha"),
+    "modulation": ("scaling", "rho", "tau", "free", "beta", "m", "tail_effect"),
+    "filter": ("gamma", "input_limits", "rate_limit", "slack_weight"),
+    "random": ("kind", "n_obstacles", "radius", "start_radius", "n_starts", "field_radius",
+               "keep_out"),
+}
+_TABLES = ("system", "obstacles", "modulation", "filter", "random")
+
+
+def _check_keys(data: Mapping[str, Any], where: str) -> None:
+    """Raise :class:`ScenarioError` for a key or table the schema does not have.
+
+    The message names the key, the file (in ``where``) and the keys allowed there, so a typo
+    such as ``roh =`` or ``[filtre]`` is an error instead of a silently ignored setting.
+    """
+    def check(table: Mapping[str, Any], allowed_at: str, label: str) -> None:
+        if not isinstance(table, Mapping):
+            raise ScenarioError(f"{where}: {label} must be a table, got {table!r}")
+        allowed = ALLOWED_KEYS[allowed_at]
+        unknown = [k for k in table if k not in allowed]
+        if unknown:
+            import difflib
+
+            k = unknown[0]
+            close = difflib.get_close_matches(k, allowed, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            what = "table" if isinstance(table[k], (Mapping, list)) and allowed_at == "" \
+                and isinstance(table[k], Mapping) else "key"
+            place = f"[{label}]" if label else "the top level"
+            raise ScenarioError(f"{where}: unknown {what} {k!r} in {place}{hint}; allowed: "
+                                f"{', '.join(allowed)}")
+
+    check(data, "", "")
+    for name in ("system", "modulation", "filter", "random"):
+        if name in data and not isinstance(data[name], Mapping):
+            raise ScenarioError(f"{where}: {name} must be a table [{name}], got {data[name]!r}")
+    system = data.get("system", {})
+    if system.get("type") in _SYSTEM_TYPES:
+        check(system, f"system.{system['type']}", f"system ({system['type']})")
+    obstacles = data.get("obstacles", [])
+    if not isinstance(obstacles, list):
+        raise ScenarioError(f"{where}: obstacles must be an array of tables [[obstacles]]")
+    for i, o in enumerate(obstacles):
+        if isinstance(o, Mapping) and o.get("type") in _OBSTACLE_TYPES:
+            check(o, f"obstacles.{o['type']}", f"obstacles[{i}] ({o['type']})")
+    for name in ("modulation", "filter", "random"):
+        if name in data:
+            check(data[name], name, name)
+
 
 class UniformFlow:
     r"""Constant flow :math:`\dot x = v` (a nominal DS without equilibrium).
@@ -248,6 +307,7 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     """
     name = str(data.get("name", "")).strip()
     where = f"scenario {name or '?'} ({source})"
+    _check_keys(data, where)
     if not name:
         raise ScenarioError(f"{where}: missing 'name'")
     kind = str(data.get("kind", "ds"))
@@ -344,8 +404,11 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     # build once for seed 0 so that every mistake shows up at load time
     try:
         real = scen.realize(0)
-    except ScenarioError:
-        raise
+    except ScenarioError as exc:
+        if source in str(exc):
+            raise
+        msg = str(exc).removeprefix(f"scenario {name}: ")
+        raise ScenarioError(f"{where}: {msg}") from None
     except (ValueError, TypeError, KeyError) as exc:
         raise ScenarioError(f"{where}: {exc}") from None
     if real.obstacles and x0.shape[0]:

@@ -61,7 +61,7 @@ class GuidanceMetrics:
         Duration of the run [s].
     stop_reason : str
         ``"intercepted"``, ``"passed"`` (closest approach past the target) or ``"time_limit"``.
-    compute_time_median, compute_time_p95, compute_time_max : float
+    compute_time_median, compute_time_p95, compute_time_p99, compute_time_max : float
         Wall time of one law call [s].
     law_calls : int
         Number of law calls.
@@ -87,6 +87,7 @@ class GuidanceMetrics:
     law_calls: int
     solver_failures: int
     max_slack: float
+    compute_time_p99: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """Plain-Python form (lists and floats), e.g. for JSON."""
@@ -378,6 +379,7 @@ def simulate(
         compute_time_median=float(np.median(ct)),
         compute_time_p95=float(np.percentile(ct, 95)),
         compute_time_max=float(np.max(ct)),
+        compute_time_p99=float(np.percentile(ct, 99)),
         law_calls=n_calls,
         solver_failures=int(getattr(law, "solver_failures", 0)),
         max_slack=float(getattr(law, "max_slack", 0.0)),
