@@ -511,7 +511,7 @@ _VIOLATION_WORDS = {
     "upper_violation": "the dynamics (ẋ_U ≠ f_U)",
     "limit_violation": "the input limit",
     "max_slack": "the QP constraints (slack > 0)",
-    "violated_steps": "the QP constraints (violated steps)",
+    "violated_steps": "the QP constraints (slack > 0)",
     "solver_failures": "the QP solver (failures)",
 }
 
@@ -521,23 +521,23 @@ def recommendation(verdicts: Sequence[Mapping[str, Any]], success_label: str | N
     ranked = rank_methods(verdicts)
     safe = [v for v in ranked if _is_safe(v)]
     roles: dict[str, list[str]] = {str(v["method"]): [] for v in ranked}
-    if safe:
-        if any(v["success"] is not None for v in safe) and success_label:
-            top = max(safe, key=lambda v: v["success"] or 0.0)
-            roles[str(top["method"])].append(f"the highest {success_label} rate")
-        timed = [v for v in safe if v["t_median_us"] is not None]
-        if timed:
-            fast = min(timed, key=lambda v: v["t_median_us"])
-            roles[str(fast["method"])].append("the fastest safe call")
-        margins = [v for v in safe if v["worst_clearance"] is not None]
-        if margins:
-            wide = max(margins, key=lambda v: v["worst_clearance"])
-            roles[str(wide["method"])].append("the widest worst-case margin")
-        limited = [v for v in safe if v["limit_use"] is not None]
-        if limited and len(limited) < len(safe) + 1:
-            within = min(limited, key=lambda v: v["limit_use"])
-            if within["limit_use"] <= 1.0 + 1e-6:
-                roles[str(within["method"])].append("input limits respected")
+
+    def unique_best(cands: list[Mapping[str, Any]], key: str, high: bool) -> None | str:
+        vals = [v for v in cands if v.get(key) is not None]
+        if len(vals) < 2:
+            return None
+        target = (max if high else min)(float(v[key]) for v in vals)
+        best = [v for v in vals if abs(float(v[key]) - target) <= 1e-9 * max(1.0, abs(target))]
+        return str(best[0]["method"]) if len(best) == 1 else None
+
+    for key, high, role in (("success", True, f"the highest {success_label} rate"),
+                            ("t_median_us", False, "the fastest safe call"),
+                            ("worst_clearance", True, "the widest worst-case margin")):
+        if key == "success" and not success_label:
+            continue
+        winner = unique_best(safe, key, high)
+        if winner is not None:
+            roles[winner].append(role)
     lines = []
     for i, v in enumerate(ranked, 1):
         m = str(v["method"])
@@ -545,6 +545,7 @@ def recommendation(verdicts: Sequence[Mapping[str, Any]], success_label: str | N
         succ = (f", {success_label} {_pct(v['success'])}"
                 if v["success"] is not None and success_label else "")
         t = f", {_fmt(v['t_median_us'])} µs median per call" if v["t_median_us"] else ""
+        every = "the 1 trajectory" if n == 1 else f"all {n} trajectories"
         if v["errors"]:
             why = f"**avoid**: {v['errors']} of {v['runs']} runs ended in an error"
         elif v["collision_free"] is not None and v["collision_free"] < 1.0:
@@ -554,11 +555,11 @@ def recommendation(verdicts: Sequence[Mapping[str, Any]], success_label: str | N
         elif v["violations"]:
             what = ", ".join(dict.fromkeys(_VIOLATION_WORDS.get(w, w)
                                            for w in v["violation_what"]))
-            why = (f"collision-free in all {n} trajectories, **but breaks {what}** in "
+            why = (f"collision-free in {every}, **but breaks {what}** in "
                    f"{v['violations']} of {v['runs']} runs")
         else:
             r = roles[m]
-            why = (f"**trust** — collision-free in all {n} trajectories, no violations"
+            why = (f"**trust** — collision-free in {every}, no violations"
                    + (f"; {', '.join(r)}" if r else ""))
         lines.append(f"{i}. {m}: {why}{succ}{t}.")
     return lines
@@ -627,13 +628,19 @@ def verdict_sections(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         hb += [f"<li>{_md_inline(line.split('. ', 1)[1])}</li>" for line in rec]
         hb.append("</ol>")
         short = {"collision-free [95 % CI]": "coll.-free [CI]",
-                 f"{label} [95 % CI]": f"{(label or '')[:5]}. [CI]",
+                 f"{label} [95 % CI]": {"converged": "conv. [CI]",
+                                        "intercepted": "hit [CI]"}.get(str(label),
+                                                                       f"{label} [CI]"),
                  "worst clearance": "worst clear.", "violated runs": "viol.",
                  "t median [µs]": "med [µs]", "t p99 [µs]": "p99 [µs]"}
         txt.append(f"Summary, {title}")
         txt += _text_grid([short.get(h, h) for h in header],
                           [[c + _TEXT_MARK[m] for c, m in row] for row in cells])
-        txt += [line.replace("**", "") for line in rec]
+        import textwrap
+
+        for line in rec:
+            txt += textwrap.wrap(line.replace("**", ""), TERMINAL_WIDTH,
+                                 subsequent_indent="   ")
         txt.append("")
         data[k] = {"title": title, "methods": verdicts, "recommendation":
                    [line.replace("**", "") for line in rec]}
@@ -713,7 +720,7 @@ def _jsonable(obj: Any) -> Any:
         return [_jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
         if obj.dtype.kind == "f":
-            return np.where(np.isfinite(obj), obj.astype(object), None).tolist()
+            return [_jsonable(v) for v in obj.tolist()] if obj.ndim else _jsonable(obj.item())
         return obj.tolist()
     if isinstance(obj, np.generic):
         return obj.item()
@@ -1034,9 +1041,9 @@ def make_figures(traces: Sequence[Mapping[str, Any]], fig_dir: Path) -> dict[str
 _CSS = """
 body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
 .scroll{max-width:100%;overflow-x:auto}
-table{border-collapse:collapse;margin:1em 0;font-size:13px}
-th,td{border:1px solid #ccc;padding:3px 7px;text-align:right;white-space:nowrap}
-th{background:#f0f0f0} td:first-child,td:nth-child(2){text-align:left}
+table{border-collapse:collapse;margin:1em 0;font-size:12.5px}
+th,td{border:1px solid #ccc;padding:3px 6px;text-align:right;white-space:nowrap}
+th{background:#f0f0f0;white-space:normal;vertical-align:bottom} td:first-child,td:nth-child(2){text-align:left}
 table.verdict td:nth-child(2){text-align:right}
 td.best{background:#d8f5d0;font-weight:bold}
 tr.bad td{background:#fdecec}

@@ -11,6 +11,18 @@ from edsm_qp import evaluate_obstacles
 OUTPUT = Path(__file__).with_name("output")
 
 
+def pyplot():
+    """``matplotlib.pyplot`` with the Agg backend, or exit with one line naming the extra."""
+    try:
+        import matplotlib
+    except ImportError:
+        raise SystemExit('this example needs matplotlib: pip install -e ".[plot]"') from None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def draw_obstacles_2d(ax, obstacles, lim, t=0.0, color="0.55"):
     """Fill every obstacle (the set h < 0) on the 2-D axes ``ax`` over the box ``lim``."""
     (x0, x1), (y0, y1) = lim

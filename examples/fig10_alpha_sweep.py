@@ -23,16 +23,17 @@ OUT = Path(__file__).with_name("output")
 
 def main() -> None:
     """Write the figure and print one line per alpha."""
-    import matplotlib
+    from _plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     sc = load_scenario("alpha-sweep")
     out = run_sweep(sc)
     ob = sc.obstacles[0]
-    fig, ax = plt.subplots(2, 2, figsize=(13, 9))
-    ax = ax.ravel()
+    fig = plt.figure(figsize=(15, 10.5))
+    gs = fig.add_gridspec(2, 3, height_ratios=[1.15, 1])
+    ax = [fig.add_subplot(gs[0, :]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1]),
+          fig.add_subplot(gs[1, 2])]
     cmap = plt.get_cmap("plasma")
     for j, (alpha, r) in enumerate(out):
         col = cmap(j / max(1, len(out) - 1))
@@ -52,7 +53,8 @@ def main() -> None:
     ax[0].set_xlabel("x [m]")
     ax[0].set_ylabel("y [m]")
     ax[0].set_title(f"(a) trajectories, tau = {sc.guidance['tau']:g} [-]")
-    ax[0].legend(fontsize=7, loc="lower left", ncol=2)
+    ax[0].set_aspect("equal")
+    ax[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax[1].set_ylim(0, 120)
     ax[1].set_xlabel("t [s]")
     ax[1].set_ylabel("clearance d - R [m]")

@@ -34,10 +34,9 @@ def trajectories(scenario, free):
 
 
 def main() -> None:
-    import matplotlib
+    from _plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from _plotting import draw_obstacles_2d, ellipsoid_surface, save
 
     scen = builtin_ds_scenarios()

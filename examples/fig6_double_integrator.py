@@ -17,17 +17,16 @@ from edsm_qp.compare.scenarios import builtin_ds_scenarios
 
 
 def main() -> None:
-    import matplotlib
+    from _plotting import draw_obstacles_2d, pyplot, save
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from _plotting import draw_obstacles_2d, save
+    plt = pyplot()
 
     sc = builtin_ds_scenarios()["fig6-double-integrator"]
     real = sc.realize(0)
     methods = {"DSM (Case 4)": DSM(real.obstacles), "EDSM (Case 5)": EDSM(real.obstacles,
                                                                           upper=real.upper)}
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    colors = {"DSM (Case 4)": "tab:orange", "EDSM (Case 5)": "tab:green"}
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5.0))
     lim = ((-7, 1), (-2.0, 3.0))
     for ax, (name, method) in zip(axes[:2], methods.items()):
         draw_obstacles_2d(ax, real.obstacles, lim)
@@ -39,17 +38,19 @@ def main() -> None:
             ax.plot(orig.x[:, 0], orig.x[:, 1], "--", color="tab:red", lw=1)
             ax.plot(tr.x[:, 0], tr.x[:, 1], "-", color="tab:blue", lw=1.6)
             axes[2].semilogy(tr.t[:-1], np.maximum(viol, 1e-17),
-                             color="tab:orange" if name.startswith("DSM") else "tab:green",
+                             color=colors[name],
                              label=name if j == 0 else None)
             print(f"{name:14s} x0={x0.tolist()}: min h = {tr.min_h.min():.3f}, "
                   f"max |x1' - x2| = {viol.max():.3g}")
         ax.plot(0, 0, "k*", ms=12)
-        ax.set(xlim=lim[0], ylim=lim[1], title=name, xlabel="x1", ylabel="x2 = x1'",
-               aspect="equal")
-    axes[2].set(title="upper-part violation |x1' - x2| (EDSM: exactly 0, drawn at 1e-17)",
-                xlabel="t [s]", ylim=(1e-18, 10))
-    axes[2].legend()
-    fig.suptitle("Double integrator: original (dashed) vs modulated (solid) — scenario is ours")
+        ax.set(xlim=lim[0], ylim=lim[1], title=name, xlabel="x1 (position) [state units]",
+               ylabel="x2 = x1' (velocity) [state units/s]", aspect="equal")
+    axes[2].set(title="upper-part violation |x1' - x2|\n(EDSM: exactly 0, drawn at 1e-17)",
+                xlabel="t [s]", ylabel="|x1' - x2| [state units/s] (log)", ylim=(1e-18, 10))
+    axes[2].legend(fontsize=8)
+    fig.suptitle("Double integrator: original (red, dashed) vs modulated (blue, solid) — "
+                 "scenario is ours")
+    fig.tight_layout()
     print("wrote", save(fig, "fig6_double_integrator.png"))
 
 

@@ -21,15 +21,23 @@ OUT = Path(__file__).with_name("output")
 
 def plot_case(case: str, out_name: str, title: str) -> Path:
     """Run ``case`` with PN and PN + EDSM and write the four-panel figure; returns the PNG path."""
-    import matplotlib
+    import sys
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _plotting import pyplot
 
+    plt = pyplot()
     sc = load_scenario(case)
     pn = simulate(sc, "pn")
     ed = simulate(sc, "pn+edsm")
     m = ed.metrics
+    print(f"{'law':8s} {'collided':>8} {'min clear. [m]':>14} {'intercept [s]':>13} "
+          f"{'miss [m]':>8} {'peak [g]':>8} {'effort [m^2/s^3]':>16}")
+    for name, res in (("pn", pn), ("pn+edsm", ed)):
+        r = res.metrics
+        it = "–" if r.intercept_time is None else f"{r.intercept_time:.2f}"
+        print(f"{name:8s} {str(r.collided):>8} {r.min_clearance.min():14.1f} {it:>13} "
+              f"{r.miss_distance:8.2f} {r.peak_overload_g:8.2f} {r.effort:16.1f}")
     fig, ax = plt.subplots(2, 2, figsize=(11, 8.5))
     a = ax[0, 0]
     a.plot(pn.uav[:, 0], pn.uav[:, 1], "--", color="0.5", lw=1, label="UAV, PN only")
@@ -83,7 +91,7 @@ def plot_case(case: str, out_name: str, title: str) -> Path:
 
 
 def main() -> None:
-    """Write the figure and print the metrics."""
+    """Print the metrics of both laws and write the figure."""
     path = plot_case("paper-case1", "fig7_paper_case1.png",
                      "Fig. 7: five moving obstacles, constant-velocity target")
     print(f"wrote {path}")

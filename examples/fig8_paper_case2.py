@@ -13,7 +13,7 @@ from pathlib import Path
 
 
 def main() -> None:
-    """Write the figure."""
+    """Print the metrics of both laws and write the figure."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from fig7_paper_case1 import plot_case
 

@@ -34,10 +34,13 @@ def reaction_index(res: GuidanceResult, offset: float = 2.0) -> int:
 
 def main() -> None:
     """Write the figure and print one line per tau."""
-    import matplotlib
+    import sys
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _plotting import pyplot
+
+    plt = pyplot()
+    import matplotlib
 
     sc = load_scenario("tau-sweep")
     out = run_sweep(sc)
@@ -56,8 +59,10 @@ def main() -> None:
         print(f"{tau:7.2f} {m.effort:16.1f} {absint:13.1f} {m.peak_overload_g:8.2f} "
               f"{m.intercept_time:13.3f} {m.min_clearance[0]:14.1f} {react[j]:19.1f}{mark}")
 
-    fig, ax = plt.subplots(2, 2, figsize=(13, 9))
-    ax = ax.ravel()
+    fig = plt.figure(figsize=(15, 10.5))
+    gs = fig.add_gridspec(2, 3, height_ratios=[1.15, 1])
+    ax = [fig.add_subplot(gs[0, :]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1]),
+          fig.add_subplot(gs[1, 2])]
     cmap = plt.get_cmap("viridis")
     norm = matplotlib.colors.Normalize(vmin=float(taus.min()), vmax=float(taus.max()))
     for tau, r in out:
@@ -78,9 +83,9 @@ def main() -> None:
     ax[0].set_xlabel("x [m]")
     ax[0].set_ylabel("y [m]")
     ax[0].set_title(f"(a) trajectories, alpha = {sc.guidance['alpha']:g} m")
-    ax[0].legend(fontsize=8, loc="upper left", ncol=2)
+    ax[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.12, 1.0))
     sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(sm, ax=ax[0], label="tau [-]")
+    fig.colorbar(sm, ax=ax[0], label="tau [-]", fraction=0.03)
     fig.colorbar(sm, ax=ax[1], label="tau [-]")
     ax[1].set_xlabel("t [s]")
     ax[1].set_ylabel("overload a / g0 [g]")

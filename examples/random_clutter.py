@@ -40,10 +40,9 @@ def _filtered(flt):
 
 
 def main() -> None:
-    import matplotlib
+    from _plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from _plotting import draw_obstacles_2d, save
 
     sc = builtin_ds_scenarios()["random-2d"]

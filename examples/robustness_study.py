@@ -109,10 +109,9 @@ def main(seeds: int = SEEDS, sigmas=SIGMAS, settings=SETTINGS) -> dict:
 
 
 def _figure(results, settings, sigmas) -> None:
-    import matplotlib
+    from _plotting import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(8.5, 4.8))
     width = 0.8 / len(settings)

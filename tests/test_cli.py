@@ -130,6 +130,12 @@ def test_bench_subcommand(tmp_path: Path) -> None:
     assert (100, 3) in sizes and (10, 10) in sizes and (1, 3) in sizes
     assert all(r["median_us"] > 0 for r in data["results"])
     assert "edsm n_obstacles=100 dim=3" in res.stdout
+    # a compact table: no dotted keys, at most 100 columns; figures in the bench report
+    assert max(len(line) for line in res.stdout.splitlines() if not line.startswith(
+        ("== ", "wrote "))) <= 100
+    assert not any(line.startswith("machine.") for line in res.stdout.splitlines())
+    assert (tmp_path / "bench.html").is_file()
+    assert (tmp_path / "figures" / "bench_scaling.png").is_file()
 
 
 @pytest.mark.parametrize(
@@ -276,3 +282,195 @@ def test_bad_scenario_values_and_sweep_values_exit_2(tmp_path: Path) -> None:
     ):
         res = run_cli("sweep", *args, "--workers", "0", "--out", str(tmp_path / "s"))
         assert res.returncode == 2 and text in res.stderr, res.stderr
+
+
+# -- issue 8: reports that decide, a CLI without rough edges ------------------------------------
+def test_report_opens_with_a_verdict(compared: tuple[Path, str]) -> None:
+    out, stdout = compared
+    md = (out / "report.md").read_text(encoding="utf-8")
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert md.index("## Summary") < md.index("## Dynamical-system scenarios: per scenario")
+    summary = md.split("## Summary", 1)[1].split("\n## ", 1)[0]
+    assert "collision-free [95 % CI]" in summary and "Recommendation" in summary
+    rec = [line for line in summary.splitlines() if line[:2] in ("1.", "2.", "3.", "4.")]
+    # nominal collides twice in 'tiny' (of 2 trajectories): ranked last, not trusted
+    ds_rec = rec[:3]
+    assert ds_rec[-1].startswith("3. nominal") and "do not trust" in ds_rec[-1]
+    assert "collides in 100 % of 2 trajectories" in ds_rec[-1]
+    assert "**trust**" in ds_rec[0]
+    # a collision is red, and a colliding method never gets the "best" mark
+    assert '<td class="bad">2</td>' in html
+    nominal_row = next(line for line in html.splitlines() if "<td>tiny</td><td>nominal</td>" in line)
+    assert 'class="best"' not in nominal_row and nominal_row.startswith('<tr class="bad">')
+    assert "**-0.35**" not in md and "-0.35 ✗" in md
+    # timing: median and p99 only (max stays in the CSV)
+    assert "max [µs]" not in md and "p99 [µs]" in md
+    assert "t_max_us" in (out / "results.csv").read_text(encoding="utf-8").splitlines()[0]
+    # figures say which seed they show
+    assert "the figures show seed 0" in md
+    # the terminal starts with the verdict and fits 100 columns
+    assert stdout.startswith("Summary, Dynamical-system scenarios")
+    assert max(len(line) for line in stdout.splitlines() if not line.startswith("wrote ")) <= 100
+
+
+@pytest.mark.parametrize(
+    ("patch", "key"),
+    [
+        ("[modulation]\nroh = 2.0\n", "'roh' in [modulation] (did you mean 'rho'?)"),
+        ("[filter]\ninput_limit = [-1.0, 1.0]\n", "'input_limit' in [filter]"),
+        ("[filtre]\ngamma = 1.0\n", "unknown table 'filtre' in the top level"),
+        ('[[obstacles]]\ntype = "sphere"\ncentre = [3.0, 3.0]\nradius = 0.5\n', "'centre'"),
+    ],
+)
+def test_unknown_scenario_keys_are_errors(tmp_path: Path, patch: str, key: str) -> None:
+    f = tmp_path / "typo.toml"
+    f.write_text(TINY + patch, encoding="utf-8")
+    res = run_cli("compare", "--scenario", str(f), "--workers", "0", "--out", str(tmp_path / "o"))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert key in lines[0] and str(f) in lines[0] and "allowed:" in lines[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_bad_value_errors_name_the_file(tmp_path: Path) -> None:
+    f = tmp_path / "big.toml"
+    f.write_text(TINY.replace("radius = 0.5", 'radius = "big"'), encoding="utf-8")
+    res = run_cli("compare", "--scenario", str(f), "--workers", "0", "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and str(f) in res.stderr and "'big'" in res.stderr
+
+
+def test_scenarios_show_prints_a_file_to_copy(tmp_path: Path) -> None:
+    from edsm_qp.compare import load_ds_scenario
+
+    res = run_cli("scenarios", "--show", "fig6-double-integrator")
+    assert res.returncode == 0, res.stderr
+    first = res.stdout.splitlines()[0]
+    assert first.startswith("# ") and first.endswith("fig6-double-integrator.toml")
+    assert Path(first[2:]).is_file()
+    copy = tmp_path / "mine.toml"
+    copy.write_text(res.stdout, encoding="utf-8")
+    assert load_ds_scenario(copy).name == "fig6-double-integrator"
+    bad = run_cli("scenarios", "--show", "nope")
+    assert bad.returncode == 2 and "unknown scenario 'nope'" in bad.stderr
+
+
+def test_out_naming_a_file_is_one_line(tmp_path: Path) -> None:
+    f = tmp_path / "taken"
+    f.write_text("x", encoding="utf-8")
+    for sub in (["compare", "--scenario", "fig5-case1"], ["sweep", "--scenario", "fig5-case1",
+                                                         "--param", "rho=1,2"]):
+        res = run_cli(*sub, "--workers", "0", "--out", str(f))
+        assert res.returncode == 2 and res.stdout == ""
+        assert res.stderr.strip().splitlines() == [
+            f"edsm-qp: error: --out {str(f)!r} is an existing file, not a directory; give a "
+            "directory"]
+
+
+def test_report_rebuilds_and_resume_skips_finished_rows(
+    compared: tuple[Path, str], tmp_path: Path, tiny: Path
+) -> None:
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(compared[0], out)
+    (out / "report.md").unlink()
+    (out / "report.html").unlink()
+    res = run_cli("report", str(out), "--quiet")
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip().splitlines() == [
+        f"5 rows; wrote {out / 'report.md'}, {out / 'report.html'}"]
+    md = (out / "report.md").read_text(encoding="utf-8")
+    assert "## Summary" in md and "| tiny | edsm+qp |" in md
+    assert "figures/tiny_trajectories.png" in md  # redrawn from DIR/traces
+    # the same run with --resume runs nothing and keeps every row
+    res = run_cli(
+        "compare", "--scenario", str(tiny), "--scenario", "paper-case1",
+        "--method", "nominal", "--method", "edsm", "--method", "edsm+qp",
+        "--method", "pn", "--method", "pn+edsm", "--workers", "0", "--out", str(out),
+        "--resume", "--json", "--no-figures",
+    )
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert data["runs"] == 5 and "5 rows resumed" in data["execution"]
+    assert [m["method"] for m in data["summary"]["ds"]["methods"]] == ["nominal", "edsm",
+                                                                       "edsm+qp"]
+    nominal = data["summary"]["ds"]["methods"][0]
+    assert nominal["collision_free"] == 0.0 and nominal["collision_free_ci"][1] < 0.85
+    bad = run_cli("report", str(tmp_path / "nothing"))
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_large_sweep_asks_for_yes(tmp_path: Path) -> None:
+    res = run_cli("sweep", "--scenario", "tau-sweep", "--param", "tau=0.1:3:3000",
+                  "--workers", "0", "--out", str(tmp_path / "s"))
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines() == [
+        "edsm-qp: error: this sweep is 3000 runs (more than 2000); pass --yes to run it, or "
+        "use fewer values / seeds"]
+    assert not (tmp_path / "s").exists()
+
+
+def test_sweep_prints_the_run_count_and_an_estimate(tiny: Path, tmp_path: Path) -> None:
+    res = run_cli("sweep", "--scenario", str(tiny), "--param", "rho=0.5:2:20",
+                  "--workers", "0", "--no-figures", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    first = res.stdout.splitlines()[0]
+    assert first.startswith("sweep: 20 runs, estimated ~") and "per run on 1 worker" in first
+    assert "(min–max)" not in res.stdout  # a deterministic scenario: one seed, no spread
+
+
+def test_interrupt_under_dask_is_one_line(tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", "random-2d",
+         "--seeds", "20", "--workers", "2", "--no-figures", "--out", str(tmp_path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env,
+        start_new_session=True,  # Ctrl-C in a terminal signals the whole process group
+    )
+    csv_path = tmp_path / "results.csv"
+    deadline = time.monotonic() + 150
+    while time.monotonic() < deadline:
+        if csv_path.is_file() and len(csv_path.read_text(encoding="utf-8").splitlines()) >= 3:
+            break
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("edsm-qp: interrupted;"), err
+    assert "Traceback" not in err and out == ""
+    with csv_path.open(encoding="utf-8") as fh:
+        assert len(list(csv.DictReader(fh))) >= 2
+
+
+def test_bench_json_and_no_banners(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import edsm_qp.bench as bench
+    from edsm_qp.cli import main
+
+    monkeypatch.setattr(bench, "available_areas", lambda: ["fine"])
+    monkeypatch.setattr(bench, "run_area", lambda name, quick=False: {
+        "results": [{"name": "call", "median_us": 1.5, "p95_us": 2.0, "max_us": 3.0}]})
+    assert main(["bench", "--json", "--out", str(tmp_path)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["fine"]["results"][0]["median_us"] == 1.5
+    # C-level banners (HiGHS prints its copyright on fd 1) do not reach the terminal
+    code = ("import os\nfrom edsm_qp.bench import _silenced\nwith _silenced():\n"
+            "    os.write(1, b'Running HiGHS banner\\n')\n    print('py banner')\nprint('after')")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=60)
+    assert res.stdout == "after\n" and res.stderr == ""
+
+
+def test_examples_without_matplotlib_say_what_to_install(tmp_path: Path) -> None:
+    fake = tmp_path / "fake"
+    (fake / "matplotlib").mkdir(parents=True)
+    (fake / "matplotlib" / "__init__.py").write_text("raise ImportError('no matplotlib')\n")
+    env = dict(os.environ, PYTHONPATH=f"{fake}{os.pathsep}{ROOT}")
+    res = subprocess.run([sys.executable, str(ROOT / "examples" / "fig6_double_integrator.py")],
+                         capture_output=True, text=True, timeout=60, env=env, cwd=tmp_path)
+    assert res.returncode == 1
+    assert res.stderr.strip() == 'this example needs matplotlib: pip install -e ".[plot]"'

@@ -117,7 +117,7 @@ def test_cli_reference_covers_every_subcommand():
 
     parser = build_parser()
     subs = cli_reference.subcommands(parser)
-    assert set(subs) == {"compare", "sweep", "bench", "scenarios"}
+    assert set(subs) == {"compare", "report", "sweep", "bench", "scenarios"}
     for sub in subs.values():
         text = cli_reference.help_text(sub)
         for action in sub._actions:
