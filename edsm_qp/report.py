@@ -1043,7 +1043,8 @@ body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0
 .scroll{max-width:100%;overflow-x:auto}
 table{border-collapse:collapse;margin:1em 0;font-size:12.5px}
 th,td{border:1px solid #ccc;padding:3px 6px;text-align:right;white-space:nowrap}
-th{background:#f0f0f0;white-space:normal;vertical-align:bottom} td:first-child,td:nth-child(2){text-align:left}
+th{background:#f0f0f0;white-space:normal;vertical-align:bottom}
+td:first-child,td:nth-child(2){text-align:left}
 table.verdict td:nth-child(2){text-align:right}
 td.best{background:#d8f5d0;font-weight:bold}
 tr.bad td{background:#fdecec}

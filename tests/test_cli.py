@@ -300,7 +300,8 @@ def test_report_opens_with_a_verdict(compared: tuple[Path, str]) -> None:
     assert "**trust**" in ds_rec[0]
     # a collision is red, and a colliding method never gets the "best" mark
     assert '<td class="bad">2</td>' in html
-    nominal_row = next(line for line in html.splitlines() if "<td>tiny</td><td>nominal</td>" in line)
+    nominal_row = next(line for line in html.splitlines()
+                       if "<td>tiny</td><td>nominal</td>" in line)
     assert 'class="best"' not in nominal_row and nominal_row.startswith('<tr class="bad">')
     assert "**-0.35**" not in md and "-0.35 ✗" in md
     # timing: median and p99 only (max stays in the CSV)
