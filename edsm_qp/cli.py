@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -384,7 +385,9 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     errors = sum(1 for r in rows if r.get("status") != "ok")
     outcome = (f"{len(rows)} runs ({mode}) in {wall:.1f} s"
                + (f", {errors} with errors (see the report)" if errors else ""))
-    files = f"wrote {rep['markdown']}, {rep['html']}, {writer.csv_path}, {writer.json_path}"
+    files = (f"wrote {out}{os.sep}: {Path(rep['markdown']).name}, {Path(rep['html']).name}, "
+             f"{writer.csv_path.name}, {writer.json_path.name}"
+             + (", figures/" if rep["figures"] else ""))
     if args.json:
         _print_json({"summary": verdict_sections(rows)["data"], "runs": len(rows),
                      "errors": errors, "execution": mode, "wall_time_s": round(wall, 1),
@@ -498,7 +501,9 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
     errors = sum(1 for r in rows if r.get("status") != "ok")
     outcome = (f"{len(rows)} runs ({mode}) in {wall:.1f} s"
                + (f", {errors} with errors" if errors else ""))
-    files = f"wrote {rep['markdown']}, {rep['html']}, {writer.csv_path}, {writer.json_path}"
+    files = (f"wrote {out}{os.sep}: {Path(rep['markdown']).name}, {Path(rep['html']).name}, "
+             f"{writer.csv_path.name}, {writer.json_path.name}"
+             + (", figures/" if rep["figures"] else ""))
     if args.json:
         _print_json({"points": rep["points"], "runs": len(rows), "errors": errors,
                      "execution": mode, "wall_time_s": round(wall, 1)})

@@ -627,15 +627,16 @@ def verdict_sections(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         hb.append("</table></div><p>Recommendation, most trustworthy first:</p><ol>")
         hb += [f"<li>{_md_inline(line.split('. ', 1)[1])}</li>" for line in rec]
         hb.append("</ol>")
-        short = {"collision-free [95 % CI]": "coll.-free [CI]",
-                 f"{label} [95 % CI]": {"converged": "conv. [CI]",
-                                        "intercepted": "hit [CI]"}.get(str(label),
-                                                                       f"{label} [CI]"),
-                 "worst clearance": "worst clear.", "violated runs": "viol.",
-                 "t median [µs]": "med [µs]", "t p99 [µs]": "p99 [µs]"}
+        short = {"collision-free [95 % CI]": "coll.-free % [CI]",
+                 f"{label} [95 % CI]": {"converged": "conv. % [CI]",
+                                        "intercepted": "hit % [CI]"}.get(str(label),
+                                                                         f"{label} % [CI]"),
+                 "worst clearance": "worst cl.", "violated runs": "viol.",
+                 "limit use": "limit", "t median [µs]": "med [µs]", "t p99 [µs]": "p99 [µs]"}
         txt.append(f"Summary, {title}")
         txt += _text_grid([short.get(h, h) for h in header],
-                          [[c + _TEXT_MARK[m] for c, m in row] for row in cells])
+                          [[c.replace(" % [", " [") + _TEXT_MARK[m] for c, m in row]
+                           for row in cells])
         import textwrap
 
         for line in rec:
