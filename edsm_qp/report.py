@@ -877,10 +877,10 @@ def _ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> No
     plt = _plt()
     dim = int(traces[0]["dim"])
     n = len(traces)
-    ncol = min(3 if dim != 3 else 2, n)
+    ncol = min(3, n)
     nrow = int(math.ceil(n / ncol))
     proj = {"projection": "3d"} if dim == 3 else {}
-    size = (4.2, 4.0) if dim != 3 else (5.6, 5.4)
+    size = (4.2, 4.0) if dim != 3 else (5.0, 4.8)
     fig = plt.figure(figsize=(size[0] * ncol, size[1] * nrow))
     allx = np.vstack([tr["x"] for t in traces for tr in t["trajectories"]])
     specs = traces[0]["obstacles"]
@@ -935,7 +935,7 @@ def _ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> No
         ax.set_title(str(tr["method"]))
     fig.suptitle(f"{traces[0]['scenario']}: trajectories of seed 0 (obstacles in grey, "
                  "start dots, goal star)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.45 / fig.get_figheight()))
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
@@ -1304,7 +1304,7 @@ def _sweep_figure(
     m = rows[0]["method"] if rows else "?"
     sc = rows[0]["scenario"] if rows else "?"
     fig.suptitle(f"sweep of {', '.join(params)} for {m} on {sc}", fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.35 / fig.get_figheight()))
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
