@@ -22,6 +22,7 @@ import platform
 import subprocess
 import sys
 import tempfile
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -31,19 +32,9 @@ OUT = ROOT / "docs" / "generated" / "compare.rst"
 README = ROOT / "README.md"
 BEGIN, END = "<!-- compare:begin -->", "<!-- compare:end -->"
 
-#: The README's abridged table: scenarios shown in full, and its columns.
+#: The README's abridged tables: the scenarios shown in full.
 README_DS = ("fig5-case1", "fig6-double-integrator")
-README_DS_COLS = (("collisions", "collisions", "sum"), ("min_clearance", "min clearance", "min"),
-                  ("upper_violation", "upper viol. [1/s]", "max"),
-                  ("limit_violation", "limit use [-]", "max"),
-                  ("t_median_us", "t median [µs]", "median"),
-                  ("solver_failures", "QP failures", "sum"))
 README_UAV = ("paper-case1", "paper-case2")
-README_UAV_COLS = (("collisions", "collisions", "sum"),
-                   ("min_clearance", "min clearance [m]", "min"),
-                   ("intercept_time", "intercept time [s]", "mean"),
-                   ("peak_overload_g", "peak overload [g]", "max"),
-                   ("t_median_us", "t median [µs]", "median"))
 
 #: Per-method summary over every DS scenario: (key, header, aggregation).
 METHOD_SUMMARY = (
@@ -95,20 +86,44 @@ def _list_table(header: Sequence[str], cells: Sequence[Sequence[tuple[str, bool]
     return lines
 
 
+def _verdict_tables(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The report's summary (collision-free and success rates with 95 % intervals, ranked)."""
+    from edsm_qp.report import KINDS, _verdict_cells, method_verdicts, recommendation
+
+    out: list[str] = []
+    for kind, spec in KINDS.items():
+        verdicts = method_verdicts(rows, kind)
+        if not verdicts:
+            continue
+        label = spec.success[1] if spec.success else None
+        title = f"Summary: {spec.heading.lower()}"
+        out += [title, "~" * len(title), ""]
+        header, cells = _verdict_cells(verdicts, label)
+        out += _list_table(header, [[(c + (" ✗" if m == "bad" else ""), False) for c, m in row]
+                                    for row in cells])
+        out += [line.replace("*", "") .replace(". ", ". ", 1) for line in
+                recommendation(verdicts, label)]
+        out.append("")
+    return out
+
+
 def _scenario_tables(rows: Sequence[Mapping[str, Any]], kind: str) -> list[str]:
-    from edsm_qp.report import DS_SUMMARY, TERMINAL_SKIP, UAV_SUMMARY, _table_cells, summarize
+    from edsm_qp.report import DS_SUMMARY, TERMINAL_SKIP, UAV_SUMMARY, summarize
 
     cols = tuple(c for c in (DS_SUMMARY if kind == "ds" else UAV_SUMMARY)
                  if c[0] not in TERMINAL_SKIP)
     sub = [r for r in rows if r.get("kind", "ds") == kind]
     if not sub:
         return []
-    header, cells = _table_cells(summarize(sub, cols), cols)
+    from edsm_qp.report import _table_marks
+
+    header, marks = _table_marks(summarize(sub, cols), cols)
     prev = None
     shown = []
-    for row in cells:
+    for row in marks:
         scen = row[0][0]
-        shown.append([("" if scen == prev else scen, False), *row[1:]])
+        shown.append([("" if scen == prev else scen, False),
+                      *((c + (" ✗" if m == "bad" else ""), m == "best") for c, m in row[1:])])
         prev = scen
     return _list_table(header, shown)
 
@@ -185,41 +200,30 @@ def render(data: Mapping[str, Any], machine: str, source: str) -> str:
     cells = [[(str(s["method"]), False)] + [(_num(s[k]), False) for k, _, _ in METHOD_SUMMARY]
              for s in summary]
     out += _list_table(["method"] + [h for _, h, _ in METHOD_SUMMARY], cells)
+    out += _verdict_tables(rows)
     out += ["DS scenarios", "~~~~~~~~~~~~", ""]
     out += _scenario_tables(rows, "ds")
     out += ["UAV scenarios", "~~~~~~~~~~~~~", ""]
     out += _scenario_tables(rows, "uav")
-    out += ["Bold: the best value in its scenario (ties included); – : not applicable.", ""]
+    out += ["Bold: the best value in its scenario among the collision-free methods (ties "
+            "included); ✗: a collision, a violation or an error; – : not applicable.", ""]
     return "\n".join(out)
 
 
-def _text_table(
-    rows: Sequence[Mapping[str, Any]], cols: Sequence[tuple[str, str, str]]
-) -> list[str]:
-    from edsm_qp.report import _table_cells, summarize
-
-    header, cells = _table_cells(summarize(rows, cols), cols)
-    text = [[c + ("*" if b else "") for c, b in row] for row in cells]
-    w = [max(len(h), *(len(r[j]) for r in text)) for j, h in enumerate(header)]
-    lines, prev = ["  ".join(h.ljust(w[j]) for j, h in enumerate(header)).rstrip()], None
-    for r in text:
-        shown = [("" if j == 0 and c == prev else c) for j, c in enumerate(r)]
-        prev = r[0]
-        lines.append("  ".join(c.ljust(w[j]) for j, c in enumerate(shown)).rstrip())
-    return lines
-
-
 def readme_block(data: Mapping[str, Any], machine: str) -> str:
-    """The README's abridged comparison table (between the markers), from ``results.json``."""
-    from edsm_qp.report import summarize
+    """The README's comparison block (between the markers), from ``results.json``: the verdict
+    of every scenario kind, then the abridged per-scenario tables (at most 100 columns)."""
+    from edsm_qp.report import format_table, summarize, verdict_sections
 
     rows = data["rows"]
     meta = data.get("meta", {})
-    ds = [r for r in rows if r.get("scenario") in README_DS]
-    uav = [r for r in rows if r.get("scenario") in README_UAV]
     lines = [f"{len(rows)} runs in {meta.get('wall_time_s', '?')} s "
              f"({meta.get('execution', '?')}) on {machine}:", "", "```"]
-    lines += _text_table(ds, README_DS_COLS)
+    lines += verdict_sections(rows)["text"].splitlines()
+    lines.append("")
+    shown = [r for r in rows if r.get("scenario") in README_DS + README_UAV]
+    table = format_table(shown).splitlines()
+    lines += table[:-1]
     rnd = [r for r in rows if str(r.get("scenario", "")).startswith("random-")]
     if rnd:
         cols = (("collisions", "", "sum"), ("min_clearance", "", "min"))
@@ -228,15 +232,16 @@ def readme_block(data: Mapping[str, Any], machine: str) -> str:
         nom = {s["scenario"]: s for s in summ if s["method"] == "nominal"}
         others = [s for s in summ if s["method"] != "nominal"]
         hits = sum(int(s["collisions"] or 0) for s in others)
-        lines.append(
-            f"{' / '.join(names)}  nominal  "
-            + " / ".join(_num(nom[n]["collisions"]) for n in names if n in nom) + "  "
-            + " / ".join(_num(nom[n]["min_clearance"]) for n in names if n in nom)
-            + f"; avoiding methods: {hits} collisions in total")
-    lines.append("")
-    lines += _text_table(uav, README_UAV_COLS)
+        lines += textwrap.wrap(
+            f"{' / '.join(names)}: nominal collides "
+            + " / ".join(_num(nom[n]["collisions"]) for n in names if n in nom) + " times, "
+            + "min clearance " + " / ".join(_num(nom[n]["min_clearance"]) for n in names
+                                            if n in nom)
+            + f"; avoiding methods: {hits} collisions in total", 100)
+        lines.append("")
+    lines.append(table[-1])
     lines.append("```")
-    return "\n".join(lines)
+    return "\n".join(line.rstrip() for line in lines)
 
 
 def update_readme(data: Mapping[str, Any], machine: str, path: Path = README) -> None:
