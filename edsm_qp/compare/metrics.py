@@ -9,6 +9,8 @@ Columns (``None`` where a metric does not apply):
 ``collisions``         trajectories that entered an obstacle (any ``h_i < -1e-9``)  [count]
 ``min_clearance``      smallest distance to an obstacle surface: Euclidean for spheres/circles
                        [state units, m for UAV], the barrier value ``h`` for other shapes [-]
+``clearance_measure``  what ``min_clearance`` is in that scenario: ``"distance"`` (every
+                       obstacle a sphere / circle / ball), ``"h"`` (none), ``"mixed"``
 ``upper_violation``    :math:`\max |\dot x_U - f_U(x)|` over every call [state units/s]
 ``upper_violation_int`` :math:`\int |\dot x_U - f_U(x)|\,dt` (worst trajectory) [state units]
 ``limit_violation``    :math:`\max |u| / u_{max}` (>1 means the limit was exceeded) [-]
@@ -28,7 +30,7 @@ Columns (``None`` where a metric does not apply):
 ``accel_error``        multirotor: RMS of flown minus commanded acceleration (the lag) [m/s²]
 ``peak_thrust``        multirotor: largest collective rotor thrust [× weight]
 ``peak_tilt``          multirotor: largest tilt of the body z axis [deg]
-``t_median_us`` ...    compute time of one step call (median, p95, max) [µs]
+``t_median_us`` ...    compute time of one step call (median, p95, p99, max) [µs]
 ``solver_failures``    QP calls not solved (status other than solved) or fallen back [count]
 ``max_slack``          largest QP slack [rate units]; ``violated_steps`` calls with slack > tol
 =====================  ==========================================================================
@@ -63,6 +65,7 @@ COLUMNS: tuple[str, ...] = (
     "collisions",
     "collision_free",
     "min_clearance",
+    "clearance_measure",
     "upper_violation",
     "upper_violation_int",
     "limit_violation",
@@ -82,13 +85,15 @@ COLUMNS: tuple[str, ...] = (
     "calls",
     "t_median_us",
     "t_p95_us",
+    "t_p99_us",
     "t_max_us",
     "solver_failures",
     "max_slack",
     "violated_steps",
     "wall_s",
 )
-TIMING_COLUMNS: frozenset[str] = frozenset({"t_median_us", "t_p95_us", "t_max_us", "wall_s"})
+TIMING_COLUMNS: frozenset[str] = frozenset(
+    {"t_median_us", "t_p95_us", "t_p99_us", "t_max_us", "wall_s"})
 #: Metrics where a larger value is better (for highlighting the best method).
 HIGHER_IS_BETTER: frozenset[str] = frozenset(
     {"min_clearance", "converged", "intercepted", "collision_free"})
@@ -111,9 +116,11 @@ LOWER_IS_BETTER: frozenset[str] = frozenset(
         "peak_tilt",
         "t_median_us",
         "t_p95_us",
+        "t_p99_us",
         "t_max_us",
         "solver_failures",
         "max_slack",
+        "violated_steps",
     }
 )
 
@@ -126,7 +133,7 @@ COLLISION_TOL = 1e-3
 
 
 def timing_stats(seconds: np.ndarray) -> dict[str, float | None]:
-    """Median, 95th percentile and maximum of per-call times, in microseconds.
+    """Median, 95th and 99th percentile and maximum of per-call times, in microseconds.
 
     Parameters
     ----------
@@ -135,11 +142,12 @@ def timing_stats(seconds: np.ndarray) -> dict[str, float | None]:
     """
     s = np.asarray(seconds, dtype=float)
     if s.size == 0:
-        return {"t_median_us": None, "t_p95_us": None, "t_max_us": None}
+        return {"t_median_us": None, "t_p95_us": None, "t_p99_us": None, "t_max_us": None}
     us = s * 1e6
     return {
         "t_median_us": float(np.median(us)),
         "t_p95_us": float(np.percentile(us, 95)),
+        "t_p99_us": float(np.percentile(us, 99)),
         "t_max_us": float(np.max(us)),
     }
 

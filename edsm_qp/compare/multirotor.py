@@ -120,7 +120,7 @@ MULTIROTOR_SUMMARY: tuple[tuple[str, str, str], ...] = (
     ("peak_thrust", "peak thrust [×weight]", "max"),
     ("peak_tilt", "peak tilt [deg]", "max"),
     ("t_median_us", "t median [µs]", "median"),
-    ("t_p95_us", "t p95 [µs]", "max"),
+    ("t_p99_us", "t p99 [µs]", "median"),
     ("solver_failures", "QP failures", "sum"),
 )
 
