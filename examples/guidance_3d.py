@@ -36,11 +36,12 @@ def main(case: str = "paper-case2-3d") -> dict[str, object]:
     runs = {name: simulate(sc, name) for name, _, _ in LAWS}
     ed = runs["pn+edsm"]
     fig = plt.figure(figsize=(15, 9))
-    ax3 = fig.add_subplot(2, 3, 1, projection="3d")
-    top = fig.add_subplot(2, 3, 2)
-    side = fig.add_subplot(2, 3, 3)
-    clr = fig.add_subplot(2, 2, 3)
-    ovl = fig.add_subplot(2, 2, 4)
+    gs = fig.add_gridspec(2, 6)
+    ax3 = fig.add_subplot(gs[0, 0:2], projection="3d")
+    top = fig.add_subplot(gs[0, 2:4])
+    side = fig.add_subplot(gs[0, 4:6])
+    clr = fig.add_subplot(gs[1, 0:3])
+    ovl = fig.add_subplot(gs[1, 3:6])
     u, v = np.mgrid[0 : 2 * np.pi : 16j, 0 : np.pi : 9j]
     sphere = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1)
     for j, o in enumerate(sc.obstacles):

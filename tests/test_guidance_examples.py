@@ -1,4 +1,5 @@
-"""The Fig. 7-10 example scripts run and write their PNGs (into a temporary directory)."""
+"""The Fig. 7-10 and 3-D guidance example scripts run and write their PNGs (into a temporary
+directory)."""
 
 from __future__ import annotations
 
@@ -32,6 +33,7 @@ def _load(name: str, out: Path, monkeypatch: pytest.MonkeyPatch) -> ModuleType:
     ("fig8_paper_case2", "fig8_paper_case2.png"),  # also exercises fig7's plot_case
     ("fig9_tau_sweep", "fig9_tau_sweep.png"),
     ("fig10_alpha_sweep", "fig10_alpha_sweep.png"),
+    ("guidance_3d", "guidance_3d.png"),
 ])
 def test_example_writes_its_figure(name: str, png: str, tmp_path: Path,
                                    monkeypatch: pytest.MonkeyPatch) -> None:

@@ -91,6 +91,11 @@ class RelativeKinematics:
         Drift of ``d_ddot = b + g a`` [m/s^2].
     g : ndarray
         Input gain of ``d_ddot = b + g a`` [-], ``g = sin(sigma - theta)``.
+
+    Notes
+    -----
+    In 3-D ``theta`` is the LOS azimuth, ``theta_dot`` the LOS-rate vector ``Omega``
+    ``(..., K, 3)`` and ``g`` the gain vector ``(..., K, 2)`` of ``d_ddot = b + g . a``.
     """
 
     d: np.ndarray
@@ -112,6 +117,11 @@ class Engagement:
     d, theta, d_dot, theta_dot, b, g : ndarray
         Per-obstacle distance [m], LOS angle [rad], distance rate [m/s], LOS rate [rad/s], drift
         ``b`` [m/s^2] and input gain ``g`` [-] of ``d_ddot = b + g a``, ``(..., N)``.
+
+    Notes
+    -----
+    In 3-D ``q`` / ``theta`` are LOS azimuths, ``q_dot`` / ``theta_dot`` the LOS-rate vectors
+    ``(..., 3)`` / ``(..., N, 3)`` and ``g`` has shape ``(..., N, 2)``.
     """
 
     r: np.ndarray
