@@ -107,7 +107,8 @@ def _point(data: Mapping[str, Any], key: str, where: str) -> tuple[float, ...]:
 @dataclass(frozen=True)
 class UAVSpec:
     """UAV initial state: position [m] (2 or 3 numbers), heading [rad], constant speed [m/s]
-    (> 0) and, in 3-D, flight-path angle [rad] (``climb_deg`` in the file, |.| < 90 deg)."""
+    (> 0) and, in 3-D, flight-path angle [rad] (``climb_deg`` in the file, of magnitude
+    < 90 deg)."""
 
     position: tuple[float, ...]
     heading: float
