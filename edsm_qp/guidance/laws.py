@@ -1,7 +1,11 @@
 """Guidance laws: proportional navigation, the EDSM avoidance law and two QP safety filters.
 
 Every law is a callable object ``law(snapshot) -> a`` returning the UAV normal acceleration
-[m/s^2] (positive turns left) from a :class:`Snapshot` of the engagement.  Build them by name
+[m/s^2] (positive turns left) from a :class:`Snapshot` of the engagement; given a 3-D snapshot
+(``(3,)`` positions) it returns the two components ``(a_1, a_2)`` along ``e_1`` (left) and
+``e_2`` (up) of :func:`~edsm_qp.guidance.normal_basis` -- the same law, of which the planar one
+is the d = 2 case (3-D PN: :meth:`ProportionalNavigation.nominal_3d`; 3-D EDSM and its
+invariance: ``EDSMGuidance._avoid_3d``; 3-D QP: :class:`QPGuidance`).  Build them by name
 with :func:`make_law` (``"pn"``, ``"tpn"``, ``"pn+edsm"``, ``"tpn+edsm"``, ``"pn+edsm+qp"``,
 ``"pn+cbf-qp"``) or directly from the classes.
 
@@ -331,9 +335,12 @@ class EDSMGuidance(ProportionalNavigation):
         Side rule for ``|g_i| < g_min``: ``"auto"`` (default) keeps the sign of ``g_i``
         (obstacle right of the heading: turn left) and, for ``g_i == 0`` exactly, turns to the
         side of the target LOS (left if that is also exactly aligned); ``"left"``/``"right"``
-        always turn that way.
+        always turn that way.  In 3-D (``g_i`` a vector): ``"auto"`` keeps the direction of
+        ``g_i`` and, for ``g_i = 0`` exactly, turns towards the target LOS projected on the
+        plane normal to the velocity; ``"left"`` / ``"right"`` use ``+-e_1``.
     n_max : float
-        Overload cap [g]; default 2.5 (``inf`` for none).
+        Overload cap [g]; default 2.5 (``inf`` for none).  In 3-D it caps ``|a|`` (radial
+        saturation of the two components).
 
     Notes
     -----
