@@ -313,6 +313,9 @@ def test_polygon_filter_keeps_the_cap_and_matches_an_independent_qp() -> None:
         r_p.value, G_p.value, lo_p.value = r, G, lower
         prob.solve(solver="CLARABEL")
         np.testing.assert_allclose(a, x.value, atol=1e-3)
+        exact = filt._exact(r, G, lower)  # the DAQP rescue: the same QP, exactly
+        assert exact.ok
+        np.testing.assert_allclose(exact.z, x.value, atol=1e-5 * (1 + np.abs(x.value).max()))
         binding += np.hypot(*a) > 0.98 * a_max
     assert binding > 5  # the polygon really bounded some of them
 
@@ -332,8 +335,8 @@ def test_3d_qp_laws_cap_the_norm_and_meet_the_rows() -> None:
                 assert np.all(G @ a >= lower - 1e-2)  # every row met (within slack_tol)
                 met += 1
         # random snapshots are harsh (obstacles around the UAV, conflicting rows): OSQP may
-        # stall on a few; the law then returns the reference clipped to the cap
-        assert law.solver_failures <= 2, name
+        # stall on a few, even from a cold start; DAQP then solves the same QP exactly
+        assert law.solver_failures == 0, name
         assert met > 20, name
 
 

@@ -180,7 +180,8 @@ class UAVPolygonFilter:
     planar cap is available.  The polygon rows are hard; the obstacle rows are slackened as in
     :class:`UAVSafetyFilter`.  OSQP with a fixed sparsity pattern, warm-started; a call whose
     warm-started solve fails is solved once more from a cold start (counted in ``restarts``);
-    a reference that already meets every row and the polygon is returned without a solve
+    a call that still fails is solved exactly by DAQP (``solver = "daqp"``); a reference that
+    already meets every row and the polygon is returned without a solve
     (``solver = "shortcut"``).
 
     Parameters
@@ -335,5 +336,42 @@ class UAVPolygonFilter:
             ok = status == "solved"
         z = None if out.x is None else np.array(out.x[:2], dtype=float)
         raw = RawSolution(z, status, ok, int(out.info.iter))
+        solver = "osqp"
+        if not ok:  # the same small QP, exactly, by an active-set method
+            exact = self._exact(r, Gm, lo)
+            if exact.ok:
+                raw = RawSolution(exact.z, exact.status, True, raw.iterations + exact.iterations)
+                solver = "daqp"
         return finish(raw, r, self._zl, self._zu, Gm, lo, slack_tol=self.slack_tol,
-                      active_tol=self._active_tol, t_qp=t0, t_call=t0, solver="osqp")
+                      active_tol=self._active_tol, t_qp=t0, t_call=t0, solver=solver)
+
+    def _exact(self, r: np.ndarray, G: np.ndarray, lo: np.ndarray) -> Any:
+        """The QP of :meth:`filter` solved by DAQP (where OSQP did not converge twice)."""
+        import daqp
+
+        from edsm_qp.qp.daqp_core import _EXIT, DAQP_INF
+        from edsm_qp.qp.projection import RawSolution
+
+        N, M = self._N, self._M
+        nv = 2 + N
+        H = np.diag(np.concatenate(([1.0, 1.0], np.full(N, self.spec.slack_weight))))
+        f = np.zeros(nv)
+        f[:2] = -r
+        A = np.zeros((M + N, nv))
+        A[:M, :2] = self.normals
+        A[M:, :2] = G
+        A[M:, 2:] = np.eye(N)
+        bu = np.full(nv + M + N, DAQP_INF)
+        bl = np.full(nv + M + N, -DAQP_INF)
+        bl[2:nv] = 0.0  # s >= 0
+        bu[nv : nv + M] = self.edge
+        bl[nv + M :] = np.maximum(lo, -DAQP_INF)
+        sense = np.zeros(nv + M + N, dtype=np.intc)
+        try:
+            x, _, flag, info = daqp.solve(H, f, A, bu, bl, sense, primal_tol=1e-10)
+        except Exception as exc:  # pragma: no cover - any failure of the extension is a status
+            return RawSolution(None, f"solver_error: {type(exc).__name__}", False, 0)
+        status = _EXIT.get(int(flag), f"daqp_exitflag_{int(flag)}")
+        ok = status == "solved"
+        z = np.array(x[:2], dtype=float) if ok else None
+        return RawSolution(z, status, ok, int(info.get("iterations", 0)))
