@@ -18,6 +18,7 @@ ellipsoid) :meth:`Obstacle.unit_normal` returns a documented fallback direction,
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -388,13 +389,8 @@ class ExpandedObstacle(Obstacle):
         cd = self.velocity
         P = X[:, self.position] - self.center_at(t)
         W = X[:, self.speed] - cd
-        rho = np.linalg.norm(P, axis=1)
         tiny = 1e-12 * max(self.radius, 1.0)
-        ok = rho > tiny
-        rho_s = np.where(ok, rho, tiny)
-        e0 = np.zeros(P.shape[1])
-        e0[0] = 1.0
-        U = np.where(ok[:, None], P / rho_s[:, None], e0)
+        rho, U, rho_s = _radial(P, tiny)
         uw = np.einsum("kj,kj->k", U, W)
         h = self.k * (rho - self.radius - self.alpha) + uw
         # (I - u u^T) w / rho : derivative of u.w with respect to p
@@ -651,6 +647,32 @@ def _eval_general(
     return gamma - 1.0, g, -np.einsum("kgn,gn->kg", g, V)
 
 
+def _radial(
+    P: FloatArray, tiny: float | FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``|P|``, ``P/|P|`` and ``max(|P|, tiny)`` over the last axis of ``P``, without overflow.
+
+    The unit vector is the first axis where ``|P| <= tiny`` (the third output is then
+    ``tiny``).  Beyond ``|P| ~ 1e154`` the norm is formed on ``P / max|P_j|`` (the direction
+    stays exact; ``|P|`` is ``inf`` only beyond the float range).
+    """
+    rho = np.sqrt(np.einsum("...j,...j->...", P, P))
+    e0 = np.zeros(P.shape[-1])
+    e0[0] = 1.0
+    if float(rho.max(initial=0.0)) < math.inf:
+        ok = rho > tiny
+        rho_s = np.where(ok, rho, tiny)
+        return rho, np.where(ok[..., None], P / rho_s[..., None], e0), rho_s
+    m = np.abs(P).max(axis=-1)
+    Q = P / np.where(m > 0.0, m, 1.0)[..., None]
+    q = np.sqrt(np.einsum("...j,...j->...", Q, Q))
+    with np.errstate(over="ignore"):
+        rho = m * q
+    ok = rho > tiny
+    return rho, np.where(ok[..., None], Q / np.where(ok, q, 1.0)[..., None], e0), \
+        np.where(ok, rho, tiny)
+
+
 def _eval_expanded(
     X: FloatArray, t: float, pos: list[int], spd: list[int], C0: FloatArray, V: FloatArray,
     R: FloatArray, alpha: FloatArray, k: FloatArray,
@@ -659,13 +681,8 @@ def _eval_expanded(
     K, n = X.shape
     P = X[:, None, pos] - (C0 + V * t)  # (K, Ne, d)
     W = X[:, None, spd] - V
-    rho = np.sqrt(np.einsum("kij,kij->ki", P, P))
     tiny = 1e-12 * np.maximum(R, 1.0)
-    ok = rho > tiny
-    rho_s = np.where(ok, rho, tiny)
-    e0 = np.zeros(P.shape[2])
-    e0[0] = 1.0
-    U = np.where(ok[..., None], P / rho_s[..., None], e0)
+    rho, U, rho_s = _radial(P, tiny)
     uw = np.einsum("kij,kij->ki", U, W)
     h = k * (rho - R - alpha) + uw
     tang = (W - uw[..., None] * U) / rho_s[..., None]

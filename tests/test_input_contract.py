@@ -614,6 +614,20 @@ def test_huge_but_finite_states_keep_working() -> None:
     assert hs.offset == pytest.approx((1e308 / 1.7e308) / 2**0.5, rel=1e-14)
 
 
+def test_expanded_obstacle_far_away_keeps_its_direction() -> None:
+    """|p - c| beyond 1e154 used to overflow |p - c|^2: h was inf and the gradient 0."""
+    ob = ExpandedObstacle([2.0, 0.0], 1.0)
+    for x in ([1e200, 0.0, 0.0, 0.0], [-1e300, 1e300, 0.0, 0.0]):
+        h1, g1, _ = ob.evaluate(x)  # the object's own formulas
+        h2, g2, _ = evaluate_obstacles([ob], x)  # the vectorised group
+        u = np.array(x[:2]) / np.abs(x[0])
+        u /= np.linalg.norm(u)
+        np.testing.assert_allclose(g1[2:], u, rtol=1e-15)
+        np.testing.assert_allclose(g2[0], g1, rtol=1e-15)
+        assert np.isfinite(h1) and h1 == pytest.approx(float(h2[0]), rel=1e-15)
+    assert ob.h([3.0, 0.0, 0.0, 0.0]) == pytest.approx(0.0, abs=1e-15)
+
+
 def test_messages_name_the_value_and_what_was_expected() -> None:
     with pytest.raises(InputError, match=r"gamma must be a real number > 0 \[1/s\], got 'a'"):
         SafetyFilter(OBS, gamma="a")

@@ -437,7 +437,9 @@ class SafetyFilter:
             if r.shape != (self.dim,):  # own copy above
                 raise ShapeError(f"reference returned shape {r.shape}, expected ({self.dim},)")
         # the solver's box holds ±big for "unbounded": a velocity beyond it would be clipped
-        if not max(float(np.abs(r).max()), float(np.abs(f).max())) < self._big:
+        big = self._big
+        if not (all(-big < v < big for v in r.tolist())  # False for NaN too
+                and all(-big < v < big for v in f.tolist())):
             raise NonFiniteError(
                 f"f_x {f.tolist()} and the reference {r.tolist()} must be finite and below "
                 f"the solver's range |z| < {self._big:g} [state units/s]"
@@ -461,7 +463,8 @@ class SafetyFilter:
             else:
                 target = H * self._neg_gamma
             target -= Ht
-        if not ((target < np.inf).all() and (norm < np.inf).all()):
+        if not (all(v < math.inf for v in target.tolist())  # +inf or NaN; -inf: inactive
+                and all(v < math.inf for v in norm.tolist())):
             raise NonFiniteError(
                 f"the obstacle rows at x={x.tolist()}, f_x={f.tolist()}, t={t} overflow "
                 f"float64 (row bounds {target.tolist()}, gradient norms {norm.tolist()})"
