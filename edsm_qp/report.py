@@ -516,6 +516,14 @@ _VIOLATION_WORDS = {
 }
 
 
+#: What a method that breaks one kind of constraint is still good for.
+_USE_ONLY = {
+    "the dynamics (ẋ_U ≠ f_U)": "for first-order systems (it does not keep ẋ_U = f_U)",
+    "the input limit": "where no input limit applies",
+    "the QP constraints (slack > 0)": "where a relaxed (slack) safety constraint is acceptable",
+}
+
+
 def recommendation(verdicts: Sequence[Mapping[str, Any]], success_label: str | None) -> list[str]:
     """The ranked recommendation: one sentence per method, most trustworthy first."""
     ranked = rank_methods(verdicts)
@@ -555,8 +563,11 @@ def recommendation(verdicts: Sequence[Mapping[str, Any]], success_label: str | N
         elif v["violations"]:
             what = ", ".join(dict.fromkeys(_VIOLATION_WORDS.get(w, w)
                                            for w in v["violation_what"]))
+            use = [_USE_ONLY[w] for w in dict.fromkeys(
+                _VIOLATION_WORDS.get(w, w) for w in v["violation_what"]) if w in _USE_ONLY]
             why = (f"collision-free in {every}, **but breaks {what}** in "
-                   f"{v['violations']} of {v['runs']} runs")
+                   f"{v['violations']} of {v['runs']} runs"
+                   + (f" — use it only {' and '.join(use)}" if use else ""))
         else:
             r = roles[m]
             why = (f"**trust** — collision-free in {every}, no violations"

@@ -422,7 +422,15 @@ def test_sweep_prints_the_run_count_and_an_estimate(tiny: Path, tmp_path: Path) 
 
 
 def test_interrupt_under_dask_is_one_line(tmp_path: Path) -> None:
+    import socket
+
     pytest.importorskip("distributed")
+    busy = socket.socket()  # dask's dashboard port taken: no "Port 8787 is already in use"
+    try:
+        busy.bind(("127.0.0.1", 8787))
+        busy.listen()
+    except OSError:
+        pass  # already taken by someone else: the same situation
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen(
         [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", "random-2d",
@@ -444,6 +452,7 @@ def test_interrupt_under_dask_is_one_line(tmp_path: Path) -> None:
     assert "Traceback" not in err and out == ""
     with csv_path.open(encoding="utf-8") as fh:
         assert len(list(csv.DictReader(fh))) >= 2
+    busy.close()
 
 
 def test_bench_json_and_no_banners(
