@@ -231,6 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true",
                    help="print the results as JSON on stdout instead of the table")
     b.add_argument("--quiet", "-q", action="store_true", help="print only the written files")
+    b.add_argument("--no-figures", action="store_true",
+                   help="write bench.md / bench.html without figures")
 
     sc = sub.add_parser(
         "scenarios",
@@ -550,7 +552,7 @@ def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
         say(f"== {a} ({time.perf_counter() - t0:.1f} s) -> {path}")
         say(format_results(result))
         say()
-    rep = write_bench_report(results, out) if results else None
+    rep = write_bench_report(results, out, figures=not args.no_figures) if results else None
     if args.json:
         _print_json(results)
     elif rep is not None:

@@ -231,7 +231,7 @@ def test_bench_reports_a_failing_area_and_runs_the_rest(
 
     monkeypatch.setattr(bench, "available_areas", lambda: ["broken", "fine"])
     monkeypatch.setattr(bench, "run_area", fake_run)
-    assert main(["bench", "--out", str(tmp_path)]) == 1
+    assert main(["bench", "--no-figures", "--out", str(tmp_path)]) == 1
     out, err = capsys.readouterr()
     assert "broken FAILED" in out and "RuntimeError: boom" in out
     assert "call" in out and "1.5" in out
@@ -323,22 +323,32 @@ def test_report_opens_with_a_verdict(compared: tuple[Path, str]) -> None:
         ('[[obstacles]]\ntype = "sphere"\ncentre = [3.0, 3.0]\nradius = 0.5\n', "'centre'"),
     ],
 )
-def test_unknown_scenario_keys_are_errors(tmp_path: Path, patch: str, key: str) -> None:
+def test_unknown_scenario_keys_are_errors(
+    tmp_path: Path, patch: str, key: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from edsm_qp.cli import main
+
     f = tmp_path / "typo.toml"
     f.write_text(TINY + patch, encoding="utf-8")
-    res = run_cli("compare", "--scenario", str(f), "--workers", "0", "--out", str(tmp_path / "o"))
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1, res.stderr
+    assert main(["compare", "--scenario", str(f), "--workers", "0", "--out",
+                 str(tmp_path / "o")]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
     assert key in lines[0] and str(f) in lines[0] and "allowed:" in lines[0]
     assert not (tmp_path / "o").exists()
 
 
-def test_bad_value_errors_name_the_file(tmp_path: Path) -> None:
+def test_bad_value_errors_name_the_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from edsm_qp.cli import main
+
     f = tmp_path / "big.toml"
     f.write_text(TINY.replace("radius = 0.5", 'radius = "big"'), encoding="utf-8")
-    res = run_cli("compare", "--scenario", str(f), "--workers", "0", "--out", str(tmp_path / "o"))
-    assert res.returncode == 2 and str(f) in res.stderr and "'big'" in res.stderr
+    assert main(["compare", "--scenario", str(f), "--workers", "0", "--out",
+                 str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert str(f) in err and "'big'" in err and len(err.strip().splitlines()) == 1
 
 
 def test_scenarios_show_prints_a_file_to_copy(tmp_path: Path) -> None:
@@ -356,14 +366,19 @@ def test_scenarios_show_prints_a_file_to_copy(tmp_path: Path) -> None:
     assert bad.returncode == 2 and "unknown scenario 'nope'" in bad.stderr
 
 
-def test_out_naming_a_file_is_one_line(tmp_path: Path) -> None:
+def test_out_naming_a_file_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from edsm_qp.cli import main
+
     f = tmp_path / "taken"
     f.write_text("x", encoding="utf-8")
     for sub in (["compare", "--scenario", "fig5-case1"], ["sweep", "--scenario", "fig5-case1",
                                                          "--param", "rho=1,2"]):
-        res = run_cli(*sub, "--workers", "0", "--out", str(f))
-        assert res.returncode == 2 and res.stdout == ""
-        assert res.stderr.strip().splitlines() == [
+        assert main([*sub, "--workers", "0", "--out", str(f)]) == 2
+        res = capsys.readouterr()
+        assert res.out == ""
+        assert res.err.strip().splitlines() == [
             f"edsm-qp: error: --out {str(f)!r} is an existing file, not a directory; give a "
             "directory"]
 
@@ -402,11 +417,12 @@ def test_report_rebuilds_and_resume_skips_finished_rows(
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
 
 
-def test_large_sweep_asks_for_yes(tmp_path: Path) -> None:
-    res = run_cli("sweep", "--scenario", "tau-sweep", "--param", "tau=0.1:3:3000",
-                  "--workers", "0", "--out", str(tmp_path / "s"))
-    assert res.returncode == 2
-    assert res.stderr.strip().splitlines() == [
+def test_large_sweep_asks_for_yes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from edsm_qp.cli import main
+
+    assert main(["sweep", "--scenario", "tau-sweep", "--param", "tau=0.1:3:3000",
+                 "--workers", "0", "--out", str(tmp_path / "s")]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
         "edsm-qp: error: this sweep is 3000 runs (more than 2000); pass --yes to run it, or "
         "use fewer values / seeds"]
     assert not (tmp_path / "s").exists()
@@ -464,7 +480,7 @@ def test_bench_json_and_no_banners(
     monkeypatch.setattr(bench, "available_areas", lambda: ["fine"])
     monkeypatch.setattr(bench, "run_area", lambda name, quick=False: {
         "results": [{"name": "call", "median_us": 1.5, "p95_us": 2.0, "max_us": 3.0}]})
-    assert main(["bench", "--json", "--out", str(tmp_path)]) == 0
+    assert main(["bench", "--json", "--no-figures", "--out", str(tmp_path)]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["fine"]["results"][0]["median_us"] == 1.5
     # C-level banners (HiGHS prints its copyright on fd 1) do not reach the terminal

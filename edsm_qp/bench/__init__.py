@@ -170,13 +170,22 @@ def format_results(result: Mapping[str, Any], max_rows: int = 40, width: int = 1
     return "\n".join(lines)
 
 
-def write_bench_report(results: Mapping[str, Mapping[str, Any]], out: str | Path
-                       ) -> dict[str, Any]:
+def write_bench_report(results: Mapping[str, Mapping[str, Any]], out: str | Path,
+                       figures: bool = True) -> dict[str, Any]:
     """Write ``bench.md`` / ``bench.html`` with the figures of the benchmark results.
 
     Figures (matplotlib; skipped with a note without it): cost per call against the number of
     obstacles and against the state dimension (``scaling`` area), and the per-case latency
     (median, p95 and max per call [µs]) of every area.
+
+    Parameters
+    ----------
+    results
+        Area name -> the result of :func:`run_area`.
+    out
+        Output directory.
+    figures
+        Draw the figures.
 
     Returns
     -------
@@ -188,7 +197,9 @@ def write_bench_report(results: Mapping[str, Mapping[str, Any]], out: str | Path
     out = Path(out)
     figs: list[Path] = []
     note = None
-    if plotting_available():
+    if not figures:
+        pass
+    elif plotting_available():
         (out / "figures").mkdir(parents=True, exist_ok=True)
         if "scaling" in results:
             p = out / "figures" / "bench_scaling.png"
