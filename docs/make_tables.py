@@ -96,12 +96,12 @@ def _verdict_tables(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         if not verdicts:
             continue
         label = spec.success[1] if spec.success else None
-        title = f"Summary: {spec.heading.lower()}"
+        title = f"Summary: {spec.heading}"
         out += [title, "~" * len(title), ""]
         header, cells = _verdict_cells(verdicts, label)
         out += _list_table(header, [[(c + (" ✗" if m == "bad" else ""), False) for c, m in row]
                                     for row in cells])
-        out += [line.replace("*", "") .replace(". ", ". ", 1) for line in
+        out += [line.replace("*", "") for line in
                 recommendation(verdicts, label)]
         out.append("")
     return out
