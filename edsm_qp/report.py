@@ -2,16 +2,23 @@
 
 :func:`write_report` turns the tidy rows (and the traces of seed 0) of a comparison into
 
-* ``report.md`` — summary tables (best method per metric and scenario in bold), timing table,
-  figures linked from ``figures/``, and a "how this was run" block (versions, command, seeds);
+* ``report.md`` — a ``## Summary`` first (:func:`verdict_sections`: per scenario kind and
+  method the collision-free and success rates with Wilson 95 % intervals over every seed, worst
+  clearance, limit use, violated runs, median / p99 time, and a ranked recommendation), then
+  the per-scenario tables ("best" in bold only among the collision-free methods; collisions,
+  violations and errors marked ✗), a timing table, figures linked from ``figures/``, and a
+  "how this was run" block (versions, command, seeds);
 * ``report.html`` — the same, self-contained: figures embedded as base64 PNGs, best values
-  highlighted;
+  green, collisions and violations red; tables scroll instead of being cut off;
 * ``figures/*.png`` — per scenario: trajectories with the obstacles drawn, and clearance and
-  input (DS) / overload (UAV) histories.
+  input (DS) / overload (UAV) histories, all of seed 0 (the titles say so).
 
-:func:`write_sweep_report` does the same for a parameter sweep (line plots for one parameter,
-heat maps for two).  Figures need matplotlib (the ``plot`` extra); without it the reports are
-written without figures and :data:`PLOT_HINT` says what to install.  matplotlib is imported only
+A scenario kind (``"ds"``, ``"uav"``, or a new one) plugs into the summary and the tables with
+:func:`register_kind`.  :func:`load_results` / :func:`load_traces` read a run directory back
+(``edsm-qp report DIR``).  :func:`write_sweep_report` does the same for a parameter sweep (line
+plots with the min–max over seeds for one parameter, heat maps of the mean and of the spread
+for two).  Figures need matplotlib (the ``plot`` extra); without it the reports are written
+without figures and :data:`PLOT_HINT` says what to install.  matplotlib is imported only
 inside the plotting functions (never by ``import edsm_qp``), with the non-interactive Agg
 backend.
 """
@@ -37,13 +44,17 @@ __all__ = [
     "PLOT_HINT",
     "KindReport",
     "format_table",
+    "load_results",
+    "load_traces",
     "method_verdicts",
     "plotting_available",
     "rank_methods",
     "recommendation",
     "register_kind",
     "run_info",
+    "save_trace",
     "summarize",
+    "sweep_points",
     "verdict_sections",
     "wilson",
     "write_report",
