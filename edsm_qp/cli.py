@@ -145,10 +145,12 @@ def build_parser() -> argparse.ArgumentParser:
         "compare",
         help="run every method on every scenario and write a report",
         description="Run every applicable method on the scenarios (default: all built-ins) "
-        "with the same integrator and step, print a summary table and write DIR/report.md, "
-        "DIR/report.html, DIR/results.csv, DIR/results.json and DIR/figures/. Times are in "
-        "seconds [s], compute times in microseconds [µs], clearances in state units "
-        "(metres [m] for UAV scenarios).",
+        "with the same integrator and step, print the verdict (collision-free and convergence "
+        "/ interception rates with 95 % intervals over seeds, a ranked recommendation) and a "
+        "table per scenario (* best among the collision-free methods, ! collision, violation "
+        "or error), and write DIR/report.md, DIR/report.html, DIR/results.csv, "
+        "DIR/results.json and DIR/figures/. Times are in seconds [s], compute times in "
+        "microseconds [µs], clearances in state units (metres [m] for UAV scenarios).",
     )
     c.add_argument(
         "--scenario", action="append", default=None, metavar="NAME|FILE",
