@@ -314,7 +314,10 @@ def _resumed(tasks: list[Any], out: Path, stem: str) -> dict[int, dict[str, Any]
 def _run(
     tasks: list[Any], writer: Any, args: argparse.Namespace, desc: str,
     done: dict[int, dict[str, Any]] | None = None,
+    ran: dict[int, tuple[dict[str, Any], Any]] | None = None,
 ) -> tuple[list, str]:
+    """Run the tasks not in ``done`` (rows resumed from DIR) or ``ran`` (results already
+    computed here) and write every row; Ctrl-C keeps the rows and ends in one line."""
     from .compare.runner import run_task
     from .distributed import run_tasks
     from .report import load_traces, save_trace
@@ -326,7 +329,11 @@ def _run(
             writer.add(i, row)
         old = load_traces(writer.out)
         traces.update({i: old[i] for i in done if i in old})
-    todo = [t for t in tasks if not done or t.index not in done]
+    for i, (row, trace) in (ran or {}).items():
+        writer.add(i, row)
+        if trace is not None:
+            traces[i] = trace
+    todo = [t for t in tasks if t.index not in (done or {}) and t.index not in (ran or {})]
 
     def on_result(i: int, result: Any) -> None:
         row, trace = result
@@ -449,20 +456,22 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
-def _estimate(tasks: list[Any], args: argparse.Namespace) -> str:
-    """Rough wall time of ``tasks`` from timing the first one here [s] (text)."""
+def _estimate(tasks: list[Any], args: argparse.Namespace) -> tuple[str, Any]:
+    """Rough wall time of ``tasks`` from running the first one here (text), and its result
+    (kept: it is not run again)."""
     from .compare.runner import run_task
     from .distributed import dask_available, default_workers
 
     t0 = time.perf_counter()
-    run_task(tasks[0])
+    result = run_task(tasks[0])
     one = time.perf_counter() - t0
     workers = 1 if args.workers == 0 or not dask_available() else (
         args.workers or default_workers())
     total = one * len(tasks) / max(1, workers)
     text = f"{total:.0f} s" if total < 120 else (
         f"{total / 60:.0f} min" if total < 7200 else f"{total / 3600:.1f} h")
-    return f"~{text} ({one:.2g} s per run on {workers} worker{'s' if workers != 1 else ''})"
+    return (f"~{text} ({one:.2g} s per run on {workers} worker{'s' if workers != 1 else ''})",
+            result)
 
 
 def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -487,15 +496,18 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise _Fail(f"this sweep is {n_runs} runs (more than {SWEEP_CONFIRM}); pass --yes to "
                     "run it, or use fewer values / seeds")
     tasks = sweep_tasks(scen, method, grid, seeds=args.seeds)
-    if not args.quiet and not args.json and len(tasks) >= 20:
-        print(f"sweep: {len(tasks)} runs, estimated {_estimate(tasks, args)}", flush=True)
     params = sorted(grid)
     done = _resumed(tasks, out, "sweep") if args.resume else {}
+    first = None
+    if not args.quiet and not args.json and len(tasks) >= 20 and tasks[0].index not in done:
+        text, first = _estimate(tasks, args)
+        print(f"sweep: {len(tasks)} runs, estimated {text}", flush=True)
     meta = run_info([PROG, *argv], seeds=f"0..{args.seeds - 1}", grid=json.dumps(grid))
     writer = ResultWriter(out, extra_columns=[f"param_{p}" for p in params],
                           meta=meta, stem="sweep")
     t0 = time.perf_counter()
-    _, mode = _run(tasks, writer, args, "sweep", done)
+    _, mode = _run(tasks, writer, args, "sweep", done,
+                   ran={tasks[0].index: first} if first is not None else None)
     rows = writer.finalize()
     wall = time.perf_counter() - t0
     meta.update(execution=mode, wall_time_s=round(wall, 1))
