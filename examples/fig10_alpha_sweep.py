@@ -23,6 +23,9 @@ OUT = Path(__file__).with_name("output")
 
 def main() -> None:
     """Write the figure and print one line per alpha."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
     from _plotting import pyplot
 
     plt = pyplot()

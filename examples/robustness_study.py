@@ -109,6 +109,9 @@ def main(seeds: int = SEEDS, sigmas=SIGMAS, settings=SETTINGS) -> dict:
 
 
 def _figure(results, settings, sigmas) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
     from _plotting import pyplot
 
     plt = pyplot()
