@@ -300,11 +300,12 @@ def _table_marks(
     by_scen: dict[str, list[int]] = {}
     for i, s in enumerate(summary):
         by_scen.setdefault(str(s["scenario"]), []).append(i)
+    def collision_free(s: Mapping[str, Any]) -> bool:
+        key = _kind(str(s.get("kind", "ds"))).collision_key
+        return not s.get("errors") and s.get(key) is not None and float(s[key]) == 0.0
+
     for idx in by_scen.values():
-        safe = [i for i in idx if not summary[i].get("errors")
-                and _kind(str(summary[i].get("kind", "ds"))).collision_key in summary[i]
-                and not _bad_keys(summary[i], _kind(str(summary[i].get("kind", "ds")))
-                                  .collision_key) & {"collisions", "collision_free"}]
+        safe = [i for i in idx if collision_free(summary[i])]
         sub = [summary[i] for i in safe]
         for key, _, _ in cols:
             for j in _best(sub, key):
