@@ -2,16 +2,23 @@
 
 :func:`write_report` turns the tidy rows (and the traces of seed 0) of a comparison into
 
-* ``report.md`` — summary tables (best method per metric and scenario in bold), timing table,
-  figures linked from ``figures/``, and a "how this was run" block (versions, command, seeds);
+* ``report.md`` — a ``## Summary`` first (:func:`verdict_sections`: per scenario kind and
+  method the collision-free and success rates with Wilson 95 % intervals over every seed, worst
+  clearance, limit use, violated runs, median / p99 time, and a ranked recommendation), then
+  the per-scenario tables ("best" in bold only among the collision-free methods; collisions,
+  violations and errors marked ✗), a timing table, figures linked from ``figures/``, and a
+  "how this was run" block (versions, command, seeds);
 * ``report.html`` — the same, self-contained: figures embedded as base64 PNGs, best values
-  highlighted;
+  green, collisions and violations red; tables scroll instead of being cut off;
 * ``figures/*.png`` — per scenario: trajectories with the obstacles drawn, and clearance and
-  input (DS) / overload (UAV) histories.
+  input (DS) / overload (UAV) histories, all of seed 0 (the titles say so).
 
-:func:`write_sweep_report` does the same for a parameter sweep (line plots for one parameter,
-heat maps for two).  Figures need matplotlib (the ``plot`` extra); without it the reports are
-written without figures and :data:`PLOT_HINT` says what to install.  matplotlib is imported only
+A scenario kind (``"ds"``, ``"uav"``, or a new one) plugs into the summary and the tables with
+:func:`register_kind`.  :func:`load_results` / :func:`load_traces` read a run directory back
+(``edsm-qp report DIR``).  :func:`write_sweep_report` does the same for a parameter sweep (line
+plots with the min–max over seeds for one parameter, heat maps of the mean and of the spread
+for two).  Figures need matplotlib (the ``plot`` extra); without it the reports are written
+without figures and :data:`PLOT_HINT` says what to install.  matplotlib is imported only
 inside the plotting functions (never by ``import edsm_qp``), with the non-interactive Agg
 backend.
 """
@@ -37,13 +44,17 @@ __all__ = [
     "PLOT_HINT",
     "KindReport",
     "format_table",
+    "load_results",
+    "load_traces",
     "method_verdicts",
     "plotting_available",
     "rank_methods",
     "recommendation",
     "register_kind",
     "run_info",
+    "save_trace",
     "summarize",
+    "sweep_points",
     "verdict_sections",
     "wilson",
     "write_report",
@@ -298,11 +309,12 @@ def _table_marks(
     by_scen: dict[str, list[int]] = {}
     for i, s in enumerate(summary):
         by_scen.setdefault(str(s["scenario"]), []).append(i)
+    def collision_free(s: Mapping[str, Any]) -> bool:
+        key = _kind(str(s.get("kind", "ds"))).collision_key
+        return not s.get("errors") and s.get(key) is not None and float(s[key]) == 0.0
+
     for idx in by_scen.values():
-        safe = [i for i in idx if not summary[i].get("errors")
-                and _kind(str(summary[i].get("kind", "ds"))).collision_key in summary[i]
-                and not _bad_keys(summary[i], _kind(str(summary[i].get("kind", "ds")))
-                                  .collision_key) & {"collisions", "collision_free"}]
+        safe = [i for i in idx if collision_free(summary[i])]
         sub = [summary[i] for i in safe]
         for key, _, _ in cols:
             for j in _best(sub, key):
@@ -525,6 +537,14 @@ _VIOLATION_WORDS = {
 }
 
 
+#: What a method that breaks one kind of constraint is still good for.
+_USE_ONLY = {
+    "the dynamics (ẋ_U ≠ f_U)": "for first-order systems (it does not keep ẋ_U = f_U)",
+    "the input limit": "where no input limit applies",
+    "the QP constraints (slack > 0)": "where a relaxed (slack) safety constraint is acceptable",
+}
+
+
 def recommendation(verdicts: Sequence[Mapping[str, Any]], success_label: str | None) -> list[str]:
     """The ranked recommendation: one sentence per method, most trustworthy first."""
     ranked = rank_methods(verdicts)
@@ -564,8 +584,11 @@ def recommendation(verdicts: Sequence[Mapping[str, Any]], success_label: str | N
         elif v["violations"]:
             what = ", ".join(dict.fromkeys(_VIOLATION_WORDS.get(w, w)
                                            for w in v["violation_what"]))
+            use = [_USE_ONLY[w] for w in dict.fromkeys(
+                _VIOLATION_WORDS.get(w, w) for w in v["violation_what"]) if w in _USE_ONLY]
             why = (f"collision-free in {every}, **but breaks {what}** in "
-                   f"{v['violations']} of {v['runs']} runs")
+                   f"{v['violations']} of {v['runs']} runs"
+                   + (f" — use it only {' and '.join(use)}" if use else ""))
         else:
             r = roles[m]
             why = (f"**trust** — collision-free in {every}, no violations"
