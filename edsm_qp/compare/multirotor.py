@@ -530,6 +530,9 @@ def run_multirotor(task: Any, row: dict[str, Any]) -> dict[str, Any] | None:
 
     fl = fly(step, start, scen.t_final, dt=scen.dt, substeps=scen.substeps,
              vehicle=scen.vehicle, goal=goal, goal_tol=scen.goal_tol, stop=stop)
+    for tk, pk in zip(fl.t[len(clear):], fl.p[len(clear):]):  # a flight stopped as diverged
+        clear.append(float(np.min(true_clearance(specs, pk, float(tk), scen.radius)))
+                     if specs else math.inf)
     C = np.asarray(clear[: len(fl.t)])
     collided = bool(C.size and C.min() < 0.0)
     row["n_traj"] = 1
