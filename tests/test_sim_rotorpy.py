@@ -53,7 +53,7 @@ def test_builtins_and_their_margin():
     for s in scens.values():
         assert s.kind == "multirotor" and s.is_random and s.dt == 0.01
         # auto margin = lag x brake / k (compare/multirotor.py)
-        assert s.margin == pytest.approx(0.15 * 2.0 / 4.0)
+        assert s.margin == pytest.approx(0.15 * 3.0 / 4.0)
     assert replace(scens["quadrotor-forest"], barrier={"k": 2.0, "margin": 0.2}).margin == 0.2
 
 

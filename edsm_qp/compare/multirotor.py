@@ -29,10 +29,14 @@ deficit of the tracked acceleration is measured by :func:`edsm_qp.sim.accelerati
 ``δv ≈ τ Δa`` with ``τ ≈ 0.15 s`` for the Crazyflie for an acceleration change ``Δa``.
 ``margin = "auto"`` in a scenario's ``[barrier]`` table sets ``α = τ · a_brake / k`` with
 ``a_brake`` (default 1 m/s²) the acceleration change the avoidance makes when it brakes; a
-number sets ``α`` directly [m].  The built-ins use ``auto`` (``α`` = 0.15 m at ``k = 1``);
-``margin = 0`` is the ideal-model inflation (the vehicle's radius only), for the study of what
-the lag costs (see ``docs/tutorials``).  Drag (``e`` opposite to ``v``) only helps when
-approaching; the lag is what hurts.
+number sets ``α`` directly [m].  The built-ins use ``auto`` with ``k = 4`` 1/s, ``τ = 0.15`` s
+and ``a_brake = 3`` m/s²: ``α = 0.1125`` m.  ``margin = 0`` is the ideal-model inflation (the
+vehicle's radius only): with it EDSM entered an obstacle in 7 of 40 seeded flights (README).
+``a_brake`` is an assumption, checked by the seeded study, not a bound: with ``a_brake = 2``
+m/s² (``α = 0.075`` m) one of 60 ``quadrotor-moving`` flights (seed 38) entered a crossing
+sphere by 2 mm — EDSM's command flipped by about 12 m/s² when the crossing sphere took over
+from another obstacle, and the vehicle needed 0.25 s to re-tilt.  Drag (``e`` opposite to
+``v``) only helps when approaching; the lag is what hurts.
 
 Schema (lengths in m, times in s)::
 
@@ -55,8 +59,8 @@ Schema (lengths in m, times in s)::
     [barrier]                      # the expanded obstacles' k [1/s] and margin alpha [m]
     k = 1.0
     margin = "auto"                # or a number >= 0 [m]
-    lag = 0.15                     # tau [s] used by "auto"
-    brake = 1.0                    # a_brake [m/s^2] used by "auto"
+    lag = 0.15                     # tau [s] used by "auto" (default 0.15)
+    brake = 3.0                    # a_brake [m/s^2] used by "auto" (default 1)
 
     [[obstacles]]                  # fixed obstacles (any number)
     type = "sphere"                # center (3), radius, optional velocity (3) [m/s]
