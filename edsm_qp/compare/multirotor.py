@@ -647,8 +647,20 @@ def multirotor_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) 
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    lims = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])
-    ax.set_box_aspect(tuple(lims[:, 1] - lims[:, 0]))  # equal scale: spheres look round
+    # the view: flown paths and static obstacles (moving spheres' paths may leave it)
+    pts = [np.asarray(tr["p"]) for tr in traces]
+    for s in first["obstacles"]:
+        if s["type"] == "sphere" and not np.any(s.get("velocity", [0.0])):
+            c, R = np.asarray(s["center"], dtype=float), float(s["radius"])
+            pts.append(np.array([c - R, c + R]))
+    P = np.vstack(pts)
+    lo, hi = P.min(axis=0) - 0.4, P.max(axis=0) + 0.4
+    lo[2], hi[2] = max(lo[2], 0.0), max(hi[2], lo[2] + 0.35 * (hi[0] - lo[0]))
+    for a3, (l, h) in zip((ax.set_xlim3d, ax.set_ylim3d, ax.set_zlim3d), zip(lo, hi)):
+        a3(l, h)
+    ax.set_box_aspect(tuple(hi - lo))  # equal scale: spheres look round
+    top.set_xlim(lo[0], hi[0])
+    top.set_ylim(lo[1], hi[1])
     top.plot(first["start"][0], first["start"][1], "k.", ms=6)
     top.plot(first["goal"][0], first["goal"][1], "k*", ms=11)
     top.set_aspect("equal")
