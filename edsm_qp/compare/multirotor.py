@@ -29,10 +29,14 @@ deficit of the tracked acceleration is measured by :func:`edsm_qp.sim.accelerati
 ``δv ≈ τ Δa`` with ``τ ≈ 0.15 s`` for the Crazyflie for an acceleration change ``Δa``.
 ``margin = "auto"`` in a scenario's ``[barrier]`` table sets ``α = τ · a_brake / k`` with
 ``a_brake`` (default 1 m/s²) the acceleration change the avoidance makes when it brakes; a
-number sets ``α`` directly [m].  The built-ins use ``auto`` (``α`` = 0.15 m at ``k = 1``);
-``margin = 0`` is the ideal-model inflation (the vehicle's radius only), for the study of what
-the lag costs (see ``docs/tutorials``).  Drag (``e`` opposite to ``v``) only helps when
-approaching; the lag is what hurts.
+number sets ``α`` directly [m].  The built-ins use ``auto`` with ``k = 4`` 1/s, ``τ = 0.15`` s
+and ``a_brake = 3`` m/s²: ``α = 0.1125`` m.  ``margin = 0`` is the ideal-model inflation (the
+vehicle's radius only): with it EDSM entered an obstacle in 7 of 40 seeded flights (README).
+``a_brake`` is an assumption, checked by the seeded study, not a bound: with ``a_brake = 2``
+m/s² (``α = 0.075`` m) one of 60 ``quadrotor-moving`` flights (seed 38) entered a crossing
+sphere by 2 mm — EDSM's command flipped by about 12 m/s² when the crossing sphere took over
+from another obstacle, and the vehicle needed 0.25 s to re-tilt.  Drag (``e`` opposite to
+``v``) only helps when approaching; the lag is what hurts.
 
 Schema (lengths in m, times in s)::
 
@@ -55,8 +59,8 @@ Schema (lengths in m, times in s)::
     [barrier]                      # the expanded obstacles' k [1/s] and margin alpha [m]
     k = 1.0
     margin = "auto"                # or a number >= 0 [m]
-    lag = 0.15                     # tau [s] used by "auto"
-    brake = 1.0                    # a_brake [m/s^2] used by "auto"
+    lag = 0.15                     # tau [s] used by "auto" (default 0.15)
+    brake = 3.0                    # a_brake [m/s^2] used by "auto" (default 1)
 
     [[obstacles]]                  # fixed obstacles (any number)
     type = "sphere"                # center (3), radius, optional velocity (3) [m/s]
@@ -530,6 +534,9 @@ def run_multirotor(task: Any, row: dict[str, Any]) -> dict[str, Any] | None:
 
     fl = fly(step, start, scen.t_final, dt=scen.dt, substeps=scen.substeps,
              vehicle=scen.vehicle, goal=goal, goal_tol=scen.goal_tol, stop=stop)
+    for tk, pk in zip(fl.t[len(clear):], fl.p[len(clear):]):  # a flight stopped as diverged
+        clear.append(float(np.min(true_clearance(specs, pk, float(tk), scen.radius)))
+                     if specs else math.inf)
     C = np.asarray(clear[: len(fl.t)])
     collided = bool(C.size and C.min() < 0.0)
     row["n_traj"] = 1
@@ -640,8 +647,20 @@ def multirotor_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) 
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    lims = np.array([ax.get_xlim3d(), ax.get_ylim3d(), ax.get_zlim3d()])
-    ax.set_box_aspect(tuple(lims[:, 1] - lims[:, 0]))  # equal scale: spheres look round
+    # the view: flown paths and static obstacles (moving spheres' paths may leave it)
+    pts = [np.asarray(tr["p"]) for tr in traces]
+    for s in first["obstacles"]:
+        if s["type"] == "sphere" and not np.any(s.get("velocity", [0.0])):
+            c, R = np.asarray(s["center"], dtype=float), float(s["radius"])
+            pts.append(np.array([c - R, c + R]))
+    P = np.vstack(pts)
+    lo, hi = P.min(axis=0) - 0.4, P.max(axis=0) + 0.4
+    lo[2], hi[2] = max(lo[2], 0.0), max(hi[2], lo[2] + 0.35 * (hi[0] - lo[0]))
+    for a3, (l, h) in zip((ax.set_xlim3d, ax.set_ylim3d, ax.set_zlim3d), zip(lo, hi)):
+        a3(l, h)
+    ax.set_box_aspect(tuple(hi - lo))  # equal scale: spheres look round
+    top.set_xlim(lo[0], hi[0])
+    top.set_ylim(lo[1], hi[1])
     top.plot(first["start"][0], first["start"][1], "k.", ms=6)
     top.plot(first["goal"][0], first["goal"][1], "k*", ms=11)
     top.set_aspect("equal")
