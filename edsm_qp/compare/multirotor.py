@@ -82,23 +82,16 @@ Schema (lengths in m, times in s)::
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import ScenarioError
-from .scenarios import Realization
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib
+from .scenarios import Realization, builtin_tomls, read_toml
 
 __all__ = [
     "MULTIROTOR_METHODS",
@@ -484,26 +477,16 @@ def load_multirotor_scenario(path: str | Path) -> MultirotorScenario:
     ScenarioError
         Missing file, invalid TOML or schema.
     """
-    p = Path(path)
-    if not p.is_file():
-        raise ScenarioError(f"scenario file not found: {str(p)!r}")
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from None
-    return multirotor_scenario_from_dict(data, source=str(p))
+    return multirotor_scenario_from_dict(read_toml(path), source=str(path))
 
 
 @cache
 def builtin_multirotor_scenarios() -> dict[str, MultirotorScenario]:
     """The built-in multirotor scenarios by name (``edsm_qp/scenarios/multirotor``)."""
     out: dict[str, MultirotorScenario] = {}
-    root = resources.files("edsm_qp") / "scenarios" / "multirotor"
-    for entry in sorted(root.iterdir(), key=lambda e: e.name):
-        if entry.name.endswith(".toml"):
-            data = tomllib.loads(entry.read_text(encoding="utf-8"))
-            scen = multirotor_scenario_from_dict(data, source=f"built-in:{entry.name}")
-            out[scen.name] = scen
+    for fname, data in builtin_tomls("multirotor"):
+        scen = multirotor_scenario_from_dict(data, source=f"built-in:{fname}")
+        out[scen.name] = scen
     return out
 
 

@@ -453,26 +453,42 @@ def load_ds_scenario(path: str | Path) -> DSScenario:
     ScenarioError
         If the file is missing, not TOML, or does not follow the schema.
     """
+    return ds_scenario_from_dict(read_toml(path), source=str(path))
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The table of a TOML scenario file.
+
+    Raises
+    ------
+    ScenarioError
+        The file is missing or not valid TOML.
+    """
     p = Path(path)
     if not p.is_file():
         raise ScenarioError(f"scenario file not found: {str(p)!r}")
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        return tomllib.loads(p.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from None
-    return ds_scenario_from_dict(data, source=str(p))
+
+
+def builtin_tomls(folder: str = "") -> list[tuple[str, dict[str, Any]]]:
+    """``(file name, table)`` of every built-in ``edsm_qp/scenarios/<folder>/*.toml``, sorted."""
+    root = resources.files("edsm_qp") / "scenarios"
+    if folder:
+        root = root / folder
+    return [(e.name, tomllib.loads(e.read_text(encoding="utf-8")))
+            for e in sorted(root.iterdir(), key=lambda e: e.name) if e.name.endswith(".toml")]
 
 
 @cache
 def builtin_ds_scenarios() -> dict[str, DSScenario]:
     """The built-in DS scenarios (``edsm_qp/scenarios/*.toml``) by name, in file order."""
     out: dict[str, DSScenario] = {}
-    root = resources.files("edsm_qp") / "scenarios"
-    for entry in sorted(root.iterdir(), key=lambda e: e.name):
-        if entry.name.endswith(".toml"):
-            data = tomllib.loads(entry.read_text(encoding="utf-8"))
-            scen = ds_scenario_from_dict(data, source=f"built-in:{entry.name}")
-            out[scen.name] = scen
+    for fname, data in builtin_tomls():
+        scen = ds_scenario_from_dict(data, source=f"built-in:{fname}")
+        out[scen.name] = scen
     return out
 
 

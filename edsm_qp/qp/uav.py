@@ -28,6 +28,38 @@ from edsm_qp.qp.result import FilterResult
 __all__ = ["UAVPolygonFilter", "UAVSafetyFilter"]
 
 
+
+def _filter_inputs(
+    a_ref: Any, G: Any, lower: Any, d: int, N: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Checked ``a_ref (d,)`` (own copy), ``G (N, d)`` and ``lower (N,)`` of a UAV filter call.
+
+    Raises
+    ------
+    NonFiniteError
+        NaN/inf in ``a_ref`` or ``G``, NaN or ``+inf`` in ``lower``.
+    ShapeError
+        Wrong shapes.
+    """
+    r = np.array(as_real_array(a_ref, "a_ref")).reshape(-1)  # own copy: stored in the result
+    if r.shape != (d,):
+        raise ShapeError(f"a_ref must be a scalar or have shape ({d},), got {r.shape}")
+    Gm = as_real_array(G, "G")
+    if d == 1 and Gm.shape == (N,):
+        Gm = Gm.reshape(N, 1)
+    if Gm.shape != (N, d):
+        raise ShapeError(f"G must have shape ({N}, {d}), got {Gm.shape}")
+    lo = as_real_array(lower, "lower").reshape(-1)
+    if lo.shape != (N,):
+        raise ShapeError(f"lower must have shape ({N},), got {lo.shape}")
+    if not np.all(np.isfinite(r)):
+        raise NonFiniteError(f"a_ref must be finite, got {r.tolist()}")
+    if not np.all(np.isfinite(Gm)):
+        raise NonFiniteError("G must be finite, got NaN/inf entries")
+    if np.isnan(lo).any() or np.isposinf(lo).any():
+        raise NonFiniteError(f"lower must be finite or -inf, got {lo.tolist()}")
+    return r, Gm, lo
+
 class UAVSafetyFilter:
     """Project a reference normal acceleration onto the overload box and obstacle rows.
 
@@ -124,23 +156,7 @@ class UAVSafetyFilter:
         """
         t0 = time.perf_counter()
         d, N = self.dims, self.n_obstacles
-        r = np.array(as_real_array(a_ref, "a_ref")).reshape(-1)  # own copy: stored in the result
-        if r.shape != (d,):
-            raise ShapeError(f"a_ref must be a scalar or have shape ({d},), got {r.shape}")
-        Gm = as_real_array(G, "G")
-        if d == 1 and Gm.shape == (N,):
-            Gm = Gm.reshape(N, 1)
-        if Gm.shape != (N, d):
-            raise ShapeError(f"G must have shape ({N}, {d}), got {Gm.shape}")
-        lo = as_real_array(lower, "lower").reshape(-1)
-        if lo.shape != (N,):
-            raise ShapeError(f"lower must have shape ({N},), got {lo.shape}")
-        if not np.all(np.isfinite(r)):
-            raise NonFiniteError(f"a_ref must be finite, got {r.tolist()}")
-        if not np.all(np.isfinite(Gm)):
-            raise NonFiniteError("G must be finite, got NaN/inf entries")
-        if np.isnan(lo).any() or np.isposinf(lo).any():
-            raise NonFiniteError(f"lower must be finite or -inf, got {lo.tolist()}")
+        r, Gm, lo = _filter_inputs(a_ref, G, lower, d, N)
         raw = self.backend.solve(r, self._zl, self._zu, Gm, lo)
         return finish(
             raw,
@@ -296,21 +312,7 @@ class UAVPolygonFilter:
 
         t0 = time.perf_counter()
         N, M = self._N, self._M
-        r = np.array(a_ref, dtype=float).reshape(-1)
-        if r.shape != (2,):
-            raise ShapeError(f"a_ref must have shape (2,), got {r.shape}")
-        Gm = np.asarray(G, dtype=float)
-        if Gm.shape != (N, 2):
-            raise ShapeError(f"G must have shape ({N}, 2), got {Gm.shape}")
-        lo = np.asarray(lower, dtype=float).reshape(-1)
-        if lo.shape != (N,):
-            raise ShapeError(f"lower must have shape ({N},), got {lo.shape}")
-        if not np.all(np.isfinite(r)):
-            raise NonFiniteError(f"a_ref must be finite, got {r.tolist()}")
-        if not np.all(np.isfinite(Gm)):
-            raise NonFiniteError("G must be finite, got NaN/inf entries")
-        if np.isnan(lo).any() or np.isposinf(lo).any():
-            raise NonFiniteError(f"lower must be finite or -inf, got {lo.tolist()}")
+        r, Gm, lo = _filter_inputs(a_ref, G, lower, 2, N)
         if float(np.max(self.normals @ r)) <= self.edge and bool(
                 np.all(Gm @ r >= lo - 1e-9 * (1.0 + np.abs(lo)))):
             # feasible reference (to round-off: the EDSM reference meets its own row with
