@@ -424,3 +424,64 @@ def test_the_two_batch_solvers_agree():
         scale = 1.0 + np.abs(z1).max(axis=1)
         assert np.all(np.abs(z1 - z2).max(axis=1)[both] <= 1e-8 * scale[both]), case.index
     assert settled > 500
+
+
+def test_the_enumeration_agrees_with_the_active_set_loop_and_daqp():
+    """solve_batch_enum (every working set at once, at most two free components) against
+    solve_batch_rows and one exact DAQP solve per state, on the normalised QPs of fuzz states
+    (random, clustered and contradictory rows, boxes, zero-width limits, upper parts)."""
+    from edsm_qp.qp.batch import ENUM_MAX_FREE, solve_batch_enum, solve_batch_rows
+
+    rng = np.random.default_rng(9)
+    settled = tried = 0
+    for case in fuzz_cases(120, seed=9, many=0.0):
+        flt = build_filter(case)
+        X = np.array([x for x, _, _ in case.calls] * 10)
+        F = np.array([f for _, f, _ in case.calls] * 10)
+        X = X + rng.standard_normal(X.shape) * 0.3 * case.scale
+        nds = [normalise(flt.problem_data(x, f)) for x, f in zip(X, F)]
+        nds = [d for d in nds if d.scale > 0]
+        if not nds:
+            continue
+        data = [np.array([getattr(d, a) for d in nds]) for a in ("r", "zl", "zu", "G", "b")]
+        fixed = np.isfinite(data[1]) & (data[1] == data[2])
+        z1, ok1 = solve_batch_enum(flt.spec, *data)
+        if (~fixed[0]).sum() > ENUM_MAX_FREE or case.n_obstacles > 8:
+            assert not ok1.any()  # out of its range: everything is handed on
+            continue
+        tried += len(nds)
+        z2, ok2, _ = solve_batch_rows(flt.spec, *data)
+        both = ok1 & ok2
+        settled += int(ok1.sum())
+        scale = 1.0 + np.abs(z2).max(axis=1)
+        assert np.all(np.abs(z1 - z2).max(axis=1)[both] <= 1e-8 * scale[both]), case.index
+        core = DAQPCore(flt.spec)
+        for k in np.flatnonzero(ok1)[::7]:
+            raw = core.solve(*(a[k] for a in data))
+            assert raw.ok
+            assert np.abs(z1[k] - raw.z).max() <= 1e-7 * scale[k], (case.index, k)
+    # the fuzz is harsh (contradictory rows need slack, which the enumeration leaves to the
+    # loop): 420 of 1,018 states settled when written
+    assert tried > 300 and settled > 0.3 * tried, (tried, settled)
+
+
+def test_the_enumeration_settles_the_cbf_benchmark_scenes():
+    """The 2-D CBF-QP of the cbfpy comparison (box |u| <= 2, 1 and 5 circles): every state
+    that needs a solve is settled by the enumeration, and filter_batch equals DAQP calls."""
+    from edsm_qp.bench.cbf_scenes import GAMMA, U_MAX, scenes
+    from edsm_qp.qp.batch import solve_batch_enum
+
+    for sc in scenes(400)[:2]:
+        obs = [Sphere(c, float(r)) for c, r in zip(sc["centres"], sc["radii"])]
+        lim = (-U_MAX * np.ones(2), U_MAX * np.ones(2))
+        flt = SafetyFilter(obs, rows="cbf", gamma=GAMMA, input_limits=lim)
+        exact = SafetyFilter(obs, rows="cbf", gamma=GAMMA, input_limits=lim, solver="daqp")
+        nds = [normalise(flt.problem_data(x, u)) for x, u in zip(sc["X"], sc["U_des"])]
+        nds = [d for d in nds if d.scale > 0]
+        data = [np.array([getattr(d, a) for d in nds]) for a in ("r", "zl", "zu", "G", "b")]
+        _, ok = solve_batch_enum(flt.spec, *data)
+        assert len(nds) > 50 and ok.all()
+        res = flt.filter_batch(sc["X"], sc["U_des"])
+        for k in range(0, 400, 9):
+            one = exact.filter(sc["X"][k], sc["U_des"][k])
+            np.testing.assert_allclose(res.value[k], one.velocity, atol=1e-8)

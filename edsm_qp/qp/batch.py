@@ -38,7 +38,7 @@ import numpy as np
 
 from edsm_qp.qp.projection import INACTIVE, ProjectionSpec
 
-__all__ = ["linear_weights", "solve_batch", "solve_batch_rows"]
+__all__ = ["linear_weights", "solve_batch", "solve_batch_enum", "solve_batch_rows"]
 
 _BIG = 1e30
 #: complementarity / feasibility tolerance of the working-set update (normalised units)
@@ -339,3 +339,133 @@ def solve_batch_rows(
         ok[todo[done]] = True
         todo = todo[~done]
     return delta, ok, iters
+
+
+#: Largest free dimension and row count that :func:`solve_batch_enum` takes (above them the
+#: candidate working sets outnumber what one vectorised pass can hold).
+ENUM_MAX_FREE = 2
+ENUM_MAX_ROWS = 8
+#: States per pass of :func:`solve_batch_enum` (bounds its memory: ``chunk × candidates``).
+_ENUM_CHUNK = 4096
+_ENUM_SETS: dict[tuple[int, int], list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+
+
+def _enum_sets(m: int, N: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Working sets with ``1 <= |R|`` tight rows and ``|R| + |B| <= m`` components at a bound,
+    grouped by ``(|R|, |B|)``: ``R (C, |R|)`` rows, ``B (C, |B|)`` components, ``S (C, |B|)``
+    sides (0 lower, 1 upper)."""
+    from itertools import combinations, product
+
+    key = (m, N)
+    if key not in _ENUM_SETS:
+        groups = []
+        for nr in range(1, min(m, N) + 1):
+            for nb in range(m - nr + 1):
+                sets = [(R, B, S) for R in combinations(range(N), nr)
+                        for B in combinations(range(m), nb) for S in product((0, 1), repeat=nb)]
+                groups.append(tuple(np.array([c[i] for c in sets], dtype=np.intp).reshape(
+                    len(sets), (nr, nb, nb)[i]) for i in range(3)))
+        _ENUM_SETS[key] = groups  # type: ignore[assignment]
+    return _ENUM_SETS[key]
+
+
+def solve_batch_enum(
+    spec: ProjectionSpec,
+    r: np.ndarray,
+    zl: np.ndarray,
+    zu: np.ndarray,
+    G: np.ndarray,
+    b: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""The QPs of :func:`solve_batch_rows` where at most :data:`ENUM_MAX_FREE` components are
+    free, by trying every working set at once (no iteration).
+
+    A working set without slackened rows — tight rows ``R`` (``G_R δ = b_R``) and components
+    ``B`` at a bound — has the closed-form solution ``δ_F = r_F + W_F⁻¹ G_{R,F}ᵀ λ`` with
+    ``(G_{R,F} W_F⁻¹ G_{R,F}ᵀ) λ = b_R − G_{R,B} δ_B − G_{R,F} r_F``.  A candidate that meets
+    every row and bound, with ``0 <= λ <= ρ₁`` and the bound multipliers of the right sign,
+    meets the KKT conditions of the slackened QP with ``s = 0`` (the slack's multiplier is
+    ``ρ₁ − λ >= 0``), so it is the unique optimum (to ``1e-10`` in the normalised units).  The
+    clipped reference (``R`` empty) is tried first.  States where no candidate qualifies — the
+    optimum needs slack, or rows are degenerate — come back with ``ok = False`` for
+    :func:`solve_batch_rows`.  Fixed components (``zl = zu``) must be the same in every
+    instance.  Returns ``(δ (K, n), ok (K,))``.
+    """
+    K, n = r.shape
+    N = G.shape[1]
+    fixed = np.isfinite(zl) & (zl == zu)
+    fx = fixed[0]
+    free_c = np.flatnonzero(~fx)
+    m = free_c.size
+    if N > ENUM_MAX_ROWS or m > ENUM_MAX_FREE or not (fixed == fx).all():
+        return np.minimum(np.maximum(r, zl), zu), np.zeros(K, dtype=bool)
+    if K > _ENUM_CHUNK:
+        parts = [solve_batch_enum(spec, r[a:a + _ENUM_CHUNK], zl[a:a + _ENUM_CHUNK],
+                                  zu[a:a + _ENUM_CHUNK], G[a:a + _ENUM_CHUNK],
+                                  b[a:a + _ENUM_CHUNK]) for a in range(0, K, _ENUM_CHUNK)]
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    w = np.asarray(spec.w, dtype=float)
+    rho1 = linear_weights(spec, r, zl, zu)
+    z0 = np.minimum(np.maximum(r, zl), zu)
+    live = b > INACTIVE
+    # rows with the fixed components moved to the right-hand side; absent rows never bind
+    bb = np.where(live, b - np.einsum("kin,kn->ki", G[:, :, fx], z0[:, fx]), -_BIG)
+    row_tol = 1e-10 * (1.0 + np.abs(np.where(live, bb, 0.0)))
+    best = z0.copy()
+    found = (np.einsum("kin,kn->ki", G, z0) >= np.where(live, b, -_BIG) - row_tol).all(axis=1)
+    if m == 0:
+        return best, found
+    Gf = G[:, :, free_c]
+    lo_f, hi_f, r_f, w_f = zl[:, free_c], zu[:, free_c], r[:, free_c], w[free_c]
+    tol = 1e-10
+    todo = np.flatnonzero(~found)
+    for R, B, S in _enum_sets(m, N):
+        if todo.size == 0:
+            break
+        C, nr = R.shape
+        nb = B.shape[1]
+        GA = Gf[todo][:, R]  # (k, C, nr, m)
+        bA = bb[todo][:, R]  # (k, C, nr)
+        rr = np.repeat(r_f[todo][:, None, :], C, axis=1)  # δ with the bound components set
+        freemask = np.ones((C, m), dtype=bool)
+        ok = np.all(live[todo][:, R], axis=-1)
+        if nb:
+            cc = np.arange(C)[:, None]
+            freemask[cc, B] = False
+            bnd = np.where(S == 0, lo_f[todo][:, B], hi_f[todo][:, B])  # (k, C, nb)
+            ok &= np.isfinite(bnd).all(axis=-1)
+            rr[:, cc, B] = np.where(np.isfinite(bnd), bnd, 0.0)
+        invw = np.where(freemask, 1.0 / w_f, 0.0)  # (C, m)
+        rhs = bA - np.einsum("kcim,kcm->kci", GA, rr)
+        GW = GA * invw[None, :, None, :]
+        M = np.einsum("kcim,kcjm->kcij", GW, GA)
+        if nr == 1:
+            d = M[..., 0, 0]
+            ok &= d > 1e-12
+            lam = (rhs[..., 0] / np.where(ok, d, 1.0))[..., None]
+        else:  # nr == 2 (m <= 2)
+            a, c2, e = M[..., 0, 0], M[..., 0, 1], M[..., 1, 1]
+            det = a * e - c2 * c2
+            ok &= det > 1e-12 * np.maximum(a * e, 1e-300)
+            ds = np.where(ok, det, 1.0)
+            lam = np.stack(((e * rhs[..., 0] - c2 * rhs[..., 1]) / ds,
+                            (a * rhs[..., 1] - c2 * rhs[..., 0]) / ds), axis=-1)
+        rt = rho1[todo][:, None, None]
+        ok &= ((lam >= -tol) & (lam <= rt + tol * (1.0 + rt))).all(axis=-1)
+        ki, ci = np.nonzero(ok)  # only the candidates that pass the dual test go on
+        if ki.size == 0:
+            continue
+        lam_p = lam[ki, ci]
+        dlt = rr[ki, ci] + np.einsum("pim,pi->pm", GW[ki, ci], lam_p)
+        kt = todo[ki]
+        good = ((dlt >= lo_f[kt] - tol) & (dlt <= hi_f[kt] + tol)).all(axis=-1)
+        if nb:
+            mu = w_f * (dlt - r_f[kt]) - np.einsum("pim,pi->pm", GA[ki, ci], lam_p)
+            muB = np.take_along_axis(mu, B[ci], axis=1)
+            good &= np.where(S[ci] == 0, muB >= -tol, muB <= tol).all(axis=-1)
+        good &= (np.einsum("pjm,pm->pj", Gf[kt], dlt) >= bb[kt] - row_tol[kt]).all(axis=-1)
+        ks = kt[good]
+        best[np.ix_(ks, free_c)] = dlt[good]
+        found[ks] = True
+        todo = np.flatnonzero(~found)
+    return best, found

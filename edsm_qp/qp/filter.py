@@ -651,8 +651,9 @@ class SafetyFilter:
         """Filter ``K`` states at once (Monte Carlo, swarms, field plots), exactly.
 
         The same QP as :meth:`filter` for every state (same normalisation, rows, tolerances),
-        solved by the vectorised active-set method of
-        :func:`edsm_qp.qp.batch.solve_batch_rows` (up to
+        solved by :func:`edsm_qp.qp.batch.solve_batch_enum` (every working set at once, where
+        at most two components are free and there are at most eight rows) and the vectorised
+        active-set method of :func:`edsm_qp.qp.batch.solve_batch_rows` (up to
         :data:`BATCH_MAX_ROWS` obstacles); states it does not settle within its iteration
         limit, and every state of a filter with more obstacles, are solved one by one by
         DAQP.  Stateless: no
@@ -680,7 +681,7 @@ class SafetyFilter:
             NaN/inf or wrong shapes.
         """
         from edsm_qp._validate import as_states
-        from edsm_qp.qp.batch import solve_batch_rows
+        from edsm_qp.qp.batch import solve_batch_enum, solve_batch_rows
         from edsm_qp.qp.daqp_core import DAQPCore
 
         t0 = time.perf_counter()
@@ -748,8 +749,15 @@ class SafetyFilter:
             bn = gap[idx] / sg
             Gi = G[idx]
             if N <= BATCH_MAX_ROWS:
-                delta, conv, its = solve_batch_rows(self.spec, rn, zln, zun, Gi, bn)
-                iters[idx] = its
+                # small problems: every working set at once; the rest by the active-set loop
+                delta, conv = solve_batch_enum(self.spec, rn, zln, zun, Gi, bn)
+                iters[idx] = 1
+                rest = np.flatnonzero(~conv)
+                if rest.size:
+                    d2, c2, its = solve_batch_rows(self.spec, rn[rest], zln[rest], zun[rest],
+                                                   Gi[rest], bn[rest])
+                    delta[rest], conv[rest] = d2, c2
+                    iters[idx[rest]] = its
                 solver[idx] = "batch"
             else:  # many rows: one exact DAQP solve per state is faster
                 delta = np.empty_like(rn)
