@@ -57,6 +57,36 @@ def _snapshots_3d(n: int) -> list[Snapshot]:
     return out
 
 
+def _time_runs(sc: Any, quick: bool) -> dict[str, Any]:
+    """Whole engagements of ``sc`` at 100 Hz per law: wall and CPU time (medians of 5 runs,
+    1 with ``quick``) and the run's outcome."""
+    runs: dict[str, Any] = {}
+    for name in ("pn", "pn+edsm", "pn+edsm+qp", "pn+cbf-qp"):
+        walls: list[float] = []
+        cpus: list[float] = []
+        res = None
+        for _ in range(1 if quick else 5):
+            try:
+                t0 = time.perf_counter()
+                c0 = time.process_time()
+                res = simulate(sc, name)
+                cpus.append(time.process_time() - c0)
+                walls.append(time.perf_counter() - t0)
+            except ImportError as exc:
+                runs[name] = {"skipped": repr(exc)}
+                break
+        if walls and res is not None:
+            m = res.metrics
+            runs[name] = {
+                "wall_median_s": statistics.median(walls), "wall_min_s": min(walls),
+                "cpu_median_s": statistics.median(cpus),
+                "runs": len(walls), "control_steps": m.law_calls,
+                "intercepted": m.intercepted, "min_clearance_m": float(m.min_clearance.min()),
+                "peak_overload_g": m.peak_overload_g,
+            }
+    return runs
+
+
 def _three_d(quick: bool, calls: int) -> dict[str, Any]:
     """The 3-D part of :func:`run`."""
     sc = load_scenario("paper-case1-3d")
@@ -89,30 +119,7 @@ def _three_d(quick: bool, calls: int) -> dict[str, Any]:
     st["batched_mean_us"] = _batched(law, worst, 3 if quick else 15) * 1e6
     st["active_obstacles"] = n_active
     laws["pn+edsm (5 active)"] = st
-    runs: dict[str, Any] = {}
-    for name in ("pn", "pn+edsm", "pn+edsm+qp", "pn+cbf-qp"):
-        walls = []
-        cpus = []
-        res = None
-        for _ in range(1 if quick else 5):
-            try:
-                t0 = time.perf_counter()
-                c0 = time.process_time()
-                res = simulate(sc, name)
-                cpus.append(time.process_time() - c0)
-                walls.append(time.perf_counter() - t0)
-            except ImportError as exc:
-                runs[name] = {"skipped": repr(exc)}
-                break
-        if walls and res is not None:
-            m = res.metrics
-            runs[name] = {
-                "wall_median_s": statistics.median(walls), "wall_min_s": min(walls),
-                "cpu_median_s": statistics.median(cpus),
-                "runs": len(walls), "control_steps": m.law_calls,
-                "intercepted": m.intercepted, "min_clearance_m": float(m.min_clearance.min()),
-                "peak_overload_g": m.peak_overload_g,
-            }
+    runs = _time_runs(sc, quick)
     edsm = laws.get("pn+edsm", {})
     return {
         "scenario": "paper-case1-3d",
@@ -226,26 +233,7 @@ def run(quick: bool = False) -> dict[str, Any]:
 
     eng = _stats(_per_call(numpy_engagement, snaps, calls // 4))
 
-    runs: dict[str, Any] = {}
-    for name in ("pn", "pn+edsm", "pn+edsm+qp", "pn+cbf-qp"):
-        walls = []
-        res = None
-        for _ in range(1 if quick else 5):
-            try:
-                t0 = time.perf_counter()
-                res = simulate(sc, name)
-                walls.append(time.perf_counter() - t0)
-            except ImportError as exc:
-                runs[name] = {"skipped": repr(exc)}
-                break
-        if walls and res is not None:
-            m = res.metrics
-            runs[name] = {
-                "wall_median_s": statistics.median(walls), "wall_min_s": min(walls),
-                "runs": len(walls), "control_steps": m.law_calls,
-                "intercepted": m.intercepted, "min_clearance_m": float(m.min_clearance.min()),
-                "peak_overload_g": m.peak_overload_g,
-            }
+    runs = _time_runs(sc, quick)
     edsm = laws.get("pn+edsm", {})
     run_edsm = runs.get("pn+edsm", {})
     return {
