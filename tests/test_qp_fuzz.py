@@ -400,6 +400,16 @@ def test_solvers_print_nothing_on_the_fuzz(capfd):
     assert out.out == "" and out.err == ""
 
 
+def normalised_batch(flt: SafetyFilter, X: np.ndarray, F: np.ndarray):
+    """``[r, zl, zu, G, b]`` stacked over the states of ``X`` whose normalised QP needs a
+    solve (``scale > 0``), or ``None`` if none does."""
+    nds = [normalise(flt.problem_data(x, f)) for x, f in zip(X, F)]
+    nds = [d for d in nds if d.scale > 0]
+    if not nds:
+        return None
+    return [np.array([getattr(d, a) for d in nds]) for a in ("r", "zl", "zu", "G", "b")]
+
+
 def test_the_two_batch_solvers_agree():
     """solve_batch_rows (slacks eliminated, used by filter_batch) and solve_batch (the stacked
     formulation) on the normalised QPs of fuzz states: same optimum where both settle."""
@@ -412,11 +422,9 @@ def test_the_two_batch_solvers_agree():
         X = np.array([x for x, _, _ in case.calls] * 10)
         F = np.array([f for _, f, _ in case.calls] * 10)
         X = X + rng.standard_normal(X.shape) * 0.3 * case.scale
-        nds = [normalise(flt.problem_data(x, f)) for x, f in zip(X, F)]
-        nds = [d for d in nds if d.scale > 0]
-        if not nds:
+        data = normalised_batch(flt, X, F)
+        if data is None:
             continue
-        data = [np.array([getattr(d, a) for d in nds]) for a in ("r", "zl", "zu", "G", "b")]
         z1, ok1, _ = solve_batch(flt.spec, *data)
         z2, ok2, _ = solve_batch_rows(flt.spec, *data)
         both = ok1 & ok2
@@ -439,17 +447,15 @@ def test_the_enumeration_agrees_with_the_active_set_loop_and_daqp():
         X = np.array([x for x, _, _ in case.calls] * 10)
         F = np.array([f for _, f, _ in case.calls] * 10)
         X = X + rng.standard_normal(X.shape) * 0.3 * case.scale
-        nds = [normalise(flt.problem_data(x, f)) for x, f in zip(X, F)]
-        nds = [d for d in nds if d.scale > 0]
-        if not nds:
+        data = normalised_batch(flt, X, F)
+        if data is None:
             continue
-        data = [np.array([getattr(d, a) for d in nds]) for a in ("r", "zl", "zu", "G", "b")]
         fixed = np.isfinite(data[1]) & (data[1] == data[2])
         z1, ok1 = solve_batch_enum(flt.spec, *data)
         if (~fixed[0]).sum() > ENUM_MAX_FREE or case.n_obstacles > 8:
             assert not ok1.any()  # out of its range: everything is handed on
             continue
-        tried += len(nds)
+        tried += len(data[0])
         z2, ok2, _ = solve_batch_rows(flt.spec, *data)
         both = ok1 & ok2
         settled += int(ok1.sum())
@@ -476,11 +482,10 @@ def test_the_enumeration_settles_the_cbf_benchmark_scenes():
         lim = (-U_MAX * np.ones(2), U_MAX * np.ones(2))
         flt = SafetyFilter(obs, rows="cbf", gamma=GAMMA, input_limits=lim)
         exact = SafetyFilter(obs, rows="cbf", gamma=GAMMA, input_limits=lim, solver="daqp")
-        nds = [normalise(flt.problem_data(x, u)) for x, u in zip(sc["X"], sc["U_des"])]
-        nds = [d for d in nds if d.scale > 0]
-        data = [np.array([getattr(d, a) for d in nds]) for a in ("r", "zl", "zu", "G", "b")]
+        data = normalised_batch(flt, sc["X"], sc["U_des"])
+        assert data is not None
         _, ok = solve_batch_enum(flt.spec, *data)
-        assert len(nds) > 50 and ok.all()
+        assert len(ok) > 50 and ok.all()
         res = flt.filter_batch(sc["X"], sc["U_des"])
         for k in range(0, 400, 9):
             one = exact.filter(sc["X"][k], sc["U_des"][k])
