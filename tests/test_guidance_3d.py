@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from guidance_harness import gamma_invariance
 
 from edsm_qp.errors import InputError, ScenarioError, ShapeError
 from edsm_qp.guidance import (
@@ -269,21 +270,8 @@ def _random_single_obstacle_3d(rng: np.random.Generator) -> GuidanceScenario:
 
 def test_gamma_stays_nonnegative_on_100_random_3d_single_obstacle_geometries() -> None:
     # the invariant of EDSMGuidance._avoid_3d: one obstacle, no saturation
-    rng = np.random.default_rng(2026)
-    runs = acted = 0
-    worst = math.inf
-    while runs < 100:
-        sc = _random_single_obstacle_3d(rng)
-        res = simulate(sc, "pn+edsm")
-        gam = res.gamma()[:, 0]
-        if gam[0] < 0.0:
-            continue  # the invariant is only claimed where it holds at the start
-        runs += 1
-        worst = min(worst, float(gam.min()))
-        acted += int(gam.min() < 0.5 * gam[0])
-        assert gam.min() >= -1e-3, (sc.to_dict(), float(gam.min()))
-        assert np.all(res.metrics.min_clearance > -1e-3)
-        assert res.accel.shape[1] == 2
+    acted, worst, results = gamma_invariance(_random_single_obstacle_3d, 2026, 100)
+    assert all(res.accel.shape[1] == 2 for res in results)
     assert acted > 30  # most geometries press against the surface
     assert worst < 1.0
 

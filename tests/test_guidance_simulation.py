@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from guidance_harness import gamma_invariance
 
 from edsm_qp.errors import InputError, ScenarioError
 from edsm_qp.guidance import (
@@ -102,20 +103,8 @@ def test_gamma_stays_nonnegative_on_random_single_obstacle_geometries(xi_form: s
                                                                       n_runs: int) -> None:
     # MATH section 4 and the laws.py docstring: one active obstacle, no saturation ->
     # Gamma >= 0 is invariant for every xi_form (xi(0) = 0, xi(Gamma) <= L Gamma)
-    rng = np.random.default_rng(2024)
-    runs = acted = 0
-    worst = math.inf
-    while runs < n_runs:
-        sc = _random_single_obstacle(rng, xi_form)
-        res = simulate(sc, "pn+edsm")
-        gam = res.gamma()[:, 0]
-        if gam[0] < 0.0:
-            continue  # the invariant is only claimed where it holds at the start
-        runs += 1
-        worst = min(worst, float(gam.min()))
-        acted += int(gam.min() < 0.5 * gam[0])
-        assert gam.min() >= -1e-3, (sc.to_dict(), float(gam.min()))
-        assert np.all(res.metrics.min_clearance > -1e-3)
+    acted, worst, _ = gamma_invariance(lambda rng: _random_single_obstacle(rng, xi_form), 2024,
+                                       n_runs)
     assert acted > 0.3 * n_runs  # most geometries actually press against the surface
     assert worst < 1.0
 
