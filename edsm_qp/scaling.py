@@ -56,6 +56,9 @@ class ScaleFactors:
     #: True when ``η = 2 - ξ`` identically (``power``, ``exponential``): lets hot paths skip
     #: one function evaluation.
     eta_is_two_minus_xi: bool = False
+    #: ``1/ρ`` where the pair is :func:`power`'s (0 otherwise): lets the compiled exact path of
+    #: :class:`~edsm_qp.qp.SafetyFilter` evaluate ``ξ`` itself.
+    power_inv: float = 0.0
 
     def xi(self, h: ArrayLike) -> FloatArray:
         r"""Normal scale factor :math:`\xi(h)` for ``h`` of any shape (``h < 0`` clamped to 0)."""
@@ -89,7 +92,7 @@ def power(rho: float = 1.0) -> ScaleFactors:
     def eta(h: FloatArray) -> FloatArray:
         return 1.0 + np.exp(-inv * np.log1p(h))
 
-    return ScaleFactors(f"power(rho={r:g})", xi, eta, True)
+    return ScaleFactors(f"power(rho={r:g})", xi, eta, True, inv)
 
 
 def exponential(tau: float = 1.0) -> ScaleFactors:

@@ -220,8 +220,17 @@ def test_bad_solver_settings_are_input_errors_and_nothing_is_printed(capfd):
     assert out.out == "" and out.err == ""
 
 
-def test_rescue_answers_where_osqp_stops_and_matches_clarabel():
-    """OSQP limited to 5 iterations: DAQP answers every call, exactly; the status says so."""
+@pytest.mark.parametrize("native", [True, False])
+def test_rescue_answers_where_osqp_stops_and_matches_clarabel(native, monkeypatch):
+    """OSQP limited to 5 iterations: the exact rescue answers every call — the compiled
+    active-set solve (``solver == "exact"``), or DAQP without the extension — and the status
+    says so."""
+    from edsm_qp.qp import exact
+
+    if native and not exact.native_available():
+        pytest.skip("edsm_qp._native was not built")
+    if not native:
+        monkeypatch.setattr(exact, "_native", None)
     cases = fuzz_cases(60, seed=3, many=0.1)
     rescued = 0
     for case in cases:
@@ -232,7 +241,7 @@ def test_rescue_answers_where_osqp_stops_and_matches_clarabel():
             nd = normalise(flt.problem_data(x, f))
             if not nd.scale > 0:
                 continue
-            rescued += res.solver == "daqp"
+            rescued += res.solver == ("exact" if native else "daqp")
             assert_optimal(flt.spec, nd, (res.velocity - nd.z0) / nd.scale, 1e-6)
     assert rescued > 50
     # without the rescue the same limit is a fallback
@@ -358,15 +367,23 @@ def test_filter_batch_input_errors():
                                                                  np.zeros((1, 2)))
 
 
-def test_filter_batch_many_obstacles_uses_daqp_per_state():
+@pytest.mark.parametrize("native", [True, False])
+def test_filter_batch_many_obstacles(native, monkeypatch):
+    """20 circles: the compiled path answers every state ("exact"); without it (the numpy
+    reference of filter_batch) DAQP answers state by state.  Both equal single DAQP calls."""
     from edsm_qp.bench.cbf_scenes import scenes
+    from edsm_qp.qp.exact import native_available
 
+    if native and not native_available():
+        pytest.skip("edsm_qp._native was not built")
+    if not native:
+        monkeypatch.setattr(SafetyFilter, "_batch_workspace", lambda self: None)
     sc = scenes(200)[2]  # 20 circles
     obs = [Sphere(c, float(r)) for c, r in zip(sc["centres"], sc["radii"])]
     kw = {"input_limits": (-2.0, 2.0), "rows": "cbf"}
     res = SafetyFilter(obs, **kw).filter_batch(sc["X"], sc["U_des"])
     exact = SafetyFilter(obs, solver="daqp", **kw)
-    assert set(res.solver) <= {"daqp", "shortcut"}
+    assert set(res.solver) <= ({"exact", "shortcut"} if native else {"daqp", "shortcut"})
     for k in range(0, 200, 5):
         one = exact.filter(sc["X"][k], sc["U_des"][k])
         assert res.status[k] == one.status

@@ -347,6 +347,16 @@ class OSQPCore:
         np.multiply(self._negw, r, out=self._qz)
         if self._N and self.spec.slack_linear:
             self._qs[:] = slack_linear_weight(self.spec, r, self._lz, self._uz)
+        return self.solve_loaded()
+
+    def vectors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The whole problem vectors ``Ax, q, l, u`` (layout of :func:`osqp_problem`), for a
+        caller that writes every entry that changes (the compiled path of
+        :mod:`edsm_qp.qp.exact`), then calls :meth:`solve_loaded`."""
+        return self._Ax, self._q, self._l, self._u
+
+    def solve_loaded(self) -> RawSolution:
+        """Solve with the data already in :meth:`vectors` (reference term included)."""
         ext = self._ext
         if ext is not None:  # what OSQP.update/solve do, without their per-call overhead
             ext.update_data_vec(q=self._q, l=self._l, u=self._u)

@@ -182,8 +182,12 @@ class SafetyFilter:
     scaling : ScaleFactors or None
         ``ξ`` for the "edsm" rows.  Default: the reference's ``scaling``, else ``power(1.0)``.
     solver : str
-        ``"osqp"`` (default; fixed sparsity, warm start), ``"cvxpy"`` (the DPP reference) or a
-        qpsolvers backend (``"clarabel"``, ``"daqp"``, ``"quadprog"``, ``"highs"``, ...).
+        ``"osqp"`` (default; fixed sparsity, warm start); ``"exact"``, the fastest exact path:
+        the whole call compiled (:mod:`edsm_qp.qp.exact`; rows, normalisation and an
+        active-set solve that answers only at the QP's KKT point, ``FilterResult.solver ==
+        "exact"``), with DAQP for the calls it leaves and where the extension was not built;
+        ``"daqp"`` (DAQP called directly, the call in Python); ``"cvxpy"`` (the DPP
+        reference); or a qpsolvers backend (``"clarabel"``, ``"quadprog"``, ``"highs"``, ...).
     feasible_shortcut : bool
         A call whose reference clipped to the box meets every obstacle row returns that point
         without calling the solver (iterations 0, ``solver == "shortcut"``) whatever this
@@ -194,9 +198,11 @@ class SafetyFilter:
         Default False.
     rescue : bool
         With ``solver="osqp"``: where OSQP does not return ``solved`` (iteration limit,
-        ``solved_inaccurate``, ``non_convex``...), solve the same normalised QP exactly with
-        the dual active-set solver DAQP (:class:`~edsm_qp.qp.daqp_core.DAQPCore`) and return
-        its answer (``FilterResult.solver == "daqp"``) instead of the clipped reference.
+        ``solved_inaccurate``, ``non_convex``...), solve the same normalised QP exactly — by
+        the compiled active-set solve (``FilterResult.solver == "exact"``) where the extension
+        is built and no ``time_limit`` is set, else (or where that solve does not settle) by
+        the dual active-set solver DAQP (:class:`~edsm_qp.qp.daqp_core.DAQPCore`,
+        ``solver == "daqp"``) — and return its answer instead of the clipped reference.
         Default True.
     time_limit : float or None
         [s] budget of the solver part of one call (OSQP's ``time_limit``, then what is left
@@ -365,9 +371,12 @@ class SafetyFilter:
             # DAQP answers where OSQP does not converge: faster than a cold OSQP restart, exact
             settings.setdefault("restart", False)
             settings.setdefault("max_iter", RESCUE_MAX_ITER)
-        self.backend = make_backend(self.spec, solver, **settings)
+        is_exact = isinstance(solver, str) and solver.lower() == "exact"
+        # "exact": the compiled path (edsm_qp.qp.exact), DAQP where it does not answer
+        self.backend = make_backend(self.spec, "daqp" if is_exact else solver, **settings)
         self._rescue: Any = None
         self._batch_exact: Any = None
+        self._batch_ws: Any = None
         if is_osqp and rescue:
             from edsm_qp.qp.daqp_core import DAQPCore, daqp_available
 
@@ -412,6 +421,42 @@ class SafetyFilter:
         # edsm_qp.scaling.ScaleFactors: call its function on the clamped h directly (the
         # wrapper's conversions cost more than the function)
         self._xi_fn = xi_fn if callable(xi_fn) else None
+        self._native: Any = None
+        self._fused = False
+        # OSQP with the rows, normalisation and finish compiled (no time limit: its best
+        # effort is the Python path's)
+        self._native_osqp = (self._direct and self.time_limit is None
+                             and getattr(self.backend, "_ext", None) is not None)
+        if is_exact or self._native_osqp:
+            self._setup_native()
+
+    def _setup_native(self) -> None:
+        """The compiled workspace of ``solver="exact"`` and of the OSQP default
+        (:mod:`edsm_qp.qp.exact`)."""
+        from edsm_qp.qp.exact import workspace
+
+        n, N = self.dim, self.n_obstacles
+        ws = workspace(n, N, self.spec.w, self.spec.slack_weight, self.spec.slack_linear,
+                       self.slack_tol, self._active_tol,
+                       _SHORTCUT_TOL if self.feasible_shortcut else 0.0)
+        if ws is None:  # pragma: no cover - the extension is built where a compiler is
+            return
+        oset = self._oset
+        power_inv = float(getattr(self.scaling, "power_inv", 0.0) or 0.0)
+        if getattr(oset, "_all_fast", False) and (self.rows == "cbf" or power_inv > 0.0):
+            arr = [np.ascontiguousarray(a, dtype=np.float64)
+                   for a in (oset._C0, oset._V, oset._inv_a)]
+            ws.set_obstacles(*arr, bool(oset._moving), self.gamma,
+                             0 if self.rows == "cbf" else 1, power_inv)
+            self._fused = True
+        self._native = ws
+        # the physical box (±inf for no bound); constant without rate limit and upper part
+        big = self._big
+        zl0 = np.where(self._zl0 <= -big, -np.inf, self._zl0)
+        zu0 = np.where(self._zu0 >= big, np.inf, self._zu0)
+        self._nbox = (zl0, zu0)
+        if self._native_osqp:
+            self._osqp_vec = (*self.backend.vectors(), big)  # type: ignore[attr-defined]
 
     # ------------------------------------------------------------------------------------------
     def _check(self, x: Any, f_x: Any, t: float) -> tuple[np.ndarray, np.ndarray, float]:
@@ -550,11 +595,82 @@ class SafetyFilter:
         t1 = time.perf_counter()
         r = self._reference(xa, fa, tf)
         t2 = time.perf_counter()
+        if self._native is not None:
+            out = self._filter_native(xa, fa, tf, r, zp, t0, t1, t2)
+            if out is not None:
+                if self._rate is not None:
+                    self._z_prev = out.value
+                return out
         d = self._data(xa, fa, tf, r, zp)
         res = self._solve(d, t0, t1, t2)
         if self._rate is not None:
             self._z_prev = res.value
         return res
+
+    def _filter_native(
+        self, x: np.ndarray, f: np.ndarray, t: float, r: np.ndarray, z_prev: np.ndarray | None,
+        t0: float, t1: float, t2: float,
+    ) -> FilterResult | None:
+        """The call in compiled code (:mod:`edsm_qp.qp.exact`); None where it defers (the
+        Python path then solves the call with DAQP, or raises the input error)."""
+        from edsm_qp.qp.exact import DEFER, SHORTCUT, SLACK, SOLVE
+
+        n, N = self.dim, self.n_obstacles
+        if not (x.flags.c_contiguous and f.flags.c_contiguous):
+            x, f = np.ascontiguousarray(x), np.ascontiguousarray(f)
+        if self._rate is None and not self.upper:
+            zl, zu = self._nbox
+        else:
+            zl, zu = self._nbox[0].copy(), self._nbox[1].copy()
+            if self._up_sl is not None:
+                zl[self._up_sl] = zu[self._up_sl] = f[self._up_sl]
+            if self._rate is not None and z_prev is not None:
+                lb, ub = self.input_limits
+                zp = z_prev[self._lo]
+                zl[self._lo] = np.minimum(np.maximum(zp - self._rate, lb), ub)
+                zu[self._lo] = np.minimum(np.maximum(zp + self._rate, lb), ub)
+        out = np.empty(n + N)
+        outb = np.empty(2 * N, dtype=bool)
+        ws = self._native
+        if self._fused:
+            rows: tuple[Any, ...] = (x, f, t)
+        else:
+            H, Gr, Ht = self._oset.evaluate_one(x, t)
+            with np.errstate(over="ignore", invalid="ignore"):
+                if self.rows == "edsm":
+                    xi_fn = self._xi_fn
+                    xi = xi_fn(np.maximum(H, 0.0)) if xi_fn is not None else self.scaling.xi(H)
+                    target = np.minimum(xi * (Gr @ f + Ht), H * self._neg_gamma)
+                else:
+                    target = H * self._neg_gamma
+                target -= Ht
+            rows = (np.ascontiguousarray(Gr), target)
+        if not self._native_osqp:  # solver="exact": the whole call in C
+            call = ws.call if self._fused else ws.call_rows
+            code, iters, scale = call(*rows, r, zl, zu, out, outb)
+            solver = "shortcut" if code == SHORTCUT else "exact"
+        else:  # the OSQP default: C prepares and finishes, OSQP solves
+            prep = ws.prepare_osqp if self._fused else ws.prepare_osqp_rows
+            code, scale = prep(*rows, r, zl, zu, out, outb, *self._osqp_vec)
+            iters, solver = 0, "shortcut"
+            if code == SOLVE:
+                raw = self.backend.solve_loaded()  # type: ignore[attr-defined]
+                iters, solver = raw.iterations, "osqp"
+                code = ws.finish(raw.z, out, outb) if raw.ok else DEFER
+                if code >= DEFER and self._rescue is not None:
+                    # OSQP did not solve it: the compiled exact solve of the same QP
+                    code, more = ws.solve_stored(out, outb)
+                    iters, solver = iters + more, "exact"
+        if code >= DEFER:
+            return None
+        value, slack, active, violated = out[:n], out[n:], outb[:N], outb[N:]
+        for a in (value, r, slack, active, violated):
+            a.setflags(write=False)
+        now = time.perf_counter()
+        return FilterResult(
+            value, r, "solved_with_slack" if code == SLACK else "solved", True, iters,
+            now - t2 + (t1 - t0), slack, active, violated, False, now - t0, solver, scale,
+        )
 
     def _solve(self, d: ProjectionData, t0: float, t1: float, t2: float) -> FilterResult:
         """Normalise the QP of one call, solve it (OSQP, then DAQP where OSQP fails), finish."""
@@ -651,13 +767,15 @@ class SafetyFilter:
         """Filter ``K`` states at once (Monte Carlo, swarms, field plots), exactly.
 
         The same QP as :meth:`filter` for every state (same normalisation, rows, tolerances),
-        solved by :func:`edsm_qp.qp.batch.solve_batch_enum` (every working set at once, where
-        at most two components are free and there are at most eight rows) and the vectorised
-        active-set method of :func:`edsm_qp.qp.batch.solve_batch_rows` (up to
-        :data:`BATCH_MAX_ROWS` obstacles); states it does not settle within its iteration
+        whatever ``solver`` says: the obstacles are evaluated for all states at once (numpy),
+        then each state is solved by the compiled exact path (:mod:`edsm_qp.qp.exact`, one C
+        loop over the states).  Without the extension, and for the states that path leaves,
+        the numpy reference answers: :func:`edsm_qp.qp.batch.solve_batch_enum` (every working
+        set at once, where at most two components are free and there are at most eight rows)
+        and the vectorised active-set method of :func:`edsm_qp.qp.batch.solve_batch_rows` (up
+        to :data:`BATCH_MAX_ROWS` obstacles); states it does not settle within its iteration
         limit, and every state of a filter with more obstacles, are solved one by one by
-        DAQP.  Stateless: no
-        warm start, no ``z_prev``.
+        DAQP.  Stateless: no warm start, no ``z_prev``.
 
         Parameters
         ----------
@@ -681,8 +799,6 @@ class SafetyFilter:
             NaN/inf or wrong shapes.
         """
         from edsm_qp._validate import as_states
-        from edsm_qp.qp.batch import solve_batch_enum, solve_batch_rows
-        from edsm_qp.qp.daqp_core import DAQPCore
 
         t0 = time.perf_counter()
         if self._rate is not None:
@@ -694,7 +810,7 @@ class SafetyFilter:
         if Xa.shape != Fa.shape:
             raise ShapeError(f"X and F must have the same shape, got {Xa.shape} and {Fa.shape}")
         tf = as_time(t)
-        K, N = Xa.shape[0], self.n_obstacles
+        K = Xa.shape[0]
         if self.reference is None:
             R = Fa.copy()
         else:
@@ -719,10 +835,6 @@ class SafetyFilter:
             k = int(np.argmax(~((target < np.inf) & (norm < np.inf)).all(axis=1)))
             raise NonFiniteError(f"the obstacle rows of state {k} (x={Xa[k].tolist()}, "
                                  f"f_x={Fa[k].tolist()}) overflow float64")
-        ok_row = norm > _GRAD_EPS
-        inv = 1.0 / np.where(ok_row, norm, 1.0)
-        b = np.where(ok_row, target * inv, -np.inf)
-        G = Gr * inv[:, :, None]
         lb, ub = self.input_limits
         zl = np.empty((K, n))
         zu = np.empty((K, n))
@@ -730,6 +842,79 @@ class SafetyFilter:
         zu[:, self._lo] = ub
         if self.upper:
             zl[:, self._up] = zu[:, self._up] = Fa[:, self._up]
+        ws = self._batch_workspace()
+        if ws is None:
+            out = self._batch_numpy(R, Fa, Gr, target, norm, zl, zu)
+        else:
+            out = self._batch_native(ws, R, Fa, Gr, target, norm, zl, zu)
+        value, status, slack, active, violated, solver, scale, iters = out
+        return FilterBatchResult(value, R, status, slack, active, violated, solver, scale, iters,
+                                 time.perf_counter() - t0)
+
+    def _batch_workspace(self) -> Any:
+        """The compiled workspace that :meth:`filter_batch` uses (whatever ``solver``), or
+        None without the extension."""
+        if self._batch_ws is None:
+            from edsm_qp.qp.exact import native_available, workspace
+
+            if not native_available():
+                return None
+            self._batch_ws = workspace(
+                self.dim, self.n_obstacles, self.spec.w, self.spec.slack_weight,
+                self.spec.slack_linear, self.slack_tol, self._active_tol,
+                _SHORTCUT_TOL if self.feasible_shortcut else 0.0)
+        return self._batch_ws
+
+    def _batch_native(
+        self, ws: Any, R: np.ndarray, Fa: np.ndarray, Gr: np.ndarray, target: np.ndarray,
+        norm: np.ndarray, zl: np.ndarray, zu: np.ndarray,
+    ) -> tuple[Any, ...]:
+        """:meth:`filter_batch` by the compiled exact path, state by state in C; the states
+        it defers go to :meth:`_batch_numpy`."""
+        from edsm_qp.qp.exact import DEFER, SHORTCUT, SLACK
+
+        K, n = R.shape
+        N = self.n_obstacles
+        out = np.empty((K, n + N))
+        outb = np.empty((K, 2 * N), dtype=bool)
+        codes = np.empty(K, dtype=np.intc)
+        iters = np.empty(K, dtype=np.intc)
+        scale = np.empty(K)
+        ws.batch(np.ascontiguousarray(Gr), np.ascontiguousarray(target),
+                 np.ascontiguousarray(R), zl, zu, out, outb, codes, iters, scale)
+        value, slack = out[:, :n], out[:, n:]
+        active, violated = outb[:, :N], outb[:, N:]
+        short = codes == SHORTCUT
+        scale[short] = np.maximum(np.abs(value[short]).max(axis=1), _TINY)
+        status = np.where(codes == SLACK, "solved_with_slack", "solved").astype(object)
+        solver = np.where(short, "shortcut", "exact").astype(object)
+        iters = iters.astype(int)
+        rest = np.flatnonzero(codes >= DEFER)
+        if rest.size:  # the Python path, exactly (DAQP where its batch solvers do not settle)
+            sub = self._batch_numpy(R[rest], Fa[rest], Gr[rest], target[rest], norm[rest],
+                                    zl[rest], zu[rest])
+            arrays: list[np.ndarray] = [value, status, slack, active, violated, solver, scale,
+                                        iters]
+            for arr, part in zip(arrays, sub):
+                arr[rest] = part
+        return (value, status.astype(str), slack, active, violated, solver.astype(str), scale,
+                iters)
+
+    def _batch_numpy(
+        self, R: np.ndarray, Fa: np.ndarray, Gr: np.ndarray, target: np.ndarray,
+        norm: np.ndarray, zl: np.ndarray, zu: np.ndarray,
+    ) -> tuple[Any, ...]:
+        """:meth:`filter_batch` in numpy (the reference of the compiled path): value, status,
+        slack, active, violated, solver, scale, iterations."""
+        from edsm_qp.qp.batch import solve_batch_enum, solve_batch_rows
+        from edsm_qp.qp.daqp_core import DAQPCore
+
+        K = R.shape[0]
+        N = self.n_obstacles
+        ok_row = norm > _GRAD_EPS
+        inv = 1.0 / np.where(ok_row, norm, 1.0)
+        b = np.where(ok_row, target * inv, -np.inf)
+        G = Gr * inv[:, :, None]
         z0 = np.minimum(np.maximum(R, zl), zu)
         gap = b - np.einsum("kin,kn->ki", G, z0)
         sigma = gap.max(axis=1)
@@ -785,9 +970,7 @@ class SafetyFilter:
         active = rows_gap >= -self._active_tol * scale[:, None]
         slack = short * norm
         status = np.where(violated.any(axis=1), "solved_with_slack", "solved")
-        del N
-        return FilterBatchResult(value, R, status, slack, active, violated, solver.astype(str),
-                                 scale, iters, time.perf_counter() - t0)
+        return value, status, slack, active, violated, solver.astype(str), scale, iters
 
     def __call__(self, x: Any, f_x: Any, t: float = 0.0) -> np.ndarray:
         """The filtered velocity only (``filter(x, f_x, t).velocity``), ``(n,)``."""

@@ -54,9 +54,10 @@ class FilterResult:
         reference is given by the caller).
     solver : str
         What produced :attr:`value`: the backend's name (``"osqp"``, ``"daqp"``, ...);
-        ``"daqp"`` also where OSQP did not converge and the exact active-set solve answered
-        instead (:class:`~edsm_qp.qp.SafetyFilter`); ``"shortcut"`` for the feasible-reference
-        shortcut; ``"none"`` for the fallback.
+        ``"exact"`` for the compiled active-set solve (``solver="exact"``, and where OSQP did
+        not converge and it answered instead); ``"daqp"`` also where OSQP did not converge and
+        DAQP answered (:class:`~edsm_qp.qp.SafetyFilter`); ``"shortcut"`` for the
+        feasible-reference shortcut; ``"none"`` for the fallback.
     scale : float
         The call's scale ``σ`` [units of ``value``]: the filter solved the problem divided by
         ``σ``, and the tolerances of :attr:`violated` and :attr:`active` are relative to it
@@ -113,9 +114,11 @@ class FilterBatchResult:
     violated : numpy.ndarray
         ``(K, N)`` bool, rows short by more than the tolerance.
     solver : numpy.ndarray
-        ``(K,)`` str: ``"batch"`` (the vectorised active-set solve, :mod:`edsm_qp.qp.batch`),
-        ``"shortcut"`` (clipped reference already feasible) or ``"daqp"`` (solved one by one
-        where the batch iteration did not converge).
+        ``(K,)`` str: ``"exact"`` (the compiled active-set solve, :mod:`edsm_qp.qp.exact`),
+        ``"batch"`` (the vectorised active-set solve, :mod:`edsm_qp.qp.batch`, without the
+        extension or where the compiled solve did not settle), ``"shortcut"`` (clipped
+        reference already feasible) or ``"daqp"`` (solved one by one where neither batch
+        solve settled).
     scale : numpy.ndarray
         ``(K,)`` the call scale ``σ`` of each state (see :class:`~edsm_qp.qp.SafetyFilter`).
     iterations : numpy.ndarray

@@ -1,0 +1,940 @@
+/*
+ * edsm_qp._native: the whole SafetyFilter call of the exact path in compiled code.
+ *
+ * The mathematics is that of edsm_qp/qp/filter.py (SafetyFilter._data, _solve) and
+ * edsm_qp/qp/projection.py (finish), which stay the reference implementation; the tests hold
+ * this file equal to them (tests/test_native.py).  One call:
+ *
+ *   rows      n_i = Gr_i / |Gr_i|, b_i = target_i / |Gr_i| (|Gr_i| <= 1e-12: inactive row);
+ *   clip      z0 = clip(r, zl, zu)  (fixed components have zl = zu);
+ *   scale     sigma = max_i (b_i - n_i z0); at most the round-off floor: z0 is the answer
+ *             ("shortcut");
+ *   QP        in delta = (z - z0) / sigma:
+ *                 min 1/2 sum_j w_j (delta_j - rt_j)^2 + sum_i phi(bt_i - n_i delta)
+ *                 s.t. dl <= delta <= du,
+ *             phi(t) = 1/2 rho_s max(t, 0)^2 + c max(t, 0): the projection QP of
+ *             projection.py with its slacks eliminated (s_i = max(0, bt_i - n_i delta));
+ *   finish    z = clip(z0 + sigma delta), slack / active / violated as projection.finish.
+ *
+ * The QP is solved with its slacks by a primal active-set method from a feasible start
+ * (qp_solve below).  It answers only at a point whose multipliers are all >= -1e-11 (scaled)
+ * and whose step is below 1e-11 in the normalised units: the KKT conditions of the strictly
+ * convex QP, so the optimum up to round-off.  A call that does not get there within max_iter
+ * iterations (or meets a breakdown, or non-finite data) returns CODE_DEFER / CODE_NONFINITE,
+ * and Python solves it with DAQP or raises the input error.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define CODE_SOLVED 0
+#define CODE_SLACK 1
+#define CODE_SHORTCUT 2
+#define CODE_DEFER 3     /* not converged: solve with DAQP */
+#define CODE_NONFINITE 4 /* overflow / NaN: Python's path raises the error */
+#define CODE_SOLVE 5     /* prepare: the normalised problem is ready for a solver */
+
+#define C_FREE 0
+#define C_LO 1
+#define C_UP 2
+#define C_FIX 3
+#define R_DEAD 4 /* rs[i] bits: 1 = row in the working set, 2 = s_i >= 0 in it */
+
+#define GRAD_EPS 1e-12
+#define ROUNDOFF 1e-13
+#define INACTIVE (-1e20)
+#define BIG 1e30
+#define KKT_TOL 1e-11
+#define REG 1e-13
+
+typedef struct {
+    PyObject_HEAD
+    int n, N;
+    double *w;
+    double w_max, rho_s, rho_1, slack_tol, active_tol, shortcut_tol;
+    int max_iter;
+    /* obstacles for the fused evaluation (axis-aligned ellipsoids) */
+    int has_obs, moving, mode; /* mode 0: cbf rows, 1: edsm rows with power xi */
+    double gamma, power_inv;
+    double *C0, *V, *inv_a;
+    /* per-call work */
+    double *G, *b, *norm, *target, *Gr, *z0, *rn, *dl, *du, *delta, *pre, *t, *mu, *zl, *zu;
+    double sigma, c; /* of the problem kept by prepare */
+    double *q, *u, *S, *S0, *rhs, *tmp, *Q, *ell, *Y, *mu2, *res;
+    int *cs, *rs, *on_idx, *free_idx;
+} Work;
+
+/* ---------------------------------------------------------------------------------------- */
+/* small dense linear algebra (row-major, p x p)                                             */
+
+static int chol(double *A, int p)
+{
+    for (int j = 0; j < p; j++) {
+        double s = A[j * p + j];
+        for (int k = 0; k < j; k++) s -= A[j * p + k] * A[j * p + k];
+        if (!(s > 0.0)) return -1;
+        double d = sqrt(s);
+        A[j * p + j] = d;
+        for (int i = j + 1; i < p; i++) {
+            double v = A[i * p + j];
+            for (int k = 0; k < j; k++) v -= A[i * p + k] * A[j * p + k];
+            A[i * p + j] = v / d;
+        }
+    }
+    return 0;
+}
+
+static void chol_solve(const double *L, int p, double *x)
+{
+    for (int i = 0; i < p; i++) {
+        double v = x[i];
+        for (int k = 0; k < i; k++) v -= L[i * p + k] * x[k];
+        x[i] = v / L[i * p + i];
+    }
+    for (int i = p - 1; i >= 0; i--) {
+        double v = x[i];
+        for (int k = i + 1; k < p; k++) v -= L[k * p + i] * x[k];
+        x[i] = v / L[i * p + i];
+    }
+}
+
+/* ---------------------------------------------------------------------------------------- */
+/* the normalised QP                                                                          */
+
+/* Returns 0 (converged, W->delta holds the optimum) or -1 (not converged / breakdown).
+ *
+ * The primal active-set method (Nocedal and Wright, Numerical Optimization, 2nd ed.,
+ * Algorithm 16.3) on y = [delta (n); s (N)], H = diag(w, rho_s), gradient
+ * [w (delta - rt); rho_s s + c], constraints dl <= delta <= du, s >= 0,
+ * n_i delta + s_i >= bt_i.  The start delta = 0, s_i = max(bt_i, 0) is feasible; the working
+ * set holds the bounds the clipped reference sits on, s_i >= 0 where bt_i <= 0 and the row
+ * where bt_i > 0.  Each iteration solves the working set's equality-constrained QP for the
+ * step p, then either steps to the nearest blocking constraint (added to the set) or, at the
+ * working set's optimum, drops the constraint of the most negative multiplier; with every
+ * multiplier >= 0 the point meets the KKT conditions.
+ *
+ * The step's QP is solved in the free components of delta only: a row in the set with its
+ * slack free ("slackened") fixes p_s = -n_i p_delta and adds rho_s n_i n_i^T to the Hessian
+ * Q = diag(w_F) + ...; a row in the set with s_i = 0 ("hard") is the constraint n_i p = 0,
+ * handled by the Schur complement A Q^-1 A^T (at most n of them unless degenerate); a slack
+ * outside the set moves alone, p_s = -(s + c / rho_s).  So the systems are n x n, whatever
+ * the number of rows. */
+static int qp_solve(Work *W, double c, int *iters)
+{
+    const int n = W->n, N = W->N;
+    const double *G = W->G, *b = W->b, *rn = W->rn, *dl = W->dl, *du = W->du, *w = W->w;
+    const double rho_s = W->rho_s;
+    double *d = W->delta, *s = W->t, *lam = W->mu, *grad = W->pre;
+    double *pd = W->u, *ps = W->q; /* the step of delta (n) and of s (N) */
+    double *Q = W->Q, *ell = W->ell, *Y = W->Y, *M = W->S, *M0 = W->S0, *rhs = W->rhs,
+           *tmp = W->tmp;
+    int *cs = W->cs, *rs = W->rs, *O = W->on_idx, *F = W->free_idx;
+    double rmax = 0.0, wmin = rho_s;
+    for (int j = 0; j < n; j++) {
+        d[j] = 0.0;
+        if (dl[j] == du[j]) { cs[j] = C_FIX; d[j] = dl[j]; }
+        else if (rn[j] < dl[j]) cs[j] = C_LO;
+        else if (rn[j] > du[j]) cs[j] = C_UP;
+        else cs[j] = C_FREE;
+        double a = fabs(rn[j]) * w[j];
+        if (a > rmax && a < BIG) rmax = a;
+        if (w[j] < wmin) wmin = w[j];
+    }
+    for (int i = 0; i < N; i++) {
+        if (!(b[i] > INACTIVE)) { rs[i] = R_DEAD; s[i] = 0.0; }
+        else if (b[i] > 0.0) { rs[i] = 1; s[i] = b[i]; }
+        else { rs[i] = 2; s[i] = 0.0; }
+    }
+    const double mtol = KKT_TOL * (1.0 + c + rmax);
+    /* round-off of a step: the multipliers (~ c + rmax) divided by the weights */
+    const double proff = 1e-14 * (c + rmax) / wmin;
+    int at_min = 0; /* the last step was a full one: the point is the set's optimum */
+    for (int it = 0; it < W->max_iter; it++) {
+        *iters = it + 1;
+        double ymax = 0.0;
+        int nf = 0, nh = 0;
+        for (int j = 0; j < n; j++) {
+            grad[j] = w[j] * (d[j] - rn[j]);
+            if (fabs(d[j]) > ymax) ymax = fabs(d[j]);
+            if (cs[j] == C_FREE) F[nf++] = j;
+        }
+        /* Q = diag(w_F) + rho_s sum_slackened n n^T, ell = grad_F - sum_slackened gs n */
+        for (int a = 0; a < nf; a++) {
+            for (int e = 0; e < nf; e++) Q[a * nf + e] = 0.0;
+            Q[a * nf + a] = w[F[a]];
+            ell[a] = grad[F[a]];
+        }
+        for (int i = 0; i < N; i++) {
+            if (rs[i] == R_DEAD) continue;
+            if (s[i] > ymax) ymax = s[i];
+            if (rs[i] == 3) O[nh++] = i;
+            if (rs[i] != 1) continue;
+            const double *gi = G + i * n;
+            double gs = rho_s * s[i] + c;
+            for (int a = 0; a < nf; a++) {
+                double ga = gi[F[a]];
+                ell[a] -= gs * ga;
+                for (int e = 0; e <= a; e++) Q[a * nf + e] += rho_s * ga * gi[F[e]];
+            }
+        }
+        for (int a = 0; a < nf; a++)
+            for (int e = 0; e < a; e++) Q[e * nf + a] = Q[a * nf + e];
+        if (nf && chol(Q, nf)) return -1;
+        /* p = Q^-1 (A^T mu - ell), A Q^-1 A^T mu = A Q^-1 ell over the hard rows */
+        for (int a = 0; a < nf; a++) tmp[a] = ell[a];
+        if (nf) chol_solve(Q, nf, tmp); /* Q^-1 ell */
+        for (int k = 0; k < nh; k++) {
+            const double *gk = G + O[k] * n;
+            double *y = Y + k * n;
+            for (int a = 0; a < nf; a++) y[a] = gk[F[a]];
+            if (nf) chol_solve(Q, nf, y);
+        }
+        double dmax = 0.0;
+        for (int k = 0; k < nh; k++) {
+            const double *gk = G + O[k] * n;
+            double r0 = 0.0;
+            for (int a = 0; a < nf; a++) r0 += gk[F[a]] * tmp[a];
+            rhs[k] = r0;
+            for (int l = 0; l <= k; l++) {
+                const double *y = Y + l * n;
+                double v = 0.0;
+                for (int a = 0; a < nf; a++) v += gk[F[a]] * y[a];
+                M0[k * nh + l] = M0[l * nh + k] = v;
+            }
+            if (M0[k * nh + k] > dmax) dmax = M0[k * nh + k];
+        }
+        for (int i = 0; i < N; i++) lam[i] = 0.0;
+        if (nh) {
+            double reg = REG * (1.0 + dmax);
+            double *mu = W->mu2, *res = W->res;
+            memcpy(M, M0, sizeof(double) * nh * nh);
+            for (int k = 0; k < nh; k++) M[k * nh + k] += reg;
+            if (chol(M, nh)) return -1;
+            for (int k = 0; k < nh; k++) mu[k] = rhs[k];
+            chol_solve(M, nh, mu);
+            for (int k = 0; k < nh; k++) { /* one step of iterative refinement */
+                double v = rhs[k];
+                for (int l = 0; l < nh; l++) v -= M0[k * nh + l] * mu[l];
+                res[k] = v;
+            }
+            chol_solve(M, nh, res);
+            for (int k = 0; k < nh; k++) lam[O[k]] = mu[k] + res[k];
+        }
+        /* the step */
+        double pmax = 0.0;
+        for (int j = 0; j < n; j++) pd[j] = 0.0;
+        for (int a = 0; a < nf; a++) {
+            double v = -tmp[a];
+            for (int k = 0; k < nh; k++) v += lam[O[k]] * Y[k * n + a];
+            pd[F[a]] = v;
+            if (fabs(v) > pmax) pmax = fabs(v);
+        }
+        for (int i = 0; i < N; i++) {
+            ps[i] = 0.0;
+            if (rs[i] == 1) { /* slackened: s follows the row */
+                const double *gi = G + i * n;
+                double v = 0.0;
+                for (int a = 0; a < nf; a++) v -= gi[F[a]] * pd[F[a]];
+                ps[i] = v;
+                lam[i] = rho_s * (s[i] + v) + c;
+            } else if (rs[i] == 0) {
+                ps[i] = -(s[i] + c / rho_s);
+            }
+            if (fabs(ps[i]) > pmax) pmax = fabs(ps[i]);
+        }
+        if (!isfinite(pmax)) return -1;
+        if (at_min || pmax <= KKT_TOL * (1.0 + ymax) + proff) {
+            /* at the working set's optimum: the most negative multiplier */
+            at_min = 0;
+            double worst = -mtol;
+            int kind = -1, idx = -1;
+            for (int j = 0; j < n; j++) {
+                if (cs[j] != C_LO && cs[j] != C_UP) continue;
+                double v = grad[j];
+                for (int i = 0; i < N; i++)
+                    if (rs[i] == 1 || rs[i] == 3) v -= lam[i] * G[i * n + j];
+                if (cs[j] == C_UP) v = -v;
+                if (v < worst) { worst = v; kind = 0; idx = j; }
+            }
+            for (int i = 0; i < N; i++) {
+                if (rs[i] != 3) continue; /* hard rows: the row's and the slack's multiplier */
+                if (lam[i] < worst) { worst = lam[i]; kind = 1; idx = i; }
+                double v = c - lam[i];
+                if (v < worst) { worst = v; kind = 2; idx = i; }
+            }
+            if (kind < 0) { /* KKT */
+                for (int j = 0; j < n; j++) {
+                    if (d[j] < dl[j]) d[j] = dl[j];
+                    if (d[j] > du[j]) d[j] = du[j];
+                }
+                return 0;
+            }
+            if (kind == 0) cs[idx] = C_FREE;
+            else if (kind == 1) rs[idx] &= ~1;
+            else rs[idx] &= ~2;
+            continue;
+        }
+        /* step to the nearest blocking constraint */
+        double alpha = 1.0;
+        int kind = -1, idx = -1;
+        for (int j = 0; j < n; j++) {
+            if (cs[j] != C_FREE || pd[j] == 0.0) continue;
+            double a = pd[j] < 0.0 ? (d[j] - dl[j]) / -pd[j] : (du[j] - d[j]) / pd[j];
+            if (a < alpha) { alpha = a; kind = pd[j] < 0.0 ? 0 : 1; idx = j; }
+        }
+        for (int i = 0; i < N; i++) {
+            if (rs[i] == R_DEAD) continue;
+            if (!(rs[i] & 2) && ps[i] < 0.0) {
+                double a = s[i] / -ps[i];
+                if (a < alpha) { alpha = a; kind = 2; idx = i; }
+            }
+            if (!(rs[i] & 1)) {
+                const double *gi = G + i * n;
+                double rate = ps[i], r0 = s[i] - b[i];
+                for (int j = 0; j < n; j++) { rate += gi[j] * pd[j]; r0 += gi[j] * d[j]; }
+                if (rate < 0.0) {
+                    double a = r0 / -rate;
+                    if (a < alpha) { alpha = a; kind = 3; idx = i; }
+                }
+            }
+        }
+        if (alpha < 0.0) alpha = 0.0;
+        for (int j = 0; j < n; j++) d[j] += alpha * pd[j];
+        for (int i = 0; i < N; i++) s[i] += alpha * ps[i];
+        switch (kind) {
+        case 0: cs[idx] = C_LO; d[idx] = dl[idx]; break;
+        case 1: cs[idx] = C_UP; d[idx] = du[idx]; break;
+        case 2: rs[idx] |= 2; s[idx] = 0.0; break;
+        case 3: rs[idx] |= 1; break;
+        default: at_min = 1; break;
+        }
+    }
+    return -1;
+}
+
+/* ---------------------------------------------------------------------------------------- */
+/* one call: rows, normalisation, QP, finish                                                  */
+
+/* Gr (N x n) raw gradients and target (N) in W->Gr / W->target; r, zl, zu (n).
+ * out: value (n), slack (N); outb: active (N), violated (N). */
+/* Rows, clip, scale and (unless the shortcut answers) the normalised problem, kept in W for
+ * solve_and_finish / finish_delta.  Returns CODE_SHORTCUT (outputs written), CODE_NONFINITE or
+ * CODE_SOLVE. */
+static int prepare(Work *W, const double *r, const double *zl, const double *zu, double *value,
+                   double *slack, unsigned char *active, unsigned char *violated,
+                   double *scale_out)
+{
+    const int n = W->n, N = W->N;
+    double *G = W->G, *b = W->b, *norm = W->norm, *z0 = W->z0;
+    const double *Gr = W->Gr, *target = W->target;
+    for (int i = 0; i < N; i++) {
+        double s = 0.0;
+        for (int j = 0; j < n; j++) s += Gr[i * n + j] * Gr[i * n + j];
+        double nm = sqrt(s);
+        /* a bound of +inf or NaN, or an infinite norm, is an overflow (Python raises) */
+        if (!(target[i] < INFINITY) || !(nm < INFINITY)) return CODE_NONFINITE;
+        norm[i] = nm;
+        if (nm > GRAD_EPS) {
+            b[i] = target[i] / nm;
+            for (int j = 0; j < n; j++) G[i * n + j] = Gr[i * n + j] / nm;
+        } else {
+            b[i] = -INFINITY;
+            for (int j = 0; j < n; j++) G[i * n + j] = Gr[i * n + j];
+        }
+    }
+    double mag = 0.0;
+    for (int j = 0; j < n; j++) {
+        if (!(fabs(r[j]) < BIG)) return CODE_NONFINITE; /* also NaN */
+        W->zl[j] = zl[j];
+        W->zu[j] = zu[j];
+        double v = r[j];
+        if (v < zl[j]) v = zl[j];
+        if (v > zu[j]) v = zu[j];
+        z0[j] = v;
+        if (fabs(v) > mag) mag = fabs(v);
+    }
+    double sigma = -INFINITY, bstar = 0.0;
+    double *gap = W->pre; /* reused: the QP recomputes pre */
+    for (int i = 0; i < N; i++) {
+        double s = 0.0;
+        for (int j = 0; j < n; j++) s += G[i * n + j] * z0[j];
+        gap[i] = b[i] - s;
+        if (gap[i] > sigma) { sigma = gap[i]; bstar = b[i]; }
+    }
+    if (sigma == -INFINITY && N > 0) bstar = b[0];
+    double tol = ROUNDOFF * (mag + fabs(bstar));
+    double stol = W->shortcut_tol * mag;
+    if (stol > tol) tol = stol;
+    if (!(sigma > tol) || !isfinite(sigma)) {
+        double scale = mag > 1e-300 ? mag : 1e-300;
+        double atol = W->active_tol * scale;
+        for (int j = 0; j < n; j++) value[j] = z0[j];
+        for (int i = 0; i < N; i++) {
+            double g = gap[i];
+            double sh = g > 0.0 ? g : 0.0;
+            slack[i] = sh * norm[i];
+            active[i] = g >= -atol;
+            violated[i] = 0;
+        }
+        *scale_out = 1.0;
+        return CODE_SHORTCUT;
+    }
+    const double inv = 1.0 / sigma;
+    double *rn = W->rn, *dl = W->dl, *du = W->du;
+    double out = -INFINITY;
+    for (int j = 0; j < n; j++) {
+        double lo = zl[j], hi = zu[j];
+        dl[j] = isfinite(lo) ? fmax((lo - z0[j]) * inv, -BIG) : lo;
+        du[j] = isfinite(hi) ? fmin((hi - z0[j]) * inv, BIG) : hi;
+        double v = (r[j] - z0[j]) * inv;
+        rn[j] = fmin(fmax(v, -BIG), BIG);
+        double o1 = rn[j] - du[j], o2 = dl[j] - rn[j];
+        if (o1 > out) out = o1;
+        if (o2 > out) out = o2;
+    }
+    for (int i = 0; i < N; i++) b[i] = fmax(gap[i] * inv, -BIG);
+    W->c = 0.0;
+    if (W->rho_1 > 0.0) {
+        double o = W->w_max * out;
+        W->c = W->rho_1 * (o > 1.0 ? o : 1.0);
+    }
+    W->sigma = sigma;
+    *scale_out = sigma;
+    return CODE_SOLVE;
+}
+
+/* The end of a call from the normalised solution d (n): z = clip(z0 + sigma clip(d)), slack,
+ * active, violated (projection.finish).  CODE_DEFER for a non-finite d. */
+static int finish_delta(Work *W, const double *d, double *value, double *slack,
+                        unsigned char *active, unsigned char *violated)
+{
+    const int n = W->n, N = W->N;
+    const double *G = W->G, *b = W->b, *norm = W->norm, *z0 = W->z0, *dl = W->dl,
+                 *du = W->du, *zl = W->zl, *zu = W->zu;
+    const double sigma = W->sigma;
+    int any = 0;
+    for (int j = 0; j < n; j++)
+        if (!isfinite(d[j])) return CODE_DEFER;
+    for (int j = 0; j < n; j++) {
+        double v = d[j];
+        if (v < dl[j]) v = dl[j];
+        if (v > du[j]) v = du[j];
+        v = v * sigma + z0[j];
+        if (v < zl[j]) v = zl[j];
+        if (v > zu[j]) v = zu[j];
+        value[j] = v;
+    }
+    for (int i = 0; i < N; i++) {
+        double s = 0.0;
+        for (int j = 0; j < n; j++) s += G[i * n + j] * (value[j] - z0[j]);
+        double g = b[i] * sigma - s;
+        double sh = g > 0.0 ? g : 0.0;
+        violated[i] = sh > W->slack_tol * sigma;
+        any |= violated[i];
+        active[i] = g / sigma >= -W->active_tol;
+        slack[i] = sh * norm[i];
+    }
+    return any ? CODE_SLACK : CODE_SOLVED;
+}
+
+/* The normalised problem kept by prepare, solved by qp_solve, then finished. */
+static int solve_and_finish(Work *W, double *value, double *slack, unsigned char *active,
+                            unsigned char *violated, int *iters_out)
+{
+    *iters_out = 0;
+    if (qp_solve(W, W->c, iters_out)) return CODE_DEFER;
+    return finish_delta(W, W->delta, value, slack, active, violated);
+}
+
+static int call_core(Work *W, const double *r, const double *zl, const double *zu,
+                     double *value, double *slack, unsigned char *active,
+                     unsigned char *violated, double *scale_out, int *iters_out)
+{
+    *iters_out = 0;
+    int code = prepare(W, r, zl, zu, value, slack, active, violated, scale_out);
+    if (code != CODE_SOLVE) return code;
+    return solve_and_finish(W, value, slack, active, violated, iters_out);
+}
+
+/* The normalised problem kept by prepare written into an OSQPCore's vectors (layout of
+ * edsm_qp.qp.core.osqp_problem): Ax (each column j < n: the box entry, then n_i[j]),
+ * q (-w rt, then c), l / u (box, then the rows' bounds), bounds clamped to +-osqp_inf. */
+static void load_osqp(Work *W, double *Ax, double *q, double *l, double *u, double inf)
+{
+    const int n = W->n, N = W->N;
+    for (int j = 0; j < n; j++) {
+        double *col = Ax + (size_t)j * (N + 1) + 1;
+        for (int i = 0; i < N; i++) col[i] = W->G[i * n + j];
+        l[j] = fmax(W->dl[j], -inf);
+        u[j] = fmin(W->du[j], inf);
+        q[j] = -W->w[j] * W->rn[j];
+    }
+    for (int i = 0; i < N; i++) {
+        l[n + i] = fmax(W->b[i], -inf);
+        if (W->rho_1 > 0.0) q[n + i] = W->c;
+    }
+}
+
+/* the fused obstacle evaluation and rows (axis-aligned ellipsoids, SafetyFilter._data) */
+static int eval_rows(Work *W, const double *x, const double *f, double t)
+{
+    const int n = W->n, N = W->N;
+    double *Gr = W->Gr, *target = W->target;
+    for (int i = 0; i < N; i++) {
+        double H = -1.0, ht = 0.0, gf = 0.0;
+        for (int j = 0; j < n; j++) {
+            int k = i * n + j;
+            double cj = W->moving ? W->C0[k] + W->V[k] * t : W->C0[k];
+            double s = (x[j] - cj) * W->inv_a[k];
+            if (!(fabs(s) < 1e149)) return -1;
+            H += s * s;
+            double g = 2.0 * W->inv_a[k] * s;
+            Gr[k] = g;
+            if (W->moving) ht -= g * W->V[k];
+            gf += g * f[j];
+        }
+        double tg;
+        if (W->mode == 1) {
+            double hc = H > 0.0 ? H : 0.0;
+            double xi = -expm1(-W->power_inv * log1p(hc));
+            double e = xi * (gf + ht), cb = H * -W->gamma;
+            tg = e < cb ? e : cb;
+            if (isnan(e)) tg = e;
+        } else {
+            tg = H * -W->gamma;
+        }
+        target[i] = tg - ht;
+    }
+    return 0;
+}
+
+/* ---------------------------------------------------------------------------------------- */
+/* Python glue                                                                                */
+
+static int get_buf(PyObject *o, Py_buffer *v, Py_ssize_t nbytes, int writable, const char *name)
+{
+    if (PyObject_GetBuffer(o, v, writable ? (PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS)
+                                          : PyBUF_C_CONTIGUOUS) < 0)
+        return -1;
+    if (v->len != nbytes) {
+        PyErr_Format(PyExc_ValueError, "%s: expected %zd bytes, got %zd", name, nbytes, v->len);
+        PyBuffer_Release(v);
+        return -1;
+    }
+    return 0;
+}
+
+static void Work_dealloc(Work *W)
+{
+    double *ptrs[] = {W->w, W->C0, W->V, W->inv_a, W->G, W->b, W->norm, W->target, W->Gr,
+                      W->z0, W->rn, W->dl, W->du, W->delta, W->zl, W->zu, W->pre, W->t, W->mu, W->q,
+                      W->u, W->S, W->S0, W->rhs, W->tmp, W->Q, W->ell, W->Y,
+                      W->mu2, W->res};
+    for (size_t k = 0; k < sizeof(ptrs) / sizeof(ptrs[0]); k++) free(ptrs[k]);
+    free(W->cs);
+    free(W->rs);
+    free(W->on_idx);
+    free(W->free_idx);
+    Py_TYPE(W)->tp_free((PyObject *)W);
+}
+
+static int Work_init(Work *W, PyObject *args, PyObject *kwds)
+{
+    static char *kwlist[] = {"n", "N", "weights", "rho_s", "rho_1", "slack_tol", "active_tol",
+                             "shortcut_tol", "max_iter", NULL};
+    int n, N, max_iter;
+    PyObject *wobj;
+    double rho_s, rho_1, slack_tol, active_tol, shortcut_tol;
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "iiOdddddi", kwlist, &n, &N, &wobj, &rho_s,
+                                     &rho_1, &slack_tol, &active_tol, &shortcut_tol, &max_iter))
+        return -1;
+    if (n < 1 || N < 1 || max_iter < 1) {
+        PyErr_SetString(PyExc_ValueError, "n, N and max_iter must be >= 1");
+        return -1;
+    }
+    Py_buffer wb;
+    if (get_buf(wobj, &wb, (Py_ssize_t)sizeof(double) * n, 0, "weights")) return -1;
+    W->n = n;
+    W->N = N;
+    W->w = malloc(sizeof(double) * n);
+    memcpy(W->w, wb.buf, sizeof(double) * n);
+    PyBuffer_Release(&wb);
+    W->w_max = 0.0;
+    for (int j = 0; j < n; j++)
+        if (W->w[j] > W->w_max) W->w_max = W->w[j];
+    W->rho_s = rho_s;
+    W->rho_1 = rho_1;
+    W->slack_tol = slack_tol;
+    W->active_tol = active_tol;
+    W->shortcut_tol = shortcut_tol;
+    W->max_iter = max_iter;
+    size_t nN = (size_t)n * N, m = (size_t)(N > n ? N : n);
+#define ALLOC(field, count) W->field = calloc((count), sizeof(*W->field))
+    ALLOC(G, nN); ALLOC(b, N); ALLOC(norm, N); ALLOC(target, N); ALLOC(Gr, nN);
+    ALLOC(z0, n); ALLOC(zl, n); ALLOC(zu, n); ALLOC(rn, n); ALLOC(dl, n); ALLOC(du, n); ALLOC(delta, n);
+    ALLOC(pre, m); ALLOC(t, N); ALLOC(mu, N); ALLOC(q, N); ALLOC(u, n);
+    ALLOC(S, (size_t)N * N); ALLOC(S0, (size_t)N * N); ALLOC(rhs, m); ALLOC(tmp, m);
+    ALLOC(cs, n); ALLOC(rs, N); ALLOC(on_idx, N); ALLOC(free_idx, n);
+    ALLOC(Q, (size_t)n * n); ALLOC(ell, n); ALLOC(Y, nN); ALLOC(mu2, N); ALLOC(res, N);
+#undef ALLOC
+    if (!W->G || !W->b || !W->norm || !W->target || !W->Gr || !W->z0 || !W->rn || !W->dl ||
+        !W->du || !W->delta || !W->zl || !W->zu || !W->pre || !W->t || !W->mu || !W->q || !W->u || !W->S ||
+        !W->S0 || !W->rhs || !W->tmp || !W->cs || !W->rs || !W->on_idx || !W->free_idx ||
+        !W->Q || !W->ell || !W->Y || !W->mu2 || !W->res) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    return 0;
+}
+
+/* set_obstacles(C0, V, inv_a, moving, gamma, mode, power_inv) */
+static PyObject *Work_set_obstacles(Work *W, PyObject *args)
+{
+    PyObject *c0, *v, *ia;
+    int moving, mode;
+    double gamma, power_inv;
+    if (!PyArg_ParseTuple(args, "OOOpdid", &c0, &v, &ia, &moving, &gamma, &mode, &power_inv))
+        return NULL;
+    Py_ssize_t nb = (Py_ssize_t)sizeof(double) * W->n * W->N;
+    Py_buffer b0, b1, b2;
+    if (get_buf(c0, &b0, nb, 0, "C0")) return NULL;
+    if (get_buf(v, &b1, nb, 0, "V")) { PyBuffer_Release(&b0); return NULL; }
+    if (get_buf(ia, &b2, nb, 0, "inv_a")) {
+        PyBuffer_Release(&b0);
+        PyBuffer_Release(&b1);
+        return NULL;
+    }
+    if (!W->C0) {
+        W->C0 = malloc(nb);
+        W->V = malloc(nb);
+        W->inv_a = malloc(nb);
+    }
+    memcpy(W->C0, b0.buf, nb);
+    memcpy(W->V, b1.buf, nb);
+    memcpy(W->inv_a, b2.buf, nb);
+    PyBuffer_Release(&b0);
+    PyBuffer_Release(&b1);
+    PyBuffer_Release(&b2);
+    W->has_obs = 1;
+    W->moving = moving;
+    W->gamma = gamma;
+    W->mode = mode;
+    W->power_inv = power_inv;
+    Py_RETURN_NONE;
+}
+
+/* the shared end of call / call_rows: r, zl, zu, out (n + N doubles), outb (2N bytes) */
+static PyObject *finish_call(Work *W, PyObject *const *args)
+{
+    const int n = W->n, N = W->N;
+    Py_buffer br, bl, bu, bo, bb;
+    Py_ssize_t nb = (Py_ssize_t)sizeof(double) * n;
+    if (get_buf(args[0], &br, nb, 0, "r")) return NULL;
+    if (get_buf(args[1], &bl, nb, 0, "zl")) goto e1;
+    if (get_buf(args[2], &bu, nb, 0, "zu")) goto e2;
+    if (get_buf(args[3], &bo, (Py_ssize_t)sizeof(double) * (n + N), 1, "out")) goto e3;
+    if (get_buf(args[4], &bb, (Py_ssize_t)2 * N, 1, "outb")) goto e4;
+    double *o = bo.buf;
+    unsigned char *ob = bb.buf;
+    double scale = 1.0;
+    int iters = 0;
+    int code = call_core(W, br.buf, bl.buf, bu.buf, o, o + n, ob, ob + N, &scale, &iters);
+    PyBuffer_Release(&bb);
+    PyBuffer_Release(&bo);
+    PyBuffer_Release(&bu);
+    PyBuffer_Release(&bl);
+    PyBuffer_Release(&br);
+    return Py_BuildValue("iid", code, iters, scale);
+e4:
+    PyBuffer_Release(&bo);
+e3:
+    PyBuffer_Release(&bu);
+e2:
+    PyBuffer_Release(&bl);
+e1:
+    PyBuffer_Release(&br);
+    return NULL;
+}
+
+/* call(x, f, t, r, zl, zu, out, outb): fused evaluation of the obstacles set by
+ * set_obstacles, rows, QP, finish.  Returns (code, iterations, scale). */
+static PyObject *Work_call(Work *W, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 8) {
+        PyErr_SetString(PyExc_TypeError, "call(x, f, t, r, zl, zu, out, outb)");
+        return NULL;
+    }
+    if (!W->has_obs) {
+        PyErr_SetString(PyExc_RuntimeError, "set_obstacles() first");
+        return NULL;
+    }
+    Py_buffer bx, bf;
+    Py_ssize_t nb = (Py_ssize_t)sizeof(double) * W->n;
+    double t = PyFloat_AsDouble(args[2]);
+    if (t == -1.0 && PyErr_Occurred()) return NULL;
+    if (get_buf(args[0], &bx, nb, 0, "x")) return NULL;
+    if (get_buf(args[1], &bf, nb, 0, "f")) { PyBuffer_Release(&bx); return NULL; }
+    int bad = eval_rows(W, bx.buf, bf.buf, t);
+    PyBuffer_Release(&bf);
+    PyBuffer_Release(&bx);
+    if (bad) return Py_BuildValue("iid", CODE_NONFINITE, 0, 1.0);
+    return finish_call(W, args + 3);
+}
+
+/* call_rows(Gr, target, r, zl, zu, out, outb): rows given (any obstacle), QP, finish. */
+static PyObject *Work_call_rows(Work *W, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "call_rows(Gr, target, r, zl, zu, out, outb)");
+        return NULL;
+    }
+    Py_buffer bg, bt;
+    if (get_buf(args[0], &bg, (Py_ssize_t)sizeof(double) * W->n * W->N, 0, "Gr")) return NULL;
+    if (get_buf(args[1], &bt, (Py_ssize_t)sizeof(double) * W->N, 0, "target")) {
+        PyBuffer_Release(&bg);
+        return NULL;
+    }
+    memcpy(W->Gr, bg.buf, sizeof(double) * W->n * W->N);
+    memcpy(W->target, bt.buf, sizeof(double) * W->N);
+    PyBuffer_Release(&bt);
+    PyBuffer_Release(&bg);
+    return finish_call(W, args + 2);
+}
+
+/* batch(Gr (K,N,n), target (K,N), R, ZL, ZU (K,n), out (K,n+N), outb (K,2N),
+ *       codes (K) int32, iters (K) int32, scales (K)): call_rows for K states. */
+static PyObject *Work_batch(Work *W, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 10) {
+        PyErr_SetString(PyExc_TypeError,
+                        "batch(Gr, target, R, ZL, ZU, out, outb, codes, iters, scales)");
+        return NULL;
+    }
+    const int n = W->n, N = W->N;
+    Py_buffer bs[10];
+    int got = 0;
+    Py_buffer probe;
+    if (PyObject_GetBuffer(args[9], &probe, PyBUF_C_CONTIGUOUS) < 0) return NULL;
+    Py_ssize_t K = probe.len / (Py_ssize_t)sizeof(double);
+    PyBuffer_Release(&probe);
+    Py_ssize_t sizes[10] = {K * N * n * 8, K * N * 8, K * n * 8, K * n * 8, K * n * 8,
+                            K * (n + N) * 8, K * 2 * N, K * 4, K * 4, K * 8};
+    const char *names[10] = {"Gr", "target", "R", "ZL", "ZU", "out", "outb", "codes", "iters",
+                             "scales"};
+    for (; got < 10; got++)
+        if (get_buf(args[got], &bs[got], sizes[got], got >= 5, names[got])) break;
+    if (got < 10) {
+        for (int k = 0; k < got; k++) PyBuffer_Release(&bs[k]);
+        return NULL;
+    }
+    const double *Gr = bs[0].buf, *tg = bs[1].buf, *R = bs[2].buf, *ZL = bs[3].buf,
+                 *ZU = bs[4].buf;
+    double *out = bs[5].buf, *scales = bs[9].buf;
+    unsigned char *outb = bs[6].buf;
+    int *codes = bs[7].buf, *iters = bs[8].buf;
+    Py_BEGIN_ALLOW_THREADS
+    for (Py_ssize_t k = 0; k < K; k++) {
+        memcpy(W->Gr, Gr + k * N * n, sizeof(double) * N * n);
+        memcpy(W->target, tg + k * N, sizeof(double) * N);
+        double *o = out + k * (n + N);
+        unsigned char *ob = outb + k * 2 * N;
+        codes[k] = call_core(W, R + k * n, ZL + k * n, ZU + k * n, o, o + n, ob, ob + N,
+                             scales + k, iters + k);
+    }
+    Py_END_ALLOW_THREADS
+    for (int k = 0; k < 10; k++) PyBuffer_Release(&bs[k]);
+    Py_RETURN_NONE;
+}
+
+/* The OSQP half: prepare_osqp(x, f, t, r, zl, zu, out, outb, Ax, q, l, u, inf) (obstacles of
+ * set_obstacles) or prepare_osqp_rows(Gr, target, r, zl, zu, out, outb, Ax, q, l, u, inf):
+ * rows, scale, and the normalised problem loaded into an OSQPCore's vectors.  Returns
+ * (code, scale): SHORTCUT (outputs written), NONFINITE, or SOLVE (solve with OSQP, then
+ * finish(x, out, outb) or solve_stored(out, outb)). */
+static PyObject *prepare_osqp_tail(Work *W, PyObject *const *args)
+{
+    const int n = W->n, N = W->N;
+    double inf = PyFloat_AsDouble(args[9]);
+    if (inf == -1.0 && PyErr_Occurred()) return NULL;
+    Py_buffer bs[9];
+    const Py_ssize_t d = (Py_ssize_t)sizeof(double);
+    Py_ssize_t sizes[9] = {d * n, d * n, d * n, d * (n + N), (Py_ssize_t)2 * N,
+                           d * ((Py_ssize_t)n * (N + 1) + 2 * N + 1), d * (n + N + 1),
+                           d * (n + 2 * N + 1), d * (n + 2 * N + 1)};
+    const char *names[9] = {"r", "zl", "zu", "out", "outb", "Ax", "q", "l", "u"};
+    int got = 0;
+    for (; got < 9; got++)
+        if (get_buf(args[got], &bs[got], sizes[got], got >= 3, names[got])) break;
+    if (got < 9) {
+        for (int i = 0; i < got; i++) PyBuffer_Release(&bs[i]);
+        return NULL;
+    }
+    double *o = bs[3].buf, scale = 1.0;
+    unsigned char *ob = bs[4].buf;
+    int code = prepare(W, bs[0].buf, bs[1].buf, bs[2].buf, o, o + n, ob, ob + N, &scale);
+    if (code == CODE_SOLVE) load_osqp(W, bs[5].buf, bs[6].buf, bs[7].buf, bs[8].buf, inf);
+    for (int i = 0; i < 9; i++) PyBuffer_Release(&bs[i]);
+    return Py_BuildValue("id", code, scale);
+}
+
+static PyObject *Work_prepare_osqp(Work *W, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 13) {
+        PyErr_SetString(PyExc_TypeError,
+                        "prepare_osqp(x, f, t, r, zl, zu, out, outb, Ax, q, l, u, inf)");
+        return NULL;
+    }
+    if (!W->has_obs) {
+        PyErr_SetString(PyExc_RuntimeError, "set_obstacles() first");
+        return NULL;
+    }
+    Py_buffer bx, bf;
+    Py_ssize_t nb = (Py_ssize_t)sizeof(double) * W->n;
+    double t = PyFloat_AsDouble(args[2]);
+    if (t == -1.0 && PyErr_Occurred()) return NULL;
+    if (get_buf(args[0], &bx, nb, 0, "x")) return NULL;
+    if (get_buf(args[1], &bf, nb, 0, "f")) { PyBuffer_Release(&bx); return NULL; }
+    int bad = eval_rows(W, bx.buf, bf.buf, t);
+    PyBuffer_Release(&bf);
+    PyBuffer_Release(&bx);
+    if (bad) return Py_BuildValue("id", CODE_NONFINITE, 1.0);
+    return prepare_osqp_tail(W, args + 3);
+}
+
+static PyObject *Work_prepare_osqp_rows(Work *W, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 12) {
+        PyErr_SetString(PyExc_TypeError,
+                        "prepare_osqp_rows(Gr, target, r, zl, zu, out, outb, Ax, q, l, u, inf)");
+        return NULL;
+    }
+    Py_buffer bg, bt;
+    if (get_buf(args[0], &bg, (Py_ssize_t)sizeof(double) * W->n * W->N, 0, "Gr")) return NULL;
+    if (get_buf(args[1], &bt, (Py_ssize_t)sizeof(double) * W->N, 0, "target")) {
+        PyBuffer_Release(&bg);
+        return NULL;
+    }
+    memcpy(W->Gr, bg.buf, sizeof(double) * W->n * W->N);
+    memcpy(W->target, bt.buf, sizeof(double) * W->N);
+    PyBuffer_Release(&bt);
+    PyBuffer_Release(&bg);
+    return prepare_osqp_tail(W, args + 2);
+}
+
+/* finish(x, out, outb) -> code: the end of the call from OSQP's solution x (its first n
+ * entries), for the problem the last prepare kept. */
+static PyObject *Work_finish(Work *W, PyObject *const *args, Py_ssize_t nargs)
+{
+    const int n = W->n, N = W->N;
+    if (nargs != 3) {
+        PyErr_SetString(PyExc_TypeError, "finish(x, out, outb)");
+        return NULL;
+    }
+    Py_buffer bx, bo, bb;
+    if (PyObject_GetBuffer(args[0], &bx, PyBUF_C_CONTIGUOUS) < 0) return NULL;
+    if (bx.len < (Py_ssize_t)sizeof(double) * n) {
+        PyBuffer_Release(&bx);
+        PyErr_SetString(PyExc_ValueError, "x: too short");
+        return NULL;
+    }
+    if (get_buf(args[1], &bo, (Py_ssize_t)sizeof(double) * (n + N), 1, "out")) {
+        PyBuffer_Release(&bx);
+        return NULL;
+    }
+    if (get_buf(args[2], &bb, (Py_ssize_t)2 * N, 1, "outb")) {
+        PyBuffer_Release(&bo);
+        PyBuffer_Release(&bx);
+        return NULL;
+    }
+    double *o = bo.buf;
+    unsigned char *ob = bb.buf;
+    int code = finish_delta(W, bx.buf, o, o + n, ob, ob + N);
+    PyBuffer_Release(&bb);
+    PyBuffer_Release(&bo);
+    PyBuffer_Release(&bx);
+    return PyLong_FromLong(code);
+}
+
+/* solve_stored(out, outb) -> (code, iterations): the problem the last prepare kept, solved
+ * by qp_solve (where OSQP did not solve it). */
+static PyObject *Work_solve_stored(Work *W, PyObject *const *args, Py_ssize_t nargs)
+{
+    const int n = W->n, N = W->N;
+    if (nargs != 2) {
+        PyErr_SetString(PyExc_TypeError, "solve_stored(out, outb)");
+        return NULL;
+    }
+    Py_buffer bo, bb;
+    if (get_buf(args[0], &bo, (Py_ssize_t)sizeof(double) * (n + N), 1, "out")) return NULL;
+    if (get_buf(args[1], &bb, (Py_ssize_t)2 * N, 1, "outb")) {
+        PyBuffer_Release(&bo);
+        return NULL;
+    }
+    double *o = bo.buf;
+    unsigned char *ob = bb.buf;
+    int iters = 0;
+    int code = solve_and_finish(W, o, o + n, ob, ob + N, &iters);
+    PyBuffer_Release(&bb);
+    PyBuffer_Release(&bo);
+    return Py_BuildValue("ii", code, iters);
+}
+
+static PyMethodDef Work_methods[] = {
+    {"prepare_osqp", (PyCFunction)(void (*)(void))Work_prepare_osqp, METH_FASTCALL,
+     "prepare_osqp(x, f, t, r, zl, zu, out, outb, Ax, q, l, u, inf) -> (code, scale)"},
+    {"prepare_osqp_rows", (PyCFunction)(void (*)(void))Work_prepare_osqp_rows, METH_FASTCALL,
+     "prepare_osqp_rows(Gr, target, r, zl, zu, out, outb, Ax, q, l, u, inf) -> (code, scale)"},
+    {"finish", (PyCFunction)(void (*)(void))Work_finish, METH_FASTCALL,
+     "finish(x, out, outb) -> code"},
+    {"solve_stored", (PyCFunction)(void (*)(void))Work_solve_stored, METH_FASTCALL,
+     "solve_stored(out, outb) -> (code, iterations)"},
+    {"set_obstacles", (PyCFunction)Work_set_obstacles, METH_VARARGS,
+     "set_obstacles(C0, V, inv_a, moving, gamma, mode, power_inv): the ellipsoids of call()"},
+    {"call", (PyCFunction)(void (*)(void))Work_call, METH_FASTCALL,
+     "call(x, f, t, r, zl, zu, out, outb) -> (code, iterations, scale)"},
+    {"call_rows", (PyCFunction)(void (*)(void))Work_call_rows, METH_FASTCALL,
+     "call_rows(Gr, target, r, zl, zu, out, outb) -> (code, iterations, scale)"},
+    {"batch", (PyCFunction)(void (*)(void))Work_batch, METH_FASTCALL,
+     "batch(Gr, target, R, ZL, ZU, out, outb, codes, iters, scales)"},
+    {NULL, NULL, 0, NULL},
+};
+
+static PyTypeObject WorkType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "edsm_qp._native.Workspace",
+    .tp_basicsize = sizeof(Work),
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "The compiled exact path of one SafetyFilter (see edsm_qp/qp/exact.py).",
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)Work_init,
+    .tp_dealloc = (destructor)Work_dealloc,
+    .tp_methods = Work_methods,
+};
+
+static struct PyModuleDef moduledef = {
+    PyModuleDef_HEAD_INIT, "_native",
+    "Compiled exact path of edsm_qp's SafetyFilter (rows, normalisation, active-set QP).", -1,
+    NULL, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__native(void)
+{
+    if (PyType_Ready(&WorkType) < 0) return NULL;
+    PyObject *m = PyModule_Create(&moduledef);
+    if (!m) return NULL;
+    Py_INCREF(&WorkType);
+    if (PyModule_AddObject(m, "Workspace", (PyObject *)&WorkType) < 0) {
+        Py_DECREF(&WorkType);
+        Py_DECREF(m);
+        return NULL;
+    }
+    PyModule_AddIntConstant(m, "SOLVED", CODE_SOLVED);
+    PyModule_AddIntConstant(m, "SLACK", CODE_SLACK);
+    PyModule_AddIntConstant(m, "SHORTCUT", CODE_SHORTCUT);
+    PyModule_AddIntConstant(m, "DEFER", CODE_DEFER);
+    PyModule_AddIntConstant(m, "NONFINITE", CODE_NONFINITE);
+    PyModule_AddIntConstant(m, "SOLVE", CODE_SOLVE);
+    return m;
+}
