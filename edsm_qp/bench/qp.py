@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run"]
+__all__ = ["cbf_comparison", "run"]
 
 Step = tuple[np.ndarray, np.ndarray, float]  # (x, f(x), t) of one recorded call
 
@@ -416,7 +416,8 @@ def _pct(a: Any) -> dict[str, float]:
 def _fuzz(quick: bool) -> dict[str, Any]:
     """Iteration and latency percentiles of :class:`SafetyFilter` on the seeded fuzz of
     :mod:`edsm_qp.bench.qp_fuzz` (the one ``tests/test_qp_fuzz.py`` checks), by obstacle
-    count, for the default filter and with ``time_limit``."""
+    count, for the default filter, with ``time_limit`` and for the compiled exact path
+    (``solver="exact"``)."""
     from collections import Counter
 
     from edsm_qp.bench.qp_fuzz import build_filter, fuzz_cases
@@ -427,7 +428,9 @@ def _fuzz(quick: bool) -> dict[str, Any]:
                                    "qp = FilterResult.solve_time without obstacle evaluation "
                                    "not separated (the fuzz's half-spaces are evaluated one "
                                    "by one by ObstacleSet)"}
-    for label, kw in (("default", {}), ("time_limit_1ms", {"time_limit": 1e-3})):
+    configs: tuple[tuple[str, dict[str, Any]], ...] = (
+        ("default", {}), ("time_limit_1ms", {"time_limit": 1e-3}), ("exact", {"solver": "exact"}))
+    for label, kw in configs:
         rows: dict[str, dict[str, list[float]]] = {}
         counts: Counter[str] = Counter()
         for case in cases:
@@ -452,7 +455,9 @@ def _fuzz(quick: bool) -> dict[str, Any]:
 def fuzz_summary(fuzz: dict[str, Any]) -> dict[str, str]:
     """One line of percentiles per configuration, group and quantity of :func:`_fuzz`."""
     summary = {}
-    for label in ("default", "time_limit_1ms"):
+    for label in ("default", "time_limit_1ms", "exact"):
+        if label not in fuzz:
+            continue
         for grp in ("lt8_obstacles", "ge50_obstacles"):
             for what in ("iterations", "latency_us"):
                 q = fuzz.get(label, {}).get(grp, {}).get(what)
@@ -463,29 +468,71 @@ def fuzz_summary(fuzz: dict[str, Any]) -> dict[str, str]:
     return summary
 
 
-def _cbf_comparison(quick: bool) -> dict[str, Any]:
-    """The CBF-QP of ``benchmarks/bench_cbfpy.py`` (2-D single integrator, circles, |u| <= 2,
-    γ = 1, ``u_des = −x``) through edsm_qp: the OSQP default, the exact DAQP path
-    (``solver="daqp"``: DAQP called directly), bare ``daqp.solve`` on the same data, the cvxpy
-    DPP filter (solve every call), ``filter_batch`` and a loop of ``filter``; cbfpy's numbers
-    are read from
-    ``benchmarks/results/cbfpy.json`` when present (written by that script in its own JAX
-    environment)."""
-    import json
-    from pathlib import Path
+def _cbfpy_filters(sc: dict[str, Any]) -> dict[str, tuple[Any, Any]] | None:
+    """cbfpy 0.1.0's safety filter of the shared CBF-QP, jitted (``{backend: (step, vmap)}``
+    for qpax at its default tolerance 1e-3 and ElastiQP at 1e-6), or None where cbfpy is not
+    installed (``pip install -e ".[bench-cbfpy]"``, which brings JAX)."""
+    os.environ.setdefault("JAX_ENABLE_X64", "True")
+    os.environ.setdefault("JAX_PLATFORMS", "cpu")
+    try:
+        import jax
+        import jax.numpy as jnp
+        from cbfpy import CBF, CBFConfig
+    except ImportError:
+        return None
+    from edsm_qp.bench.cbf_scenes import GAMMA, U_MAX
 
+    jax.config.update("jax_enable_x64", True)
+    centres, radii = jnp.asarray(sc["centres"]), jnp.asarray(sc["radii"])
+    out = {}
+    for backend, tol in (("qpax", 1e-3), ("elastiqp", 1e-6)):
+
+        class Config(CBFConfig):  # type: ignore[misc]
+            def __init__(self, backend: str = backend, tol: float = tol) -> None:
+                super().__init__(n=2, m=2, u_min=-U_MAX * np.ones(2), u_max=U_MAX * np.ones(2),
+                                 backend=backend, solver_tol=tol)
+
+            def f(self, z: Any, *a: Any, **k: Any) -> Any:
+                return jnp.zeros(2)
+
+            def g(self, z: Any, *a: Any, **k: Any) -> Any:
+                return jnp.eye(2)
+
+            def h_1(self, z: Any, *a: Any, **k: Any) -> Any:
+                return ((z - centres) ** 2).sum(axis=1) / radii**2 - 1.0
+
+            def alpha(self, h: Any) -> Any:
+                return GAMMA * h
+
+        cbf = CBF.from_config(Config())
+        step = jax.jit(cbf.safety_filter)
+        vstep = jax.jit(jax.vmap(cbf.safety_filter))
+        out[backend] = (lambda x, u, step=step: np.asarray(step(x, u)),
+                        lambda X, U, vstep=vstep: np.asarray(vstep(jnp.asarray(X),
+                                                                   jnp.asarray(U))))
+    return out
+
+
+def cbf_comparison(quick: bool = False) -> dict[str, Any]:
+    """The CBF-QP of cbfpy's comparison (2-D single integrator, circles, |u| <= 2, γ = 1,
+    ``u_des = −x``; ``edsm_qp/bench/cbf_scenes.py``), every method in the same process on the
+    same states, in interleaved rounds: ``SafetyFilter`` with the compiled exact path
+    (``solver="exact"``), with DAQP (``"daqp"``, the Python reference of the call) and with
+    the OSQP default; bare ``daqp.solve`` on the normalised data; the cvxpy DPP filter;
+    ``filter_batch`` and a loop of ``filter``; and cbfpy 0.1.0 (JAX, qpax and ElastiQP
+    backends, per call and ``jax.vmap``) where it is installed."""
     import daqp
 
     from edsm_qp import Sphere
     from edsm_qp.bench.cbf_scenes import GAMMA, U_MAX, scenes
-    from edsm_qp.qp import SafetyFilter
+    from edsm_qp.qp import SafetyFilter, normalise
 
     n_states = 600 if quick else 3000
+    rounds = 2 if quick else 4
     data = scenes(n_states)
-    cbfpy_file = Path(__file__).resolve().parents[2] / "benchmarks" / "results" / "cbfpy.json"
-    cbfpy = json.loads(cbfpy_file.read_text()) if cbfpy_file.exists() else None
     rows = []
     clock = time.perf_counter
+    cbfpy_version = None
     for sc in data:
         N = int(sc["N"])
         obs = [Sphere(c, float(r)) for c, r in zip(sc["centres"], sc["radii"])]
@@ -495,97 +542,129 @@ def _cbf_comparison(quick: bool) -> dict[str, Any]:
             return SafetyFilter(obs, input_limits=(-U_MAX, U_MAX), rows="cbf", gamma=GAMMA,
                                 solver=solver)
 
-        row: dict[str, Any] = {"n_obstacles": N, "states": len(X)}
-        zs = {}
-        for name, solver, count in (("edsm_qp_osqp", "osqp", len(X)),
-                                    ("edsm_qp_daqp", "daqp", len(X))):
-            flt = make(solver)
-            for k in range(min(200, count)):
-                flt.filter(X[k], U[k])
-            ts = np.empty(count)
-            z = np.empty((count, 2))
-            solvers: dict[str, int] = {}
-            for k in range(count):
-                t0 = clock()
-                res = flt.filter(X[k], U[k])
-                ts[k] = clock() - t0
-                z[k] = res.velocity
-                key = f"{res.status}/{res.solver}"
-                solvers[key] = solvers.get(key, 0) + 1
-            zs[name] = z
-            row[name] = {**_stats(ts), "p99.9_us": float(np.percentile(ts * 1e6, 99.9)),
-                         "status_solver_counts": solvers}
-        seq = [(X[k], U[k], 0.0) for k in range(min(len(X), 300))]
+        filters = {"edsm_qp_exact": make("exact"), "edsm_qp_daqp": make("daqp"),
+                   "edsm_qp_osqp": make("osqp")}
+        calls: dict[str, Any] = {k: (lambda x, u, f=f: f.filter(x, u))
+                                 for k, f in filters.items()}
+        cb = _cbfpy_filters(sc)
+        if cb is not None:
+            import cbfpy
+
+            cbfpy_version = getattr(cbfpy, "__version__", "0.1.0")
+            calls.update({f"cbfpy_{k}": v[0] for k, v in cb.items()})
+        times: dict[str, list[np.ndarray]] = {name: [] for name in calls}
+        outs: dict[str, np.ndarray] = {}
+        solvers: dict[str, dict[str, int]] = {}
+        for fn in calls.values():  # warm up (jit compilation, OSQP's warm start)
+            for i in range(min(200, len(X))):
+                fn(X[i], U[i])
+        for _ in range(rounds):
+            for name, fn in calls.items():
+                tcall = np.empty(len(X))
+                z = np.empty((len(X), 2))
+                counts: dict[str, int] = {}
+                for i in range(len(X)):
+                    t0 = clock()
+                    res = fn(X[i], U[i])
+                    tcall[i] = clock() - t0
+                    if name.startswith("edsm_qp"):
+                        z[i] = res.velocity
+                        key = f"{res.status}/{res.solver}"
+                        counts[key] = counts.get(key, 0) + 1
+                    else:
+                        z[i] = res
+                times[name].append(tcall)
+                outs[name] = z
+                if counts:
+                    solvers[name] = counts
+        row: dict[str, Any] = {"n_obstacles": N, "states": len(X), "rounds": rounds}
+        for name, tlist in times.items():
+            t = np.concatenate(tlist)
+            entry: dict[str, Any] = {**_stats(t), "p99.9_us": float(np.percentile(t * 1e6, 99.9))}
+            if name in solvers:
+                entry["status_solver_counts"] = solvers[name]
+            if name != "edsm_qp_daqp":
+                dev = np.abs(outs[name] - outs["edsm_qp_daqp"]).max(axis=1)
+                entry["max_dev_from_edsm_qp_daqp"] = float(dev.max())
+                entry["states_dev_above_1e-4"] = int((dev > 1e-4).sum())
+            row[name] = entry
+        seq = [(X[i], U[i], 0.0) for i in range(min(len(X), 300))]
         tc, _ = _time_cvxpy_dpp(make("osqp"), seq)
         row["cvxpy_dpp"] = _stats(tc)
         # bare daqp.solve on the normalised data the filter hands DAQP (the solver's floor)
-        flt = make("daqp")
+        flt = filters["edsm_qp_daqp"]
         core = flt.backend
-        from edsm_qp.qp import normalise
-
         probs = []
-        for k in range(len(X)):
-            nd = normalise(flt.problem_data(X[k], U[k]))
+        for i in range(len(X)):
+            nd = normalise(flt.problem_data(X[i], U[i]))
             if nd.scale > 0:
                 core.solve(nd.r, nd.zl, nd.zu, nd.G, nd.b)  # fills core's arrays
                 probs.append((core._H.copy(), core._f.copy(), core._A.copy(), core._bu.copy(),
                               core._bl.copy(), core._sense.copy()))
         tb = np.empty(len(probs))
-        for k, (H, f, A, bu, bl, sense) in enumerate(probs):
+        for i, (H, f, A, bu, bl, sense) in enumerate(probs):
             t0 = clock()
             daqp.solve(H, f, A, bu, bl, sense, primal_tol=1e-10)
-            tb[k] = clock() - t0
+            tb[i] = clock() - t0
         row["bare_daqp_solve"] = _stats(tb) if len(tb) else {}
-        row["max_dev_osqp_vs_daqp"] = float(np.abs(zs["edsm_qp_osqp"] - zs["edsm_qp_daqp"]).max())
-        # batch: filter_batch vs a loop of filter, 10^4 states
+        # batch: filter_batch (the compiled path), its numpy reference, a loop of filter, vmap
         K = 2000 if quick else 10_000
         reps = int(np.ceil(K / len(X)))
         XB, UB = np.tile(X, (reps, 1))[:K], np.tile(U, (reps, 1))[:K]
         flt = make("osqp")
         flt.filter_batch(XB[:100], UB[:100])
-        tbatch = []
-        for _ in range(3):
-            t0 = clock()
-            bres = flt.filter_batch(XB, UB)
-            tbatch.append(clock() - t0)
+        ref = make("osqp")
+        ref._batch_workspace = lambda: None  # type: ignore[method-assign]
+        batch_fns: dict[str, Any] = {"filter_batch": flt.filter_batch,
+                                     "filter_batch_numpy": ref.filter_batch}
+        if cb is not None:
+            for name, (_, vstep) in cb.items():
+                vstep(XB, UB)  # compile
+                batch_fns[f"cbfpy_{name}_vmap"] = vstep
+        tbatch: dict[str, list[float]] = {name: [] for name in batch_fns}
+        for _ in range(3 if quick else 5):
+            for name, bfn in batch_fns.items():
+                t0 = clock()
+                bfn(XB, UB)
+                tbatch[name].append(clock() - t0)
+        bres = flt.filter_batch(XB, UB)
         nloop = min(K, 3000)
         t0 = clock()
         for k in range(nloop):
             flt.filter(XB[k], UB[k])
         tloop = clock() - t0
-        row["filter_batch"] = {
-            "states": K, "states_per_s": float(K / np.median(tbatch)),
+        row["batch"] = {
+            "states": K,
+            **{f"{k}_states_per_s": float(K / np.median(v)) for k, v in tbatch.items()},
             "loop_of_filter_states_per_s": float(nloop / tloop),
             "solver_counts": {str(k): int(v) for k, v in zip(*np.unique(bres.solver,
                                                                          return_counts=True))},
             "max_dev_vs_daqp_calls": float(np.abs(bres.value[: len(X)]
-                                                  - zs["edsm_qp_daqp"][: min(K, len(X))]).max()),
+                                                  - outs["edsm_qp_daqp"][: min(K, len(X))]).max()),
         }
-        if cbfpy is not None:
-            for r in cbfpy["results"]:
-                if r["n_obstacles"] != N:
-                    continue
-                key = f"cbfpy_{r['backend']}"
-                u = np.asarray(r["outputs_first_500"])
-                dev = np.abs(u - zs["edsm_qp_daqp"][: len(u)]).max(axis=1)
-                row[key] = {**r["per_call"], "vmap_states_per_s": r["vmap_states_per_s"],
-                            "max_dev_from_edsm_qp_daqp": float(dev.max()),
-                            "states_dev_above_1e-4": int((dev > 1e-4).sum()),
-                            "compared_states": int(len(u))}
         med = {k: v["median_us"] for k, v in row.items() if isinstance(v, dict)
                and "median_us" in v}
-        ratios = {"osqp_over_daqp": med["edsm_qp_osqp"] / med["edsm_qp_daqp"],
+        ratios = {"osqp_over_exact": med["edsm_qp_osqp"] / med["edsm_qp_exact"],
+                  "daqp_over_exact": med["edsm_qp_daqp"] / med["edsm_qp_exact"],
+                  "cvxpy_dpp_over_exact": med["cvxpy_dpp"] / med["edsm_qp_exact"],
                   "cvxpy_dpp_over_osqp": med["cvxpy_dpp"] / med["edsm_qp_osqp"]}
         if "cbfpy_elastiqp" in med:
-            ratios["daqp_over_cbfpy_elastiqp"] = med["edsm_qp_daqp"] / med["cbfpy_elastiqp"]
+            ratios["exact_over_cbfpy_elastiqp"] = med["edsm_qp_exact"] / med["cbfpy_elastiqp"]
             ratios["osqp_over_cbfpy_elastiqp"] = med["edsm_qp_osqp"] / med["cbfpy_elastiqp"]
+            ratios["filter_batch_over_cbfpy_vmap"] = (
+                row["batch"]["filter_batch_states_per_s"]
+                / row["batch"]["cbfpy_elastiqp_vmap_states_per_s"])
         row["ratios"] = ratios
         rows.append(row)
+        print(f"cbf {N:3d} circles: exact {med['edsm_qp_exact']:.1f} µs, daqp "
+              f"{med['edsm_qp_daqp']:.1f}, osqp {med['edsm_qp_osqp']:.1f}"
+              + (f", cbfpy+elastiqp {med['cbfpy_elastiqp']:.1f}" if "cbfpy_elastiqp" in med
+                 else "")
+              + f"; filter_batch {row['batch']['filter_batch_states_per_s']:.3g} states/s",
+              flush=True)
     return {"problem": "2-D single integrator, circles, |u| <= 2, gamma = 1, u_des = -x "
                        "(edsm_qp/bench/cbf_scenes.py)",
-            "cbfpy_results": str(cbfpy_file) if cbfpy is not None else
-            "not found: run benchmarks/bench_cbfpy.py in a JAX environment first",
-            "cbfpy_machine": None if cbfpy is None else cbfpy.get("machine"),
+            "cbfpy": cbfpy_version or "not installed: pip install -e \".[bench-cbfpy]\"",
             "rows": rows}
 
 
@@ -613,23 +692,26 @@ def run(quick: bool = False) -> dict[str, Any]:
         "2d_5obs_ge_10khz": two["whole_call_rate_khz"] >= RATE_TARGET_KHZ,
     }
     fuzz = _fuzz(quick)
-    cbf = _cbf_comparison(quick)
+    cbf = cbf_comparison(quick)
     d = fuzz["default"]
     targets["fuzz_no_fallback"] = all(
         k.split("/")[0] in ("solved", "solved_with_slack") for k in d["status_solver_counts"])
-    targets["fuzz_latency_p99.9_le_5x_median"] = {
-        g: d[g]["latency_us"]["p99.9_over_p50"] <= 5.0 for g in ("lt8_obstacles",
-                                                                 "ge50_obstacles") if g in d}
+    for label in ("default", "exact"):
+        targets[f"fuzz_{label}_latency_p99.9_le_5x_median"] = {
+            g: fuzz[label][g]["latency_us"]["p99.9_over_p50"] <= 5.0
+            for g in ("lt8_obstacles", "ge50_obstacles") if g in fuzz[label]}
     for row in cbf["rows"]:
         r = row["ratios"]
         key = f"cbf_{row['n_obstacles']}obs"
-        if "daqp_over_cbfpy_elastiqp" in r:
-            targets[f"{key}_daqp_le_cbfpy_elastiqp"] = r["daqp_over_cbfpy_elastiqp"] <= 1.0
+        if "exact_over_cbfpy_elastiqp" in r:
+            targets[f"{key}_exact_le_cbfpy_elastiqp"] = r["exact_over_cbfpy_elastiqp"] <= 1.0
             targets[f"{key}_osqp_le_2.5x_cbfpy_elastiqp"] = r["osqp_over_cbfpy_elastiqp"] <= 2.5
-        targets[f"{key}_whole_call_ge_25x_faster_than_cvxpy"] = r["cvxpy_dpp_over_osqp"] >= 25.0
+        targets[f"{key}_osqp_le_2.5x_exact"] = r["osqp_over_exact"] <= 2.5
+        targets[f"{key}_exact_ge_25x_faster_than_cvxpy"] = r["cvxpy_dpp_over_exact"] >= 25.0
+        targets[f"{key}_osqp_ge_25x_faster_than_cvxpy"] = r["cvxpy_dpp_over_osqp"] >= 25.0
         if row["n_obstacles"] == 5:
             targets["filter_batch_2d_5obs_ge_3e5_states_per_s"] = (
-                row["filter_batch"]["states_per_s"] >= 3e5)
+                row["batch"]["filter_batch_states_per_s"] >= 3e5)
     return {
         "benchmark": "qp",
         "quick": quick,
