@@ -8,7 +8,9 @@
 * :class:`CvxpyFilter` — the same projection QP in cvxpy (DPP), the test reference.
 * :class:`OSQPCore` — the OSQP problem with fixed sparsity that both filters use.
 * :class:`DAQPCore` — the same QP solved exactly by DAQP's dual active-set method
-  (``solver="daqp"``, and the rescue where OSQP does not converge).
+  (``solver="daqp"``, and the rescue where the compiled solve is absent or does not settle).
+* :mod:`edsm_qp.qp.exact` — the whole call compiled (``solver="exact"``), also used by the OSQP
+  default (rows, normalisation, finish, rescue) and by ``filter_batch``.
 """
 
 from __future__ import annotations

@@ -11,7 +11,8 @@ handed straight to ``daqp.solve`` (Arnström, Bemporad and Axehill, "A dual acti
 for embedded quadratic programming using recursive LDLᵀ updates", IEEE TAC 2022), without
 qpsolvers' conversions.  An active-set method terminates with the exact optimum of this
 strictly convex QP (to round-off) after finitely many steps; :class:`~edsm_qp.qp.SafetyFilter`
-uses it where OSQP does not converge, and as ``solver="daqp"``.
+uses it as ``solver="daqp"``, and where OSQP does not converge and the compiled exact solve
+(:mod:`edsm_qp.qp.exact`) is not built or does not settle.
 """
 
 from __future__ import annotations
