@@ -658,6 +658,42 @@ e1:
     return NULL;
 }
 
+/* Rows from Python: Gr (N x n) and target (N) copied into W.  0, or -1 with an exception. */
+static int load_rows(Work *W, PyObject *const *args)
+{
+    Py_buffer bg, bt;
+    if (get_buf(args[0], &bg, (Py_ssize_t)sizeof(double) * W->n * W->N, 0, "Gr")) return -1;
+    if (get_buf(args[1], &bt, (Py_ssize_t)sizeof(double) * W->N, 0, "target")) {
+        PyBuffer_Release(&bg);
+        return -1;
+    }
+    memcpy(W->Gr, bg.buf, sizeof(double) * W->n * W->N);
+    memcpy(W->target, bt.buf, sizeof(double) * W->N);
+    PyBuffer_Release(&bt);
+    PyBuffer_Release(&bg);
+    return 0;
+}
+
+/* Rows of the obstacles of set_obstacles at (x, f, t) = args[0..2].  0; 1 where they are not
+ * finite (CODE_NONFINITE); -1 with an exception. */
+static int load_fused(Work *W, PyObject *const *args)
+{
+    if (!W->has_obs) {
+        PyErr_SetString(PyExc_RuntimeError, "set_obstacles() first");
+        return -1;
+    }
+    Py_buffer bx, bf;
+    Py_ssize_t nb = (Py_ssize_t)sizeof(double) * W->n;
+    double t = PyFloat_AsDouble(args[2]);
+    if (t == -1.0 && PyErr_Occurred()) return -1;
+    if (get_buf(args[0], &bx, nb, 0, "x")) return -1;
+    if (get_buf(args[1], &bf, nb, 0, "f")) { PyBuffer_Release(&bx); return -1; }
+    int bad = eval_rows(W, bx.buf, bf.buf, t);
+    PyBuffer_Release(&bf);
+    PyBuffer_Release(&bx);
+    return bad ? 1 : 0;
+}
+
 /* call(x, f, t, r, zl, zu, out, outb): fused evaluation of the obstacles set by
  * set_obstacles, rows, QP, finish.  Returns (code, iterations, scale). */
 static PyObject *Work_call(Work *W, PyObject *const *args, Py_ssize_t nargs)
@@ -666,20 +702,9 @@ static PyObject *Work_call(Work *W, PyObject *const *args, Py_ssize_t nargs)
         PyErr_SetString(PyExc_TypeError, "call(x, f, t, r, zl, zu, out, outb)");
         return NULL;
     }
-    if (!W->has_obs) {
-        PyErr_SetString(PyExc_RuntimeError, "set_obstacles() first");
-        return NULL;
-    }
-    Py_buffer bx, bf;
-    Py_ssize_t nb = (Py_ssize_t)sizeof(double) * W->n;
-    double t = PyFloat_AsDouble(args[2]);
-    if (t == -1.0 && PyErr_Occurred()) return NULL;
-    if (get_buf(args[0], &bx, nb, 0, "x")) return NULL;
-    if (get_buf(args[1], &bf, nb, 0, "f")) { PyBuffer_Release(&bx); return NULL; }
-    int bad = eval_rows(W, bx.buf, bf.buf, t);
-    PyBuffer_Release(&bf);
-    PyBuffer_Release(&bx);
-    if (bad) return Py_BuildValue("iid", CODE_NONFINITE, 0, 1.0);
+    int got = load_fused(W, args);
+    if (got < 0) return NULL;
+    if (got) return Py_BuildValue("iid", CODE_NONFINITE, 0, 1.0);
     return finish_call(W, args + 3);
 }
 
@@ -690,16 +715,7 @@ static PyObject *Work_call_rows(Work *W, PyObject *const *args, Py_ssize_t nargs
         PyErr_SetString(PyExc_TypeError, "call_rows(Gr, target, r, zl, zu, out, outb)");
         return NULL;
     }
-    Py_buffer bg, bt;
-    if (get_buf(args[0], &bg, (Py_ssize_t)sizeof(double) * W->n * W->N, 0, "Gr")) return NULL;
-    if (get_buf(args[1], &bt, (Py_ssize_t)sizeof(double) * W->N, 0, "target")) {
-        PyBuffer_Release(&bg);
-        return NULL;
-    }
-    memcpy(W->Gr, bg.buf, sizeof(double) * W->n * W->N);
-    memcpy(W->target, bt.buf, sizeof(double) * W->N);
-    PyBuffer_Release(&bt);
-    PyBuffer_Release(&bg);
+    if (load_rows(W, args)) return NULL;
     return finish_call(W, args + 2);
 }
 
@@ -786,20 +802,9 @@ static PyObject *Work_prepare_osqp(Work *W, PyObject *const *args, Py_ssize_t na
                         "prepare_osqp(x, f, t, r, zl, zu, out, outb, Ax, q, l, u, inf)");
         return NULL;
     }
-    if (!W->has_obs) {
-        PyErr_SetString(PyExc_RuntimeError, "set_obstacles() first");
-        return NULL;
-    }
-    Py_buffer bx, bf;
-    Py_ssize_t nb = (Py_ssize_t)sizeof(double) * W->n;
-    double t = PyFloat_AsDouble(args[2]);
-    if (t == -1.0 && PyErr_Occurred()) return NULL;
-    if (get_buf(args[0], &bx, nb, 0, "x")) return NULL;
-    if (get_buf(args[1], &bf, nb, 0, "f")) { PyBuffer_Release(&bx); return NULL; }
-    int bad = eval_rows(W, bx.buf, bf.buf, t);
-    PyBuffer_Release(&bf);
-    PyBuffer_Release(&bx);
-    if (bad) return Py_BuildValue("id", CODE_NONFINITE, 1.0);
+    int got = load_fused(W, args);
+    if (got < 0) return NULL;
+    if (got) return Py_BuildValue("id", CODE_NONFINITE, 1.0);
     return prepare_osqp_tail(W, args + 3);
 }
 
@@ -810,16 +815,7 @@ static PyObject *Work_prepare_osqp_rows(Work *W, PyObject *const *args, Py_ssize
                         "prepare_osqp_rows(Gr, target, r, zl, zu, out, outb, Ax, q, l, u, inf)");
         return NULL;
     }
-    Py_buffer bg, bt;
-    if (get_buf(args[0], &bg, (Py_ssize_t)sizeof(double) * W->n * W->N, 0, "Gr")) return NULL;
-    if (get_buf(args[1], &bt, (Py_ssize_t)sizeof(double) * W->N, 0, "target")) {
-        PyBuffer_Release(&bg);
-        return NULL;
-    }
-    memcpy(W->Gr, bg.buf, sizeof(double) * W->n * W->N);
-    memcpy(W->target, bt.buf, sizeof(double) * W->N);
-    PyBuffer_Release(&bt);
-    PyBuffer_Release(&bg);
+    if (load_rows(W, args)) return NULL;
     return prepare_osqp_tail(W, args + 2);
 }
 

@@ -501,13 +501,7 @@ class SafetyFilter:
         # bound is a minimum, so only a bound of +inf or NaN is an error (checked below)
         with np.errstate(over="ignore", invalid="ignore"):
             norm = np.sqrt((Gr * Gr).sum(axis=1))
-            if self.rows == "edsm":
-                xi_fn = self._xi_fn
-                xi = xi_fn(np.maximum(H, 0.0)) if xi_fn is not None else self.scaling.xi(H)
-                target = np.minimum(xi * (Gr @ f + Ht), H * self._neg_gamma)
-            else:
-                target = H * self._neg_gamma
-            target -= Ht
+        target = self._row_bounds(H, Gr, Ht, f)
         if not (all(v < math.inf for v in target.tolist())  # +inf or NaN; -inf: inactive
                 and all(v < math.inf for v in norm.tolist())):
             raise NonFiniteError(
@@ -540,6 +534,23 @@ class SafetyFilter:
                 zl[self._lo] = lb
                 zu[self._lo] = ub
         return ProjectionData(r, zl, zu, G, b, norm)
+
+    def _row_bounds(
+        self, H: np.ndarray, Gr: np.ndarray, Ht: np.ndarray, f: np.ndarray
+    ) -> np.ndarray:
+        """``(N,)`` the rows' bounds on ``∇h_i·z`` before the division by ``|∇h_i|``: ``β_i −
+        ∂_t h_i`` (module docstring); far from an obstacle (``|x|, |f| ~ 1e200``) a product
+        may overflow to ``±inf`` (the bound is a minimum, so only ``+inf`` or NaN is an error,
+        which the callers check)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            if self.rows == "edsm":
+                xi_fn = self._xi_fn
+                xi = xi_fn(np.maximum(H, 0.0)) if xi_fn is not None else self.scaling.xi(H)
+                target = np.minimum(xi * (Gr @ f + Ht), H * self._neg_gamma)
+            else:
+                target = H * self._neg_gamma
+            target -= Ht
+        return target
 
     def problem_data(
         self, x: Any, f_x: Any, t: float = 0.0, *, z_prev: Any = None
@@ -636,15 +647,7 @@ class SafetyFilter:
             rows: tuple[Any, ...] = (x, f, t)
         else:
             H, Gr, Ht = self._oset.evaluate_one(x, t)
-            with np.errstate(over="ignore", invalid="ignore"):
-                if self.rows == "edsm":
-                    xi_fn = self._xi_fn
-                    xi = xi_fn(np.maximum(H, 0.0)) if xi_fn is not None else self.scaling.xi(H)
-                    target = np.minimum(xi * (Gr @ f + Ht), H * self._neg_gamma)
-                else:
-                    target = H * self._neg_gamma
-                target -= Ht
-            rows = (np.ascontiguousarray(Gr), target)
+            rows = (np.ascontiguousarray(Gr), self._row_bounds(H, Gr, Ht, f))
         if not self._native_osqp:  # solver="exact": the whole call in C
             call = ws.call if self._fused else ws.call_rows
             code, iters, scale = call(*rows, r, zl, zu, out, outb)
