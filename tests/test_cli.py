@@ -179,8 +179,9 @@ def test_help_states_units(sub: str) -> None:
 def test_interrupt_keeps_finished_rows(tiny: Path, tmp_path: Path) -> None:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen(
+        # 100 seeds (600 runs): long enough that the signal lands mid-run on a fast machine
         [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", "random-2d",
-         "--seeds", "20", "--workers", "0", "--no-figures", "--out", str(tmp_path)],
+         "--seeds", "100", "--workers", "0", "--no-figures", "--out", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env,
     )
     csv_path = tmp_path / "results.csv"
@@ -195,7 +196,7 @@ def test_interrupt_keeps_finished_rows(tiny: Path, tmp_path: Path) -> None:
     assert "interrupted" in err
     with csv_path.open(encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
-    assert 2 <= len(rows) < 120
+    assert 2 <= len(rows) < 600
     assert all(r["status"] == "ok" for r in rows)
     data = json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))
     assert len(data["rows"]) == len(rows)
@@ -450,7 +451,7 @@ def test_interrupt_under_dask_is_one_line(tmp_path: Path) -> None:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen(
         [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", "random-2d",
-         "--seeds", "20", "--workers", "2", "--no-figures", "--out", str(tmp_path)],
+         "--seeds", "100", "--workers", "2", "--no-figures", "--out", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env,
         start_new_session=True,  # Ctrl-C in a terminal signals the whole process group
     )
