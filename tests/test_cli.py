@@ -176,6 +176,13 @@ def test_help_states_units(sub: str) -> None:
     assert "[s]" in res.stdout or "[µs]" in res.stdout or "[m]" in res.stdout
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT back to its default, as in a terminal.  A test run
+    started as a background job of a non-interactive shell (``cmd &``) ignores SIGINT, and
+    the child would inherit that and never see the Ctrl-C these tests send."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupt_keeps_finished_rows(tiny: Path, tmp_path: Path) -> None:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen(
@@ -183,6 +190,7 @@ def test_interrupt_keeps_finished_rows(tiny: Path, tmp_path: Path) -> None:
         [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", "random-2d",
          "--seeds", "100", "--workers", "0", "--no-figures", "--out", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env,
+        preexec_fn=_default_sigint,
     )
     csv_path = tmp_path / "results.csv"
     deadline = time.monotonic() + 120  # generous: CI machines are shared
@@ -454,6 +462,7 @@ def test_interrupt_under_dask_is_one_line(tmp_path: Path) -> None:
          "--seeds", "100", "--workers", "2", "--no-figures", "--out", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env,
         start_new_session=True,  # Ctrl-C in a terminal signals the whole process group
+        preexec_fn=_default_sigint,
     )
     csv_path = tmp_path / "results.csv"
     deadline = time.monotonic() + 150
