@@ -276,3 +276,26 @@ def test_osqp_default_with_compiled_rows_equals_the_python_path(monkeypatch):
             seen[(a.solver, b.solver)] += 1
     assert seen[("osqp", "osqp")] > 1000 and seen[("exact", "daqp")] > 10
     assert set(seen) <= {("osqp", "osqp"), ("exact", "daqp"), ("shortcut", "shortcut")}
+
+
+def test_time_limit_of_the_exact_path_bounds_its_daqp_calls(monkeypatch):
+    """solver="exact" with a time limit: the compiled solve answers as without one; the calls
+    it leaves (here: all that need more than one iteration) go to DAQP under the limit, and
+    a limit too short for DAQP (50–100 rows) gives the best effort, marked
+    ``time_limit_reached``, never the fallback."""
+    cases = fuzz_cases(40, seed=5, many=1.0)
+    seen = collections.Counter()
+    for case in cases:
+        loose = build_filter(case, solver="exact", time_limit=1.0)
+        free = build_filter(case, solver="exact")
+        with monkeypatch.context() as m:
+            m.setattr(exact, "max_iterations", lambda n, N: 1)
+            tight = build_filter(case, solver="exact", time_limit=1e-9)
+        for x, f, _ in case.calls:
+            a, b, c = loose.filter(x, f), free.filter(x, f), tight.filter(x, f)
+            same_call(a, b)
+            seen[(c.solver, c.status)] += 1
+            assert not c.fallback
+    assert seen[("daqp", "time_limit_reached")] > 50, seen
+    assert set(seen) <= {("daqp", "time_limit_reached"), ("shortcut", "solved"),
+                         ("exact", "solved"), ("exact", "solved_with_slack")}, seen

@@ -206,12 +206,16 @@ class SafetyFilter:
         Default True.
     time_limit : float or None
         [s] budget of the solver part of one call (OSQP's ``time_limit``, then what is left
-        for the DAQP rescue).  When it runs out the call returns with status
-        ``"time_limit_reached"``: the value is the better (lower QP cost) of OSQP's last
-        iterate and the clipped reference, both inside the box and on the upper-part
-        equality, with ``slack``/``violated`` computed from it (so unmet rows are reported).
-        Default None (no limit).  Not measured by an external clock: a call can exceed it by
-        the row assembly and one solver iteration.
+        for the DAQP rescue; with ``solver="daqp"`` DAQP's own ``time_limit``).  When it runs
+        out the call returns with status ``"time_limit_reached"``: the value is the better
+        (lower QP cost) of the solver's last iterate and the clipped reference, both inside
+        the box and on the upper-part equality, with ``slack``/``violated`` computed from it
+        (so unmet rows are reported).  With ``solver="exact"`` the compiled solve is bounded
+        by its iteration limit (:func:`edsm_qp.qp.exact.max_iterations`) instead, and the
+        limit applies to the DAQP solve of the calls it leaves.  With the OSQP default a time
+        limit keeps the call in Python (no compiled rows).  Default None (no limit).  Not
+        measured by an external clock: a call can exceed it by the row assembly and one
+        solver iteration.
     **solver_settings
         For OSQP: overrides of :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS` (``eps_abs``,
         ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``...); a bad name or
@@ -365,7 +369,8 @@ class SafetyFilter:
         if "time_limit" in settings:
             raise InputError("give time_limit [s] as SafetyFilter(time_limit=...), not as a "
                              f"solver setting (got time_limit={settings['time_limit']!r})")
-        if is_osqp and self.time_limit is not None:
+        is_daqp = isinstance(solver, str) and solver.lower() in ("daqp", "exact")
+        if (is_osqp or is_daqp) and self.time_limit is not None:
             settings["time_limit"] = self.time_limit
         if is_osqp and rescue:
             # DAQP answers where OSQP does not converge: faster than a cold OSQP restart, exact
