@@ -33,10 +33,10 @@ except ImportError:  # pragma: no cover - built wherever a C compiler is found
 
 SOLVED, SLACK, SHORTCUT, DEFER, NONFINITE, SOLVE = 0, 1, 2, 3, 4, 5
 
-#: Working-set iterations before the call goes to DAQP **[our choice]**: generous (each
-#: iteration is a few hundred flops); the seeded fuzz needs at most a few tens.
 def max_iterations(n: int, N: int) -> int:
-    """The iteration limit of the compiled QP for ``n`` components and ``N`` rows."""
+    """The iteration limit of the compiled QP for ``n`` components and ``N`` rows, after which
+    the call goes to DAQP **[our choice]**: generous (an iteration is a few hundred flops); on
+    the seeded fuzz the compiled solve needs at most 37 with < 8 rows and 290 with 50–100."""
     return 30 + 4 * (n + N)
 
 

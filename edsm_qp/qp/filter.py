@@ -40,8 +40,10 @@ from edsm_qp._validate import (
     real_number,
 )
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
+from edsm_qp.qp import exact as _exact
 from edsm_qp.qp.backends import make_backend
 from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS, OSQPCore
+from edsm_qp.qp.exact import DEFER, SHORTCUT, SLACK, SOLVE
 from edsm_qp.qp.projection import (
     INACTIVE,
     ProjectionSpec,
@@ -438,12 +440,7 @@ class SafetyFilter:
     def _setup_native(self) -> None:
         """The compiled workspace of ``solver="exact"`` and of the OSQP default
         (:mod:`edsm_qp.qp.exact`)."""
-        from edsm_qp.qp.exact import workspace
-
-        n, N = self.dim, self.n_obstacles
-        ws = workspace(n, N, self.spec.w, self.spec.slack_weight, self.spec.slack_linear,
-                       self.slack_tol, self._active_tol,
-                       _SHORTCUT_TOL if self.feasible_shortcut else 0.0)
+        ws = self._new_workspace()
         if ws is None:  # pragma: no cover - the extension is built where a compiler is
             return
         oset = self._oset
@@ -629,8 +626,6 @@ class SafetyFilter:
     ) -> FilterResult | None:
         """The call in compiled code (:mod:`edsm_qp.qp.exact`); None where it defers (the
         Python path then solves the call with DAQP, or raises the input error)."""
-        from edsm_qp.qp.exact import DEFER, SHORTCUT, SLACK, SOLVE
-
         n, N = self.dim, self.n_obstacles
         if not (x.flags.c_contiguous and f.flags.c_contiguous):
             x, f = np.ascontiguousarray(x), np.ascontiguousarray(f)
@@ -859,18 +854,20 @@ class SafetyFilter:
         return FilterBatchResult(value, R, status, slack, active, violated, solver, scale, iters,
                                  time.perf_counter() - t0)
 
-    def _batch_workspace(self) -> Any:
-        """The compiled workspace that :meth:`filter_batch` uses (whatever ``solver``), or
-        None without the extension."""
-        if self._batch_ws is None:
-            from edsm_qp.qp.exact import native_available, workspace
+    def _new_workspace(self) -> Any:
+        """A compiled workspace for this filter's QP, or None without the extension."""
+        return _exact.workspace(
+            self.dim, self.n_obstacles, self.spec.w, self.spec.slack_weight,
+            self.spec.slack_linear, self.slack_tol, self._active_tol,
+            _SHORTCUT_TOL if self.feasible_shortcut else 0.0)
 
-            if not native_available():
-                return None
-            self._batch_ws = workspace(
-                self.dim, self.n_obstacles, self.spec.w, self.spec.slack_weight,
-                self.spec.slack_linear, self.slack_tol, self._active_tol,
-                _SHORTCUT_TOL if self.feasible_shortcut else 0.0)
+    def _batch_workspace(self) -> Any:
+        """The compiled workspace that :meth:`filter_batch` uses (whatever ``solver``; the
+        single calls' one where there is one), or None without the extension."""
+        if self._native is not None:
+            return self._native
+        if self._batch_ws is None:
+            self._batch_ws = self._new_workspace()
         return self._batch_ws
 
     def _batch_native(
@@ -879,8 +876,6 @@ class SafetyFilter:
     ) -> tuple[Any, ...]:
         """:meth:`filter_batch` by the compiled exact path, state by state in C; the states
         it defers go to :meth:`_batch_numpy`."""
-        from edsm_qp.qp.exact import DEFER, SHORTCUT, SLACK
-
         K, n = R.shape
         N = self.n_obstacles
         out = np.empty((K, n + N))
