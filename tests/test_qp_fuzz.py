@@ -427,6 +427,14 @@ def normalised_batch(flt: SafetyFilter, X: np.ndarray, F: np.ndarray):
     return [np.array([getattr(d, a) for d in nds]) for a in ("r", "zl", "zu", "G", "b")]
 
 
+def jittered_states(case: FuzzCase, rng: np.random.Generator):
+    """``X, F (40, n)``: the case's 4 calls, 10 times each, the states jittered by 0.3 of the
+    case's scale."""
+    X = np.array([x for x, _, _ in case.calls] * 10)
+    F = np.array([f for _, f, _ in case.calls] * 10)
+    return X + rng.standard_normal(X.shape) * 0.3 * case.scale, F
+
+
 def test_the_two_batch_solvers_agree():
     """solve_batch_rows (slacks eliminated, used by filter_batch) and solve_batch (the stacked
     formulation) on the normalised QPs of fuzz states: same optimum where both settle."""
@@ -436,10 +444,7 @@ def test_the_two_batch_solvers_agree():
     settled = 0
     for case in fuzz_cases(40, seed=8, many=0.0):
         flt = build_filter(case)
-        X = np.array([x for x, _, _ in case.calls] * 10)
-        F = np.array([f for _, f, _ in case.calls] * 10)
-        X = X + rng.standard_normal(X.shape) * 0.3 * case.scale
-        data = normalised_batch(flt, X, F)
+        data = normalised_batch(flt, *jittered_states(case, rng))
         if data is None:
             continue
         z1, ok1, _ = solve_batch(flt.spec, *data)
@@ -461,10 +466,7 @@ def test_the_enumeration_agrees_with_the_active_set_loop_and_daqp():
     settled = tried = 0
     for case in fuzz_cases(120, seed=9, many=0.0):
         flt = build_filter(case)
-        X = np.array([x for x, _, _ in case.calls] * 10)
-        F = np.array([f for _, f, _ in case.calls] * 10)
-        X = X + rng.standard_normal(X.shape) * 0.3 * case.scale
-        data = normalised_batch(flt, X, F)
+        data = normalised_batch(flt, *jittered_states(case, rng))
         if data is None:
             continue
         fixed = np.isfinite(data[1]) & (data[1] == data[2])
