@@ -460,7 +460,8 @@ static int call_core(Work *W, const double *r, const double *zl, const double *z
 
 /* The normalised problem kept by prepare written into an OSQPCore's vectors (layout of
  * edsm_qp.qp.core.osqp_problem): Ax (each column j < n: the box entry, then n_i[j]),
- * q (-w rt, then c), l / u (box, then the rows' bounds), bounds clamped to +-osqp_inf. */
+ * q (-w rt, the anchor's -1, then c), l / u (box, then the rows' bounds), bounds clamped to
+ * +-osqp_inf. */
 static void load_osqp(Work *W, double *Ax, double *q, double *l, double *u, double inf)
 {
     const int n = W->n, N = W->N;
@@ -473,7 +474,7 @@ static void load_osqp(Work *W, double *Ax, double *q, double *l, double *u, doub
     }
     for (int i = 0; i < N; i++) {
         l[n + i] = fmax(W->b[i], -inf);
-        if (W->rho_1 > 0.0) q[n + i] = W->c;
+        if (W->rho_1 > 0.0) q[n + 1 + i] = W->c;
     }
 }
 

@@ -290,3 +290,117 @@ def test_public_names_exist():
     assert sorted(qp.__all__) == sorted(set(qp.__all__))
     for name in qp.__all__:
         assert getattr(qp, name) is not None
+
+
+# ---- the two-stage OSQP solve (hard QP first) ------------------------------------------------
+def test_hard_stage_answers_with_the_slackened_optimum():
+    """600 seeded instances (reachable, unreachable and inactive rows; linear slack weights
+    that the multipliers exceed and that they do not): the two-stage core, the one-stage core
+    and DAQP on the slackened QP give the same optimum, and the hard stage answers a fair
+    share of them (so the test exercises it).  OSQP alone (no rescue) stops at ``max_iter`` on
+    a few; those are counted, not compared."""
+    from edsm_qp.qp.daqp_core import DAQPCore
+
+    rng = np.random.default_rng(2027)
+    answered = tried = stopped = 0
+    for k in range(50):
+        nz, N = 2 + k % 5, 1 + k % 9
+        lin = (0.3, 3.0, 1e2)[k % 3]
+        spec = ProjectionSpec(nz, N, tuple(np.linspace(0.5, 2.0, nz)), 1e2, lin,
+                              (0,) if k % 4 == 0 else ())
+        two, one, exact = OSQPCore(spec), OSQPCore(spec, two_stage=False), DAQPCore(spec)
+        for i in range(12):
+            d = random_instance(rng, spec)
+            if i % 2:  # rows that a point p in the box meets: the hard QP is feasible
+                r, zl, zu, G, b = d
+                p = np.clip(rng.uniform(-1.0, 1.0, nz), zl, zu)
+                d = (r, zl, zu, G, G @ p - rng.uniform(0.0, 0.3, N))
+            before = two.hard_solves
+            a, b, c = two.solve(*d), one.solve(*d), exact.solve(*d)
+            assert c.ok
+            answered += two.hard_solves - before
+            tried += 1
+            for got in (a, b):  # OSQP without the filter's rescue stops at max_iter on a few
+                if got.ok:
+                    np.testing.assert_allclose(got.z, c.z, atol=1e-6)
+                else:
+                    stopped += 1
+    assert 0.2 * tried <= answered <= 0.9 * tried, (answered, tried)
+    assert stopped <= 0.02 * tried, stopped
+
+
+@pytest.mark.parametrize("rho_1", [0.5, 5.0])
+def test_hard_stage_only_where_the_penalty_is_exact(rho_1):
+    """One row ``z >= 2`` from ``r = 0``: the hard QP's multiplier is 2.  With ``ρ_1 = 5`` the
+    hard stage answers ``z = 2``; with ``ρ_1 = 0.5`` the slackened optimum (minimise
+    ``½z² + 5 s² + 0.5 s`` on ``z + s = 2``: ``z = 20.5/11``) has slack, and the hard stage
+    must not answer."""
+    spec = ProjectionSpec(1, 1, (1.0,), 10.0, rho_1)
+    core = OSQPCore(spec)
+    r, zl, zu, G, b = np.zeros(1), np.full(1, -10.0), np.full(1, 10.0), np.ones((1, 1)), [2.0]
+    raw = core.solve(r, zl, zu, G, np.array(b))
+    want = 2.0 if rho_1 > 2.0 else 20.5 / 11.0
+    assert raw.ok and abs(raw.z[0] - want) <= 1e-8
+    assert core.hard_solves == (1 if rho_1 > 2.0 else 0)
+
+
+def test_a_call_with_slack_makes_the_next_skip_the_hard_stage():
+    spec = ProjectionSpec(1, 1, (1.0,), 10.0, 0.5)
+    core = OSQPCore(spec)
+    r, zl, zu, G = np.zeros(1), np.full(1, -10.0), np.full(1, 10.0), np.ones((1, 1))
+    core.solve(r, zl, zu, G, np.array([2.0]))  # slack (test above): hard stage rejected
+    assert core.hard_solves == 0
+    small = core.solve(r, zl, zu, G, np.array([0.3]))  # multiplier 0.3 < 0.5: no slack ...
+    assert abs(small.z[0] - 0.3) <= 1e-8 and core.hard_solves == 0  # ... by the slack stage
+    again = core.solve(r, zl, zu, G, np.array([0.4]))
+    assert abs(again.z[0] - 0.4) <= 1e-8 and core.hard_solves == 1  # hard stage again
+
+
+def test_stall_exit_returns_the_hard_stage_failure():
+    spec = ProjectionSpec(3, 4, (1.0, 1.0, 1.0), 1e2, 1e2)
+    d = random_instance(np.random.default_rng(3), spec)
+    tight = {"max_iter": 1, "check_termination": 1}
+    out = OSQPCore(spec, stall_exit=True, **tight).solve(*d)
+    assert not out.ok and out.z is None and out.status == "max_iter_reached"
+    assert out.iterations == 1  # the slackened QP was not tried
+    both = OSQPCore(spec, restart=False, **tight).solve(*d)
+    assert not both.ok and both.iterations == 2  # hard stage, then the slackened QP
+    # the filter hands such a call to its exact rescue
+    from edsm_qp import Sphere
+    from edsm_qp.qp import SafetyFilter
+
+    flt = SafetyFilter([Sphere([1.0, 0.0], 0.5)], input_limits=(-2.0, 2.0), rows="cbf",
+                       max_iter=1, check_termination=1)
+    res = flt.filter(np.array([0.2, 0.05]), np.array([1.0, 0.0]))
+    assert res.solved and res.solver in ("exact", "daqp") and res.iterations >= 1
+
+
+def test_no_hard_stage_without_polishing_linear_weight_or_with_a_time_limit():
+    rng = np.random.default_rng(5)
+    for kw, lin in (({"polishing": False}, 1e2), ({}, 0.0), ({"time_limit": 1.0}, 1e2)):
+        spec = ProjectionSpec(2, 3, (1.0, 1.0), 1e2, lin)
+        core = OSQPCore(spec, **kw)
+        for _ in range(5):
+            assert core.solve(*random_instance(rng, spec)).ok
+        assert core.hard_solves == 0
+
+
+def test_osqp_answers_the_cbf_benchmark_scenes_itself():
+    """The CBF-QP of benchmarks/bench_cbfpy.py (2-D, 5 and 20 circles, |u| <= 2): the OSQP
+    default answers >= 95 % of 400 states itself (the rest by the exact rescue), with the
+    compiled exact path's optimum."""
+    from edsm_qp import Sphere
+    from edsm_qp.bench.cbf_scenes import GAMMA, U_MAX, scenes
+    from edsm_qp.qp import SafetyFilter
+
+    for sc in scenes(400)[1:]:
+        obs = [Sphere(c, float(r)) for c, r in zip(sc["centres"], sc["radii"])]
+        kw = {"input_limits": (-U_MAX, U_MAX), "rows": "cbf", "gamma": GAMMA}
+        flt, ref = SafetyFilter(obs, **kw), SafetyFilter(obs, solver="daqp", **kw)
+        by = {"osqp": 0, "rescue": 0}
+        for x, u in zip(sc["X"], sc["U_des"]):
+            res, want = flt.filter(x, u), ref.filter(x, u)
+            assert res.solved and want.solved
+            np.testing.assert_allclose(res.velocity, want.velocity, atol=1e-8)
+            by["osqp" if res.solver == "osqp" else "rescue"] += 1
+        assert by["osqp"] >= 0.95 * 400, (int(sc["N"]), by)

@@ -1,11 +1,11 @@
 """OSQP core: the projection QP set up once with a fixed sparsity pattern.
 
-Variables ``[z (nz); s (N); d (1)]``; constraint rows top to bottom::
+Variables ``[z (nz); d (1); s (N)]``; constraint rows top to bottom::
 
-    [ I_nz  0    0 ]  zl <= z        <= zu      (box; l = u on the fixed / upper part)
-    [ G     I_N  0 ]  b  <= G z + s  <= +inf    (obstacle rows)
-    [ 0     I_N  0 ]  0  <= s        <= +inf    (slack sign)
-    [ 0     0    1 ]  -inf <= d      <= 0       (anchor, see below)
+    [ I_nz  0  0   ]  zl <= z        <= zu      (box; l = u on the fixed / upper part)
+    [ G     0  I_N ]  b  <= G z + s  <= +inf    (obstacle rows)
+    [ 0     1  0   ]  -inf <= d      <= 0       (anchor, see below)
+    [ 0     0  I_N ]  0  <= s        <= +inf    (slack sign)
 
 ``G`` is stored dense in the CSC pattern (explicit zeros kept), so every call is one
 ``update(q=..., l=..., u=..., Ax=...)`` followed by a warm-started ``solve()`` (Stellato et al.,
@@ -16,6 +16,20 @@ problem and changes nothing in ``z`` or ``s``; it keeps one constraint active at
 because OSQP 1.x prints "Polishing not needed - no active set detected" to stdout, whatever
 ``verbose`` says, every time polishing finds no active constraint (the common case of a
 reference that is already safe).
+
+**Two stages [our choice].**  The leading block of this layout — variables ``[z; d]``, rows
+``[box; G; anchor]``, the first ``nz (N + 1) + 1`` entries of ``Ax`` — is the same QP *without*
+slack (every row hard), and a second OSQP solver holds it on views of the same vectors.  Each
+call tries it first.  If OSQP solves it, polishing succeeds and every row multiplier
+``λ_i = −y_i`` is at most the call's linear slack weight ``c`` (:func:`slack_linear_weight`),
+then ``(z, s = 0)`` is the optimum of the slackened QP: with the multipliers ``λ`` of the hard
+QP and ``μ = c − λ >= 0`` for ``s >= 0``, every KKT condition of the slackened QP holds
+(stationarity in ``z`` is the hard QP's, in ``s`` it reads ``ρ_s·0 + c − λ − μ = 0``;
+``s = 0`` is feasible and complementary), and the slackened QP is strictly convex, so its
+optimum is unique.  Otherwise (a row the box does not allow, a multiplier above ``c``, no
+convergence) the slackened QP is solved as before.  The hard QP has no slack columns and no
+exact-penalty kink: on the 5- and 20-circle CBF-QP of ``benchmarks/bench_cbfpy.py`` OSQP needs
+50 / 100 iterations median on it against 100 / 225 (often the 250 limit) on the slackened QP.
 """
 
 from __future__ import annotations
@@ -180,6 +194,14 @@ _STATUS = {
 }
 
 
+#: a slack above this (normalised units) at the slackened optimum makes the next call skip the
+#: hard stage
+_SLACK_USED = 1e-6
+
+#: OSQP statuses of a solve that ran out of iterations (or time) without converging
+_STALLED = frozenset({"maximum iterations reached", "solved inaccurate", "run time limit reached"})
+
+
 def osqp_status(text: str) -> str:
     """OSQP's status text as a snake_case status (``"maximum iterations reached"`` ->
     ``"max_iter_reached"``)."""
@@ -189,30 +211,31 @@ def osqp_status(text: str) -> str:
 def osqp_problem(spec: ProjectionSpec) -> tuple[Any, np.ndarray, Any, np.ndarray, np.ndarray]:
     """``P, q, A, l, u`` of the layout above, with ``G = 1`` placeholders and inactive rows.
 
-    ``A.data`` holds, for each column ``j < nz``, the identity entry followed by ``G[:, j]``.
+    ``A.data`` holds, for each column ``j < nz``, the identity entry followed by ``G[:, j]``,
+    then the anchor's entry; ``P, A`` restricted to the first ``nz + 1`` variables and
+    ``nz + N + 1`` rows (and ``q, l, u`` to their first entries) are the hard QP.
     """
     import scipy.sparse as sp
 
     nz, N = spec.nz, spec.n_rows
-    nv = nz + N + 1
-    m = nz + 2 * N + 1
-    diag = np.concatenate([spec.w, np.full(N, spec.slack_weight), [1.0]])
+    nv = nz + 1 + N
+    m = nz + N + 1 + N
+    diag = np.concatenate([spec.w, [1.0], np.full(N, spec.slack_weight)])
     P = sp.csc_matrix((diag, np.arange(nv), np.arange(nv + 1)), shape=(nv, nv))
     idx_z = [np.r_[j, nz + np.arange(N)] for j in range(nz)]
-    idx_s = [np.r_[nz + i, nz + N + i] for i in range(N)]
-    indices = np.concatenate([*idx_z, *idx_s, [m - 1]]).astype(np.int64)
+    idx_s = [np.r_[nz + i, nz + N + 1 + i] for i in range(N)]
+    indices = np.concatenate([*idx_z, [nz + N], *idx_s]).astype(np.int64)
     indptr = np.concatenate(
-        [np.arange(nz + 1) * (N + 1), nz * (N + 1) + 2 * np.arange(1, N + 1), [indices.size]]
+        [np.arange(nz + 1) * (N + 1), nz * (N + 1) + 1 + 2 * np.arange(N + 1)]
     ).astype(np.int64)
     A = sp.csc_matrix((np.ones(indices.size), indices, indptr), shape=(m, nv))
     q = np.zeros(nv)
-    q[nz : nz + N] = spec.slack_linear
-    q[-1] = -1.0
+    q[nz] = -1.0
+    q[nz + 1 :] = spec.slack_linear
     l = np.zeros(m)
     u = np.full(m, np.inf)
-    l[: nz + N] = -np.inf
-    l[-1] = -np.inf
-    u[-1] = 0.0
+    l[: nz + N + 1] = -np.inf
+    u[nz + N] = 0.0
     return P, q, A, l, u
 
 
@@ -246,6 +269,16 @@ class OSQPCore:
         ``update_data_mat``, ``solve``) directly, as ``OSQP.update``/``OSQP.solve`` do, without
         their per-call copies, info namespace and derivative cache (about 15 µs per call with
         osqp 1.1).  Falls back to the public API if the extension object is not there.
+    two_stage : bool
+        Try the QP without slack first (module docstring) **[our choice]**; on only where it
+        can answer: rows present, ``slack_linear > 0``, polishing on and no ``time_limit``.
+        A call whose slackened optimum needed slack makes the next call skip it (in a control
+        loop consecutive calls are alike).  Counted in :attr:`hard_solves`.
+    stall_exit : bool
+        When the hard stage runs out of iterations without converging, return that failure
+        instead of solving the slackened QP, for a caller that has an exact solver to hand
+        (:class:`~edsm_qp.qp.filter.SafetyFilter` with its rescue): the call then costs one
+        OSQP limit, not two.  Default False.
     **settings
         OSQP settings overriding :data:`DEFAULT_OSQP_SETTINGS` (e.g. ``eps_abs=1e-5``,
         ``polishing=False``, ``time_limit=1e-3`` [s]).
@@ -254,7 +287,8 @@ class OSQPCore:
     -----
     Arrays ``q, l, u, Ax`` are allocated once; :meth:`solve` writes into them, calls
     ``update(q=q, l=l, u=u, Ax=Ax)`` and ``solve()``; OSQP warm-starts from the previous
-    primal/dual iterate.  The matrix ``P`` never changes.
+    primal/dual iterate.  The matrix ``P`` never changes.  The hard stage's solver works on
+    views of the same arrays and warm-starts from its own previous iterate.
     """
 
     name = "osqp"
@@ -266,6 +300,8 @@ class OSQPCore:
         refine: bool = True,
         restart: bool = True,
         fast: bool = True,
+        two_stage: bool = True,
+        stall_exit: bool = False,
         **settings: Any,
     ) -> None:
         import osqp
@@ -281,7 +317,7 @@ class OSQPCore:
         self._GT = self._Ax[: nz * (N + 1)].reshape(nz, N + 1)[:, 1:]
         self._lb = self._l[nz : nz + N]
         self._qz = self._q[:nz]
-        self._qs = self._q[nz : nz + N]
+        self._qs = self._q[nz + 1 :]
         self._eps = (float(self.settings["eps_abs"]), float(self.settings["eps_rel"]))
         self._eps_fine = (max(self._eps[0] * 1e-3, 1e-10), max(self._eps[1] * 1e-3, 1e-10))
         self._refine = bool(self.settings["polishing"]) and refine
@@ -305,6 +341,30 @@ class OSQPCore:
         ext = getattr(self._solver, "_solver", None)
         needed = ("update_data_vec", "update_data_mat", "solve", "info", "solution")
         self._ext = ext if fast and all(hasattr(ext, a) for a in needed) else None
+        # the hard stage (module docstring): the leading block of the same vectors
+        self._two_stage = bool(
+            two_stage and N and spec.slack_linear > 0 and self.settings["polishing"]
+            and "time_limit" not in self.settings
+        )
+        self._stall_exit = bool(stall_exit)
+        #: number of calls the hard stage answered
+        self.hard_solves = 0
+        self._hard: Any = None
+        self._hard_ext: Any = None
+        self._hard_status = ""
+        self._skip_hard = False
+        if self._two_stage:
+            nh, mh = nz + 1, nz + N + 1
+            self._hv = (self._q[:nh], self._l[:mh], self._u[:mh], self._Ax[: nz * (N + 1) + 1])
+            hard_settings = dict(self.settings)
+            if settings.get("scaling", "auto") == "auto":
+                hard_settings["scaling"] = 10  # no slack weight here: OSQP's default
+            self._hard = osqp.OSQP()
+            qh, lh, uh, _ = self._hv
+            self._hard.setup(P[:nh, :nh].tocsc(), qh, A[:mh, :nh].tocsc(), lh, uh,
+                             **hard_settings)
+            hext = getattr(self._hard, "_solver", None)
+            self._hard_ext = hext if self._ext is not None else None
 
     def solve(
         self, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray, b: np.ndarray
@@ -356,7 +416,50 @@ class OSQPCore:
         return self._Ax, self._q, self._l, self._u
 
     def solve_loaded(self) -> RawSolution:
-        """Solve with the data already in :meth:`vectors` (reference term included)."""
+        """Solve with the data already in :meth:`vectors` (reference term included): the hard
+        stage first where it is on (module docstring), then the slackened QP."""
+        hard_iters = 0
+        if self._two_stage and not self._skip_hard:
+            z, hard_iters = self._solve_hard()
+            if z is not None:
+                self.hard_solves += 1
+                return RawSolution(z, "solved", True, hard_iters)
+            if self._stall_exit and self._hard_status in _STALLED:
+                return RawSolution(None, osqp_status(self._hard_status), False, hard_iters)
+        raw = self._solve_slack()
+        if not hard_iters:
+            return raw
+        return raw._replace(iterations=raw.iterations + hard_iters)
+
+    def _solve_hard(self) -> tuple[np.ndarray | None, int]:
+        """The QP without slack on the leading block of the vectors: ``(z, iterations)``,
+        ``z`` None unless OSQP solved it, polishing succeeded and every row multiplier is at
+        most the linear slack weight (then ``(z, s = 0)`` is the slackened QP's optimum)."""
+        q, l, u, Ax = self._hv
+        hext = self._hard_ext
+        if hext is not None:
+            hext.update_data_vec(q=q, l=l, u=u)
+            hext.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
+            hext.solve()
+            info, sol = hext.info, hext.solution
+        else:
+            self._hard.update(q=q, l=l, u=u, Ax=Ax)
+            sol = self._hard.solve(raise_error=False)
+            info = sol.info
+        iters = int(info.iter)
+        self._hard_status = info.status
+        if info.status != "solved" or info.status_polish != 1:
+            return None, iters
+        nz = self._nz
+        y = sol.y
+        lam = -y[nz : nz + self._N]  # OSQP: y < 0 on an active lower bound
+        c = float(self._qs[0])
+        if not float(lam.max()) <= c:
+            return None, iters
+        return np.array(sol.x[:nz]), iters
+
+    def _solve_slack(self) -> RawSolution:
+        """The slackened QP (the problem of :mod:`edsm_qp.qp.projection`)."""
         ext = self._ext
         if ext is not None:  # what OSQP.update/solve do, without their per-call overhead
             ext.update_data_vec(q=self._q, l=self._l, u=self._u)
@@ -385,7 +488,10 @@ class OSQPCore:
             self.refinements += 1
         text = info.status
         status = "solved" if text == "solved" else osqp_status(text)
-        return RawSolution(self._x()[: self._nz], status, status == "solved", iters)
+        x = self._x()
+        if self._two_stage:  # the next call skips the hard stage if this one needed slack
+            self._skip_hard = status == "solved" and float(x[self._nz + 1 :].max()) > _SLACK_USED
+        return RawSolution(x[: self._nz], status, status == "solved", iters)
 
     # -- OSQP calls: the low-level extension object when present, the public API otherwise ----
     def _send(self) -> None:

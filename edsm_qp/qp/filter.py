@@ -375,9 +375,13 @@ class SafetyFilter:
         if (is_osqp or is_daqp) and self.time_limit is not None:
             settings["time_limit"] = self.time_limit
         if is_osqp and rescue:
-            # DAQP answers where OSQP does not converge: faster than a cold OSQP restart, exact
+            from edsm_qp.qp.daqp_core import daqp_available
+
+            # an exact solve answers where OSQP does not converge: faster than a cold OSQP
+            # restart, exact; where OSQP's hard stage stalls it answers at once
             settings.setdefault("restart", False)
             settings.setdefault("max_iter", RESCUE_MAX_ITER)
+            settings.setdefault("stall_exit", daqp_available())
         is_exact = isinstance(solver, str) and solver.lower() == "exact"
         # "exact": the compiled path (edsm_qp.qp.exact), DAQP where it does not answer
         self.backend = make_backend(self.spec, "daqp" if is_exact else solver, **settings)
