@@ -462,7 +462,7 @@ static int call_core(Work *W, const double *r, const double *zl, const double *z
  * edsm_qp.qp.core.osqp_problem): Ax (each column j < n: the box entry, then n_i[j]),
  * q (-w rt, the anchor's -1, then c), l / u (box, then the rows' bounds), bounds clamped to
  * +-osqp_inf. */
-static void load_osqp(Work *W, double *Ax, double *q, double *l, double *u, double inf)
+static int load_osqp(Work *W, double *Ax, double *q, double *l, double *u, double inf)
 {
     const int n = W->n, N = W->N;
     for (int j = 0; j < n; j++) {
@@ -472,10 +472,19 @@ static void load_osqp(Work *W, double *Ax, double *q, double *l, double *u, doub
         u[j] = fmin(W->du[j], inf);
         q[j] = -W->w[j] * W->rn[j];
     }
+    int reachable = 1;
     for (int i = 0; i < N; i++) {
         l[n + i] = fmax(W->b[i], -inf);
         if (W->rho_1 > 0.0) q[n + 1 + i] = W->c;
+        /* as OSQPCore.rows_reachable: the largest G_i z over the (clamped) box */
+        double sup = 0.0;
+        for (int j = 0; j < n; j++) {
+            double g = W->G[i * n + j];
+            sup += fmax(g * l[j], g * u[j]);
+        }
+        if (sup < l[n + i]) reachable = 0;
     }
+    return reachable;
 }
 
 /* the fused obstacle evaluation and rows (axis-aligned ellipsoids, SafetyFilter._data) */
@@ -768,8 +777,9 @@ static PyObject *Work_batch(Work *W, PyObject *const *args, Py_ssize_t nargs)
 /* The OSQP half: prepare_osqp(x, f, t, r, zl, zu, out, outb, Ax, q, l, u, inf) (obstacles of
  * set_obstacles) or prepare_osqp_rows(Gr, target, r, zl, zu, out, outb, Ax, q, l, u, inf):
  * rows, scale, and the normalised problem loaded into an OSQPCore's vectors.  Returns
- * (code, scale): SHORTCUT (outputs written), NONFINITE, or SOLVE (solve with OSQP, then
- * finish(x, out, outb) or solve_stored(out, outb)). */
+ * (code, scale, reachable): code SHORTCUT (outputs written), NONFINITE, or SOLVE (solve with
+ * OSQP, then finish(x, out, outb) or solve_stored(out, outb)); reachable is False when some
+ * row cannot be met anywhere in the box (the hard QP is infeasible). */
 static PyObject *prepare_osqp_tail(Work *W, PyObject *const *args)
 {
     const int n = W->n, N = W->N;
@@ -791,9 +801,11 @@ static PyObject *prepare_osqp_tail(Work *W, PyObject *const *args)
     double *o = bs[3].buf, scale = 1.0;
     unsigned char *ob = bs[4].buf;
     int code = prepare(W, bs[0].buf, bs[1].buf, bs[2].buf, o, o + n, ob, ob + N, &scale);
-    if (code == CODE_SOLVE) load_osqp(W, bs[5].buf, bs[6].buf, bs[7].buf, bs[8].buf, inf);
+    int reachable = 0;
+    if (code == CODE_SOLVE)
+        reachable = load_osqp(W, bs[5].buf, bs[6].buf, bs[7].buf, bs[8].buf, inf);
     for (int i = 0; i < 9; i++) PyBuffer_Release(&bs[i]);
-    return Py_BuildValue("id", code, scale);
+    return Py_BuildValue("idO", code, scale, reachable ? Py_True : Py_False);
 }
 
 static PyObject *Work_prepare_osqp(Work *W, PyObject *const *args, Py_ssize_t nargs)
@@ -880,9 +892,10 @@ static PyObject *Work_solve_stored(Work *W, PyObject *const *args, Py_ssize_t na
 
 static PyMethodDef Work_methods[] = {
     {"prepare_osqp", (PyCFunction)(void (*)(void))Work_prepare_osqp, METH_FASTCALL,
-     "prepare_osqp(x, f, t, r, zl, zu, out, outb, Ax, q, l, u, inf) -> (code, scale)"},
+     "prepare_osqp(x, f, t, r, zl, zu, out, outb, Ax, q, l, u, inf) -> (code, scale, reachable)"},
     {"prepare_osqp_rows", (PyCFunction)(void (*)(void))Work_prepare_osqp_rows, METH_FASTCALL,
-     "prepare_osqp_rows(Gr, target, r, zl, zu, out, outb, Ax, q, l, u, inf) -> (code, scale)"},
+     "prepare_osqp_rows(Gr, target, r, zl, zu, out, outb, Ax, q, l, u, inf) -> (code, scale, "
+     "reachable)"},
     {"finish", (PyCFunction)(void (*)(void))Work_finish, METH_FASTCALL,
      "finish(x, out, outb) -> code"},
     {"solve_stored", (PyCFunction)(void (*)(void))Work_solve_stored, METH_FASTCALL,

@@ -404,3 +404,57 @@ def test_osqp_answers_the_cbf_benchmark_scenes_itself():
             np.testing.assert_allclose(res.velocity, want.velocity, atol=1e-8)
             by["osqp" if res.solver == "osqp" else "rescue"] += 1
         assert by["osqp"] >= 0.95 * 400, (int(sc["N"]), by)
+
+
+def test_one_osqp_iteration_limit_per_call():
+    """The slackened QP gets the iterations the hard stage left (at least 25): a call never
+    costs two OSQP limits.  400 seeded instances with ``max_iter = 100``: some use both
+    stages, none more than 125 iterations."""
+    rng = np.random.default_rng(11)
+    its = []
+    for k in range(40):
+        nz, N = 2 + k % 5, 2 + k % 7
+        spec = ProjectionSpec(nz, N, tuple(np.linspace(0.5, 2.0, nz)), 1e2, (3.0, 1e2)[k % 2])
+        core = OSQPCore(spec, max_iter=100, restart=False, refine=False)
+        for i in range(10):
+            r, zl, zu, G, b = random_instance(rng, spec)
+            if i % 2:
+                p = np.clip(rng.uniform(-1.0, 1.0, nz), zl, zu)
+                b = G @ p - rng.uniform(0.0, 0.3, N)
+            its.append(core.solve(r, zl, zu, G, b).iterations)
+    assert max(its) <= 125 and sum(i > 100 for i in its) >= 10
+
+
+def test_rows_reachable_known_answers_and_the_compiled_flag():
+    """``rows_reachable``: a row beyond the box is caught (1-D known answers); and the flag
+    the compiled OSQP path computes equals it on every fuzz call that reaches OSQP."""
+    spec = ProjectionSpec(1, 1, (1.0,), 10.0, 1.0)
+    core = OSQPCore(spec)
+    for bound, want in ((1.5, True), (2.0, True), (2.5, False)):
+        core.solve(np.zeros(1), np.full(1, -2.0), np.full(1, 2.0), np.ones((1, 1)),
+                   np.array([bound]))
+        assert core.rows_reachable() is want
+    from edsm_qp.bench.qp_fuzz import build_filter, fuzz_cases
+    from edsm_qp.qp import exact
+
+    if not exact.native_available():
+        pytest.skip("the compiled extension is not built")
+    seen: list[tuple[bool, bool]] = []
+    real = OSQPCore.solve_loaded
+
+    def spy(self, hard=True):
+        seen.append((bool(hard), self.rows_reachable()))
+        return real(self, hard)
+
+    OSQPCore.solve_loaded = spy  # type: ignore[method-assign]
+    try:
+        for case in fuzz_cases(300, seed=41):
+            flt = build_filter(case)
+            if not getattr(flt, "_native_osqp", False):
+                continue
+            for x, f, _ in case.calls:
+                flt.filter(x, f)
+    finally:
+        OSQPCore.solve_loaded = real  # type: ignore[method-assign]
+    assert seen and all(a == b for a, b in seen)
+    assert {a for a, _ in seen} == {True, False}

@@ -448,6 +448,21 @@ def _fuzz(quick: bool) -> dict[str, Any]:
             **{grp: {"iterations": _pct(v["it"]), "latency_us": _pct(v["lat"]),
                      "qp_part_us": _pct(v["qp"])} for grp, v in rows.items()},
         }
+        if label == "default":
+            # the same calls twice more: the solvers are deterministic, so each call's minimum
+            # over the three passes is its cost without the shared machine's interruptions
+            best = {grp: np.asarray(v["lat"]) for grp, v in rows.items()}
+            for _ in range(2):
+                again: dict[str, list[float]] = {grp: [] for grp in rows}
+                for case in cases:
+                    flt = build_filter(case, **kw)
+                    group = "lt8_obstacles" if case.n_obstacles < 8 else "ge50_obstacles"
+                    for x, f, _ in case.calls:
+                        again[group].append(flt.filter(x, f).total_time * 1e6)
+                for grp, v in again.items():
+                    best[grp] = np.minimum(best[grp], v)
+            for grp, v in best.items():
+                out[label][grp]["latency_min_of_3_us"] = _pct(v)
     out["summary"] = fuzz_summary(out)
     return out
 
@@ -459,7 +474,7 @@ def fuzz_summary(fuzz: dict[str, Any]) -> dict[str, str]:
         if label not in fuzz:
             continue
         for grp in ("lt8_obstacles", "ge50_obstacles"):
-            for what in ("iterations", "latency_us"):
+            for what in ("iterations", "latency_us", "latency_min_of_3_us"):
                 q = fuzz.get(label, {}).get(grp, {}).get(what)
                 if q:
                     summary[f"{label}.{grp}.{what}"] = (
@@ -700,6 +715,9 @@ def run(quick: bool = False) -> dict[str, Any]:
         targets[f"fuzz_{label}_latency_p99.9_le_5x_median"] = {
             g: fuzz[label][g]["latency_us"]["p99.9_over_p50"] <= 5.0
             for g in ("lt8_obstacles", "ge50_obstacles") if g in fuzz[label]}
+    targets["fuzz_default_latency_min_of_3_p99.9_le_5x_median"] = {
+        g: fuzz["default"][g]["latency_min_of_3_us"]["p99.9_over_p50"] <= 5.0
+        for g in ("lt8_obstacles", "ge50_obstacles") if g in fuzz["default"]}
     for row in cbf["rows"]:
         r = row["ratios"]
         key = f"cbf_{row['n_obstacles']}obs"

@@ -26,10 +26,14 @@ then ``(z, s = 0)`` is the optimum of the slackened QP: with the multipliers ``�
 QP and ``μ = c − λ >= 0`` for ``s >= 0``, every KKT condition of the slackened QP holds
 (stationarity in ``z`` is the hard QP's, in ``s`` it reads ``ρ_s·0 + c − λ − μ = 0``;
 ``s = 0`` is feasible and complementary), and the slackened QP is strictly convex, so its
-optimum is unique.  Otherwise (a row the box does not allow, a multiplier above ``c``, no
-convergence) the slackened QP is solved as before.  The hard QP has no slack columns and no
-exact-penalty kink: on the 5- and 20-circle CBF-QP of ``benchmarks/bench_cbfpy.py`` OSQP needs
-50 / 100 iterations median on it against 100 / 225 (often the 250 limit) on the slackened QP.
+optimum is unique.  Otherwise (a multiplier above ``c``, no convergence, primal
+infeasibility) the slackened QP is solved as before, with the iterations the hard stage left
+(one ``max_iter`` per call).  The hard stage is skipped where it cannot answer: a row that no
+point of the box meets (``max_{box} G_i z < b_i``, :meth:`OSQPCore.rows_reachable`, computed in
+C on the compiled path), and the call after one whose optimum needed slack.  The hard QP has
+no slack columns and no exact-penalty kink: on the 5- and 20-circle CBF-QP of
+``benchmarks/bench_cbfpy.py`` OSQP needs 50 / 100 iterations median on it against 100 / 225
+(often the 250 limit) on the slackened QP.
 """
 
 from __future__ import annotations
@@ -273,7 +277,8 @@ class OSQPCore:
         Try the QP without slack first (module docstring) **[our choice]**; on only where it
         can answer: rows present, ``slack_linear > 0``, polishing on and no ``time_limit``.
         A call whose slackened optimum needed slack makes the next call skip it (in a control
-        loop consecutive calls are alike).  Counted in :attr:`hard_solves`.
+        loop consecutive calls are alike), and so does a row beyond the box.  The two stages
+        share one ``max_iter``.  Counted in :attr:`hard_solves`.
     stall_exit : bool
         When the hard stage runs out of iterations without converging, return that failure
         instead of solving the slackened QP, for a caller that has an exact solver to hand
@@ -407,7 +412,15 @@ class OSQPCore:
         np.multiply(self._negw, r, out=self._qz)
         if self._N and self.spec.slack_linear:
             self._qs[:] = slack_linear_weight(self.spec, r, self._lz, self._uz)
-        return self.solve_loaded()
+        return self.solve_loaded(self._two_stage and self.rows_reachable())
+
+    def rows_reachable(self) -> bool:
+        """False when some row cannot be met anywhere in the box of the loaded data,
+        ``max_{zl <= z <= zu} G_i z < b_i`` (then the hard QP is infeasible and the hard stage
+        is skipped); bounds as stored (clamped to ``±OSQP_INFTY``)."""
+        G = self._GT  # (nz, N)
+        sup = np.maximum(G * self._lz[:, None], G * self._uz[:, None]).sum(axis=0)
+        return bool((sup >= self._lb).all())
 
     def vectors(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The whole problem vectors ``Ax, q, l, u`` (layout of :func:`osqp_problem`), for a
@@ -415,20 +428,28 @@ class OSQPCore:
         :mod:`edsm_qp.qp.exact`), then calls :meth:`solve_loaded`."""
         return self._Ax, self._q, self._l, self._u
 
-    def solve_loaded(self) -> RawSolution:
+    def solve_loaded(self, hard: bool = True) -> RawSolution:
         """Solve with the data already in :meth:`vectors` (reference term included): the hard
-        stage first where it is on (module docstring), then the slackened QP."""
+        stage first where it is on (module docstring) and ``hard`` is True (the caller found
+        every row reachable in the box, :meth:`rows_reachable`), then the slackened QP."""
         hard_iters = 0
-        if self._two_stage and not self._skip_hard:
+        if hard and self._two_stage and not self._skip_hard:
             z, hard_iters = self._solve_hard()
             if z is not None:
                 self.hard_solves += 1
                 return RawSolution(z, "solved", True, hard_iters)
             if self._stall_exit and self._hard_status in _STALLED:
                 return RawSolution(None, osqp_status(self._hard_status), False, hard_iters)
-        raw = self._solve_slack()
         if not hard_iters:
-            return raw
+            return self._solve_slack()
+        # one iteration limit per call: the slackened QP gets what the hard stage left (at
+        # least one termination check's worth, 25, or the limit if that is smaller)
+        limit = int(self.settings["max_iter"])
+        self._solver.update_settings(max_iter=max(limit - hard_iters, min(limit, 25)))
+        try:
+            raw = self._solve_slack()
+        finally:
+            self._solver.update_settings(max_iter=limit)
         return raw._replace(iterations=raw.iterations + hard_iters)
 
     def _solve_hard(self) -> tuple[np.ndarray | None, int]:

@@ -240,11 +240,17 @@ class SafetyFilter:
     relative to ``σ``: ``violated`` (``slack_tol · σ``) and ``active``
     (``max(10 eps_abs, 1e-6) · σ``).
 
+    **Two OSQP stages.**  OSQP first solves the QP with every row hard and keeps that answer
+    only where it is provably the slackened QP's optimum (polished, every row multiplier
+    within the linear slack weight; the argument is in :mod:`edsm_qp.qp.core`); otherwise it
+    solves the slackened QP.  On feasible calls this halves OSQP's iterations.
+
     **No fallback.**  With ``solver="osqp"`` and ``rescue=True`` (the default) a call that
-    OSQP does not solve within ``max_iter`` (250 by default here, :data:`RESCUE_MAX_ITER`)
-    is answered by DAQP on the same normalised QP (``FilterResult.solver == "daqp"``); the
-    clipped-reference fallback is left only for a DAQP failure, which the fuzz of
-    ``tests/test_qp_fuzz.py`` (20,000 calls) never produced.
+    OSQP does not solve within ``max_iter`` (250 by default here, :data:`RESCUE_MAX_ITER`;
+    a hard stage that stalls goes to the rescue at once) is answered exactly on the same
+    normalised QP (``FilterResult.solver == "exact"`` or ``"daqp"``); the clipped-reference
+    fallback is left only for a DAQP failure, which the fuzz of ``tests/test_qp_fuzz.py``
+    (20,000 calls) never produced.
 
     Examples
     --------
@@ -658,10 +664,10 @@ class SafetyFilter:
             solver = "shortcut" if code == SHORTCUT else "exact"
         else:  # the OSQP default: C prepares and finishes, OSQP solves
             prep = ws.prepare_osqp if self._fused else ws.prepare_osqp_rows
-            code, scale = prep(*rows, r, zl, zu, out, outb, *self._osqp_vec)
+            code, scale, reachable = prep(*rows, r, zl, zu, out, outb, *self._osqp_vec)
             iters, solver = 0, "shortcut"
             if code == SOLVE:
-                raw = self.backend.solve_loaded()  # type: ignore[attr-defined]
+                raw = self.backend.solve_loaded(reachable)  # type: ignore[attr-defined]
                 iters, solver = raw.iterations, "osqp"
                 code = ws.finish(raw.z, out, outb) if raw.ok else DEFER
                 if code >= DEFER and self._rescue is not None:
