@@ -459,10 +459,10 @@ def _fuzz(quick: bool) -> dict[str, Any]:
                     group = "lt8_obstacles" if case.n_obstacles < 8 else "ge50_obstacles"
                     for x, f, _ in case.calls:
                         again[group].append(flt.filter(x, f).total_time * 1e6)
-                for grp, v in again.items():
-                    best[grp] = np.minimum(best[grp], v)
-            for grp, v in best.items():
-                out[label][grp]["latency_min_of_3_us"] = _pct(v)
+                for grp, lat in again.items():
+                    best[grp] = np.minimum(best[grp], lat)
+            for grp, low in best.items():
+                out[label][grp]["latency_min_of_3_us"] = _pct(low)
     out["summary"] = fuzz_summary(out)
     return out
 
