@@ -22,7 +22,9 @@ reference that is already safe).
 slack (every row hard), and a second OSQP solver holds it on views of the same vectors.  Each
 call tries it first.  If OSQP solves it, polishing succeeds and every row multiplier
 ``λ_i = −y_i`` is at most the call's linear slack weight ``c`` (:func:`slack_linear_weight`),
-then ``(z, s = 0)`` is the optimum of the slackened QP: with the multipliers ``λ`` of the hard
+and the polished point's KKT residuals are at most :data:`HARD_CERTIFICATE` (ADMM runs at the
+loose :data:`HARD_EPS`: it only has to find the active set), then ``(z, s = 0)`` is the
+optimum of the slackened QP: with the multipliers ``λ`` of the hard
 QP and ``μ = c − λ >= 0`` for ``s >= 0``, every KKT condition of the slackened QP holds
 (stationarity in ``z`` is the hard QP's, in ``s`` it reads ``ρ_s·0 + c − λ − μ = 0``;
 ``s = 0`` is feasible and complementary), and the slackened QP is strictly convex, so its
@@ -198,6 +200,17 @@ _STATUS = {
 }
 
 
+#: OSQP's ``eps_abs`` / ``eps_rel`` in the hard stage **[our choice]**: ADMM only has to find
+#: the active set that polishing then solves exactly.  Replaying the 5- / 20-circle CBF-QP calls
+#: of ``benchmarks/bench_cbfpy.py``: median 25 / 75 iterations at 1e-3 against 50 / 100 at 1e-5,
+#: answers kept on 99.8 / 98.3 % against 100 / 98.2 %
+HARD_EPS = 1e-3
+#: the hard stage's answer is kept only if the polished point's primal and dual residuals (OSQP's
+#: ``prim_res``, ``dual_res``, normalised problem) are at most this: a polished guess of the
+#: wrong active set can lower the residuals of a loose ADMM iterate and still be off (seen:
+#: 1.3e-4 at eps 1e-3, 5.6e-6 at 1e-4); with the certificate none was
+HARD_CERTIFICATE = 1e-9
+
 #: a slack above this (normalised units) at the slackened optimum makes the next call skip the
 #: hard stage
 _SLACK_USED = 1e-6
@@ -361,7 +374,9 @@ class OSQPCore:
         if self._two_stage:
             nh, mh = nz + 1, nz + N + 1
             self._hv = (self._q[:nh], self._l[:mh], self._u[:mh], self._Ax[: nz * (N + 1) + 1])
-            hard_settings = dict(self.settings)
+            # loose ADMM tolerance: only polishing's active-set guess is needed, and the answer
+            # is kept only with polished KKT residuals at HARD_CERTIFICATE
+            hard_settings = {**self.settings, "eps_abs": HARD_EPS, "eps_rel": HARD_EPS}
             if settings.get("scaling", "auto") == "auto":
                 hard_settings["scaling"] = 10  # no slack weight here: OSQP's default
             self._hard = osqp.OSQP()
@@ -469,7 +484,9 @@ class OSQPCore:
             info = sol.info
         iters = int(info.iter)
         self._hard_status = info.status
-        if info.status != "solved" or info.status_polish != 1:
+        tol = HARD_CERTIFICATE
+        if (info.status != "solved" or info.status_polish != 1
+                or not (info.prim_res <= tol and info.dual_res <= tol)):
             return None, iters
         nz = self._nz
         y = sol.y
