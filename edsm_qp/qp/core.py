@@ -469,8 +469,9 @@ class OSQPCore:
 
     def _solve_hard(self) -> tuple[np.ndarray | None, int]:
         """The QP without slack on the leading block of the vectors: ``(z, iterations)``,
-        ``z`` None unless OSQP solved it, polishing succeeded and every row multiplier is at
-        most the linear slack weight (then ``(z, s = 0)`` is the slackened QP's optimum)."""
+        ``z`` None unless OSQP solved it, polishing succeeded, the polished KKT residuals are
+        at most :data:`HARD_CERTIFICATE` and every row multiplier is at most the linear slack
+        weight (then ``(z, s = 0)`` is the slackened QP's optimum)."""
         q, l, u, Ax = self._hv
         hext = self._hard_ext
         if hext is not None:
