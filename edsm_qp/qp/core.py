@@ -225,6 +225,23 @@ def osqp_status(text: str) -> str:
     return _STATUS.get(text, text.strip().lower().replace(" ", "_"))
 
 
+def _update_and_solve(
+    solver: Any, ext: Any, q: np.ndarray, l: np.ndarray, u: np.ndarray, Ax: np.ndarray
+) -> tuple[Any, Any]:
+    """``update(q, l, u, Ax)`` then ``solve()`` of one OSQP solver: ``(info, solution)``.  With
+    its extension object ``ext`` (``OSQP._solver``) the calls that ``OSQP.update`` and
+    ``OSQP.solve`` make, without their per-call copies, info namespace and derivative
+    bookkeeping; without it the public API."""
+    if ext is not None:
+        ext.update_data_vec(q=q, l=l, u=u)
+        ext.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
+        ext.solve()
+        return ext.info, ext.solution
+    solver.update(q=q, l=l, u=u, Ax=Ax)
+    res = solver.solve(raise_error=False)
+    return res.info, res
+
+
 def osqp_problem(spec: ProjectionSpec) -> tuple[Any, np.ndarray, Any, np.ndarray, np.ndarray]:
     """``P, q, A, l, u`` of the layout above, with ``G = 1`` placeholders and inactive rows.
 
@@ -369,7 +386,6 @@ class OSQPCore:
         self.hard_solves = 0
         self._hard: Any = None
         self._hard_ext: Any = None
-        self._hard_status = ""
         self._skip_hard = False
         if self._two_stage:
             nh, mh = nz + 1, nz + N + 1
@@ -449,12 +465,12 @@ class OSQPCore:
         every row reachable in the box, :meth:`rows_reachable`), then the slackened QP."""
         hard_iters = 0
         if hard and self._two_stage and not self._skip_hard:
-            z, hard_iters = self._solve_hard()
+            z, hard_iters, text = self._solve_hard()
             if z is not None:
                 self.hard_solves += 1
                 return RawSolution(z, "solved", True, hard_iters)
-            if self._stall_exit and self._hard_status in _STALLED:
-                return RawSolution(None, osqp_status(self._hard_status), False, hard_iters)
+            if self._stall_exit and text in _STALLED:
+                return RawSolution(None, osqp_status(text), False, hard_iters)
         if not hard_iters:
             return self._solve_slack()
         # one iteration limit per call: the slackened QP gets what the hard stage left (at
@@ -467,47 +483,28 @@ class OSQPCore:
             self._solver.update_settings(max_iter=limit)
         return raw._replace(iterations=raw.iterations + hard_iters)
 
-    def _solve_hard(self) -> tuple[np.ndarray | None, int]:
-        """The QP without slack on the leading block of the vectors: ``(z, iterations)``,
+    def _solve_hard(self) -> tuple[np.ndarray | None, int, str]:
+        """The QP without slack on the leading block of the vectors: ``(z, iterations,
+        OSQP's status text)``,
         ``z`` None unless OSQP solved it, polishing succeeded, the polished KKT residuals are
         at most :data:`HARD_CERTIFICATE` and every row multiplier is at most the linear slack
         weight (then ``(z, s = 0)`` is the slackened QP's optimum)."""
-        q, l, u, Ax = self._hv
-        hext = self._hard_ext
-        if hext is not None:
-            hext.update_data_vec(q=q, l=l, u=u)
-            hext.update_data_mat(P_x=None, P_i=None, A_x=Ax, A_i=None)
-            hext.solve()
-            info, sol = hext.info, hext.solution
-        else:
-            self._hard.update(q=q, l=l, u=u, Ax=Ax)
-            sol = self._hard.solve(raise_error=False)
-            info = sol.info
-        iters = int(info.iter)
-        self._hard_status = info.status
+        info, sol = _update_and_solve(self._hard, self._hard_ext, *self._hv)
+        iters, status = int(info.iter), info.status
         tol = HARD_CERTIFICATE
-        if (info.status != "solved" or info.status_polish != 1
+        if (status != "solved" or info.status_polish != 1
                 or not (info.prim_res <= tol and info.dual_res <= tol)):
-            return None, iters
+            return None, iters, status
         nz = self._nz
-        y = sol.y
-        lam = -y[nz : nz + self._N]  # OSQP: y < 0 on an active lower bound
-        c = float(self._qs[0])
-        if not float(lam.max()) <= c:
-            return None, iters
-        return np.array(sol.x[:nz]), iters
+        lam = -sol.y[nz : nz + self._N]  # OSQP: y < 0 on an active lower bound
+        if not float(lam.max()) <= float(self._qs[0]):
+            return None, iters, status
+        return np.array(sol.x[:nz]), iters, status
 
     def _solve_slack(self) -> RawSolution:
         """The slackened QP (the problem of :mod:`edsm_qp.qp.projection`)."""
-        ext = self._ext
-        if ext is not None:  # what OSQP.update/solve do, without their per-call overhead
-            ext.update_data_vec(q=self._q, l=self._l, u=self._u)
-            ext.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
-            ext.solve()
-            info = ext.info
-        else:
-            self._send()
-            info = self._run()
+        info, self._last = _update_and_solve(self._solver, self._ext, self._q, self._l, self._u,
+                                             self._Ax)
         iters = int(info.iter)
         if info.status not in ("solved", "run time limit reached") and self._restart:
             # a warm start (iterate and adapted rho) from a very different previous problem can
@@ -533,15 +530,6 @@ class OSQPCore:
         return RawSolution(x[: self._nz], status, status == "solved", iters)
 
     # -- OSQP calls: the low-level extension object when present, the public API otherwise ----
-    def _send(self) -> None:
-        ext = self._ext
-        if ext is None:
-            self._solver.update(q=self._q, l=self._l, u=self._u, Ax=self._Ax)
-            return
-        # what OSQP.update does, without its per-call copies and derivative bookkeeping
-        ext.update_data_vec(q=self._q, l=self._l, u=self._u)
-        ext.update_data_mat(P_x=None, P_i=None, A_x=self._Ax, A_i=None)
-
     def _run(self) -> Any:
         ext = self._ext
         if ext is None:
