@@ -241,9 +241,10 @@ class SafetyFilter:
     (``max(10 eps_abs, 1e-6) · σ``).
 
     **Two OSQP stages.**  OSQP first solves the QP with every row hard and keeps that answer
-    only where it is provably the slackened QP's optimum (polished, every row multiplier
-    within the linear slack weight; the argument is in :mod:`edsm_qp.qp.core`); otherwise it
-    solves the slackened QP.  On feasible calls this halves OSQP's iterations.
+    only where it is provably the slackened QP's optimum (polished, KKT residuals at most
+    1e-9, every row multiplier within the linear slack weight; the argument is in
+    :mod:`edsm_qp.qp.core`); otherwise it solves the slackened QP.  On feasible calls this
+    halves OSQP's iterations.
 
     **No fallback.**  With ``solver="osqp"`` and ``rescue=True`` (the default) a call that
     OSQP does not solve within ``max_iter`` (250 by default here, :data:`RESCUE_MAX_ITER`;
@@ -380,25 +381,22 @@ class SafetyFilter:
         is_daqp = isinstance(solver, str) and solver.lower() in ("daqp", "exact")
         if (is_osqp or is_daqp) and self.time_limit is not None:
             settings["time_limit"] = self.time_limit
+        self._rescue: Any = None
         if is_osqp and rescue:
-            from edsm_qp.qp.daqp_core import daqp_available
+            from edsm_qp.qp.daqp_core import DAQPCore, daqp_available
 
             # an exact solve answers where OSQP does not converge: faster than a cold OSQP
             # restart, exact; where OSQP's hard stage stalls it answers at once
             settings.setdefault("restart", False)
             settings.setdefault("max_iter", RESCUE_MAX_ITER)
-            settings.setdefault("stall_exit", daqp_available())
+            if daqp_available():
+                self._rescue = DAQPCore(self.spec)
+            settings.setdefault("stall_exit", self._rescue is not None)
         is_exact = isinstance(solver, str) and solver.lower() == "exact"
         # "exact": the compiled path (edsm_qp.qp.exact), DAQP where it does not answer
         self.backend = make_backend(self.spec, "daqp" if is_exact else solver, **settings)
-        self._rescue: Any = None
         self._batch_exact: Any = None
         self._batch_ws: Any = None
-        if is_osqp and rescue:
-            from edsm_qp.qp.daqp_core import DAQPCore, daqp_available
-
-            if daqp_available():
-                self._rescue = DAQPCore(self.spec)
         eps = real_number(solver_settings.get("eps_abs", DEFAULT_OSQP_SETTINGS["eps_abs"]),
                           "eps_abs")
         self._active_tol = max(10.0 * eps, 1e-6)
