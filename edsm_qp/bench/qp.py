@@ -430,9 +430,10 @@ def _fuzz(quick: bool) -> dict[str, Any]:
                                    "by one by ObstacleSet)"}
     configs: tuple[tuple[str, dict[str, Any]], ...] = (
         ("default", {}), ("time_limit_1ms", {"time_limit": 1e-3}), ("exact", {"solver": "exact"}))
-    for label, kw in configs:
+
+    def one_pass(kw: dict[str, Any], counts: Counter[str]) -> dict[str, dict[str, list[float]]]:
+        """Every fuzz call once, on fresh filters: iterations, latency and QP part by group."""
         rows: dict[str, dict[str, list[float]]] = {}
-        counts: Counter[str] = Counter()
         for case in cases:
             flt = build_filter(case, **kw)
             group = "lt8_obstacles" if case.n_obstacles < 8 else "ge50_obstacles"
@@ -443,6 +444,11 @@ def _fuzz(quick: bool) -> dict[str, Any]:
                 g["it"].append(res.iterations)
                 g["lat"].append(res.total_time * 1e6)
                 g["qp"].append(res.solve_time * 1e6)
+        return rows
+
+    for label, kw in configs:
+        counts: Counter[str] = Counter()
+        rows = one_pass(kw, counts)
         out[label] = {
             "status_solver_counts": dict(counts),
             **{grp: {"iterations": _pct(v["it"]), "latency_us": _pct(v["lat"]),
@@ -453,14 +459,8 @@ def _fuzz(quick: bool) -> dict[str, Any]:
             # over the three passes is its cost without the shared machine's interruptions
             best = {grp: np.asarray(v["lat"]) for grp, v in rows.items()}
             for _ in range(2):
-                again: dict[str, list[float]] = {grp: [] for grp in rows}
-                for case in cases:
-                    flt = build_filter(case, **kw)
-                    group = "lt8_obstacles" if case.n_obstacles < 8 else "ge50_obstacles"
-                    for x, f, _ in case.calls:
-                        again[group].append(flt.filter(x, f).total_time * 1e6)
-                for grp, lat in again.items():
-                    best[grp] = np.minimum(best[grp], lat)
+                for grp, v in one_pass(kw, Counter()).items():
+                    best[grp] = np.minimum(best[grp], v["lat"])
             for grp, low in best.items():
                 out[label][grp]["latency_min_of_3_us"] = _pct(low)
     out["summary"] = fuzz_summary(out)
