@@ -817,7 +817,7 @@ static PyObject *Work_prepare_osqp(Work *W, PyObject *const *args, Py_ssize_t na
     }
     int got = load_fused(W, args);
     if (got < 0) return NULL;
-    if (got) return Py_BuildValue("id", CODE_NONFINITE, 1.0);
+    if (got) return Py_BuildValue("idO", CODE_NONFINITE, 1.0, Py_False);
     return prepare_osqp_tail(W, args + 3);
 }
 

@@ -299,3 +299,25 @@ def test_time_limit_of_the_exact_path_bounds_its_daqp_calls(monkeypatch):
     assert seen[("daqp", "time_limit_reached")] > 50, seen
     assert set(seen) <= {("daqp", "time_limit_reached"), ("shortcut", "solved"),
                          ("exact", "solved"), ("exact", "solved_with_slack")}, seen
+
+
+@pytest.mark.parametrize("moving", [False, True])
+def test_far_states_give_the_python_answer_on_every_compiled_path(moving):
+    """States so far out that the fused row evaluation declines them (|x - c| / a >= 1e149):
+    the compiled exact path and the compiled OSQP default hand the call back to Python and
+    return the answer of the Python reference (solver="daqp"); the OSQP default once raised
+    ValueError here (its prepare call returned one value too few)."""
+    obs = [Sphere([1.0, 0.0], 0.5, velocity=[0.1, 0.0] if moving else None),
+           Sphere([0.0, 2.0], 0.5)]
+    kw = {"input_limits": (-2.0, 2.0), "rows": "cbf"}
+    flts = {s: SafetyFilter(obs, solver=s, **kw) for s in ("exact", "osqp", "daqp")}
+    assert flts["osqp"]._native_osqp and flts["osqp"]._fused and flts["exact"]._fused
+    rng = np.random.default_rng(149)
+    for _ in range(20):
+        x = rng.choice([-1.0, 1.0], 2) * 10.0 ** rng.uniform(149.0, 250.0, 2)
+        f = rng.uniform(-3.0, 3.0, 2)
+        want = flts["daqp"].filter(x, f, 0.5)
+        for s in ("exact", "osqp"):
+            got = flts[s].filter(x, f, 0.5)
+            assert got.status == want.status and got.violated.tolist() == want.violated.tolist()
+            np.testing.assert_allclose(got.value, want.value, rtol=1e-12, atol=1e-12)
