@@ -164,7 +164,20 @@ def format_results(result: Mapping[str, Any], max_rows: int = 40, width: int = 1
             lines.append(f"{name.ljust(w)}  {fmt(med):>12}  {fmt(p95):>10}  {fmt(mx):>10}")
         if len(timed) > max_rows:
             lines.append(f"... {len(timed) - max_rows} more timed cases in the JSON file")
+    summary = result.get("fuzz_summary")
     rest = _scalars(result) - 3 * len(timed)
+    if summary:  # the QP area's fuzz: one line of percentiles per configuration and group
+        fuzz = result.get("fuzz", {})
+        lines.append("")
+        lines.append(f"fuzz ({fuzz.get('calls', '?')} seeded calls; latency [µs] per call, "
+                     "min_of_3 = each call's minimum over three passes):")
+        for key, text in summary.items():
+            line = f"  {key}: {text}"
+            if len(line) > width:
+                lines.append(f"  {key}:")
+                line = f"      {text}"
+            lines.append(line)
+        rest -= len(summary)
     if rest > 0:
         lines.append(f"({rest} more values, machine information included, in the JSON file)")
     return "\n".join(lines)

@@ -417,12 +417,20 @@ def _fuzz(quick: bool) -> dict[str, Any]:
     """Iteration and latency percentiles of :class:`SafetyFilter` on the seeded fuzz of
     :mod:`edsm_qp.bench.qp_fuzz` (the one ``tests/test_qp_fuzz.py`` checks), by obstacle
     count, for the default filter, with ``time_limit`` and for the compiled exact path
-    (``solver="exact"``)."""
+    (``solver="exact"``).
+
+    The default and the exact path run every call three times (three passes over fresh
+    filters); ``latency_min_of_3_us`` is each call's minimum, its cost on a quiet machine.
+    ``machine_noise`` holds the two probes of :mod:`edsm_qp.bench.machine`: the stalls of this
+    machine and the single-pass p99.9 ÷ p50 of a fixed piece of work at the default's median,
+    the floor that the machine alone puts under a single-pass tail ratio."""
     from collections import Counter
 
+    from edsm_qp.bench.machine import clock_stalls, constant_work
     from edsm_qp.bench.qp_fuzz import build_filter, fuzz_cases
 
     cases = fuzz_cases(1000 if quick else 5000, seed=13)
+    stalls = clock_stalls(0.5 if quick else 2.0)
     out: dict[str, Any] = {"cases": len(cases), "calls": 4 * len(cases),
                            "note": "per call; latency = FilterResult.total_time [us], "
                                    "qp = FilterResult.solve_time without obstacle evaluation "
@@ -454,15 +462,28 @@ def _fuzz(quick: bool) -> dict[str, Any]:
             **{grp: {"iterations": _pct(v["it"]), "latency_us": _pct(v["lat"]),
                      "qp_part_us": _pct(v["qp"])} for grp, v in rows.items()},
         }
-        if label == "default":
+        if label in ("default", "exact"):
             # the same calls twice more: the solvers are deterministic, so each call's minimum
             # over the three passes is its cost without the shared machine's interruptions
             best = {grp: np.asarray(v["lat"]) for grp, v in rows.items()}
+            same = dict.fromkeys(rows, True)
             for _ in range(2):
                 for grp, v in one_pass(kw, Counter()).items():
                     best[grp] = np.minimum(best[grp], v["lat"])
+                    same[grp] &= v["it"] == rows[grp]["it"]
             for grp, low in best.items():
                 out[label][grp]["latency_min_of_3_us"] = _pct(low)
+                # the premise of the minimum: every call did the same work in every pass
+                out[label][grp]["same_iterations_in_every_pass"] = bool(same[grp])
+    # the machine's own floor for the tail ratio (edsm_qp.bench.machine): a fixed piece of work
+    # at the default's median, as many calls as the group has
+    out["machine_noise"] = {
+        "clock_stalls": stalls,
+        "constant_work": {
+            grp: constant_work(v["latency_min_of_3_us"]["p50"], v["latency_min_of_3_us"]["n"])
+            for grp, v in out["default"].items() if isinstance(v, dict) and "iterations" in v
+        },
+    }
     out["summary"] = fuzz_summary(out)
     return out
 
@@ -477,9 +498,24 @@ def fuzz_summary(fuzz: dict[str, Any]) -> dict[str, str]:
             for what in ("iterations", "latency_us", "latency_min_of_3_us"):
                 q = fuzz.get(label, {}).get(grp, {}).get(what)
                 if q:
+                    ratio = "" if what == "iterations" else (
+                        f" (p99.9/p50 {q['p99.9_over_p50']:.2f})")
                     summary[f"{label}.{grp}.{what}"] = (
                         f"p50 {q['p50']:.4g} / p99 {q['p99']:.4g} / p99.9 {q['p99.9']:.4g} / "
-                        f"max {q['max']:.4g}")
+                        f"max {q['max']:.4g}{ratio}")
+    noise = fuzz.get("machine_noise", {})
+    st = noise.get("clock_stalls")
+    if st:
+        size = st["size_us"]
+        summary["noise.clock_stalls"] = (
+            f"{st['per_second']:.0f} per s over {st['threshold_us']:g} us"
+            + (f", p50 {size['p50']:.0f} / p90 {size['p90']:.0f} / max {size['max']:.0f} us"
+               if size else ""))
+    for grp, c in noise.get("constant_work", {}).items():
+        q = c["latency_us"]
+        summary[f"noise.constant_work.{grp}"] = (
+            f"p50 {q['p50']:.4g} / p99 {q['p99']:.4g} / p99.9 {q['p99.9']:.4g} us "
+            f"(p99.9/p50 {c['p99.9_over_p50']:.2f}: fixed work, no tail of its own)")
     return summary
 
 
@@ -715,9 +751,11 @@ def run(quick: bool = False) -> dict[str, Any]:
         targets[f"fuzz_{label}_latency_p99.9_le_5x_median"] = {
             g: fuzz[label][g]["latency_us"]["p99.9_over_p50"] <= 5.0
             for g in ("lt8_obstacles", "ge50_obstacles") if g in fuzz[label]}
-    targets["fuzz_default_latency_min_of_3_p99.9_le_5x_median"] = {
-        g: fuzz["default"][g]["latency_min_of_3_us"]["p99.9_over_p50"] <= 5.0
-        for g in ("lt8_obstacles", "ge50_obstacles") if g in fuzz["default"]}
+    for label in ("default", "exact"):
+        targets[f"fuzz_{label}_latency_min_of_3_p99.9_le_5x_median"] = {
+            g: fuzz[label][g]["latency_min_of_3_us"]["p99.9_over_p50"] <= 5.0
+            and fuzz[label][g]["same_iterations_in_every_pass"]
+            for g in ("lt8_obstacles", "ge50_obstacles") if g in fuzz[label]}
     for row in cbf["rows"]:
         r = row["ratios"]
         key = f"cbf_{row['n_obstacles']}obs"
