@@ -55,10 +55,11 @@ typedef struct {
     double *w;
     double w_max, rho_s, rho_1, slack_tol, active_tol, shortcut_tol;
     int max_iter;
-    /* obstacles for the fused evaluation (axis-aligned ellipsoids) */
-    int has_obs, moving, mode; /* mode 0: cbf rows, 1: edsm rows with power xi */
+    /* obstacles for the fused evaluation: kind 0 axis-aligned ellipsoids (C0, V, inv_a),
+     * kind 1 static half-spaces h = n.x - off (unit normals n in C0, offsets in off) */
+    int has_obs, kind, moving, mode; /* mode 0: cbf rows, 1: edsm rows with power xi */
     double gamma, power_inv;
-    double *C0, *V, *inv_a;
+    double *C0, *V, *inv_a, *off;
     /* per-call work */
     double *G, *b, *norm, *target, *Gr, *z0, *rn, *dl, *du, *delta, *pre, *t, *mu, *zl, *zu;
     double sigma, c; /* of the problem kept by prepare */
@@ -494,16 +495,28 @@ static int eval_rows(Work *W, const double *x, const double *f, double t)
     double *Gr = W->Gr, *target = W->target;
     for (int i = 0; i < N; i++) {
         double H = -1.0, ht = 0.0, gf = 0.0;
-        for (int j = 0; j < n; j++) {
-            int k = i * n + j;
-            double cj = W->moving ? W->C0[k] + W->V[k] * t : W->C0[k];
-            double s = (x[j] - cj) * W->inv_a[k];
-            if (!(fabs(s) < 1e149)) return -1;
-            H += s * s;
-            double g = 2.0 * W->inv_a[k] * s;
-            Gr[k] = g;
-            if (W->moving) ht -= g * W->V[k];
-            gf += g * f[j];
+        if (W->kind == 1) { /* half-space: h = n.x - off, grad n, dh/dt 0 */
+            H = 0.0;
+            for (int j = 0; j < n; j++) {
+                int k = i * n + j;
+                Gr[k] = W->C0[k];
+                H += W->C0[k] * x[j];
+                gf += W->C0[k] * f[j];
+            }
+            H -= W->off[i];
+            if (!isfinite(H) || !isfinite(gf)) return -1; /* far out: Python's path */
+        } else {
+            for (int j = 0; j < n; j++) {
+                int k = i * n + j;
+                double cj = W->moving ? W->C0[k] + W->V[k] * t : W->C0[k];
+                double s = (x[j] - cj) * W->inv_a[k];
+                if (!(fabs(s) < 1e149)) return -1;
+                H += s * s;
+                double g = 2.0 * W->inv_a[k] * s;
+                Gr[k] = g;
+                if (W->moving) ht -= g * W->V[k];
+                gf += g * f[j];
+            }
         }
         double tg;
         if (W->mode == 1) {
@@ -538,7 +551,7 @@ static int get_buf(PyObject *o, Py_buffer *v, Py_ssize_t nbytes, int writable, c
 
 static void Work_dealloc(Work *W)
 {
-    double *ptrs[] = {W->w, W->C0, W->V, W->inv_a, W->G, W->b, W->norm, W->target, W->Gr,
+    double *ptrs[] = {W->w, W->C0, W->V, W->inv_a, W->off, W->G, W->b, W->norm, W->target, W->Gr,
                       W->z0, W->rn, W->dl, W->du, W->delta, W->zl, W->zu, W->pre, W->t, W->mu, W->q,
                       W->u, W->S, W->S0, W->rhs, W->tmp, W->Q, W->ell, W->Y,
                       W->mu2, W->res};
@@ -599,7 +612,24 @@ static int Work_init(Work *W, PyObject *args, PyObject *kwds)
     return 0;
 }
 
-/* set_obstacles(C0, V, inv_a, moving, gamma, mode, power_inv) */
+/* Copy the buffer o (nb bytes) into *dst, allocated on first use: 0, or -1 with an
+ * exception. */
+static int copy_in(PyObject *o, double **dst, Py_ssize_t nb, const char *name)
+{
+    Py_buffer b;
+    if (get_buf(o, &b, nb, 0, name)) return -1;
+    if (!*dst) *dst = malloc(nb ? (size_t)nb : 1);
+    if (!*dst) {
+        PyBuffer_Release(&b);
+        PyErr_NoMemory();
+        return -1;
+    }
+    memcpy(*dst, b.buf, (size_t)nb);
+    PyBuffer_Release(&b);
+    return 0;
+}
+
+/* set_obstacles(C0, V, inv_a, moving, gamma, mode, power_inv): axis-aligned ellipsoids */
 static PyObject *Work_set_obstacles(Work *W, PyObject *args)
 {
     PyObject *c0, *v, *ia;
@@ -608,27 +638,33 @@ static PyObject *Work_set_obstacles(Work *W, PyObject *args)
     if (!PyArg_ParseTuple(args, "OOOpdid", &c0, &v, &ia, &moving, &gamma, &mode, &power_inv))
         return NULL;
     Py_ssize_t nb = (Py_ssize_t)sizeof(double) * W->n * W->N;
-    Py_buffer b0, b1, b2;
-    if (get_buf(c0, &b0, nb, 0, "C0")) return NULL;
-    if (get_buf(v, &b1, nb, 0, "V")) { PyBuffer_Release(&b0); return NULL; }
-    if (get_buf(ia, &b2, nb, 0, "inv_a")) {
-        PyBuffer_Release(&b0);
-        PyBuffer_Release(&b1);
+    if (copy_in(c0, &W->C0, nb, "C0") || copy_in(v, &W->V, nb, "V")
+        || copy_in(ia, &W->inv_a, nb, "inv_a"))
         return NULL;
-    }
-    if (!W->C0) {
-        W->C0 = malloc(nb);
-        W->V = malloc(nb);
-        W->inv_a = malloc(nb);
-    }
-    memcpy(W->C0, b0.buf, nb);
-    memcpy(W->V, b1.buf, nb);
-    memcpy(W->inv_a, b2.buf, nb);
-    PyBuffer_Release(&b0);
-    PyBuffer_Release(&b1);
-    PyBuffer_Release(&b2);
     W->has_obs = 1;
+    W->kind = 0;
     W->moving = moving;
+    W->gamma = gamma;
+    W->mode = mode;
+    W->power_inv = power_inv;
+    Py_RETURN_NONE;
+}
+
+/* set_halfspaces(normals (N, n), offsets (N), gamma, mode, power_inv): static half-spaces
+ * h = n.x - offset */
+static PyObject *Work_set_halfspaces(Work *W, PyObject *args)
+{
+    PyObject *nrm, *off;
+    int mode;
+    double gamma, power_inv;
+    if (!PyArg_ParseTuple(args, "OOdid", &nrm, &off, &gamma, &mode, &power_inv)) return NULL;
+    Py_ssize_t d = (Py_ssize_t)sizeof(double);
+    if (copy_in(nrm, &W->C0, d * W->n * W->N, "normals")
+        || copy_in(off, &W->off, d * W->N, "offsets"))
+        return NULL;
+    W->has_obs = 1;
+    W->kind = 1;
+    W->moving = 0;
     W->gamma = gamma;
     W->mode = mode;
     W->power_inv = power_inv;
@@ -689,7 +725,7 @@ static int load_rows(Work *W, PyObject *const *args)
 static int load_fused(Work *W, PyObject *const *args)
 {
     if (!W->has_obs) {
-        PyErr_SetString(PyExc_RuntimeError, "set_obstacles() first");
+        PyErr_SetString(PyExc_RuntimeError, "set_obstacles() or set_halfspaces() first");
         return -1;
     }
     Py_buffer bx, bf;
@@ -902,6 +938,8 @@ static PyMethodDef Work_methods[] = {
      "solve_stored(out, outb) -> (code, iterations)"},
     {"set_obstacles", (PyCFunction)Work_set_obstacles, METH_VARARGS,
      "set_obstacles(C0, V, inv_a, moving, gamma, mode, power_inv): the ellipsoids of call()"},
+    {"set_halfspaces", (PyCFunction)Work_set_halfspaces, METH_VARARGS,
+     "set_halfspaces(normals, offsets, gamma, mode, power_inv): the half-spaces of call()"},
     {"call", (PyCFunction)(void (*)(void))Work_call, METH_FASTCALL,
      "call(x, f, t, r, zl, zu, out, outb) -> (code, iterations, scale)"},
     {"call_rows", (PyCFunction)(void (*)(void))Work_call_rows, METH_FASTCALL,

@@ -491,6 +491,8 @@ class ObstacleSet:
             self._moving = bool(np.any(self._V != 0.0))
             self._two_inv_a = 2.0 * self._inv_a
         self._all_fast = len(self._slow) == 0 and not exp and not gen and not hs
+        #: every obstacle is a HalfSpace (then ``_half[0]`` is ``0, 1, ..., N - 1``)
+        self._all_half = bool(hs) and len(hs) == len(obs)
         #: some obstacle may have ∂h/∂t != 0 (moving quadrics or balls, or any other kind)
         self._rates = bool(
             self._moving or self._slow

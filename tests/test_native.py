@@ -124,6 +124,67 @@ def test_fused_obstacles_equal_the_python_rows(rows, moving):
     assert seen["exact"] > 20  # most EDSM references already meet the "edsm" rows
 
 
+def _halfspaces(rng, n, N):
+    return [HalfSpace(rng.normal(size=n), float(rng.uniform(-2.5, -0.5))) for _ in range(N)]
+
+
+@pytest.mark.parametrize("rows", ["cbf", "edsm"])
+def test_fused_halfspaces_equal_the_python_rows(rows):
+    """A set of half-spaces only is evaluated in C as well (h = n̂·x − b): the compiled exact
+    path and the compiled OSQP default give the call of the Python rows, with an EDSM
+    reference and an upper part; and the reference path's (solver="daqp") answer."""
+    rng = np.random.default_rng(41 + (rows == "edsm"))
+    n = 4
+    obs = _halfspaces(rng, n, 6)
+    kw = dict(upper=[0, 1], input_limits=(-1.5, 1.5), rows=rows, gamma=1.3,
+              reference=EDSM(obs, upper=[0, 1]))
+    flt = {s: SafetyFilter(obs, solver=s, **kw) for s in ("exact", "osqp", "daqp")}
+    assert flt["exact"]._fused and flt["osqp"]._fused and flt["osqp"]._native_osqp
+    unfused = {s: SafetyFilter(obs, solver=s, **kw) for s in ("exact", "osqp")}
+    for f in unfused.values():
+        f._fused = False
+    seen = collections.Counter()
+    for _ in range(300):
+        x = rng.uniform(-3.0, 3.0, n)
+        f = np.concatenate([x[2:], -x[:2] - x[2:]])
+        want = flt["daqp"].filter(x, f)
+        a = flt["exact"].filter(x, f)
+        same_call(a, want)
+        same_call(a, unfused["exact"].filter(x, f), tol=1e-12)
+        o, u = flt["osqp"].filter(x, f), unfused["osqp"].filter(x, f)
+        # (round-off in the rows can move a call between OSQP and its exact rescue)
+        assert o.status == u.status == want.status
+        np.testing.assert_array_equal(o.violated, want.violated)
+        for b in (u, want):
+            np.testing.assert_allclose(o.value, b.value, rtol=0, atol=1e-6 * max(1.0, b.scale))
+        np.testing.assert_array_equal(a.value[:2], f[:2])  # the upper part is kept exactly
+        seen[(a.solver, a.status)] += 1
+    assert seen[("exact", "solved")] > 20 and seen[("shortcut", "solved")] > 20, seen
+    if rows == "cbf":
+        assert seen[("exact", "solved_with_slack")] > 5, seen
+
+
+def test_fused_halfspaces_hand_overflowing_states_back_to_python():
+    """Where n̂·x overflows the C evaluation declines the call: the exact path answers as the
+    Python reference (solver="daqp"), the OSQP default as its Python rows do."""
+    obs = [HalfSpace([1.0, 1.0], 0.5), HalfSpace([0.0, -1.0], -3.0)]
+    kw = {"input_limits": (-2.0, 2.0), "rows": "cbf"}
+    flt = {s: SafetyFilter(obs, solver=s, **kw) for s in ("exact", "osqp", "daqp")}
+    py_osqp = SafetyFilter(obs, **kw)
+    py_osqp._fused = False
+    rng = np.random.default_rng(308)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for _ in range(10):
+            x = np.full(2, 1.5e308) * rng.uniform(0.9, 1.0, 2)
+            f = rng.uniform(-3.0, 3.0, 2)
+            want, a = flt["daqp"].filter(x, f), flt["exact"].filter(x, f)
+            assert a.solver == "daqp" and a.status == want.status
+            np.testing.assert_array_equal(a.value, want.value)
+            o, u = flt["osqp"].filter(x, f), py_osqp.filter(x, f)
+            assert o.status == u.status
+            np.testing.assert_array_equal(o.value, u.value)
+
+
 def test_other_scale_factors_and_obstacles_use_the_python_rows():
     """Exponential ξ and half-spaces: rows from Python, the rest compiled; same answers."""
     rng = np.random.default_rng(3)
@@ -171,6 +232,31 @@ def test_deferred_calls_are_answered_by_daqp(monkeypatch):
         same_call(a, fd.filter(x, f))
         seen[a.solver] += 1
     assert seen["daqp"] > 10 and seen["exact"] > 10
+
+
+def test_osqp_default_goes_to_daqp_once_osqp_and_the_compiled_solve_failed(monkeypatch):
+    """The OSQP default where OSQP (1 iteration) and then the compiled exact solve (limit 1)
+    both fail: the Python path answers with DAQP at once, without running OSQP a second time,
+    and the answers are the reference's (solver="daqp")."""
+    monkeypatch.setattr(exact, "max_iterations", lambda n, N: 1)
+    seen = collections.Counter()
+    for case in fuzz_cases(120, seed=5):
+        flt, ref = build_filter(case, max_iter=1), build_filter(case, solver="daqp")
+        assert flt._native_osqp
+        again = flt.backend.solve_prepared  # the Python path's OSQP solve
+
+        def spy(*a, _again=again, **k):
+            seen["osqp_again"] += 1
+            return _again(*a, **k)
+
+        flt.backend.solve_prepared = spy
+        for x, f, _ in case.calls:
+            a, b = flt.filter(x, f), ref.filter(x, f)
+            assert a.status == b.status and not a.fallback
+            np.testing.assert_array_equal(a.violated, b.violated)
+            np.testing.assert_allclose(a.value, b.value, rtol=0, atol=1e-6 * max(1.0, b.scale))
+            seen[a.solver] += 1
+    assert seen["daqp"] > 100 and seen["osqp_again"] == 0, seen
 
 
 def test_without_the_extension_exact_is_the_daqp_path(monkeypatch):
@@ -275,7 +361,13 @@ def test_osqp_default_with_compiled_rows_equals_the_python_path(monkeypatch):
             np.testing.assert_allclose(a.value, b.value, rtol=0, atol=1e-6 * sc)
             seen[(a.solver, b.solver)] += 1
     assert seen[("osqp", "osqp")] > 1000 and seen[("exact", "daqp")] > 10
-    assert set(seen) <= {("osqp", "osqp"), ("exact", "daqp"), ("shortcut", "shortcut")}
+    # the rows are summed in another order in C: a borderline call can move between OSQP and
+    # the rescue (2 of the 4,000 calls here); the answers above are the same either way
+    moved = seen[("osqp", "daqp")] + seen[("exact", "osqp")]
+    assert moved <= 0.005 * sum(seen.values()), seen
+    # ("daqp", "daqp"): the compiled exact solve did not settle either
+    assert set(seen) <= {("osqp", "osqp"), ("exact", "daqp"), ("shortcut", "shortcut"),
+                         ("osqp", "daqp"), ("exact", "osqp"), ("daqp", "daqp")}, seen
 
 
 def test_time_limit_of_the_exact_path_bounds_its_daqp_calls(monkeypatch):

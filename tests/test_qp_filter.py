@@ -366,3 +366,21 @@ def test_reference_far_outside_the_box_still_meets_a_reachable_row(speed):
     h = obs[0].h(x)
     n = obs[0].gradient(x)
     assert n @ res.velocity >= -1.0 * h - 1e-6
+
+
+def test_the_rescue_sets_osqps_iteration_limit_by_the_number_of_rows():
+    """With the exact rescue OSQP gets 150 iterations below 8 rows and 250 from 8; a given
+    max_iter wins; without the rescue OSQP keeps its own limit."""
+    from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS
+    from edsm_qp.qp.filter import RESCUE_MAX_ITER, SMALL_QP_ROWS, SMALL_RESCUE_MAX_ITER
+
+    assert (SMALL_RESCUE_MAX_ITER, RESCUE_MAX_ITER, SMALL_QP_ROWS) == (150, 250, 8)
+
+    def limit(N, **kw):
+        obs = [Sphere([3.0 * i, 5.0], 1.0) for i in range(N)]
+        return SafetyFilter(obs, input_limits=(-1.0, 1.0), rows="cbf", **kw).backend.settings[
+            "max_iter"]
+
+    assert [limit(N) for N in (1, 7, 8, 20)] == [150, 150, 250, 250]
+    assert limit(3, max_iter=40) == 40 and limit(12, max_iter=40) == 40
+    assert limit(3, rescue=False) == DEFAULT_OSQP_SETTINGS["max_iter"]

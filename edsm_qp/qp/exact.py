@@ -13,8 +13,9 @@ solves it with DAQP (``FilterResult.solver == "daqp"``) or raises the input erro
 The extension is built by ``pip install`` where a C compiler is found (``setup.py``,
 ``optional=True``); without it ``solver="exact"`` is the DAQP path, with the same answers.
 The obstacles are evaluated in C as well when they are all axis-aligned ellipsoids or spheres
-(static or moving) and the rows are ``"cbf"`` or ``"edsm"`` with :func:`~edsm_qp.scaling.power`
-scale factors; otherwise Python evaluates them and C does the rest.
+(static or moving), or all :class:`~edsm_qp.obstacles.HalfSpace`, and the rows are ``"cbf"``
+or ``"edsm"`` with :func:`~edsm_qp.scaling.power` scale factors; otherwise Python evaluates
+them and C does the rest.
 """
 
 from __future__ import annotations

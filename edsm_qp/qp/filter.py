@@ -61,13 +61,25 @@ _GRAD_EPS = 1e-12
 #: round-off allowance of the feasibility shortcut (normalised rows) [state units/s]: the EDSM
 #: reference sits exactly on the "edsm" bound of the obstacles it selected
 _SHORTCUT_TOL = 1e-9
-#: OSQP's iteration limit when the DAQP rescue is on **[our choice]**: on the calls of 1,500
-#: fuzz cases with < 8 obstacles (``edsm_qp.bench.qp_fuzz``, seed 13, loaded machine) the
-#: limits 1000 / 400 / 250 / 150 gave iteration p99.9 1017 / 428 / 281 / 185 and latency
-#: p99.9 4.3 ms / 645 µs / 613 µs / 653 µs (median 132–145 µs) with 1 / 4 / 12 / 27 % of the
-#: solved calls answered by DAQP; DAQP is exact and fast on these small QPs, so the tail
-#: is cut where OSQP is slow, not where it is inaccurate
+#: OSQP's iteration limit (over both stages) when the exact rescue is on **[our choice]**, for
+#: QPs with at least :data:`SMALL_QP_ROWS` rows.  First measured on the one-stage default with
+#: rows in Python (1,500 fuzz cases with < 8 obstacles, seed 13, loaded machine): the limits
+#: 1000 / 400 / 250 / 150 gave iteration p99.9 1017 / 428 / 281 / 185 and latency p99.9
+#: 4.3 ms / 645 µs / 613 µs / 653 µs (median 132–145 µs) with 1 / 4 / 12 / 27 % of the solved
+#: calls answered by DAQP; the exact solve is exact, so the tail is cut where OSQP is slow, not
+#: where it is inaccurate.  With 20 circles (``benchmarks/bench_cbfpy.py``) 150 sends 4.6 % of
+#: the calls to the rescue against 1.3 % at 250.
 RESCUE_MAX_ITER = 250
+#: OSQP's iteration limit with the rescue for QPs with fewer than :data:`SMALL_QP_ROWS` rows
+#: **[our choice]**: there the compiled exact solve costs about as much as 20–30 ADMM iterations
+#: (8–12 µs against 0.3–0.5 µs per iteration on the 5-circle CBF-QP), and 100 more iterations
+#: on a call that has not converged by 150 are the fuzz's tail.  On the fuzz with < 8
+#: obstacles, half-spaces in C, per-call minimum over three passes: p99.9 202 → 146 µs (median
+#: 41 → 40 µs), OSQP answering 78 % of the calls that reach the QP against 92 %; on the
+#: 5-circle CBF-QP 2,995 of 3,000 calls against 2,998.
+SMALL_RESCUE_MAX_ITER = 150
+#: QPs with fewer rows than this get :data:`SMALL_RESCUE_MAX_ITER`
+SMALL_QP_ROWS = 8
 #: relative round-off floor of the call scale: a largest row shortfall at the clipped reference
 #: below ``_ROUNDOFF · max(|z0|, |b|)`` is round-off, and the clipped reference is returned
 _ROUNDOFF = 1e-13
@@ -247,8 +259,9 @@ class SafetyFilter:
     halves OSQP's iterations.
 
     **No fallback.**  With ``solver="osqp"`` and ``rescue=True`` (the default) a call that
-    OSQP does not solve within ``max_iter`` (250 by default here, :data:`RESCUE_MAX_ITER`;
-    a hard stage that stalls goes to the rescue at once) is answered exactly on the same
+    OSQP does not solve within ``max_iter`` (by default here 150 below 8 rows and 250 from
+    8, :data:`SMALL_RESCUE_MAX_ITER`, :data:`RESCUE_MAX_ITER`; a hard stage that stalls goes
+    to the rescue at once) is answered exactly on the same
     normalised QP (``FilterResult.solver == "exact"`` or ``"daqp"``); the clipped-reference
     fallback is left only for a DAQP failure, which the fuzz of ``tests/test_qp_fuzz.py``
     (20,000 calls) never produced.
@@ -388,7 +401,8 @@ class SafetyFilter:
             # an exact solve answers where OSQP does not converge: faster than a cold OSQP
             # restart, exact; where OSQP's hard stage stalls it answers at once
             settings.setdefault("restart", False)
-            settings.setdefault("max_iter", RESCUE_MAX_ITER)
+            settings.setdefault("max_iter", SMALL_RESCUE_MAX_ITER
+                                if self.spec.n_rows < SMALL_QP_ROWS else RESCUE_MAX_ITER)
             if daqp_available():
                 self._rescue = DAQPCore(self.spec)
             settings.setdefault("stall_exit", self._rescue is not None)
@@ -453,12 +467,19 @@ class SafetyFilter:
             return
         oset = self._oset
         power_inv = float(getattr(self.scaling, "power_inv", 0.0) or 0.0)
-        if getattr(oset, "_all_fast", False) and (self.rows == "cbf" or power_inv > 0.0):
-            arr = [np.ascontiguousarray(a, dtype=np.float64)
-                   for a in (oset._C0, oset._V, oset._inv_a)]
-            ws.set_obstacles(*arr, bool(oset._moving), self.gamma,
-                             0 if self.rows == "cbf" else 1, power_inv)
-            self._fused = True
+        mode = 0 if self.rows == "cbf" else 1
+        if self.rows == "cbf" or power_inv > 0.0:  # the rows C evaluates itself
+            if getattr(oset, "_all_fast", False):
+                arr = [np.ascontiguousarray(a, dtype=np.float64)
+                       for a in (oset._C0, oset._V, oset._inv_a)]
+                ws.set_obstacles(*arr, bool(oset._moving), self.gamma, mode, power_inv)
+                self._fused = True
+            elif getattr(oset, "_all_half", False) and oset._half is not None:
+                _, normals, offsets = oset._half
+                ws.set_halfspaces(np.ascontiguousarray(normals, dtype=np.float64),
+                                  np.ascontiguousarray(offsets, dtype=np.float64),
+                                  self.gamma, mode, power_inv)
+                self._fused = True
         self._native = ws
         # the physical box (±inf for no bound); constant without rate limit and upper part
         big = self._big
@@ -616,14 +637,16 @@ class SafetyFilter:
         t1 = time.perf_counter()
         r = self._reference(xa, fa, tf)
         t2 = time.perf_counter()
+        failed: RawSolution | None = None
         if self._native is not None:
             out = self._filter_native(xa, fa, tf, r, zp, t0, t1, t2)
-            if out is not None:
+            if isinstance(out, FilterResult):
                 if self._rate is not None:
                     self._z_prev = out.value
                 return out
+            failed = out
         d = self._data(xa, fa, tf, r, zp)
-        res = self._solve(d, t0, t1, t2)
+        res = self._solve(d, t0, t1, t2, failed)
         if self._rate is not None:
             self._z_prev = res.value
         return res
@@ -631,9 +654,11 @@ class SafetyFilter:
     def _filter_native(
         self, x: np.ndarray, f: np.ndarray, t: float, r: np.ndarray, z_prev: np.ndarray | None,
         t0: float, t1: float, t2: float,
-    ) -> FilterResult | None:
-        """The call in compiled code (:mod:`edsm_qp.qp.exact`); None where it defers (the
-        Python path then solves the call with DAQP, or raises the input error)."""
+    ) -> FilterResult | RawSolution | None:
+        """The call in compiled code (:mod:`edsm_qp.qp.exact`); where it defers, None (the
+        Python path then solves the call, or raises the input error) or, when OSQP and the
+        compiled exact solve have both failed on it, OSQP's failure (the Python path then
+        goes straight to DAQP instead of running OSQP again)."""
         n, N = self.dim, self.n_obstacles
         if not (x.flags.c_contiguous and f.flags.c_contiguous):
             x, f = np.ascontiguousarray(x), np.ascontiguousarray(f)
@@ -672,6 +697,8 @@ class SafetyFilter:
                     # OSQP did not solve it: the compiled exact solve of the same QP
                     code, more = ws.solve_stored(out, outb)
                     iters, solver = iters + more, "exact"
+                    if code >= DEFER and not raw.ok:  # DAQP next, not OSQP once more
+                        return raw._replace(iterations=iters)
         if code >= DEFER:
             return None
         value, slack, active, violated = out[:n], out[n:], outb[:N], outb[N:]
@@ -683,8 +710,13 @@ class SafetyFilter:
             now - t2 + (t1 - t0), slack, active, violated, False, now - t0, solver, scale,
         )
 
-    def _solve(self, d: ProjectionData, t0: float, t1: float, t2: float) -> FilterResult:
-        """Normalise the QP of one call, solve it (OSQP, then DAQP where OSQP fails), finish."""
+    def _solve(
+        self, d: ProjectionData, t0: float, t1: float, t2: float,
+        failed: RawSolution | None = None,
+    ) -> FilterResult:
+        """Normalise the QP of one call, solve it (OSQP, then DAQP where OSQP fails), finish.
+        ``failed``: the backend already failed on this call (the compiled path's OSQP
+        solve, and its exact solve after it): DAQP at once."""
         r, zl, zu, G, b = d.r, d.zl, d.zu, d.G, d.b
         z0 = np.minimum(np.maximum(r, zl), zu)
         gap = b - G @ z0
@@ -726,7 +758,7 @@ class SafetyFilter:
         np.maximum(rn, -big, out=rn)
         np.minimum(rn, big, out=rn)
         limit = self.time_limit
-        raw = self._backend_solve(rn, zl, zu, G, b)
+        raw = failed if failed is not None else self._backend_solve(rn, zl, zu, G, b)
         solver = self.backend.name
         if not raw.ok and self._rescue is not None:
             left = None if limit is None else limit - (time.perf_counter() - t2)
