@@ -638,6 +638,7 @@ static PyObject *Work_set_obstacles(Work *W, PyObject *args)
     if (!PyArg_ParseTuple(args, "OOOpdid", &c0, &v, &ia, &moving, &gamma, &mode, &power_inv))
         return NULL;
     Py_ssize_t nb = (Py_ssize_t)sizeof(double) * W->n * W->N;
+    W->has_obs = 0; /* until every array is in */
     if (copy_in(c0, &W->C0, nb, "C0") || copy_in(v, &W->V, nb, "V")
         || copy_in(ia, &W->inv_a, nb, "inv_a"))
         return NULL;
@@ -659,6 +660,7 @@ static PyObject *Work_set_halfspaces(Work *W, PyObject *args)
     double gamma, power_inv;
     if (!PyArg_ParseTuple(args, "OOdid", &nrm, &off, &gamma, &mode, &power_inv)) return NULL;
     Py_ssize_t d = (Py_ssize_t)sizeof(double);
+    W->has_obs = 0; /* until every array is in */
     if (copy_in(nrm, &W->C0, d * W->n * W->N, "normals")
         || copy_in(off, &W->off, d * W->N, "offsets"))
         return NULL;

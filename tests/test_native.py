@@ -185,6 +185,24 @@ def test_fused_halfspaces_hand_overflowing_states_back_to_python():
             np.testing.assert_array_equal(o.value, u.value)
 
 
+def test_a_failed_set_of_obstacles_leaves_the_workspace_without_obstacles():
+    """set_halfspaces / set_obstacles with an array of the wrong size: ValueError naming it,
+    and the workspace refuses the fused call afterwards instead of using half-copied data."""
+    obs = [HalfSpace([1.0, 0.0], 0.0), HalfSpace([0.0, 1.0], 1.0)]
+    ws = SafetyFilter(obs, input_limits=(-1.0, 1.0), rows="cbf", solver="exact")._native
+    args = (np.zeros(2), np.zeros(2), 0.0, np.zeros(2), -np.ones(2), np.ones(2), np.empty(4),
+            np.empty(4, dtype=bool))
+    assert ws.call(*args)[0] in (exact.SOLVED, exact.SLACK, exact.SHORTCUT)
+    with pytest.raises(ValueError, match="offsets"):
+        ws.set_halfspaces(np.eye(2), np.zeros(3), 1.0, 0, 0.0)
+    with pytest.raises(RuntimeError, match="first"):
+        ws.call(*args)
+    with pytest.raises(ValueError, match="inv_a"):
+        ws.set_obstacles(np.zeros((2, 2)), np.zeros((2, 2)), np.ones(3), False, 1.0, 0, 0.0)
+    with pytest.raises(RuntimeError, match="first"):
+        ws.call(*args)
+
+
 def test_other_scale_factors_and_obstacles_use_the_python_rows():
     """Exponential ξ and half-spaces: rows from Python, the rest compiled; same answers."""
     rng = np.random.default_rng(3)
