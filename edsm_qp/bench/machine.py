@@ -30,7 +30,12 @@ __all__ = ["clock_stalls", "constant_work"]
 Clock = Callable[[], int]  # nanoseconds, monotonic
 
 
-def _pct(a: np.ndarray) -> dict[str, float]:
+def percentiles(a: Any) -> dict[str, float]:
+    """``p50, p90, p99, p99.9, max`` of the values ``a`` (empty dict for no values); the
+    benchmarks' percentile summary."""
+    a = np.asarray(a, dtype=float)
+    if a.size == 0:
+        return {}
     p50, p90, p99, p999 = np.percentile(a, [50, 90, 99, 99.9])
     return {"p50": float(p50), "p90": float(p90), "p99": float(p99), "p99.9": float(p999),
             "max": float(a.max())}
@@ -68,7 +73,7 @@ def clock_stalls(
         "seconds": span / 1e9,
         "threshold_us": float(threshold_us),
         "per_second": len(gaps) / (span / 1e9),
-        "size_us": _pct(g) if g.size else {},
+        "size_us": percentiles(g),
         "interval_ms_p50": float(np.median(np.diff(at))) / 1e6 if len(at) > 1 else None,
         "lost_fraction": float(g.sum() * 1e3 / span),
     }
@@ -116,6 +121,6 @@ def constant_work(
         t0 = clock()
         _work(n)
         lat[k] = (clock() - t0) / 1e3
-    q = _pct(lat)
+    q = percentiles(lat)
     return {"latency_us": q, "p99.9_over_p50": q["p99.9"] / q["p50"] if q["p50"] > 0 else None,
             "loop_length": n, "calls": int(calls)}

@@ -405,12 +405,15 @@ def _sweep(cases: list[dict[str, Any]], steps: int) -> list[dict[str, Any]]:
 
 
 def _pct(a: Any) -> dict[str, float]:
-    a = np.asarray(a, dtype=float)
-    if a.size == 0:
+    """:func:`edsm_qp.bench.machine.percentiles` with ``p99.9_over_p50`` and the count ``n``."""
+    from edsm_qp.bench.machine import percentiles
+
+    q = percentiles(a)
+    if not q:
         return {}
-    p50, p99, p999 = np.percentile(a, [50, 99, 99.9])
-    return {"p50": float(p50), "p99": float(p99), "p99.9": float(p999), "max": float(a.max()),
-            "p99.9_over_p50": float(p999 / p50) if p50 > 0 else float("inf"), "n": int(a.size)}
+    p50 = q["p50"]
+    return {**q, "p99.9_over_p50": q["p99.9"] / p50 if p50 > 0 else float("inf"),
+            "n": int(np.size(a))}
 
 
 def _fuzz(quick: bool) -> dict[str, Any]:
