@@ -19,9 +19,9 @@ import time
 import numpy as np
 
 from edsm_qp import SafetyFilter, Sphere
-from edsm_qp.bench.cbf_scenes import GAMMA, U_MAX, scenes
 from edsm_qp.qp import normalise
 from edsm_qp.qp.batch import solve_batch_enum, solve_batch_rows
+from edsm_qp.testing.cbf_scenes import GAMMA, U_MAX, scenes
 
 
 def _median(fn, reps: int = 7) -> float:

@@ -3,7 +3,8 @@
 1,000 scenes — 250 in each of first order 2-D / 3-D (circles, spheres, rotated ellipsoids,
 superquadrics) and second order 2-D / 3-D (double integrator, expanded balls, upper part =
 positions, starts from rest) — with 2-6 obstacles, gaps down to 0.2 of the smaller radius, two
-starts each, RK4 at dt = 0.01 (``clutter_harness``: scenes integrated side by side as one batch).
+starts each, RK4 at dt = 0.01 (``support.clutter_harness``: scenes integrated side by side as
+one batch).
 
 What is asserted, per class:
 
@@ -24,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from clutter_harness import run_stack
+from support.clutter_harness import run_stack
 
 from edsm_qp import DSM, EDSM, SafetyFilter, clutter_scene, find_spurious_equilibria, simulate_rk4
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from guidance_harness import gamma_invariance
+from support.guidance_harness import gamma_invariance
 
 from edsm_qp.errors import InputError, ScenarioError, ShapeError
 from edsm_qp.guidance import (

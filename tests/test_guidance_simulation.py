@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from guidance_harness import gamma_invariance
+from support.guidance_harness import gamma_invariance
 
 from edsm_qp.errors import InputError, ScenarioError
 from edsm_qp.guidance import (

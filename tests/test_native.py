@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_qp_fuzz import assert_optimal
+from support.qp_optimum import assert_optimal
 
 from edsm_qp import EDSM, Sphere
-from edsm_qp.bench.qp_fuzz import build_filter, fuzz_cases
 from edsm_qp.errors import NonFiniteError, ShapeError
 from edsm_qp.obstacles import HalfSpace
 from edsm_qp.qp import SafetyFilter, exact, normalise
 from edsm_qp.scaling import exponential
+from edsm_qp.testing.qp_fuzz import build_filter, fuzz_cases
 
 pytestmark = pytest.mark.skipif(not exact.native_available(),
                                 reason="edsm_qp._native was not built (no C compiler)")

@@ -390,8 +390,8 @@ def test_osqp_answers_the_cbf_benchmark_scenes_itself():
     default answers >= 95 % of 400 states itself (the rest by the exact rescue), with the
     compiled exact path's optimum."""
     from edsm_qp import Sphere
-    from edsm_qp.bench.cbf_scenes import GAMMA, U_MAX, scenes
     from edsm_qp.qp import SafetyFilter
+    from edsm_qp.testing.cbf_scenes import GAMMA, U_MAX, scenes
 
     for sc in scenes(400)[1:]:
         obs = [Sphere(c, float(r)) for c, r in zip(sc["centres"], sc["radii"])]
@@ -434,8 +434,8 @@ def test_rows_reachable_known_answers_and_the_compiled_flag():
         core.solve(np.zeros(1), np.full(1, -2.0), np.full(1, 2.0), np.ones((1, 1)),
                    np.array([bound]))
         assert core.rows_reachable() is want
-    from edsm_qp.bench.qp_fuzz import build_filter, fuzz_cases
     from edsm_qp.qp import exact
+    from edsm_qp.testing.qp_fuzz import build_filter, fuzz_cases
 
     if not exact.native_available():
         pytest.skip("the compiled extension is not built")

@@ -430,7 +430,7 @@ def _fuzz(quick: bool) -> dict[str, Any]:
     from collections import Counter
 
     from edsm_qp.bench.machine import clock_stalls, constant_work
-    from edsm_qp.bench.qp_fuzz import build_filter, fuzz_cases
+    from edsm_qp.testing.qp_fuzz import build_filter, fuzz_cases
 
     cases = fuzz_cases(1000 if quick else 5000, seed=13)
     stalls = clock_stalls(0.5 if quick else 2.0)
@@ -534,7 +534,7 @@ def _cbfpy_filters(sc: dict[str, Any]) -> dict[str, tuple[Any, Any]] | None:
         from cbfpy import CBF, CBFConfig
     except ImportError:
         return None
-    from edsm_qp.bench.cbf_scenes import GAMMA, U_MAX
+    from edsm_qp.testing.cbf_scenes import GAMMA, U_MAX
 
     jax.config.update("jax_enable_x64", True)
     centres, radii = jnp.asarray(sc["centres"]), jnp.asarray(sc["radii"])
@@ -578,8 +578,8 @@ def cbf_comparison(quick: bool = False) -> dict[str, Any]:
     import daqp
 
     from edsm_qp import Sphere
-    from edsm_qp.bench.cbf_scenes import GAMMA, U_MAX, scenes
     from edsm_qp.qp import SafetyFilter, normalise
+    from edsm_qp.testing.cbf_scenes import GAMMA, U_MAX, scenes
 
     n_states = 600 if quick else 3000
     rounds = 2 if quick else 4

@@ -1,8 +1,9 @@
 """Seeded fuzz of :class:`~edsm_qp.qp.SafetyFilter`: the hard cases of the QP filter.
 
-Shared by ``tests/test_qp_fuzz.py`` (correctness: no fallback, honest status, rows, box,
-upper part, optimality against Clarabel) and ``edsm_qp.bench.qp`` (iteration and latency
-percentiles).  Each case is one filter and a few warm-started calls on it:
+Test support, not user API (:mod:`edsm_qp.testing`).  Shared by ``tests/test_qp_fuzz.py``
+(correctness: no fallback, honest status, rows, box, upper part, optimality against Clarabel),
+``tests/test_native.py`` (the compiled path against the Python one) and ``edsm_qp.bench.qp``
+(iteration and latency percentiles).  Each case is one filter and a few warm-started calls on it:
 
 * dimension 2–6; 1–7 obstacles, or 50–100 on a fraction ``many`` of the cases;
 * geometry: random half-spaces, *clustered* half-spaces (normals within a narrow cone),
@@ -25,6 +26,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from edsm_qp.errors import InputError
 
 __all__ = ["FuzzCase", "build_filter", "fuzz_cases"]
 
@@ -56,7 +59,8 @@ class FuzzCase:
     @property
     def n_obstacles(self) -> int:
         a = self.offsets if self.offsets is not None else self.radii
-        assert a is not None
+        if a is None:
+            raise InputError("a fuzz case holds half-spaces (offsets) or spheres (radii)")
         return int(a.size)
 
     def scaled(self, c: float) -> FuzzCase:
@@ -147,14 +151,15 @@ def fuzz_cases(
                     x = centres[i] + d * radii[i] * (1.0 + rng.uniform(-1e-3, 1e-2))
                 else:
                     x = rng.uniform(-3.0, 3.0, n)
-            else:
-                assert normals is not None and offsets is not None
+            elif normals is not None and offsets is not None:
                 x = rng.uniform(-2.0, 2.0, n)
                 h = float(normals[i] @ x - offsets[i])
                 if kind == "near":
                     x = x - (h - rng.uniform(-1e-3, 1e-2)) * normals[i]
                 elif kind in ("inside", "centre"):
                     x = x - (h + rng.uniform(0.0, 1.0)) * normals[i]
+            else:  # not reached: every case holds spheres or half-spaces
+                raise InputError(f"fuzz case {k} has neither spheres nor half-spaces")
             f = rng.standard_normal(n) * float(10.0 ** rng.uniform(-1.0, 1.0))
             case.calls.append((x * scale, f * scale, kind))
         for a in ("offsets", "centres", "radii", "lb", "ub"):
@@ -172,9 +177,10 @@ def build_filter(case: FuzzCase, **kw: Any) -> Any:
 
     if case.centres is not None and case.radii is not None:
         obs: list[Any] = [Sphere(c, float(r)) for c, r in zip(case.centres, case.radii)]
-    else:
-        assert case.normals is not None and case.offsets is not None
+    elif case.normals is not None and case.offsets is not None:
         obs = [HalfSpace(nv, float(o)) for nv, o in zip(case.normals, case.offsets)]
+    else:
+        raise InputError(f"fuzz case {case.index} has neither spheres nor half-spaces")
     limits = None if case.lb is None else (case.lb, case.ub)
     args: dict[str, Any] = {"upper": case.upper, "input_limits": limits, "rows": case.rows,
                             "gamma": case.gamma}

@@ -1,5 +1,6 @@
 """The shared data of the cbfpy comparison (:func:`edsm_qp.bench.qp.cbf_comparison`,
-``benchmarks/bench_cbfpy.py``; numpy only).
+``benchmarks/bench_cbfpy.py``, ``benchmarks/bench_filter_batch.py``, ``tests/test_qp_core.py``;
+numpy only).  Test support, not user API (:mod:`edsm_qp.testing`).
 
 The problem: 2-D single integrator ``ẋ = u``, ``N`` circles ``h_i = |x − c_i|²/R_i² − 1``
 (edsm_qp's :class:`~edsm_qp.Sphere`), CBF rows ``∇h_i·u >= −γ h_i`` with ``γ = 1``, box
