@@ -18,9 +18,36 @@ from ._validate import FloatArray, as_real_array, as_vector, field_output, posit
 from .errors import InputError, NonFiniteError, ShapeError
 from .obstacles import Obstacle, ObstacleSet, evaluate_obstacles
 
-__all__ = ["BatchTrajectory", "Trajectory", "simulate_ivp", "simulate_rk4", "simulate_rk4_batch"]
+__all__ = [
+    "BatchTrajectory",
+    "Trajectory",
+    "rk4_stages",
+    "simulate_ivp",
+    "simulate_rk4",
+    "simulate_rk4_batch",
+]
 
 Field = Callable[[FloatArray, float], FloatArray]
+
+
+def rk4_stages(field: Field, x: FloatArray, t: float, h: float) -> tuple[FloatArray, FloatArray]:
+    """The four RK4 stages of ``ẋ = field(x, t)`` over one step ``h`` [s] from ``(x, t)``.
+
+    Returns ``k1`` (the field at the step's start) and the weighted sum
+    ``k1 + 2 k2 + 2 k3 + k4``; the step is ``x + h · sum / 6``.  ``x`` is one state ``(n,)`` or
+    a batch ``(K, n)`` (then ``field`` takes and returns the batch).  Shared by
+    :func:`simulate_rk4`, :func:`simulate_rk4_batch` and the clutter tests' batch integrator
+    (``tests/support/clutter_harness.py``).
+    """
+    k1 = field(x, t)
+    k2 = field(x + 0.5 * h * k1, t + 0.5 * h)
+    k3 = field(x + 0.5 * h * k2, t + 0.5 * h)
+    k4 = field(x + h * k3, t + h)
+    return k1, k1 + 2 * k2 + 2 * k3 + k4
+
+
+def _as_set(obstacles: Sequence[Obstacle] | ObstacleSet) -> ObstacleSet:
+    return obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
 
 
 @dataclass(frozen=True)
@@ -56,7 +83,7 @@ class Trajectory:
 
 
 def _min_h(obstacles: Sequence[Obstacle] | ObstacleSet, t: FloatArray, x: FloatArray) -> FloatArray:
-    oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+    oset = _as_set(obstacles)
     if len(oset) == 0:
         return np.zeros(0)
     if oset._all_fast and not oset._moving:  # static quadrics: one batched evaluation
@@ -126,13 +153,10 @@ def simulate_rk4(
             if hold > 1:
                 if k % hold == 0:
                     u = fld(x, t)
-                k1 = k2 = k3 = k4 = u
+                k1, stages = u, u + 2 * u + 2 * u + u
             else:
-                k1 = fld(x, t)
-                k2 = fld(x + 0.5 * h * k1, t + 0.5 * h)
-                k3 = fld(x + 0.5 * h * k2, t + 0.5 * h)
-                k4 = fld(x + h * k3, t + h)
-            inc = (k1 + 2 * k2 + 2 * k3 + k4) / 6.0
+                k1, stages = rk4_stages(fld, x, t, h)
+            inc = stages / 6.0
             if not np.all(np.isfinite(inc)):
                 status = "non-finite"
                 break
@@ -205,7 +229,7 @@ def simulate_rk4_batch(
     T = positive(t_final, "t_final", " [s]")
     h = positive(dt, "dt", " [s]")
     tol = positive(goal_tol, "goal_tol", " [state units]")
-    oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+    oset = _as_set(obstacles)
     g = None if goal is None else as_vector(goal, "goal", X.shape[1])
     steps = int(np.ceil(T / h - 1e-12))
     K = X.shape[0]
@@ -224,12 +248,9 @@ def simulate_rk4_batch(
         t = k * h
         act = ~done
         Z = X[act]
-        k1 = fld(Z, t)
-        k2 = fld(Z + 0.5 * h * k1, t + 0.5 * h)
-        k3 = fld(Z + 0.5 * h * k2, t + 0.5 * h)
-        k4 = fld(Z + h * k3, t + h)
+        _, stages = rk4_stages(fld, Z, t, h)
         X = X.copy()
-        X[act] = Z + h * (k1 + 2 * k2 + 2 * k3 + k4) / 6.0
+        X[act] = Z + h * stages / 6.0
         if N:
             min_h[act] = np.minimum(min_h[act], oset.evaluate_batch(X[act], t + h)[0])
         if g is not None:
@@ -280,7 +301,7 @@ def simulate_ivp(
     rtol = positive(rtol, "rtol")
     atol = positive(atol, "atol")
     max_step = positive(max_step, "max_step", " [s]") if max_step != np.inf else np.inf
-    oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+    oset = _as_set(obstacles)
     events: list[Callable[..., float]] = []
     for i in range(len(oset)):
         def ev(t: float, y: FloatArray, i: int = i) -> float:

@@ -61,6 +61,33 @@ def test_rk4_matches_the_exact_solution_and_zoh_is_euler_at_control_rate():
         simulate_rk4(sys_, x0, 1.0, 0.01, control_dt=0.015)
 
 
+def test_rk4_stages_are_the_fourth_order_taylor_step_and_serve_a_batch():
+    """One step of :func:`edsm_qp.simulate.rk4_stages` on ``ẋ = A x`` is the Taylor polynomial
+    of ``exp(hA)`` to order 4; a ``(K, n)`` batch gives each row's single-state answer; the
+    batch integrator's rows equal separate single-state runs."""
+    from edsm_qp.simulate import rk4_stages, simulate_rk4_batch
+
+    A = np.array([[-0.5, 1.0], [-1.0, -0.5]])
+    h = 0.1
+    x = np.array([1.0, -2.0])
+    k1, stages = rk4_stages(lambda z, t: z @ A.T, x, 0.0, h)
+    hA = h * A
+    taylor = np.eye(2) + hA + hA @ hA / 2 + hA @ hA @ hA / 6 + hA @ hA @ hA @ hA / 24
+    np.testing.assert_allclose(k1, A @ x, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(x + h * stages / 6.0, taylor @ x, rtol=0, atol=1e-14)
+    X = np.array([[1.0, -2.0], [0.5, 3.0], [-1.0, 0.0]])
+    K1, S = rk4_stages(lambda Z, t: Z @ A.T, X, 0.0, h)
+    for row, xr in enumerate(X):
+        k1r, sr = rk4_stages(lambda z, t: z @ A.T, xr, 0.0, h)
+        np.testing.assert_allclose(K1[row], k1r, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(S[row], sr, rtol=0, atol=1e-15)
+    sys_ = LinearAttractor([0.0, 0.0], A)
+    batch = simulate_rk4_batch(lambda Z, t: Z @ A.T, X, 1.0, 0.01)
+    for row, xr in enumerate(X):
+        np.testing.assert_allclose(batch.final[row], simulate_rk4(sys_, xr, 1.0, 0.01).final,
+                                   rtol=0, atol=1e-12)
+
+
 def test_ivp_stops_on_the_surface_and_on_convergence():
     obs = [Sphere([3.0, 0.0], 1.0)]
     sys_ = LinearAttractor([6.0, 0.0])

@@ -19,6 +19,7 @@ from edsm_qp import (
     Sphere,
     clutter_scene,
 )
+from edsm_qp.simulate import rk4_stages
 
 #: Distance between stacked scenes: expanded barriers grow linearly (h ~ k ρ >= 1e6 needs
 #: ρ >= 2e6 for k >= 0.5); quadrics quadratically.
@@ -128,12 +129,9 @@ def _integrate(field, state, X0, G, T, dt, obs, goal_tol):
         state["rows"] = act
         t = k * dt
         Z = X[act]
-        k1 = field(Z, t)
-        k2 = field(Z + 0.5 * dt * k1, t + 0.5 * dt)
-        k3 = field(Z + 0.5 * dt * k2, t + 0.5 * dt)
-        k4 = field(Z + dt * k3, t + dt)
+        _, stages = rk4_stages(field, Z, t, dt)
         X = X.copy()
-        X[act] = Z + dt * (k1 + 2 * k2 + 2 * k3 + k4) / 6.0
+        X[act] = Z + dt * stages / 6.0
         min_h[act] = np.minimum(min_h[act], oset.evaluate_batch(X[act], t + dt)[0])
         done |= np.linalg.norm(X - G, axis=1) < goal_tol
         # a row that no longer moves sits at an equilibrium: freeze it (certified later)
