@@ -194,7 +194,7 @@ def _certify(
     field: Callable[[FloatArray, float], FloatArray], obstacles: Sequence[Obstacle],
     near: ArrayLike, t: float, tol: float, upper: Sequence[int], h_tol: float,
 ) -> list[SpuriousEquilibrium]:
-    from ._ldp import nnls
+    from scipy.optimize import nnls
 
     oset = ObstacleSet(obstacles)
     x = as_vector(near, "near", oset.dim)
@@ -210,7 +210,7 @@ def _certify(
     low[list(up)] = 0.0
     N = G[act] * low
     N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
-    lam = nnls(N.T, -f * low)
+    lam = nnls(N.T, -f * low)[0]
     res = float(np.linalg.norm(f * low + N.T @ lam)) + float(np.linalg.norm(f * (1.0 - low)))
     if res > tol * fn:
         return []

@@ -16,14 +16,14 @@ from edsm_qp import (
     LinearAttractor,
     SecondOrderSystem,
     Sphere,
-    _safe,
     evaluate_obstacles,
     exponential,
     find_spurious_equilibria,
     power,
     simulate_rk4,
 )
-from edsm_qp._ldp import ldp, ldp_batch, nnls
+from edsm_qp.modulation import safe as _safe
+from edsm_qp.modulation.ldp import ldp, ldp_batch, nnls
 
 
 def _close(a, b, rel):

@@ -1,9 +1,14 @@
-r"""The safe multi-obstacle rule of EDSM (``selection="safe"``, the default) — internal.
+r"""The safe multi-obstacle rule of EDSM (``selection="safe"``, the default): this is the
+reference for §3b (Many obstacles: the safe rule) of docs/mathematics.rst.
 
 The mathematics reads once, in :func:`reference` (one state, explicit ``H⁻¹ Λ H`` per
 obstacle, loops); :func:`fast_one` (one state) and :func:`fast_batch` (``K`` states) are the
-vectorised forms that the tests hold equal to it.  The rule, **[our choice]** (the paper's
-rule, the ``m`` nearest approaching obstacles in one ``H``, is ``selection="nearest"``):
+vectorised forms, and :func:`lean_one` / :func:`lean_batch` their shortcuts for the common case
+(static, no upper part, orthogonal free vectors, ``η = 2 - ξ``).  :data:`PATHS` names every
+path; ``tests/test_paths_modulation.py`` holds each equal to :func:`reference`.  The paths are
+functions of the :class:`~edsm_qp.modulation.common.Settings` an EDSM builds at construction.
+The rule, **[our choice]** (the paper's rule, the ``m`` nearest approaching obstacles in one
+``H``, is ``selection="nearest"``, :mod:`edsm_qp.modulation.paper`):
 
 1. **Terms.** For every obstacle ``k`` within influence (``ξ_k < 1 - ε``) a single-obstacle
    EDSM field ``y_k``: rows ``[n̂_k; ē; e]``, ``Λ = diag(ξ_k, 1, η_k)`` — the paper's EDSM with
@@ -20,7 +25,7 @@ rule, the ``m`` nearest approaching obstacles in one ``H``, is ``selection="near
               \kappa_i = \frac{1 - \varphi_i}{\varphi_i}\,(|f| + |\partial_t h_i|/|n_i|).
 
    If ``y_b`` meets every bound it is the answer; otherwise the lower part is moved by the
-   least distance that meets all of them (:func:`edsm_qp._ldp.ldp`, exact), the upper part
+   least distance that meets all of them (:func:`edsm_qp.modulation.ldp.ldp`, exact), the upper part
    untouched.  ``κ_i → ∞`` at the influence boundary (a far obstacle never triggers it, so the
    field stays continuous) and ``κ_i = O(h_i)`` at the surface.
 
@@ -46,19 +51,33 @@ incompatible: the completion then returns the least violation and the diagnostic
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ._common import GRAD_TINY, unit_normals
-from ._ldp import ldp, ldp_batch
-from ._validate import FloatArray
-from .scaling import ScaleFactors
+from .._validate import FloatArray
+from ..constants import GRAD_EPS
+from ..scaling import ScaleFactors
+from .common import Settings, bias_direction_lower, unit_normals
+from .ldp import ldp, ldp_batch
 
-if TYPE_CHECKING:
-    from .edsm import EDSM
+__all__ = [
+    "BOUND_RTOL",
+    "PATHS",
+    "SafeInfo",
+    "activeness",
+    "bound",
+    "fast_batch",
+    "fast_one",
+    "inverse_distance",
+    "lean_batch",
+    "lean_one",
+    "reference",
+    "xi_odd",
+]
 
 #: Relative tolerance of the bound check (round-off of an exact single-obstacle term).
 BOUND_RTOL = 1e-10
@@ -80,33 +99,6 @@ class SafeInfo:
     completed: bool
     infeasible: bool
     cond_H: float
-
-
-def _side_sign(e: EDSM) -> float:
-    """det of ``[e_L0; ē_1..ē_l; e_L1]``: orients the single free vector when ``n - l = 2``."""
-    n = e.dim
-    L = e.lower
-    rows = [np.eye(n)[L[0]], *np.eye(n)[list(e.upper)], np.eye(n)[L[1]]]
-    return float(np.sign(np.linalg.det(np.array(rows))))
-
-
-def bias_direction(e: EDSM, q: FloatArray) -> FloatArray:
-    """Direction ``d`` of the biased free vector of a term with lower unit normal ``q``.
-
-    ``q`` has shape ``S + (n,)`` (zero on the upper states).  With one free direction
-    (``n - l = 2``) ``d`` is the unit vector orthogonal to ``q`` that makes ``det H > 0`` (the
-    paper's 2-D ``e = n + t``); with more, ``d = P_T s`` — the projection of the fixed side vector
-    ``s`` onto the free space — so no basis of the free space enters (**[our choice]**).
-    """
-    L = e.lower
-    if len(L) == 2:
-        d = np.zeros_like(q)
-        s0 = e._side_sign
-        d[..., L[0]] = -s0 * q[..., L[1]]
-        d[..., L[1]] = s0 * q[..., L[0]]
-        return d
-    s = e._side
-    return s - np.einsum("...n,n->...", q, s)[..., None] * q
 
 
 def bound(xi: FloatArray, phi: FloatArray, rate_f: FloatArray, scale: FloatArray) -> FloatArray:
@@ -134,8 +126,15 @@ def xi_odd(sc: ScaleFactors, h: FloatArray) -> FloatArray:
     return xi
 
 
-def activeness(e: EDSM, xi: FloatArray) -> FloatArray:
-    eps = e.influence_eps
+class _HasInfluenceEps(Protocol):
+    @property
+    def influence_eps(self) -> float: ...
+
+
+def activeness(st: _HasInfluenceEps, xi: FloatArray) -> FloatArray:
+    """Activeness ``φ = (1 - ε - ξ)/(1 - ε)`` clipped to ``[0, 1]`` (1 on the surface, 0 at the
+    influence boundary); ``st`` is anything with ``influence_eps`` (settings or an EDSM)."""
+    eps = st.influence_eps
     return np.clip((1.0 - eps - xi) / (1.0 - eps), 0.0, 1.0)
 
 
@@ -155,19 +154,19 @@ def inverse_distance(hp: FloatArray, phi: FloatArray, infl: NDArray[np.bool_]) -
 
 
 # -- the reference: one state, explicit matrices ---------------------------------------------
-def reference(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> tuple[FloatArray, SafeInfo]:
+def reference(st: Settings, x: FloatArray, f: FloatArray, t: float) -> tuple[FloatArray, SafeInfo]:
     """The safe rule at one state, written as in the module docstring (slow, explicit)."""
-    n, l = e.dim, len(e.upper)
-    oset = e._set
+    n, l = st.dim, len(st.upper)
+    oset = st.oset
     Hh, Gr, Ht = oset.evaluate_batch(x[None, :], t)
     nhat_all, gnorm_all, zero_grad_all = unit_normals(oset, Gr)
     h, nhat, gn, zero_grad = Hh[0], nhat_all[0], gnorm_all[0], zero_grad_all[0]
     rt = Ht[0] / gn  # ∂h/∂t / |n|
     hp = np.maximum(h, 0.0)
-    xi = xi_odd(e.scaling, h)
-    eta_all = e.scaling.eta(hp)
+    xi = xi_odd(st.scaling, h)
+    eta_all = st.scaling.eta(hp)
     N = h.shape[0]
-    infl = xi < 1.0 - e.influence_eps
+    infl = xi < 1.0 - st.influence_eps
     if not infl.any():
         return f.copy(), SafeInfo(
             h=h.copy(), xi=xi, influence=infl, approaching=nhat @ f + rt < 0.0,
@@ -175,12 +174,12 @@ def reference(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> tuple[FloatArr
             completed=False, infeasible=False, cond_H=1.0)
     rate_f = nhat @ f + rt
     approaching = rate_f < 0.0
-    phi = activeness(e, xi)
+    phi = activeness(st, xi)
     w = inverse_distance(hp, phi, infl)
-    EU = np.eye(n)[list(e.upper)]
+    EU = np.eye(n)[list(st.upper)]
     lowmask = np.ones(n)
-    lowmask[list(e.upper)] = 0.0
-    moving = oset._rates
+    lowmask[list(st.upper)] = 0.0
+    moving = st.rates
     terms, unreachable, conds = [], [], [1.0]
     y_b = np.zeros(n)
     for k in range(N):
@@ -188,7 +187,7 @@ def reference(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> tuple[FloatArr
             continue
         y_k = f.copy()
         qL = nhat[k] * lowmask
-        if approaching[k] and np.linalg.norm(qL) <= e.indep_tol:
+        if approaching[k] and np.linalg.norm(qL) <= st.indep_tol:
             unreachable.append(k)
         elif approaching[k]:
             terms.append(k)
@@ -205,11 +204,11 @@ def reference(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> tuple[FloatArr
             c[l + 1:] = (1.0 - eta_all[k]) * (T @ co)  # free rows: relative velocity scaled
             y_k = np.linalg.solve(H, lam * (H @ f) + c)
             conds.append(float(np.linalg.cond(H)))
-            if e.beta is not None and n - l - 1 >= 1:
+            if st.beta is not None and n - l - 1 >= 1:
                 q = qL / np.linalg.norm(qL)
-                d = bias_direction(e, q)
+                d = bias_direction_lower(st, q)
                 a = float(nhat[k] @ f)
-                B = e.beta * (eta_all[k] * a + (1.0 - eta_all[k]) * float(nhat[k] @ co)
+                B = st.beta * (eta_all[k] * a + (1.0 - eta_all[k]) * float(nhat[k] @ co)
                               - float(nhat[k] @ y_k))
                 y_k = y_k + B * d
         y_b += w[k] * y_k
@@ -237,25 +236,29 @@ def reference(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> tuple[FloatArr
 
 
 # -- fast paths ------------------------------------------------------------------------------
-def fast_one(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
-    """One state; same mathematics as :func:`reference` (tested equal), no explicit ``H``."""
-    oset = e._set
+def fast_one(
+    st: Settings, x: FloatArray, f: FloatArray, t: float, lean: bool = True
+) -> FloatArray:
+    """One state; same mathematics as :func:`reference` (tested equal), no explicit ``H``.
+
+    ``lean=False`` skips :func:`lean_one` (the tests reach the general path with it)."""
+    oset = st.oset
     h, G, ht = oset.evaluate_one(x, t)
     gn2 = np.einsum("ij,ij->i", G, G)
-    if not gn2.min() > GRAD_TINY * GRAD_TINY:  # vanishing gradient: fallback normals
-        return fast_batch(e, x[None, :], f[None, :], t)[0]
-    sc = e.scaling
-    if e._lean and not oset._rates:
+    if not gn2.min() > GRAD_EPS * GRAD_EPS:  # vanishing gradient: fallback normals
+        return fast_batch(st, x[None, :], f[None, :], t)[0]
+    sc = st.scaling
+    if lean and st.lean and not st.rates:
         hmin = float(h.min())
         if hmin > 0.0:
-            y = _lean_one(e, f, h, G, gn2, hmin)
+            y = lean_one(st, f, h, G, gn2, hmin)
             if y is not None:
                 return y
     hp = np.maximum(h, 0.0)
     xi = sc.xi_fn(hp)
     if h.min() < 0.0:
         xi = xi - sc.xi_fn(np.maximum(-h, 0.0))
-    infl = xi < 1.0 - e.influence_eps
+    infl = xi < 1.0 - st.influence_eps
     if not infl.any():
         return f.copy()
     idx = np.flatnonzero(infl)
@@ -264,11 +267,11 @@ def fast_one(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
         ht = ht[idx]
     gn = np.sqrt(gn2)
     nh = G / gn[:, None]
-    moving = oset._rates
+    moving = st.rates
     rt = ht / gn if moving else np.zeros(idx.size)
     a = nh @ f
     rate = a + rt
-    eps = e.influence_eps
+    eps = st.influence_eps
     phi = np.minimum((1.0 - eps - xi) / (1.0 - eps), 1.0)
     hs = hp.min()
     if hs > 0.0:
@@ -279,16 +282,16 @@ def fast_one(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
     app = rate < 0.0
     y = f.copy()
     if app.any():
-        l = len(e.upper)
+        l = len(st.upper)
         j = np.flatnonzero(app)
         xs, ws, nj, aj, rj = xi[j], w[j], nh[j], a[j], rt[j]
         eta = 2.0 - np.maximum(xs, 0.0) if sc.eta_is_two_minus_xi else sc.eta_fn(hp[j])
         cj = -(1.0 - xs) * rj
         if l:
-            low = e._lowmask
+            low = st.lowmask
             nL = nj * low
             gL = np.sqrt((nL * nL).sum(axis=1))
-            ok = gL > e.indep_tol
+            ok = gL > st.indep_tol
             if not ok.all():
                 j, xs, ws, nj, aj, rj, eta, cj, nL, gL = (
                     v[ok] for v in (j, xs, ws, nj, aj, rj, eta, cj, nL, gL))
@@ -304,23 +307,23 @@ def fast_one(e: EDSM, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
         nco: FloatArray | float = 0.0
         if moving and j.size:
             co_full = oset.velocities(t, idx[j], nj, rj)
-            co = co_full * e._lowmask if l else co_full
+            co = co_full * st.lowmask if l else co_full
             y += (ws * (1.0 - eta)) @ (co - (q * co).sum(axis=1)[:, None] * q)
             nco = (nj * co_full).sum(axis=1)
-        if e.beta is not None and e.dim - l - 1 >= 1 and j.size:
-            d = bias_direction(e, q)
-            B = e.beta * (eta * aj + (1.0 - eta) * nco - (xs * aj + cj))
+        if st.beta is not None and st.dim - l - 1 >= 1 and j.size:
+            d = bias_direction_lower(st, q)
+            B = st.beta * (eta * aj + (1.0 - eta) * nco - (xs * aj + cj))
             y += (ws * B) @ d
     scale = math.sqrt(float(f @ f)) + np.abs(rt)
     r_y = nh @ y + rt
     beta = bound(xi, phi, rate, scale)
     if np.any(r_y < beta - BOUND_RTOL * (1.0 + scale)):
-        y = _complete(e, y, nh, beta - r_y)
+        y = _complete(st, y, nh, beta - r_y)
     return y
 
 
-def _lean_one(
-    e: EDSM, f: FloatArray, h: FloatArray, G: FloatArray, gn2: FloatArray, hmin: float
+def lean_one(
+    st: Settings, f: FloatArray, h: FloatArray, G: FloatArray, gn2: FloatArray, hmin: float
 ) -> FloatArray | None:
     """:func:`fast_one` for the common case — static, no upper part, orthogonal free vectors,
     ``η = 2 - ξ``, every obstacle within influence, outside all — in unnormalised rows.
@@ -328,8 +331,8 @@ def _lean_one(
     With ``a_k = n_kᵀ f`` and ``|n_k|²``: ``y_k - f = (1 - ξ_k) f + (ξ_k - η_k) a_k n_k / |n_k|²``
     (``ξ - η = 2ξ - 2``). Returns ``None`` where it does not apply (the general path then runs).
     """
-    xi = e.scaling.xi_fn(h)
-    lim = 1.0 - e.influence_eps
+    xi = st.scaling.xi_fn(h)
+    lim = 1.0 - st.influence_eps
     if not xi.max() < lim:
         return None
     a = G @ f
@@ -349,24 +352,24 @@ def _lean_one(
     return y
 
 
-def _lean_batch(
-    e: EDSM, F: FloatArray, Hh: FloatArray, G: FloatArray
+def lean_batch(
+    st: Settings, F: FloatArray, Hh: FloatArray, G: FloatArray
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """:func:`fast_batch` in the case of :func:`_lean_one`, for ``K`` states (unnormalised
+    """:func:`fast_batch` in the case of :func:`lean_one`, for ``K`` states (unnormalised
     rows); states it does not cover (inside, a vanishing gradient, an obstacle out of
     influence, a broken bound) are flagged ``ok = False`` for the general path.
 
-    Same formulas as :func:`_lean_one`, with ``φ ∝ 1 - ε - ξ`` (the factor ``1/(1 - ε)``
+    Same formulas as :func:`lean_one`, with ``φ ∝ 1 - ε - ξ`` (the factor ``1/(1 - ε)``
     cancels in the weights) and ``(1 - φ)/φ = ξ / (1 - ε - ξ)``.
     """
-    eps = e.influence_eps
+    eps = st.influence_eps
     gn2 = np.einsum("kin,kin->ki", G, G)
     hmin = _rowmin(Hh)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        xi = e.scaling.xi_fn(np.maximum(Hh, 0.0))
+        xi = st.scaling.xi_fn(np.maximum(Hh, 0.0))
         om = 1.0 - xi
         d = om - eps  # = (1 - ε) φ > 0 within influence
-        ok = (hmin > 0.0) & (_rowmin(gn2) > GRAD_TINY * GRAD_TINY) & (_rowmin(d) > 0.0)
+        ok = (hmin > 0.0) & (_rowmin(gn2) > GRAD_EPS * GRAD_EPS) & (_rowmin(d) > 0.0)
         a = np.einsum("kin,kn->ki", G, F)
         w = d * (hmin[:, None] / Hh)
         wa = w * (a < 0.0)
@@ -399,32 +402,32 @@ def _rowmin(A: FloatArray) -> FloatArray:
     return out
 
 
-def _complete(e: EDSM, y: FloatArray, nh: FloatArray, c: FloatArray) -> FloatArray:
+def _complete(st: Settings, y: FloatArray, nh: FloatArray, c: FloatArray) -> FloatArray:
     """Least-distance move of the lower part onto ``n̂_L δ >= c`` (step 3)."""
-    G = nh * e._lowmask if e.upper else nh
-    delta, _ = ldp_batch(G[None], c[None], e.dim - len(e.upper))
-    return y + delta[0] * e._lowmask if e.upper else y + delta[0]
+    G = nh * st.lowmask if st.upper else nh
+    delta, _ = ldp_batch(G[None], c[None], st.dim - len(st.upper))
+    return y + delta[0] * st.lowmask if st.upper else y + delta[0]
 
 
 def fast_batch(
-    e: EDSM, X: FloatArray, F: FloatArray, t: float, lean: bool = True
+    st: Settings, X: FloatArray, F: FloatArray, t: float, lean: bool = True
 ) -> FloatArray:
     """``K`` states at once; same mathematics as :func:`reference` (tested equal)."""
     K, n = X.shape
-    l = len(e.upper)
-    oset = e._set
+    l = len(st.upper)
+    oset = st.oset
     Hh, Gr, Ht = oset.evaluate_batch(X, t)
-    if lean and e._lean and not oset._rates:
-        Y_lean, ok = _lean_batch(e, F, Hh, Gr)
+    if lean and st.lean and not st.rates:
+        Y_lean, ok = lean_batch(st, F, Hh, Gr)
         if not ok.all():
             rest = np.flatnonzero(~ok)
-            Y_lean[rest] = fast_batch(e, X[rest], F[rest], t, lean=False)
+            Y_lean[rest] = fast_batch(st, X[rest], F[rest], t, lean=False)
         return Y_lean
     nh, gn, _ = unit_normals(oset, Gr)
-    sc = e.scaling
+    sc = st.scaling
     hp = np.maximum(Hh, 0.0)
     xi = xi_odd(sc, Hh)
-    infl = xi < 1.0 - e.influence_eps
+    infl = xi < 1.0 - st.influence_eps
     Y = F.copy()
     rows = np.flatnonzero(infl.any(axis=1))
     if rows.size == 0:
@@ -435,16 +438,16 @@ def fast_batch(
     rt = Ht / gn
     a = np.einsum("kin,kn->ki", nh, F)
     rate = a + rt
-    phi = np.where(infl, activeness(e, xi), 1.0)
+    phi = np.where(infl, activeness(st, xi), 1.0)
     w = inverse_distance(hp, phi, infl)
     app = infl & (rate < 0.0)
     eta = sc.eta(hp)
     c = -(1.0 - xi) * rt
     if l:
-        low = e._lowmask
+        low = st.lowmask
         nL = nh * low
         gL = np.sqrt(np.einsum("kin,kin->ki", nL, nL))
-        app &= gL > e.indep_tol
+        app &= gL > st.indep_tol
         gLs = np.where(app, gL, 1.0)
         q = nL / gLs[..., None]
         FL = F * low
@@ -458,17 +461,17 @@ def fast_batch(
     wa = np.where(app, w, 0.0)
     Yb = F + np.einsum("k,kn->kn", (wa * (eta - 1.0)).sum(axis=1), FL) + np.einsum(
         "ki,kin->kn", wa * (z - eta * qf), q)
-    moving = oset._rates
+    moving = st.rates
     if moving:
         idx = np.broadcast_to(np.arange(hp.shape[1]), hp.shape)
         co_full = oset.velocities(t, idx, nh, rt)
-        co = co_full * e._lowmask if l else co_full
+        co = co_full * st.lowmask if l else co_full
         Pco = co - np.einsum("kin,kin->ki", q, co)[..., None] * q
         Yb += np.einsum("ki,kin->kn", wa * (1.0 - eta), Pco)
-    if e.beta is not None and n - l - 1 >= 1:
-        d = bias_direction(e, q)
+    if st.beta is not None and n - l - 1 >= 1:
+        d = bias_direction_lower(st, q)
         nco = np.einsum("kin,kin->ki", nh, co_full) if moving else 0.0
-        B = e.beta * (eta * a + (1.0 - eta) * nco - (xi * a + c))
+        B = st.beta * (eta * a + (1.0 - eta) * nco - (xi * a + c))
         Yb += np.einsum("ki,kin->kn", wa * B, d)
     scale = np.linalg.norm(F, axis=1)[:, None] + np.abs(rt)
     r_y = np.einsum("kin,kn->ki", nh, Yb) + rt
@@ -476,10 +479,71 @@ def fast_batch(
     viol = infl & (r_y < beta - BOUND_RTOL * (1.0 + scale))
     ks = np.flatnonzero(viol.any(axis=1))
     if ks.size:
-        Gk = nh[ks] * e._lowmask if l else nh[ks]
+        Gk = nh[ks] * st.lowmask if l else nh[ks]
         ck = np.where(infl[ks], beta[ks] - r_y[ks], -np.inf)
         delta, _ = ldp_batch(Gk, ck, n - l)
-        Yb[ks] += delta * e._lowmask if l else delta
+        Yb[ks] += delta * st.lowmask if l else delta
     Y[rows] = Yb
     return Y
 
+
+
+# -- the paths, by name ------------------------------------------------------------------------
+def _reference_path(st: Settings, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
+    """Adapter: :func:`reference` state by state, ``(K, n)``."""
+    return np.array([reference(st, x, f, t)[0] for x, f in zip(X, F)]).reshape(X.shape)
+
+
+def _one_path(st: Settings, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
+    """Adapter: :func:`fast_one` (as :meth:`EDSM.modulate <edsm_qp.EDSM.modulate>` calls it)."""
+    return np.array([fast_one(st, x, f, t) for x, f in zip(X, F)]).reshape(X.shape)
+
+
+def _one_general_path(st: Settings, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
+    """Adapter: :func:`fast_one` without its lean shortcut."""
+    return np.array([fast_one(st, x, f, t, lean=False) for x, f in zip(X, F)]).reshape(X.shape)
+
+
+def _lean_one_path(st: Settings, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
+    """Adapter: :func:`lean_one` alone; NaN rows where it does not apply (it declines, or the
+    settings, a vanishing gradient or a state inside exclude it)."""
+    Y = np.full(X.shape, np.nan)
+    if not st.lean or st.rates:
+        return Y
+    for k, (x, f) in enumerate(zip(X, F)):
+        h, G, _ = st.oset.evaluate_one(x, t)
+        gn2 = np.einsum("ij,ij->i", G, G)
+        hmin = float(h.min())
+        if gn2.min() > GRAD_EPS * GRAD_EPS and hmin > 0.0:
+            y = lean_one(st, f, h, G, gn2, hmin)
+            if y is not None:
+                Y[k] = y
+    return Y
+
+
+def _batch_general_path(st: Settings, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
+    """Adapter: :func:`fast_batch` without its lean shortcut."""
+    return fast_batch(st, X, F, t, lean=False)
+
+
+def _lean_batch_path(st: Settings, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
+    """Adapter: :func:`lean_batch` alone; NaN rows where it flags ``ok = False``."""
+    if not st.lean or st.rates:
+        return np.full(X.shape, np.nan)
+    Hh, Gr, _ = st.oset.evaluate_batch(X, t)
+    Y, ok = lean_batch(st, F, Hh, Gr)
+    Y[~ok] = np.nan
+    return Y
+
+
+#: Every path of the safe rule, by name: ``(settings, X (K, n), F (K, n), t) -> (K, n)``
+#: (the lean adapters give NaN rows where their shortcut does not apply).
+PATHS: dict[str, Callable[[Settings, FloatArray, FloatArray, float], FloatArray]] = {
+    "reference": _reference_path,
+    "one": _one_path,
+    "one_general": _one_general_path,
+    "lean_one": _lean_one_path,
+    "batch": fast_batch,
+    "batch_general": _batch_general_path,
+    "lean_batch": _lean_batch_path,
+}

@@ -1,4 +1,5 @@
-r"""Least-distance projection onto half-spaces (internal; exact, numpy only).
+r"""Least-distance projection onto half-spaces (exact): this is the reference for the safety
+completion, step (c) of §3b (Many obstacles: the safe rule) of docs/mathematics.rst.
 
 The safe EDSM rule ends with a *safety completion*: the smallest change ``δ`` of the modulated
 velocity that meets every obstacle's rate bound, ``min ½|δ|²  s.t.  G δ >= c``.  This is
@@ -9,53 +10,40 @@ ch. 23), solved exactly through one non-negative least-squares problem:
            \end{bmatrix},\ e = [0, \dots, 0, 1]^\top,\qquad
            r = E u - e,\ \ \delta = -r_{1:n} / r_{n+1}
 
-(``r = 0`` means the half-spaces have no common point).  The problems here are tiny (``n``
-up to ~10 columns, as many rows as obstacles within influence), so a dense Lawson–Hanson
-active-set NNLS in numpy is exact and fast enough; scipy is not imported on the hot path.
+(``r = 0`` means the half-spaces have no common point).  :func:`ldp` is the reference (one
+problem, :func:`scipy.optimize.nnls`); :func:`ldp_batch` is the fast path for ``K`` small problems
+at once (every candidate active set tried, vectorised).  :data:`PATHS` names both;
+``tests/test_paths_modulation.py`` holds them equal.  scipy is imported on first use only (not
+when ``edsm_qp`` is imported, and not on the hot path, where :func:`ldp_batch` answers).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from itertools import combinations
 from math import comb
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validate import FloatArray
+from .._validate import FloatArray
+from ..constants import TINY
 
-__all__ = ["ldp", "ldp_batch", "nnls"]
+__all__ = ["PATHS", "ldp", "ldp_batch", "n_candidates", "nnls"]
+
+#: Slack weight of the infeasible case: violation costs this many times more than change.
+SLACK_WEIGHT = 1e3
+
+#: Tolerance of the enumeration: a candidate active set is used when its Gram determinant is
+#: above this times the product of its row norms² and its multipliers are above ``-ENUM_TOL``.
+ENUM_TOL = 1e-12
 
 
-def nnls(E: FloatArray, e: FloatArray, max_iter: int | None = None) -> FloatArray:
-    """Lawson–Hanson non-negative least squares ``min_{u>=0} |E u - e|`` (dense, small)."""
-    m, p = E.shape
-    u = np.zeros(p)
-    P = np.zeros(p, dtype=bool)
-    scale = float(np.abs(E).max(initial=0.0)) * max(float(np.abs(e).max(initial=0.0)), 1.0)
-    tol = 1e-13 * max(scale, 1e-300) * max(m, p)
-    it_max = 3 * p + 10 if max_iter is None else max_iter
-    w = E.T @ (e - E @ u)
-    it = 0
-    while it < it_max and (~P).any() and float(np.where(P, -np.inf, w).max()) > tol:
-        it += 1
-        P[int(np.argmax(np.where(P, -np.inf, w)))] = True
-        while True:
-            z = np.zeros(p)
-            z[P] = np.linalg.lstsq(E[:, P], e, rcond=None)[0]
-            if np.all(z[P] > 0.0):
-                break
-            neg = P & (z <= 0.0)
-            alpha = float(np.min(u[neg] / (u[neg] - z[neg])))
-            u = u + alpha * (z - u)
-            P &= u > 1e-300
-            u[~P] = 0.0
-            if not P.any():
-                z = np.zeros(p)
-                break
-        u = z
-        w = E.T @ (e - E @ u)
-    return u
+def nnls(E: FloatArray, e: FloatArray) -> FloatArray:
+    """Non-negative least squares ``argmin_{u>=0} |E u - e|``: :func:`scipy.optimize.nnls`."""
+    from scipy.optimize import nnls as scipy_nnls
+
+    return np.asarray(scipy_nnls(E, e)[0], dtype=float)
 
 
 def ldp(G: FloatArray, c: FloatArray) -> tuple[FloatArray, bool]:
@@ -63,6 +51,9 @@ def ldp(G: FloatArray, c: FloatArray) -> tuple[FloatArray, bool]:
 
     Exact (active set) when the half-spaces intersect; otherwise ``feasible`` is False and ``δ``
     minimises ``|δ|² + 1e3 |σ|²`` over ``G δ + σ >= c`` (the least violation, always defined).
+    Where round-off at extreme scales defeats the check of that slack problem (always feasible in
+    exact arithmetic), its unchecked NNLS answer is returned, still with ``feasible = False``
+    (zero if that is not finite) **[our choice]**: a status, never an exception.
     """
     p, n = G.shape
     if p == 0 or np.all(c <= 0.0):
@@ -70,22 +61,28 @@ def ldp(G: FloatArray, c: FloatArray) -> tuple[FloatArray, bool]:
     delta = _ldp_exact(G, c)
     if delta is not None:
         return delta, True
-    mu = 1e3  # slack weight of the infeasible case: violation costs 1e3 times more than change
-    Ga = np.concatenate([G, np.eye(p) / np.sqrt(mu)], axis=1)
+    Ga = np.concatenate([G, np.eye(p) / np.sqrt(SLACK_WEIGHT)], axis=1)
     da = _ldp_exact(Ga, c)
-    assert da is not None  # always feasible: the slack alone meets every row
-    return da[:n], False
+    if da is None:
+        da = _ldp_exact(Ga, c, check=False)
+    return (da[:n] if da is not None else np.zeros(n)), False
 
 
-def _ldp_exact(G: FloatArray, c: FloatArray) -> FloatArray | None:
+def _ldp_exact(G: FloatArray, c: FloatArray, check: bool = True) -> FloatArray | None:
+    """The LDP answer through NNLS, or ``None`` where the half-spaces do not intersect (with
+    ``check=False``: the unchecked answer, ``None`` only if it is not finite)."""
     p, n = G.shape
-    s = max(float(np.abs(G).max()), float(np.abs(c).max()), 1e-300)
+    s = max(float(np.abs(G).max()), float(np.abs(c).max()), TINY)
     Gs, cs = G / s, c / s  # same solution; keeps NNLS well scaled
     E = np.concatenate([Gs.T, cs[None, :]], axis=0)
     e = np.zeros(n + 1)
     e[n] = 1.0
     u = nnls(E, e)
     r = E @ u - e
+    if not check:
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            delta = -r[:n] / r[n]
+        return delta if np.all(np.isfinite(delta)) else None
     if not abs(r[n]) > 1e-10:
         return None
     delta = -r[:n] / r[n]
@@ -156,10 +153,10 @@ def ldp_batch(G: FloatArray, c: FloatArray, rank: int) -> tuple[FloatArray, NDAr
         M = np.einsum("kcin,kcjn->kcij", GA, GA)
         det = np.linalg.det(M)
         gram = np.einsum("kcin,kcin->kci", GA, GA).prod(axis=-1)
-        ok = (det > 1e-12 * np.maximum(gram, 1e-300)) & np.all(cA > -1e299, axis=-1)
+        ok = (det > ENUM_TOL * np.maximum(gram, TINY)) & np.all(cA > -1e299, axis=-1)
         Msafe = np.where(ok[..., None, None], M, np.eye(s))
         lam = np.linalg.solve(Msafe, np.where(ok[..., None], cA, 0.0)[..., None])[..., 0]
-        ok &= np.all(lam >= -1e-12, axis=-1)
+        ok &= np.all(lam >= -ENUM_TOL, axis=-1)
         D = np.einsum("kci,kcin->kcn", lam, GA)
         ok &= np.all(np.einsum("kpn,kcn->kcp", Gs, D) >= cs[:, None, :] - tol[:, None, :],
                      axis=-1)
@@ -176,3 +173,25 @@ def ldp_batch(G: FloatArray, c: FloatArray, rank: int) -> tuple[FloatArray, NDAr
         rows = np.isfinite(c[k])
         out[k], feasible[k] = ldp(G[k][rows], c[k][rows])
     return out, feasible
+
+
+# -- the paths, by name ------------------------------------------------------------------------
+def _reference_path(
+    G: FloatArray, c: FloatArray, rank: int
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Adapter: :func:`ldp` problem by problem (rows with ``c = -inf`` absent)."""
+    K, _, n = G.shape
+    out = np.zeros((K, n))
+    feasible = np.ones(K, dtype=bool)
+    for k in range(K):
+        rows = np.isfinite(c[k])
+        out[k], feasible[k] = ldp(G[k][rows], c[k][rows])
+    return out, feasible
+
+
+#: Both paths of the least-distance projection, by name:
+#: ``(G (K, p, n), c (K, p), rank) -> (δ (K, n), feasible (K,))``.
+PATHS: dict[str, Callable[[FloatArray, FloatArray, int], tuple[FloatArray, NDArray[np.bool_]]]] = {
+    "reference": _reference_path,
+    "enumeration": ldp_batch,
+}

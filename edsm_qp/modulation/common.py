@@ -1,0 +1,197 @@
+"""What every modulation rule shares: input checks, unit normals, the settings of an EDSM, the
+Gram–Schmidt step and the direction of the biased free vector (each written once here).
+
+The rules (:mod:`~edsm_qp.modulation.paper`, :mod:`~edsm_qp.modulation.safe`) are functions of a
+:class:`Settings` — the frozen configuration an :class:`~edsm_qp.EDSM` builds once at
+construction — so they read no private attribute of the class that calls them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .._validate import FloatArray, as_states, as_time
+from ..constants import GRAD_EPS
+from ..errors import InputError, ShapeError
+from ..obstacles import Obstacle, ObstacleSet
+from ..scaling import ScaleFactors
+
+__all__ = [
+    "Settings",
+    "bias_direction_lower",
+    "bias_direction_rows",
+    "make_set",
+    "orthogonal_residual",
+    "prepare",
+    "side_projection",
+    "side_sign",
+    "unit_normals",
+]
+
+
+def make_set(obstacles: Sequence[Obstacle] | ObstacleSet | Obstacle) -> ObstacleSet:
+    """Validate and stack an obstacle list (a single obstacle is accepted too)."""
+    if isinstance(obstacles, Obstacle):
+        obstacles = [obstacles]
+    oset = ObstacleSet(obstacles)
+    if len(oset) == 0:
+        raise InputError("obstacles must hold at least one Obstacle, got an empty list")
+    return oset
+
+
+def prepare(
+    oset: ObstacleSet, x: ArrayLike, f_x: ArrayLike, t: float
+) -> tuple[FloatArray, FloatArray, float, bool]:
+    """Validate ``x``, ``f_x`` (same shape, ``(n,)`` or ``(K, n)``) and ``t``."""
+    X, single = as_states(x, "x", oset.dim)
+    F, single_f = as_states(f_x, "f_x", oset.dim)
+    if single != single_f or F.shape != X.shape:
+        raise ShapeError(
+            f"f_x must have the shape of x {np.shape(x)}, got shape {np.shape(f_x)}"
+        )
+    return X, F, as_time(t), single
+
+
+def unit_normals(
+    oset: ObstacleSet, G: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Normalise gradients ``(K, N, n)``; returns ``(nhat, norm, degenerate)``.
+
+    Where a gradient vanishes (norm <= :data:`~edsm_qp.constants.GRAD_EPS`) the obstacle's
+    fallback normal is used, its norm reported as 1 and ``degenerate`` set.
+    """
+    norm = np.sqrt(np.einsum("kij,kij->ki", G, G))
+    bad = ~(norm > GRAD_EPS)
+    if np.any(bad):
+        fb = oset.fallback_normals()
+        safe = np.where(bad, 1.0, norm)
+        nhat = np.where(bad[..., None], fb[None, :, :], G / safe[..., None])
+        return nhat, safe, bad
+    return G / norm[..., None], norm, bad
+
+
+def side_sign(dim: int, upper: tuple[int, ...], lower: tuple[int, ...]) -> float:
+    """det of ``[e_L0; ē_1..ē_l; e_L1]``: orients the single free vector when ``n - l = 2``."""
+    eye = np.eye(dim)
+    rows = [eye[lower[0]], *eye[list(upper)], eye[lower[1]]]
+    return float(np.sign(np.linalg.det(np.array(rows))))
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Settings:
+    """What the paths of EDSM's rules need, fixed when an :class:`~edsm_qp.EDSM` is built.
+
+    Attributes
+    ----------
+    oset
+        The stacked obstacles.
+    dim, upper, lower
+        State dimension ``n``; indices of the upper-part states (``l`` of them) and of the rest.
+    m
+        Largest number of obstacle rows (the paper's rule).
+    beta
+        ``β`` of the biased free vectors [-]; ``None`` for orthogonal free vectors.
+    scaling
+        The scale factors ``ξ``, ``η``.
+    influence_eps, indep_tol
+        ``ε`` of "within influence" (``ξ < 1 - ε``) and the independence tolerance [-].
+    EU
+        The upper vectors ``ē_j`` as rows ``(l, n)``.
+    lowmask
+        ``(n,)``: 1 on the lower-part states, 0 on the upper ones.
+    side
+        Unit side vector ``s`` of the biased free vectors (lower part) ``(n,)``.
+    side_sign
+        :func:`side_sign` when ``n - l = 2`` (else 1).
+    lean
+        The lean paths of the safe rule apply (``l = 0``, orthogonal free vectors,
+        ``η = 2 - ξ``).
+    free_term
+        The free rows need the obstacles' velocities (moving, or not all quadrics).
+    rates
+        Some obstacle may have ``∂h/∂t != 0``.
+    """
+
+    oset: ObstacleSet
+    dim: int
+    upper: tuple[int, ...]
+    lower: tuple[int, ...]
+    m: int
+    beta: float | None
+    scaling: ScaleFactors
+    influence_eps: float
+    indep_tol: float
+    EU: FloatArray
+    lowmask: FloatArray
+    side: FloatArray
+    side_sign: float
+    lean: bool
+    free_term: bool
+    rates: bool
+
+
+def orthogonal_residual(Q: FloatArray, v: FloatArray) -> FloatArray:
+    """One Gram–Schmidt step, applied twice for round-off: ``r = (I - Qᵀ Q) v``.
+
+    ``Q`` holds orthonormal rows (zero rows allowed): one state ``Q (q, n)``, ``v (n,)``, or a
+    batch ``Q (K, q, n)``, ``v (K, n)``; returns ``r`` of the shape of ``v``.
+    """
+    if v.ndim == 1:
+        r = v - (Q @ v) @ Q
+        return r - (Q @ r) @ Q
+    r = v - np.einsum("kq,kqn->kn", np.einsum("kqn,kn->kq", Q, v), Q)
+    return r - np.einsum("kq,kqn->kn", np.einsum("kqn,kn->kq", Q, r), Q)
+
+
+def side_projection(Q: FloatArray, s: FloatArray) -> FloatArray:
+    """``d = P_T s``: the side vector ``s`` with the span of orthonormal rows removed.
+
+    ``Q`` has shape ``S + (q, n)`` (``q`` orthonormal rows per entry); returns ``S + (n,)``.
+    """
+    return s - np.einsum("...q,...qn->...n", np.einsum("...qn,n->...q", Q, s), Q)
+
+
+def bias_direction_rows(
+    st: Settings, Qk: FloatArray, Nrows: FloatArray, idx: FloatArray
+) -> FloatArray:
+    """Direction ``d`` of the biased free vector for rows ``[normals; ē]`` (paper's rule).
+
+    ``Qk (Kg, qd, n)`` is an orthonormal basis of the rows, ``Nrows (Kg, s, n)`` the unit
+    normals and ``idx (Kg, s)`` their obstacle indices.  One free direction: the unit vector
+    orthogonal to the rows with ``det H > 0`` (normals in index order), i.e. the paper's 2-D
+    ``e = t + β n``; more: ``d = P_T s`` (:func:`side_projection`), so no basis of the free
+    space enters (**[our choice]**).
+    """
+    n, l = st.dim, len(st.upper)
+    qd = Qk.shape[1]
+    if n - qd == 1:
+        _, _, Vt = np.linalg.svd(Qk, full_matrices=True)
+        T = Vt[:, qd, :].copy()
+        perm = np.argsort(idx, axis=1)
+        EU = np.broadcast_to(st.EU, (Qk.shape[0], l, n))
+        Hdet = np.concatenate(
+            [np.take_along_axis(Nrows, perm[..., None], axis=1), EU, T[:, None, :]], axis=1)
+        T[np.linalg.det(Hdet) < 0.0] *= -1.0
+        return T
+    return side_projection(Qk, st.side)
+
+
+def bias_direction_lower(st: Settings, q: FloatArray) -> FloatArray:
+    """:func:`bias_direction_rows` for one normal row whose lower part is the unit ``q``.
+
+    ``q`` has shape ``S + (n,)`` (zero on the upper states).  With one free direction
+    (``n - l = 2``) the rule ``det H > 0`` has the closed form of a quarter turn of ``q`` in
+    the lower plane, oriented by :attr:`Settings.side_sign`; with more, ``d = P_T s``.
+    """
+    L = st.lower
+    if len(L) == 2:
+        d = np.zeros_like(q)
+        s0 = st.side_sign
+        d[..., L[0]] = -s0 * q[..., L[1]]
+        d[..., L[1]] = s0 * q[..., L[0]]
+        return d
+    return side_projection(q[..., None, :], st.side)
