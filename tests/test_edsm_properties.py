@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from edsm_harness import draw_field
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -17,7 +18,6 @@ from edsm_qp import (
     ShapeError,
     Sphere,
     evaluate_obstacles,
-    exponential,
     power,
 )
 
@@ -48,11 +48,7 @@ def scenes(draw, moving=False, min_upper=0):
                                  exponents=rng.integers(1, 3, n), velocity=v))
     upper = tuple(sorted(rng.choice(n, size=l, replace=False).tolist()))
     x = rng.normal(size=n) * 3
-    f = rng.normal(size=n) * 2
-    scaling = power(float(rng.uniform(0.5, 3))) if rng.random() < 0.5 else exponential(
-        float(rng.uniform(0.2, 2)))
-    free = "orthogonal" if rng.random() < 0.6 else ("biased", float(rng.uniform(-2, 2)))
-    t = float(rng.uniform(0, 2)) if moving else 0.0
+    f, scaling, free, t = draw_field(rng, n, moving)
     return n, upper, obs, x, f, scaling, free, t
 
 

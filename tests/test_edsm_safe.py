@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from edsm_harness import draw_field
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -69,26 +70,27 @@ def scenes(draw, moving=False, min_upper=0, near=True, max_obs=6):
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if o.h(c0 + mid * u) < 0 else (lo, mid)
         x = c0 + hi * u * (1 + rng.uniform(1e-6, 0.05))
-    f = rng.normal(size=n) * 2
-    scaling = power(float(rng.uniform(0.5, 3))) if rng.random() < 0.5 else exponential(
-        float(rng.uniform(0.2, 2)))
-    free = "orthogonal" if rng.random() < 0.6 else ("biased", float(rng.uniform(-2, 2)))
-    t = float(rng.uniform(0, 2)) if moving else 0.0
+    f, scaling, free, t = draw_field(rng, n, moving)
     return n, upper, obs, x, f, scaling, free, t
 
 
 ANY = scenes() | scenes(moving=True) | scenes(min_upper=1) | scenes(moving=True, min_upper=1)
 
 
+def _modulated(scene):
+    """The default EDSM of a scene, its output and diagnostics at the scene's state."""
+    n, upper, obs, x, f, scaling, free, t = scene
+    e = EDSM(obs, upper=upper, free=free, scaling=scaling)
+    return e, e.modulate(x, f, t), e.diagnostics(x, f, t)
+
+
 @settings(max_examples=300, deadline=None)
 @given(ANY)
 def test_single_batch_and_reference_agree(scene):
     n, upper, obs, x, f, scaling, free, t = scene
-    e = EDSM(obs, upper=upper, free=free, scaling=scaling)
-    y1 = e.modulate(x, f, t)
+    e, y1, d = _modulated(scene)
     X = np.stack([x, x + 0.3, x])
     Y = e.modulate(X, np.stack([f, -f, f]), t)
-    d = e.diagnostics(x, f, t)
     # incompatible bounds: the least violation (slack weight 1e3) amplifies round-off
     rel = 1e-6 if d.infeasible else 1e-12
     assert _close(y1, Y[0], rel) and _close(y1, Y[2], rel)
@@ -106,9 +108,7 @@ def test_single_batch_and_reference_agree(scene):
 def test_output_meets_every_rate_bound(scene):
     """The invariant of the proof: r_i(ẋ) >= β_i for every obstacle within influence."""
     n, upper, obs, x, f, scaling, free, t = scene
-    e = EDSM(obs, upper=upper, free=free, scaling=scaling)
-    y = e.modulate(x, f, t)
-    d = e.diagnostics(x, f, t)
+    e, y, d = _modulated(scene)
     h, g, ht = evaluate_obstacles(obs, x, t)
     gn = np.linalg.norm(g, axis=1)
     r_y = (g @ y + ht) / gn
