@@ -17,8 +17,6 @@ from __future__ import annotations
 from typing import Any
 
 from .clutter import ClutterScene, clutter_scene
-from .dsm import DSM
-from .edsm import EDSM, EDSMDiagnostics
 from .equilibria import SpuriousEquilibrium, find_spurious_equilibria
 from .errors import (
     EDSMError,
@@ -29,6 +27,7 @@ from .errors import (
     ShapeError,
     SolverNotFoundError,
 )
+from .modulation import DSM, EDSM, EDSMDiagnostics
 from .obstacles import (
     Ellipsoid,
     ExpandedObstacle,

@@ -81,7 +81,7 @@ def side_sign(dim: int, upper: tuple[int, ...], lower: tuple[int, ...]) -> float
     return float(np.sign(np.linalg.det(np.array(rows))))
 
 
-@dataclass(frozen=True, slots=True, eq=False)
+@dataclass(frozen=True, eq=False)
 class Settings:
     """What the paths of EDSM's rules need, fixed when an :class:`~edsm_qp.EDSM` is built.
 

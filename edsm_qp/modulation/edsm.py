@@ -37,7 +37,14 @@ from typing import Any, cast
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import FloatArray, as_vector, in_open_interval, index_tuple, unit_vector
+from .._validate import (
+    FloatArray,
+    as_vector,
+    in_open_interval,
+    index_tuple,
+    readonly,
+    unit_vector,
+)
 from ..errors import InputError
 from ..obstacles import Obstacle, ObstacleSet
 from ..scaling import ScaleFactors, power
@@ -234,7 +241,7 @@ class EDSM:
         self._cfg = Settings(
             oset=oset, dim=n, upper=self.upper, lower=self.lower, m=self.m, beta=self.beta,
             scaling=scaling, influence_eps=self.influence_eps, indep_tol=self.indep_tol,
-            EU=EU, lowmask=lowmask, side=s_vec,
+            EU=readonly(EU), lowmask=readonly(lowmask), side=readonly(s_vec),
             side_sign=side_sign(n, self.upper, self.lower) if len(lower) == 2 else 1.0,
             # the lean paths of the safe rule apply (edsm_qp.modulation.safe.lean_one)
             lean=bool(l == 0 and self.beta is None and scaling.eta_is_two_minus_xi),
