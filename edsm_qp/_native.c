@@ -29,25 +29,15 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define CODE_SOLVED 0
-#define CODE_SLACK 1
-#define CODE_SHORTCUT 2
-#define CODE_DEFER 3     /* not converged: solve with DAQP */
-#define CODE_NONFINITE 4 /* overflow / NaN: Python's path raises the error */
-#define CODE_SOLVE 5     /* prepare: the normalised problem is ready for a solver */
+/* the return codes CODE_* and the shared tolerances (GRAD_EPS, ROUNDOFF, INACTIVE,
+ * SOLVER_INF, TINY, KKT_TOL, REG): generated from edsm_qp/constants.py (see setup.py) */
+#include "_constants.h"
 
 #define C_FREE 0
 #define C_LO 1
 #define C_UP 2
 #define C_FIX 3
 #define R_DEAD 4 /* rs[i] bits: 1 = row in the working set, 2 = s_i >= 0 in it */
-
-#define GRAD_EPS 1e-12
-#define ROUNDOFF 1e-13
-#define INACTIVE (-1e20)
-#define BIG 1e30
-#define KKT_TOL 1e-11
-#define REG 1e-13
 
 typedef struct {
     PyObject_HEAD
@@ -140,7 +130,7 @@ static int qp_solve(Work *W, double c, int *iters)
         else if (rn[j] > du[j]) cs[j] = C_UP;
         else cs[j] = C_FREE;
         double a = fabs(rn[j]) * w[j];
-        if (a > rmax && a < BIG) rmax = a;
+        if (a > rmax && a < SOLVER_INF) rmax = a;
         if (w[j] < wmin) wmin = w[j];
     }
     for (int i = 0; i < N; i++) {
@@ -347,7 +337,7 @@ static int prepare(Work *W, const double *r, const double *zl, const double *zu,
     }
     double mag = 0.0;
     for (int j = 0; j < n; j++) {
-        if (!(fabs(r[j]) < BIG)) return CODE_NONFINITE; /* also NaN */
+        if (!(fabs(r[j]) < SOLVER_INF)) return CODE_NONFINITE; /* also NaN */
         W->zl[j] = zl[j];
         W->zu[j] = zu[j];
         double v = r[j];
@@ -369,7 +359,7 @@ static int prepare(Work *W, const double *r, const double *zl, const double *zu,
     double stol = W->shortcut_tol * mag;
     if (stol > tol) tol = stol;
     if (!(sigma > tol) || !isfinite(sigma)) {
-        double scale = mag > 1e-300 ? mag : 1e-300;
+        double scale = mag > TINY ? mag : TINY;
         double atol = W->active_tol * scale;
         for (int j = 0; j < n; j++) value[j] = z0[j];
         for (int i = 0; i < N; i++) {
@@ -387,15 +377,15 @@ static int prepare(Work *W, const double *r, const double *zl, const double *zu,
     double out = -INFINITY;
     for (int j = 0; j < n; j++) {
         double lo = zl[j], hi = zu[j];
-        dl[j] = isfinite(lo) ? fmax((lo - z0[j]) * inv, -BIG) : lo;
-        du[j] = isfinite(hi) ? fmin((hi - z0[j]) * inv, BIG) : hi;
+        dl[j] = isfinite(lo) ? fmax((lo - z0[j]) * inv, -SOLVER_INF) : lo;
+        du[j] = isfinite(hi) ? fmin((hi - z0[j]) * inv, SOLVER_INF) : hi;
         double v = (r[j] - z0[j]) * inv;
-        rn[j] = fmin(fmax(v, -BIG), BIG);
+        rn[j] = fmin(fmax(v, -SOLVER_INF), SOLVER_INF);
         double o1 = rn[j] - du[j], o2 = dl[j] - rn[j];
         if (o1 > out) out = o1;
         if (o2 > out) out = o2;
     }
-    for (int i = 0; i < N; i++) b[i] = fmax(gap[i] * inv, -BIG);
+    for (int i = 0; i < N; i++) b[i] = fmax(gap[i] * inv, -SOLVER_INF);
     W->c = 0.0;
     if (W->rho_1 > 0.0) {
         double o = W->w_max * out;
@@ -986,5 +976,17 @@ PyMODINIT_FUNC PyInit__native(void)
     PyModule_AddIntConstant(m, "DEFER", CODE_DEFER);
     PyModule_AddIntConstant(m, "NONFINITE", CODE_NONFINITE);
     PyModule_AddIntConstant(m, "SOLVE", CODE_SOLVE);
+    /* the shared tolerances as compiled (tests/test_constants.py compares them) */
+    const char *names[] = {"GRAD_EPS", "ROUNDOFF", "INACTIVE", "SOLVER_INF", "TINY", "KKT_TOL",
+                           "REG"};
+    const double values[] = {GRAD_EPS, ROUNDOFF, INACTIVE, SOLVER_INF, TINY, KKT_TOL, REG};
+    for (int i = 0; i < 7; i++) {
+        PyObject *v = PyFloat_FromDouble(values[i]);
+        if (!v || PyModule_AddObject(m, names[i], v) < 0) {
+            Py_XDECREF(v);
+            Py_DECREF(m);
+            return NULL;
+        }
+    }
     return m;
 }

@@ -20,19 +20,35 @@ them and C does the rest.
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 import numpy as np
 
+from edsm_qp.constants import (
+    CODE_DEFER,
+    CODE_NONFINITE,
+    CODE_SHORTCUT,
+    CODE_SLACK,
+    CODE_SOLVE,
+    CODE_SOLVED,
+)
+
 __all__ = ["DEFER", "NONFINITE", "SHORTCUT", "SLACK", "SOLVE", "SOLVED", "max_iterations",
            "native_available", "workspace"]
 
-try:  # the optional extension
-    from edsm_qp import _native
+# the optional extension, looked up by name (it may be absent; importing it as a name of the
+# package would also make ``edsm_qp/__init__`` a dependency of this module)
+try:
+    _native: Any = importlib.import_module("edsm_qp._native")
 except ImportError:  # pragma: no cover - built wherever a C compiler is found
-    _native = None  # type: ignore[assignment]
+    _native = None
 
-SOLVED, SLACK, SHORTCUT, DEFER, NONFINITE, SOLVE = 0, 1, 2, 3, 4, 5
+#: The compiled call's return codes (:mod:`edsm_qp.constants`, shared with C through the
+#: generated header ``edsm_qp/_constants.h``).
+SOLVED, SLACK, SHORTCUT = CODE_SOLVED, CODE_SLACK, CODE_SHORTCUT
+DEFER, NONFINITE, SOLVE = CODE_DEFER, CODE_NONFINITE, CODE_SOLVE
+
 
 def max_iterations(n: int, N: int) -> int:
     """The iteration limit of the compiled QP for ``n`` components and ``N`` rows, after which
