@@ -732,6 +732,31 @@ static int load_fused(Work *W, PyObject *const *args)
     return bad ? 1 : 0;
 }
 
+/* rows(x, f, t, Gr, target) -> code: the fused rows alone (eval_rows), copied into Gr (N x n)
+ * and target (N); 0, or CODE_NONFINITE where eval_rows hands the call back to Python.  Not on
+ * any call path: tests/test_paths_qp.py holds it equal to the Python rows by name. */
+static PyObject *Work_rows(Work *W, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "rows(x, f, t, Gr, target)");
+        return NULL;
+    }
+    int got = load_fused(W, args);
+    if (got < 0) return NULL;
+    if (got) return PyLong_FromLong(CODE_NONFINITE);
+    Py_buffer bg, bt;
+    if (get_buf(args[3], &bg, (Py_ssize_t)sizeof(double) * W->n * W->N, 1, "Gr")) return NULL;
+    if (get_buf(args[4], &bt, (Py_ssize_t)sizeof(double) * W->N, 1, "target")) {
+        PyBuffer_Release(&bg);
+        return NULL;
+    }
+    memcpy(bg.buf, W->Gr, sizeof(double) * W->n * W->N);
+    memcpy(bt.buf, W->target, sizeof(double) * W->N);
+    PyBuffer_Release(&bt);
+    PyBuffer_Release(&bg);
+    return PyLong_FromLong(0);
+}
+
 /* call(x, f, t, r, zl, zu, out, outb): fused evaluation of the obstacles set by
  * set_obstacles, rows, QP, finish.  Returns (code, iterations, scale). */
 static PyObject *Work_call(Work *W, PyObject *const *args, Py_ssize_t nargs)
@@ -936,6 +961,8 @@ static PyMethodDef Work_methods[] = {
      "call(x, f, t, r, zl, zu, out, outb) -> (code, iterations, scale)"},
     {"call_rows", (PyCFunction)(void (*)(void))Work_call_rows, METH_FASTCALL,
      "call_rows(Gr, target, r, zl, zu, out, outb) -> (code, iterations, scale)"},
+    {"rows", (PyCFunction)(void (*)(void))Work_rows, METH_FASTCALL,
+     "rows(x, f, t, Gr, target) -> code: the fused rows only (tests)"},
     {"batch", (PyCFunction)(void (*)(void))Work_batch, METH_FASTCALL,
      "batch(Gr, target, R, ZL, ZU, out, outb, codes, iters, scales)"},
     {NULL, NULL, 0, NULL},

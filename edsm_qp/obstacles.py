@@ -21,7 +21,8 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from typing import Any
+from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -46,7 +47,9 @@ from .errors import InputError, ShapeError
 __all__ = [
     "Ellipsoid",
     "ExpandedObstacle",
+    "FastQuadrics",
     "HalfSpace",
+    "HalfSpaces",
     "Obstacle",
     "ObstacleSet",
     "Sphere",
@@ -409,6 +412,36 @@ class ExpandedObstacle(Obstacle):
         )
 
 
+@dataclass(frozen=True)
+class FastQuadrics:
+    """The stacked data of a set whose obstacles are all axis-aligned quadric ellipsoids or
+    spheres in linear motion (:meth:`ObstacleSet.fast_data`): obstacle ``i`` has centre
+    ``C0[i] + V[i] t`` and ``h_i(x, t) = Σ_j ((x_j − c_ij(t)) · inv_a[i, j])² − 1``.
+
+    ``C0 (N, n)`` centres at ``t = 0`` [state units], ``V (N, n)`` centre velocities [state
+    units/s], ``inv_a (N, n)`` inverse semi-axes [1/state units] (read-only arrays);
+    ``moving``: some ``V`` is non-zero.
+    """
+
+    C0: FloatArray
+    V: FloatArray
+    inv_a: FloatArray
+    moving: bool
+
+
+@dataclass(frozen=True)
+class HalfSpaces:
+    """The stacked data of a set whose obstacles are all :class:`HalfSpace`
+    (:meth:`ObstacleSet.halfspace_data`): ``h_i(x) = normals[i]·x − offsets[i]``.
+
+    ``normals (N, n)`` unit normals, ``offsets (N,)`` [state units] (read-only arrays, in the
+    set's order).
+    """
+
+    normals: FloatArray
+    offsets: FloatArray
+
+
 class ObstacleSet:
     """A fixed list of obstacles of one state dimension, evaluated together.
 
@@ -439,8 +472,7 @@ class ObstacleSet:
         exp = [i for i, o in enumerate(obs) if type(o) is ExpandedObstacle]
         groups: dict[tuple[tuple[int, ...], tuple[int, ...]], list[int]] = {}
         for i in exp:
-            o = obs[i]
-            assert isinstance(o, ExpandedObstacle)
+            o = cast(ExpandedObstacle, obs[i])  # type(o) is ExpandedObstacle (above)
             groups.setdefault((o.position, o.speed), []).append(i)
         self._exp_groups = [
             (np.array(ix, dtype=int), list(pos), list(spd),
@@ -483,8 +515,7 @@ class ObstacleSet:
         self._last: tuple[tuple[bytes, float], tuple[FloatArray, FloatArray, FloatArray]] | None
         self._last = None
         if fast:
-            el = [obs[i] for i in fast]
-            assert all(isinstance(e, Ellipsoid) for e in el)
+            el = [cast(Ellipsoid, obs[i]) for i in fast]  # isinstance checked above
             self._C0 = np.array([e._c0 for e in el])  # type: ignore[attr-defined]
             self._V = np.array([e._v0 for e in el])  # type: ignore[attr-defined]
             self._inv_a = 1.0 / np.array([e.axes for e in el])  # type: ignore[attr-defined]
@@ -502,6 +533,23 @@ class ObstacleSet:
 
     def __len__(self) -> int:
         return len(self.obstacles)
+
+    def fast_data(self) -> FastQuadrics | None:
+        """The stacked quadrics (:class:`FastQuadrics`) when *every* obstacle is an
+        axis-aligned quadric ellipsoid or sphere in linear motion (one vectorised
+        evaluation, and the compiled filter's own), else None."""
+        if not (self._all_fast and len(self._fast)):
+            return None
+        return FastQuadrics(readonly(self._C0.copy()), readonly(self._V.copy()),
+                            readonly(self._inv_a.copy()), self._moving)
+
+    def halfspace_data(self) -> HalfSpaces | None:
+        """The stacked half-spaces (:class:`HalfSpaces`) when *every* obstacle is a
+        :class:`HalfSpace`, else None."""
+        if not self._all_half or self._half is None:
+            return None
+        return HalfSpaces(readonly(np.array(self._half[1], dtype=np.float64)),
+                          readonly(np.array(self._half[2], dtype=np.float64)))
 
     def evaluate_batch(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``h (K, N)``, ``grad (K, N, n)``, ``dhdt (K, N)`` for a validated batch ``X``."""

@@ -1,21 +1,34 @@
-"""Solver choice for the projection QP: OSQP core (default), cvxpy, or any qpsolvers backend.
+"""The solver registry of the projection QP: OSQP core (default), DAQP, cvxpy, qpsolvers.
 
-``solver="osqp"`` is :class:`~edsm_qp.qp.core.OSQPCore` (fixed sparsity, update + warm start);
-``"cvxpy"`` is :class:`~edsm_qp.qp.cvxpy_ref.CvxpyFilter` (DPP reference, Clarabel);
-any other name goes through qpsolvers (Caron et al., *qpsolvers: Quadratic Programming Solvers
+Two tables, read by :class:`~edsm_qp.qp.filter.SafetyFilter`,
+:class:`~edsm_qp.qp.uav.UAVSafetyFilter` and :func:`make_backend` (no ``if solver == ...``
+chain elsewhere):
+
+* :data:`BACKENDS` — backend name → :class:`BackendRecord` (how to build it, whether it is
+  installed): ``"osqp"`` is :class:`~edsm_qp.qp.core.OSQPCore` (fixed sparsity, update + warm
+  start), ``"daqp"`` :class:`~edsm_qp.qp.daqp_core.DAQPCore` (exact, dual active set),
+  ``"cvxpy"`` :class:`~edsm_qp.qp.cvxpy_ref.CvxpyFilter` (DPP reference, Clarabel);
+* :data:`SOLVERS` — what ``SafetyFilter(solver=name)`` means (:class:`SolverChoice`: the
+  backend it builds, the rescue policy of :mod:`edsm_qp.qp.rescue` it uses, whether the
+  backend takes the filter's ``time_limit``, and which compiled path of
+  :mod:`edsm_qp.qp.exact` runs the call).
+
+Any other name goes through qpsolvers (Caron et al., *qpsolvers: Quadratic Programming Solvers
 in Python*), which rebuilds the problem on every call — a comparison path, not a real-time one.
 Optional solvers are in the ``solvers`` extra: ``pip install "edsm_qp[solvers]"``.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import importlib.util
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from edsm_qp.constants import INACTIVE
 from edsm_qp.errors import InputError, SolverNotFoundError
 from edsm_qp.qp.projection import (
-    INACTIVE,
     ProjectionBackend,
     ProjectionSpec,
     RawSolution,
@@ -24,10 +37,15 @@ from edsm_qp.qp.projection import (
 )
 
 __all__ = [
+    "BACKENDS",
     "PIP_NAMES",
+    "SOLVERS",
+    "BackendRecord",
     "QpsolversBackend",
+    "SolverChoice",
     "available_solvers",
     "make_backend",
+    "solver_choice",
 ]
 
 #: pip distribution to install for each qpsolvers backend name.
@@ -52,7 +70,6 @@ PIP_NAMES: dict[str, str] = {
     "quadprog": "quadprog",
     "scs": "scs",
 }
-
 
 
 def available_solvers() -> list[str]:
@@ -175,6 +192,87 @@ class QpsolversBackend:
         return RawSolution(np.array(sol.x[:nz], dtype=float), "solved", True, iters)
 
 
+def _build_osqp(spec: ProjectionSpec, **settings: Any) -> ProjectionBackend:
+    from edsm_qp.qp.core import OSQPCore
+
+    return OSQPCore(spec, **settings)
+
+
+def _build_cvxpy(spec: ProjectionSpec, **settings: Any) -> ProjectionBackend:
+    from edsm_qp.qp.cvxpy_ref import CvxpyFilter
+
+    return CvxpyFilter(spec, **settings)
+
+
+def _build_daqp(spec: ProjectionSpec, **settings: Any) -> ProjectionBackend:
+    from edsm_qp.qp.daqp_core import DAQPCore
+
+    return DAQPCore(spec, **settings)
+
+
+def _importable(module: str) -> Callable[[], bool]:
+    return lambda: importlib.util.find_spec(module) is not None
+
+
+class BackendRecord(NamedTuple):
+    """One backend of :data:`BACKENDS`: ``build(spec, **settings)`` makes it (settings as the
+    backend takes them, a bad one raises :class:`~edsm_qp.errors.InputError`);
+    ``available()`` says whether its package is installed; ``summary`` one line for the
+    docs."""
+
+    build: Callable[..., ProjectionBackend]
+    available: Callable[[], bool]
+    summary: str
+
+
+#: The backends built without qpsolvers (any other name goes through it).
+BACKENDS: dict[str, BackendRecord] = {
+    "osqp": BackendRecord(_build_osqp, _importable("osqp"),
+                          "OSQP, fixed sparsity, update + warm start (two stages)"),
+    "daqp": BackendRecord(_build_daqp, _importable("daqp"),
+                          "DAQP's dual active-set method, exact, called directly"),
+    "cvxpy": BackendRecord(_build_cvxpy, _importable("cvxpy"),
+                           "the same QP in cvxpy (DPP), the test reference"),
+}
+
+
+class SolverChoice(NamedTuple):
+    """What ``SafetyFilter(solver=name)`` means (one entry of :data:`SOLVERS`).
+
+    ``backend``: the :func:`make_backend` name built; ``rescue``: the rescue policy of
+    :data:`edsm_qp.qp.rescue.RESCUES` used with ``rescue=True`` (None: none);
+    ``time_limit``: the backend takes the filter's ``time_limit`` as a setting;
+    ``compiled``: ``"call"`` — the whole call compiled (:mod:`edsm_qp.qp.exact`), ``"osqp"`` —
+    rows, normalisation and finish compiled around the OSQP solve where the extension is
+    built and no time limit is set, None — the call in Python.
+    """
+
+    backend: str
+    rescue: str | None
+    time_limit: bool
+    compiled: str | None
+
+
+#: The filter's solver names; any other is a backend name with no rescue, no time limit, in
+#: Python (:func:`solver_choice`).
+SOLVERS: dict[str, SolverChoice] = {
+    "osqp": SolverChoice("osqp", "osqp", True, "osqp"),
+    "exact": SolverChoice("daqp", None, True, "call"),
+    "daqp": SolverChoice("daqp", None, True, None),
+}
+
+
+def solver_choice(solver: Any) -> SolverChoice:
+    """The :class:`SolverChoice` of ``solver`` (case-insensitive); a name not in
+    :data:`SOLVERS` is that backend with no rescue, no time limit, in Python.  Raises
+    :class:`~edsm_qp.errors.InputError` for a non-string (an unknown name raises when the
+    backend is built)."""
+    if not isinstance(solver, str):
+        raise InputError(f"solver must be a string, got {solver!r}")
+    name = solver.lower()
+    return SOLVERS.get(name) or SolverChoice(name, None, False, None)
+
+
 def make_backend(spec: ProjectionSpec, solver: str = "osqp", **settings: Any) -> ProjectionBackend:
     """The backend named ``solver`` for ``spec``.
 
@@ -188,16 +286,7 @@ def make_backend(spec: ProjectionSpec, solver: str = "osqp", **settings: Any) ->
     name = solver.lower()
     if name.startswith("qpsolvers:"):  # force the qpsolvers route, e.g. "qpsolvers:osqp"
         return QpsolversBackend(spec, name.split(":", 1)[1], **settings)
-    if name == "osqp":
-        from edsm_qp.qp.core import OSQPCore
-
-        return OSQPCore(spec, **settings)
-    if name == "cvxpy":
-        from edsm_qp.qp.cvxpy_ref import CvxpyFilter
-
-        return CvxpyFilter(spec, **settings)
-    if name == "daqp":
-        from edsm_qp.qp.daqp_core import DAQPCore
-
-        return DAQPCore(spec, **settings)
+    record = BACKENDS.get(name)
+    if record is not None:
+        return record.build(spec, **settings)
     return QpsolversBackend(spec, name, **settings)

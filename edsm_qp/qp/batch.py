@@ -36,15 +36,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from edsm_qp.qp.projection import INACTIVE, ProjectionSpec
+from edsm_qp.constants import INACTIVE, KKT_TOL, REG, SOLVER_INF, TINY
+from edsm_qp.qp.projection import ProjectionSpec
 
 __all__ = ["linear_weights", "solve_batch", "solve_batch_enum", "solve_batch_rows"]
 
-_BIG = 1e30
-#: complementarity / feasibility tolerance of the working-set update (normalised units)
-_TOL = 1e-11
-#: diagonal regularisation of the working-set systems, relative (dependent active rows)
-_REG = 1e-13
+# the solvers' infinity, the complementarity / feasibility tolerance of the working-set
+# update (normalised units) and the relative diagonal regularisation of the working-set
+# systems (dependent active rows): edsm_qp.constants, shared with the compiled solve
+_BIG = SOLVER_INF
+_TOL = KKT_TOL
+_REG = REG
 
 
 #: primal-dual (all changes at once) iterations before switching to one change a step
@@ -446,7 +448,7 @@ def solve_batch_enum(
         else:  # nr == 2 (m <= 2)
             a, c2, e = M[..., 0, 0], M[..., 0, 1], M[..., 1, 1]
             det = a * e - c2 * c2
-            ok &= det > 1e-12 * np.maximum(a * e, 1e-300)
+            ok &= det > 1e-12 * np.maximum(a * e, TINY)
             ds = np.where(ok, det, 1.0)
             lam = np.stack(((e * rhs[..., 0] - c2 * rhs[..., 1]) / ds,
                             (a * rhs[..., 1] - c2 * rhs[..., 0]) / ds), axis=-1)

@@ -22,13 +22,15 @@ from typing import Any
 
 import numpy as np
 
+from edsm_qp.constants import INACTIVE, SOLVER_INF
 from edsm_qp.errors import InputError
-from edsm_qp.qp.projection import INACTIVE, ProjectionSpec, RawSolution, slack_linear_weight
+from edsm_qp.qp.projection import ProjectionSpec, RawSolution, slack_linear_weight
 
-__all__ = ["DAQP_DEFAULTS", "DAQP_SETTINGS", "DAQPCore", "daqp_available"]
+__all__ = ["DAQP_DEFAULTS", "DAQP_EXIT", "DAQP_INF", "DAQP_SETTINGS", "DAQPCore", "daqp_available",
+           "daqp_status"]
 
-#: DAQP's bound at or beyond which a bound is inactive.
-DAQP_INF = 1e30
+#: DAQP's bound at or beyond which a bound is inactive (the solvers' infinity).
+DAQP_INF = SOLVER_INF
 
 #: Settings of ``daqp.solve`` that :class:`DAQPCore` accepts, with their check.  ``time_limit``
 #: [s] (0 = none); the tolerances are DAQP's own (its defaults when not given).
@@ -49,7 +51,8 @@ DAQP_SETTINGS: dict[str, tuple[type, float, bool]] = {
 #: at 1e-6 answers differed from the batch solver and Clarabel by ~5e-7 of the call scale).
 DAQP_DEFAULTS: dict[str, Any] = {"primal_tol": 1e-10}
 
-_EXIT = {
+#: DAQP's exit flags → snake_case status (:func:`daqp_status`).
+DAQP_EXIT: dict[int, str] = {
     1: "solved",
     2: "solved",  # optimal with soft constraints (none are used here)
     -1: "primal_infeasible",
@@ -60,6 +63,12 @@ _EXIT = {
     -6: "overdetermined_initial_set",
     -7: "time_limit_reached",
 }
+
+
+def daqp_status(flag: int) -> str:
+    """The status of DAQP's exit ``flag`` (:data:`DAQP_EXIT`; ``"daqp_exitflag_<flag>"`` for
+    an unknown one)."""
+    return DAQP_EXIT.get(int(flag), f"daqp_exitflag_{int(flag)}")
 
 
 def daqp_available() -> bool:
@@ -166,7 +175,7 @@ class DAQPCore:
             )
         except Exception as exc:  # any failure of the extension is a status
             return RawSolution(None, f"solver_error: {type(exc).__name__}", False, 0)
-        status = _EXIT.get(int(flag), f"daqp_exitflag_{int(flag)}")
+        status = daqp_status(flag)
         ok = status == "solved"
         z = np.array(x[:nz], dtype=float) if ok else None
         return RawSolution(z, status, ok, int(info.get("iterations", 0)))

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from typing import Any, NamedTuple, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -39,117 +39,57 @@ from edsm_qp._validate import (
     positive,
     real_number,
 )
+from edsm_qp.constants import SOLVER_INF, TINY
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
 from edsm_qp.qp import exact as _exact
-from edsm_qp.qp.backends import make_backend
+from edsm_qp.qp.backends import make_backend, solver_choice
+from edsm_qp.qp.batch_states import BATCH_MAX_ROWS, solve_states, solve_states_compiled
 from edsm_qp.qp.core import DEFAULT_OSQP_SETTINGS, OSQPCore
 from edsm_qp.qp.exact import DEFER, SHORTCUT, SLACK, SOLVE
+from edsm_qp.qp.problem import (
+    NormalisedProblem,
+    ProjectionData,
+    normalise,
+    normalise_in_place,
+)
 from edsm_qp.qp.projection import (
-    INACTIVE,
     ProjectionSpec,
     RawSolution,
     check_vector,
     finish,
-    slack_linear_weight,
+    input_box,
+    rate_bounds,
+)
+from edsm_qp.qp.rescue import (
+    RESCUE_MAX_ITER,
+    RESCUES,
+    SMALL_QP_ROWS,
+    SMALL_RESCUE_MAX_ITER,
+    best_effort,
+    daqp_rescue,
 )
 from edsm_qp.qp.result import FilterBatchResult, FilterResult
+from edsm_qp.qp.rows import (
+    load_native_obstacles,
+    row_bounds,
+    row_bounds_batch,
+    unit_rows,
+)
 
-__all__ = ["NormalisedProblem", "ProjectionData", "SafetyFilter", "normalise"]
+# the QP's data and the rescue's limits are defined in edsm_qp.qp.problem and .rescue; their
+# names stay importable from here
+__all__ = ["BATCH_MAX_ROWS", "RESCUE_MAX_ITER", "SMALL_QP_ROWS", "SMALL_RESCUE_MAX_ITER",
+           "NormalisedProblem", "ProjectionData", "SafetyFilter", "normalise"]
 
 _ROWS = ("edsm", "cbf")
-_GRAD_EPS = 1e-12
 #: round-off allowance of the feasibility shortcut (normalised rows) [state units/s]: the EDSM
 #: reference sits exactly on the "edsm" bound of the obstacles it selected
 _SHORTCUT_TOL = 1e-9
-#: OSQP's iteration limit (over both stages) when the exact rescue is on **[our choice]**, for
-#: QPs with at least :data:`SMALL_QP_ROWS` rows.  First measured on the one-stage default with
-#: rows in Python (1,500 fuzz cases with < 8 obstacles, seed 13, loaded machine): the limits
-#: 1000 / 400 / 250 / 150 gave iteration p99.9 1017 / 428 / 281 / 185 and latency p99.9
-#: 4.3 ms / 645 µs / 613 µs / 653 µs (median 132–145 µs) with 1 / 4 / 12 / 27 % of the solved
-#: calls answered by DAQP; the exact solve is exact, so the tail is cut where OSQP is slow, not
-#: where it is inaccurate.  With 20 circles (``benchmarks/bench_cbfpy.py``) 150 sends 4.6 % of
-#: the calls to the rescue against 1.3 % at 250.
-RESCUE_MAX_ITER = 250
-#: OSQP's iteration limit with the rescue for QPs with fewer than :data:`SMALL_QP_ROWS` rows
-#: **[our choice]**: there the compiled exact solve costs about as much as 20–30 ADMM iterations
-#: (8–12 µs against 0.3–0.5 µs per iteration on the 5-circle CBF-QP), and 100 more iterations
-#: on a call that has not converged by 150 are the fuzz's tail.  On the fuzz with < 8
-#: obstacles, half-spaces in C, per-call minimum over three passes: p99.9 202 → 146 µs (median
-#: 41 → 40 µs), OSQP answering 78 % of the calls that reach the QP against 92 %; on the
-#: 5-circle CBF-QP 2,995 of 3,000 calls against 2,998.
-SMALL_RESCUE_MAX_ITER = 150
-#: QPs with fewer rows than this get :data:`SMALL_RESCUE_MAX_ITER`
-SMALL_QP_ROWS = 8
-#: relative round-off floor of the call scale: a largest row shortfall at the clipped reference
-#: below ``_ROUNDOFF · max(|z0|, |b|)`` is round-off, and the clipped reference is returned
-_ROUNDOFF = 1e-13
-#: filter_batch solves all states at once (:func:`edsm_qp.qp.batch.solve_batch_rows`) up to
-#: this many obstacle rows, one DAQP solve per state above **[our choice]**: on the 2-D cbfpy
-#: scenes (``edsm_qp/bench/cbf_scenes.py``, 2,000 states, loaded machine) the vectorised
-#: solve ran ~6e4 states/s with 5 circles but ~2.5e3 with 20 (more iterations, larger
-#: working sets), where a DAQP loop ran ~3.7e4
-BATCH_MAX_ROWS = 10
-#: smallest scale used for tolerances
-_TINY = 1e-300
 _F8 = np.dtype(np.float64)
 
 
 class _Reference(Protocol):
     def modulate(self, x: Any, f_x: Any, t: float = 0.0) -> np.ndarray: ...
-
-
-class ProjectionData(NamedTuple):
-    """The projection QP of one call (normalised rows), see :mod:`edsm_qp.qp.projection`.
-
-    ``r (n,)`` reference, ``zl, zu (n,)`` box, ``G (N, n)`` unit-normal rows, ``b (N,)`` bounds
-    (``-inf`` = inactive, e.g. a vanishing gradient), ``row_scale (N,)`` the ``|n_i|`` the rows
-    were divided by.
-    """
-
-    r: np.ndarray
-    zl: np.ndarray
-    zu: np.ndarray
-    G: np.ndarray
-    b: np.ndarray
-    row_scale: np.ndarray
-
-
-class NormalisedProblem(NamedTuple):
-    """The QP a :class:`SafetyFilter` call solves, in the correction ``δ = (z − z0)/scale``.
-
-    ``r, zl, zu (n,)``, ``G (N, n)``, ``b (N,)`` as in :class:`ProjectionData` (``±inf`` for
-    absent bounds); ``z0 (n,)`` the clipped reference; ``scale`` the call's ``σ`` (``<= 0``:
-    ``z0`` meets every row and is the answer, the other fields are then the raw data).
-    """
-
-    r: np.ndarray
-    zl: np.ndarray
-    zu: np.ndarray
-    G: np.ndarray
-    b: np.ndarray
-    z0: np.ndarray
-    scale: float
-
-
-def normalise(d: ProjectionData) -> NormalisedProblem:
-    """The normalised QP of one call (the plain reference of what :meth:`SafetyFilter.filter`
-    does in place): ``z0 = clip(r, zl, zu)``, ``σ = max_i (b_i − G_i z0)`` (reported as
-    ``scale = σ`` but treated as feasible, ``z0`` the answer, when ``σ`` is at most
-    ``1e-13 (|z0|_∞ + |b_i*|)`` with ``i*`` the row of the largest shortfall: round-off) and
-    every quantity
-    in units of ``σ`` relative to ``z0``: ``(r − z0)/σ``, ``(zl − z0)/σ``, ``(zu − z0)/σ``,
-    ``(b − G z0)/σ``; the answer is ``z = z0 + σ δ``."""
-    z0 = np.clip(d.r, d.zl, d.zu)
-    gap = d.b - d.G @ z0
-    sigma = float(gap.max()) if gap.size else 0.0
-    floor = _ROUNDOFF * (float(np.abs(z0).max()) + abs(float(d.b[int(gap.argmax())])))
-    if not sigma > floor:
-        return NormalisedProblem(d.r.copy(), d.zl.copy(), d.zu.copy(), d.G.copy(), d.b.copy(),
-                                 z0, sigma)
-    with np.errstate(invalid="ignore"):
-        zl = np.where(np.isfinite(d.zl), (d.zl - z0) / sigma, d.zl)
-        zu = np.where(np.isfinite(d.zu), (d.zu - z0) / sigma, d.zu)
-    return NormalisedProblem((d.r - z0) / sigma, zl, zu, d.G.copy(), gap / sigma, z0, sigma)
 
 
 class SafetyFilter:
@@ -296,26 +236,13 @@ class SafetyFilter:
         time_limit: float | None = None,
         **solver_settings: Any,
     ) -> None:
-        from edsm_qp.obstacles import Obstacle, ObstacleSet
-
         self.feasible_shortcut = bool(feasible_shortcut)
-
-        if isinstance(obstacles, Obstacle):
-            obstacles = [obstacles]
-        self._oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
-        ref_set = getattr(reference, "_set", None)
-        if isinstance(ref_set, ObstacleSet) and ref_set.obstacles == self._oset.obstacles:
-            self._oset = ref_set  # evaluate the obstacles once per call (the set keeps the last)
-        if len(self._oset) == 0:
-            raise InputError("obstacles must hold at least one Obstacle, got an empty list")
-        self.obstacles = self._oset.obstacles
-        n = self.dim = int(self._oset.dim)
-        N = self.n_obstacles = len(self._oset)
+        self._set_obstacles(obstacles, reference)
+        n, N = self.dim, self.n_obstacles
         self.upper = index_tuple(upper, "upper", n)
         self.lower = tuple(j for j in range(n) if j not in set(self.upper))
         if not self.lower:
             raise InputError(f"upper lists all {n} states: at least one lower-part state needed")
-        nl = len(self.lower)
         if rows not in _ROWS:
             raise InputError(f"rows must be one of {_ROWS}, got {rows!r}")
         self.rows = rows
@@ -325,37 +252,55 @@ class SafetyFilter:
         self.slack_tol = positive(slack_tol, "slack_tol", " [-]")
         slack_weight = positive(slack_weight, "slack_weight", " [-]")
         slack_linear = nonnegative(slack_linear, "slack_linear", " [-]")
-        if input_limits is None:
-            lb, ub = np.full(nl, -np.inf), np.full(nl, np.inf)
-        else:
-            try:
-                lo, hi = input_limits
-            except (TypeError, ValueError) as exc:
-                raise InputError(
-                    f"input_limits must be a pair (lb, ub), got {input_limits!r}"
-                ) from exc
-            lb = check_vector("input_limits[0]", lo, nl)
-            ub = check_vector("input_limits[1]", hi, nl)
-            if np.isnan(lb).any() or np.isnan(ub).any() or np.any(lb > ub):
-                raise InputError(
-                    f"input_limits need lb <= ub without NaN, got lb={lb.tolist()}, "
-                    f"ub={ub.tolist()}"
-                )
+        lb, ub = self._set_limits(input_limits, rate_limit, dt)
+        w = np.ones(n) if weights is None else check_vector("weights", weights, n)
+        self._set_reference(reference, scaling)
+        self.spec = ProjectionSpec(
+            nz=n,
+            n_rows=N,
+            weights=tuple(float(v) for v in w),
+            slack_weight=float(slack_weight),
+            slack_linear=float(slack_linear),
+            fixed=self.upper,
+        )
+        self.solver = solver
+        self._set_backend(solver, rescue, time_limit, solver_settings)
+        self._set_buffers(lb, ub)
+        self._native: Any = None
+        self._fused = False
+        if self._compiled == "call" or self._native_osqp:
+            self._setup_native()
+
+    def _set_obstacles(self, obstacles: Any, reference: Any) -> None:
+        """The obstacle set (the reference's own where it holds the same obstacles: they are
+        then evaluated once per call, the set keeps the last evaluation)."""
+        from edsm_qp.obstacles import Obstacle, ObstacleSet
+
+        if isinstance(obstacles, Obstacle):
+            obstacles = [obstacles]
+        self._oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
+        ref_set = getattr(reference, "_set", None)
+        if isinstance(ref_set, ObstacleSet) and ref_set.obstacles == self._oset.obstacles:
+            self._oset = ref_set
+        if len(self._oset) == 0:
+            raise InputError("obstacles must hold at least one Obstacle, got an empty list")
+        self.obstacles = self._oset.obstacles
+        self.dim = int(self._oset.dim)
+        self.n_obstacles = len(self._oset)
+
+    def _set_limits(self, input_limits: Any, rate_limit: Any,
+                    dt: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """Check and store the input box and the rate limit; returns the box ``(lb, ub)``."""
+        lb, ub = input_box(input_limits, len(self.lower))
         self.input_limits = (lb, ub)
         self._rate: np.ndarray | None
-        if rate_limit is None:
-            self._rate = None
-            self.dt = None if dt is None else positive(dt, "dt", " [s]")
-        else:
-            a = check_vector("rate_limit", rate_limit, nl)
-            if not np.all(np.isfinite(a)) or np.any(a <= 0):
-                raise InputError(f"rate_limit must be finite and > 0, got {a.tolist()}")
-            if dt is None:
-                raise InputError(f"rate_limit needs dt > 0 [s], got dt={dt!r}")
-            self.dt = positive(dt, "dt (needed by rate_limit)", " [s]")
-            self._rate = a * self.dt
+        self._rate, self.dt = rate_bounds(rate_limit, dt, len(self.lower))
         self.rate_limit = None if self._rate is None else self._rate / self.dt  # type: ignore[operator]
-        w = np.ones(n) if weights is None else check_vector("weights", weights, n)
+        return lb, ub
+
+    def _set_reference(self, reference: Any, scaling: Any) -> None:
+        """Check and store the reference and the scale factors ``ξ`` of the "edsm" rows."""
+        n = self.dim
         if reference is not None and not callable(getattr(reference, "modulate", None)):
             raise InputError(
                 f"reference must be None or have modulate(x, f_x, t), got {type(reference)}"
@@ -373,53 +318,54 @@ class SafetyFilter:
         if not callable(getattr(scaling, "xi", None)):
             raise InputError(f"scaling must have a vectorised xi(h), got {scaling!r}")
         self.scaling = scaling
-        self.spec = ProjectionSpec(
-            nz=n,
-            n_rows=N,
-            weights=tuple(float(v) for v in w),
-            slack_weight=float(slack_weight),
-            slack_linear=float(slack_linear),
-            fixed=self.upper,
-        )
-        self.solver = solver
+        # the "edsm" rows' ξ (edsm_qp.qp.rows.row_bounds): a ScaleFactors' own function on the
+        # clamped h where it has one (the wrapper's conversions cost more than the function)
+        xi_fn = getattr(scaling, "xi_fn", None)
+        edsm = self.rows == "edsm"
+        self._xi_fn = xi_fn if callable(xi_fn) and edsm else None
+        self._xi = scaling.xi if edsm else None
+
+    def _set_backend(self, solver: str, rescue: bool, time_limit: float | None,
+                     solver_settings: dict[str, Any]) -> None:
+        """The backend, its rescue and the compiled path, as the registry
+        (:data:`edsm_qp.qp.backends.SOLVERS`) says for ``solver``."""
         if time_limit is not None:
             self.time_limit: float | None = positive(time_limit, "time_limit", " [s]")
         else:
             self.time_limit = None
         settings = dict(solver_settings)
-        is_osqp = isinstance(solver, str) and solver.lower() == "osqp"
         if "time_limit" in settings:
             raise InputError("give time_limit [s] as SafetyFilter(time_limit=...), not as a "
                              f"solver setting (got time_limit={settings['time_limit']!r})")
-        is_daqp = isinstance(solver, str) and solver.lower() in ("daqp", "exact")
-        if (is_osqp or is_daqp) and self.time_limit is not None:
+        choice = solver_choice(solver)
+        if choice.time_limit and self.time_limit is not None:
             settings["time_limit"] = self.time_limit
         self._rescue: Any = None
-        if is_osqp and rescue:
-            from edsm_qp.qp.daqp_core import DAQPCore, daqp_available
-
-            # an exact solve answers where OSQP does not converge: faster than a cold OSQP
-            # restart, exact; where OSQP's hard stage stalls it answers at once
-            settings.setdefault("restart", False)
-            settings.setdefault("max_iter", SMALL_RESCUE_MAX_ITER
-                                if self.spec.n_rows < SMALL_QP_ROWS else RESCUE_MAX_ITER)
-            if daqp_available():
-                self._rescue = DAQPCore(self.spec)
-            settings.setdefault("stall_exit", self._rescue is not None)
-        is_exact = isinstance(solver, str) and solver.lower() == "exact"
-        # "exact": the compiled path (edsm_qp.qp.exact), DAQP where it does not answer
-        self.backend = make_backend(self.spec, "daqp" if is_exact else solver, **settings)
+        if rescue and choice.rescue is not None:
+            self._rescue = RESCUES[choice.rescue](self.spec, settings)
+        self.backend = make_backend(self.spec, choice.backend, **settings)
+        self._compiled = choice.compiled
         self._batch_exact: Any = None
         self._batch_ws: Any = None
         eps = real_number(solver_settings.get("eps_abs", DEFAULT_OSQP_SETTINGS["eps_abs"]),
                           "eps_abs")
         self._active_tol = max(10.0 * eps, 1e-6)
-        self._up = np.asarray(self.upper, dtype=int)
-        self._lo = np.asarray(self.lower, dtype=int)
-        self._z_prev: np.ndarray | None = None
         # OSQP core: rows and box are written straight into its problem vectors (no copies);
         # unbounded limits are stored as ±OSQP_INFTY there
         self._direct = isinstance(self.backend, OSQPCore)
+        # OSQP with the rows, normalisation and finish compiled (no time limit: its best
+        # effort is the Python path's)
+        self._native_osqp = (choice.compiled == "osqp" and self._direct
+                             and self.time_limit is None
+                             and getattr(self.backend, "_ext", None) is not None)
+
+    def _set_buffers(self, lb: np.ndarray, ub: np.ndarray) -> None:
+        """The per-call buffers of the Python path (OSQP's own vectors where it is the
+        backend) and the box as stored in them."""
+        n, N = self.dim, self.n_obstacles
+        self._up = np.asarray(self.upper, dtype=int)
+        self._lo = np.asarray(self.lower, dtype=int)
+        self._z_prev: np.ndarray | None = None
         if isinstance(self.backend, OSQPCore):
             bufs = self.backend.buffers()
             big = self.backend.infinity
@@ -431,7 +377,7 @@ class SafetyFilter:
             self._zl, self._zu = np.empty(n), np.empty(n)
             self._G, self._b = np.empty((N, n)), np.empty(N)
             self._inactive = -np.inf
-            self._big = 1e30
+            self._big = SOLVER_INF
         self._box = (np.maximum(lb, -big), np.minimum(ub, big))  # as stored in the buffers
         self._zl[self._lo], self._zu[self._lo] = self._box
         # the physical box, copied into the buffers every call (the solve normalises them)
@@ -446,18 +392,6 @@ class SafetyFilter:
         if up:  # a slice when the indices are contiguous and increasing (cheaper than fancy)
             contiguous = list(up) == list(range(up[0], up[0] + len(up)))
             self._up_sl = slice(up[0], up[0] + len(up)) if contiguous else self._up
-        xi_fn = getattr(scaling, "xi_fn", None)
-        # edsm_qp.scaling.ScaleFactors: call its function on the clamped h directly (the
-        # wrapper's conversions cost more than the function)
-        self._xi_fn = xi_fn if callable(xi_fn) else None
-        self._native: Any = None
-        self._fused = False
-        # OSQP with the rows, normalisation and finish compiled (no time limit: its best
-        # effort is the Python path's)
-        self._native_osqp = (self._direct and self.time_limit is None
-                             and getattr(self.backend, "_ext", None) is not None)
-        if is_exact or self._native_osqp:
-            self._setup_native()
 
     def _setup_native(self) -> None:
         """The compiled workspace of ``solver="exact"`` and of the OSQP default
@@ -465,21 +399,9 @@ class SafetyFilter:
         ws = self._new_workspace()
         if ws is None:  # pragma: no cover - the extension is built where a compiler is
             return
-        oset = self._oset
         power_inv = float(getattr(self.scaling, "power_inv", 0.0) or 0.0)
-        mode = 0 if self.rows == "cbf" else 1
-        if self.rows == "cbf" or power_inv > 0.0:  # the rows C evaluates itself
-            if getattr(oset, "_all_fast", False):
-                arr = [np.ascontiguousarray(a, dtype=np.float64)
-                       for a in (oset._C0, oset._V, oset._inv_a)]
-                ws.set_obstacles(*arr, bool(oset._moving), self.gamma, mode, power_inv)
-                self._fused = True
-            elif getattr(oset, "_all_half", False) and oset._half is not None:
-                _, normals, offsets = oset._half
-                ws.set_halfspaces(np.ascontiguousarray(normals, dtype=np.float64),
-                                  np.ascontiguousarray(offsets, dtype=np.float64),
-                                  self.gamma, mode, power_inv)
-                self._fused = True
+        # the rows C evaluates itself (edsm_qp.qp.rows.load_native_obstacles)
+        self._fused = load_native_obstacles(ws, self._oset, self.rows, self.gamma, power_inv)
         self._native = ws
         # the physical box (±inf for no bound); constant without rate limit and upper part
         big = self._big
@@ -532,7 +454,7 @@ class SafetyFilter:
         # bound is a minimum, so only a bound of +inf or NaN is an error (checked below)
         with np.errstate(over="ignore", invalid="ignore"):
             norm = np.sqrt((Gr * Gr).sum(axis=1))
-        target = self._row_bounds(H, Gr, Ht, f)
+        target = row_bounds(H, Gr, Ht, f, self._neg_gamma, self._xi_fn, self._xi)
         if not (all(v < math.inf for v in target.tolist())  # +inf or NaN; -inf: inactive
                 and all(v < math.inf for v in norm.tolist())):
             raise NonFiniteError(
@@ -541,15 +463,7 @@ class SafetyFilter:
             )
         G = self._G
         b = self._b
-        if norm.min() > _GRAD_EPS:
-            np.divide(target, norm, out=b)
-            np.divide(Gr, norm[:, None], out=G)
-        else:  # a vanishing gradient (at a centre): that row is inactive
-            ok = norm > _GRAD_EPS
-            inv = 1.0 / np.where(ok, norm, 1.0)
-            np.multiply(target, inv, out=b)
-            b[~ok] = self._inactive
-            np.multiply(Gr, inv[:, None], out=G)
+        unit_rows(target, Gr, norm, G, b, self._inactive)
         zl, zu = self._zl, self._zu
         np.copyto(zl, self._zl0)
         np.copyto(zu, self._zu0)
@@ -565,23 +479,6 @@ class SafetyFilter:
                 zl[self._lo] = lb
                 zu[self._lo] = ub
         return ProjectionData(r, zl, zu, G, b, norm)
-
-    def _row_bounds(
-        self, H: np.ndarray, Gr: np.ndarray, Ht: np.ndarray, f: np.ndarray
-    ) -> np.ndarray:
-        """``(N,)`` the rows' bounds on ``∇h_i·z`` before the division by ``|∇h_i|``: ``β_i −
-        ∂_t h_i`` (module docstring); far from an obstacle (``|x|, |f| ~ 1e200``) a product
-        may overflow to ``±inf`` (the bound is a minimum, so only ``+inf`` or NaN is an error,
-        which the callers check)."""
-        with np.errstate(over="ignore", invalid="ignore"):
-            if self.rows == "edsm":
-                xi_fn = self._xi_fn
-                xi = xi_fn(np.maximum(H, 0.0)) if xi_fn is not None else self.scaling.xi(H)
-                target = np.minimum(xi * (Gr @ f + Ht), H * self._neg_gamma)
-            else:
-                target = H * self._neg_gamma
-            target -= Ht
-        return target
 
     def problem_data(
         self, x: Any, f_x: Any, t: float = 0.0, *, z_prev: Any = None
@@ -680,7 +577,8 @@ class SafetyFilter:
             rows: tuple[Any, ...] = (x, f, t)
         else:
             H, Gr, Ht = self._oset.evaluate_one(x, t)
-            rows = (np.ascontiguousarray(Gr), self._row_bounds(H, Gr, Ht, f))
+            rows = (np.ascontiguousarray(Gr),
+                    row_bounds(H, Gr, Ht, f, self._neg_gamma, self._xi_fn, self._xi))
         if not self._native_osqp:  # solver="exact": the whole call in C
             call = ws.call if self._fused else ws.call_rows
             code, iters, scale = call(*rows, r, zl, zu, out, outb)
@@ -718,61 +616,35 @@ class SafetyFilter:
         ``failed``: the backend already failed on this call (the compiled path's OSQP
         solve, and its exact solve after it): DAQP at once."""
         r, zl, zu, G, b = d.r, d.zl, d.zu, d.G, d.b
-        z0 = np.minimum(np.maximum(r, zl), zu)
-        gap = b - G @ z0
-        sigma = float(gap.max())
         common: dict[str, Any] = {"row_scale": d.row_scale, "t_qp": t2, "pre_time": t1 - t0,
                                   "t_call": t0}
-        mag = float(np.abs(z0).max())
-        tol = _ROUNDOFF * (mag + abs(float(b[int(gap.argmax())])))
-        if self.feasible_shortcut:
-            tol = max(tol, _SHORTCUT_TOL * mag)
-        if not sigma > tol or not math.isfinite(sigma):
-            # the clipped reference meets every row: it is the optimum (diagonal W)
-            raw = RawSolution(z0, "solved", True, 0)
-            scale = max(mag, _TINY)
-            return finish(raw, r, zl, zu, G, b, slack_tol=math.inf,
-                          active_tol=self._active_tol * scale, solver="shortcut", **common)
-        big = self._big
-        inv = 1.0 / sigma
-        box = (zl.copy(), zu.copy())
         # the normalised problem, written in place (OSQP buffers hold ±OSQP_INFTY for inf)
+        big = self._big
         if self._rate is None:
             inf_l, inf_u = self._inf_l, self._inf_u
         else:
             inf_l, inf_u = ~(np.abs(zl) < big), ~(np.abs(zu) < big)
-        zl -= z0
-        zl *= inv
-        zu -= z0
-        zu *= inv
-        np.maximum(zl, -big, out=zl)
-        np.minimum(zu, big, out=zu)
-        if inf_l.any():
-            zl[inf_l] = -big if self._direct else -np.inf
-        if inf_u.any():
-            zu[inf_u] = big if self._direct else np.inf
-        np.multiply(gap, inv, out=b)
-        np.maximum(b, -big, out=b)
-        rn = r - z0
-        rn *= inv
-        np.maximum(rn, -big, out=rn)
-        np.minimum(rn, big, out=rn)
+        z0, sigma, mag, rn, box = normalise_in_place(
+            r, zl, zu, G, b, inf_l, inf_u, big, big if self._direct else np.inf,
+            _SHORTCUT_TOL if self.feasible_shortcut else 0.0)
+        if rn is None or box is None:
+            # the clipped reference meets every row: it is the optimum (diagonal W)
+            raw = RawSolution(z0, "solved", True, 0)
+            scale = max(mag, TINY)
+            return finish(raw, r, zl, zu, G, b, slack_tol=math.inf,
+                          active_tol=self._active_tol * scale, solver="shortcut", **common)
         limit = self.time_limit
         raw = failed if failed is not None else self._backend_solve(rn, zl, zu, G, b)
         solver = self.backend.name
-        if not raw.ok and self._rescue is not None:
-            left = None if limit is None else limit - (time.perf_counter() - t2)
-            if left is None or left > 0.0:
-                exact = self._rescue.solve(rn, zl, zu, G, b, time_limit=left)
-                if exact.ok or limit is None:
-                    raw = RawSolution(exact.z, exact.status, exact.ok,
-                                      raw.iterations + exact.iterations)
-                    solver = "daqp"
+        if not raw.ok and self._rescue is not None:  # edsm_qp.qp.rescue
+            raw, rescued = daqp_rescue(self._rescue, raw, rn, zl, zu, G, b, limit, t2)
+            if rescued:
+                solver = "daqp"
         if not raw.ok and (raw.status == "time_limit_reached" or (
                 limit is not None and time.perf_counter() - t2 >= limit)):
             # out of time (OSQP stopped at its limit, or stopped otherwise with no time left
             # for DAQP): the best point found, never the plain fallback
-            raw = self._best_effort(raw, rn, zl, zu, G, b)
+            raw = best_effort(self.spec, raw, rn, zl, zu, G, b)
         return finish(raw, rn, zl, zu, G, b, slack_tol=self.slack_tol,
                       active_tol=self._active_tol, scale=sigma, offset=z0, reference=r,
                       box=box, solver=solver, **common)
@@ -783,28 +655,6 @@ class SafetyFilter:
         if self._direct:  # the data is already in the OSQP vectors
             return self.backend.solve_prepared(r)  # type: ignore[attr-defined]
         return self.backend.solve(r, zl, zu, G, b)
-
-    def _best_effort(
-        self, raw: RawSolution, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray,
-        b: np.ndarray,
-    ) -> RawSolution:
-        """Out of time: the better of the solver's last iterate and ``δ = 0`` (the clipped
-        reference) by the QP's cost, status ``"time_limit_reached"``."""
-        w, rho_s = self.spec.w, self.spec.slack_weight
-        act = b > INACTIVE
-        lin = slack_linear_weight(self.spec, r, zl, zu)
-
-        def cost(z: np.ndarray) -> float:
-            s = np.maximum(b[act] - G[act] @ z, 0.0)
-            return float(0.5 * w @ (z - r) ** 2 + 0.5 * rho_s * s @ s + lin * s.sum())
-
-        best = np.zeros_like(r)
-        z = raw.z
-        if z is not None and np.isfinite(z).all():
-            zc = np.minimum(np.maximum(z, zl), zu)
-            if cost(zc) < cost(best):
-                best = zc
-        return RawSolution(best, "time_limit_reached", False, raw.iterations)
 
     def filter_batch(self, X: Any, F: Any, t: float = 0.0) -> FilterBatchResult:
         """Filter ``K`` states at once (Monte Carlo, swarms, field plots), exactly.
@@ -863,17 +713,8 @@ class SafetyFilter:
             if not np.isfinite(R).all():
                 raise NonFiniteError("reference returned non-finite values")
         H, Gr, Ht = self._oset.evaluate_batch(Xa, tf)
-        with np.errstate(over="ignore", invalid="ignore"):  # as in _data: checked below
-            norm = np.sqrt((Gr * Gr).sum(axis=2))
-            if self.rows == "edsm":
-                xi_fn = self._xi_fn
-                Hc = np.maximum(H, 0.0)
-                xi = xi_fn(Hc) if xi_fn is not None else self.scaling.xi(Hc)
-                target = np.minimum(xi * (np.einsum("kin,kn->ki", Gr, Fa) + Ht),
-                                    H * self._neg_gamma)
-            else:
-                target = H * self._neg_gamma
-            target = target - Ht
+        # edsm_qp.qp.rows; overflow to ±inf as in _data: checked below
+        target, norm = row_bounds_batch(H, Gr, Ht, Fa, self._neg_gamma, self._xi_fn, self._xi)
         if not ((target < np.inf).all() and (norm < np.inf).all()):
             k = int(np.argmax(~((target < np.inf) & (norm < np.inf)).all(axis=1)))
             raise NonFiniteError(f"the obstacle rows of state {k} (x={Xa[k].tolist()}, "
@@ -889,7 +730,8 @@ class SafetyFilter:
         if ws is None:
             out = self._batch_numpy(R, Fa, Gr, target, norm, zl, zu)
         else:
-            out = self._batch_native(ws, R, Fa, Gr, target, norm, zl, zu)
+            out = solve_states_compiled(ws, R, Fa, Gr, target, norm, zl, zu,
+                                        self._batch_numpy)
         value, status, slack, active, violated, solver, scale, iters = out
         return FilterBatchResult(value, R, status, slack, active, violated, solver, scale, iters,
                                  time.perf_counter() - t0)
@@ -910,110 +752,22 @@ class SafetyFilter:
             self._batch_ws = self._new_workspace()
         return self._batch_ws
 
-    def _batch_native(
-        self, ws: Any, R: np.ndarray, Fa: np.ndarray, Gr: np.ndarray, target: np.ndarray,
-        norm: np.ndarray, zl: np.ndarray, zu: np.ndarray,
-    ) -> tuple[Any, ...]:
-        """:meth:`filter_batch` by the compiled exact path, state by state in C; the states
-        it defers go to :meth:`_batch_numpy`."""
-        K, n = R.shape
-        N = self.n_obstacles
-        out = np.empty((K, n + N))
-        outb = np.empty((K, 2 * N), dtype=bool)
-        codes = np.empty(K, dtype=np.intc)
-        iters = np.empty(K, dtype=np.intc)
-        scale = np.empty(K)
-        ws.batch(np.ascontiguousarray(Gr), np.ascontiguousarray(target),
-                 np.ascontiguousarray(R), zl, zu, out, outb, codes, iters, scale)
-        value, slack = out[:, :n], out[:, n:]
-        active, violated = outb[:, :N], outb[:, N:]
-        short = codes == SHORTCUT
-        scale[short] = np.maximum(np.abs(value[short]).max(axis=1), _TINY)
-        status = np.where(codes == SLACK, "solved_with_slack", "solved").astype(object)
-        solver = np.where(short, "shortcut", "exact").astype(object)
-        iters = iters.astype(int)
-        rest = np.flatnonzero(codes >= DEFER)
-        if rest.size:  # the Python path, exactly (DAQP where its batch solvers do not settle)
-            sub = self._batch_numpy(R[rest], Fa[rest], Gr[rest], target[rest], norm[rest],
-                                    zl[rest], zu[rest])
-            arrays: list[np.ndarray] = [value, status, slack, active, violated, solver, scale,
-                                        iters]
-            for arr, part in zip(arrays, sub):
-                arr[rest] = part
-        return (value, status.astype(str), slack, active, violated, solver.astype(str), scale,
-                iters)
-
     def _batch_numpy(
         self, R: np.ndarray, Fa: np.ndarray, Gr: np.ndarray, target: np.ndarray,
         norm: np.ndarray, zl: np.ndarray, zu: np.ndarray,
     ) -> tuple[Any, ...]:
-        """:meth:`filter_batch` in numpy (the reference of the compiled path): value, status,
-        slack, active, violated, solver, scale, iterations."""
-        from edsm_qp.qp.batch import solve_batch_enum, solve_batch_rows
-        from edsm_qp.qp.daqp_core import DAQPCore
+        """:meth:`filter_batch` in numpy (:func:`edsm_qp.qp.batch_states.solve_states`)."""
+        return solve_states(self.spec, R, Fa, Gr, target, norm, zl, zu,
+                            self._up if self.upper else None, self.slack_tol,
+                            self._active_tol, self._batch_daqp)
 
-        K = R.shape[0]
-        N = self.n_obstacles
-        ok_row = norm > _GRAD_EPS
-        inv = 1.0 / np.where(ok_row, norm, 1.0)
-        b = np.where(ok_row, target * inv, -np.inf)
-        G = Gr * inv[:, :, None]
-        z0 = np.minimum(np.maximum(R, zl), zu)
-        gap = b - np.einsum("kin,kn->ki", G, z0)
-        sigma = gap.max(axis=1)
-        istar = gap.argmax(axis=1)
-        floor = _ROUNDOFF * (np.abs(z0).max(axis=1) + np.abs(b[np.arange(K), istar]))
-        solve = sigma > floor
-        value = z0.copy()
-        solver = np.full(K, "shortcut", dtype=object)
-        iters = np.zeros(K, dtype=int)
-        idx = np.flatnonzero(solve)
-        if idx.size:
-            sg = sigma[idx, None]
-            with np.errstate(invalid="ignore"):
-                rn = (R[idx] - z0[idx]) / sg
-                zln = np.where(np.isfinite(zl[idx]), (zl[idx] - z0[idx]) / sg, zl[idx])
-                zun = np.where(np.isfinite(zu[idx]), (zu[idx] - z0[idx]) / sg, zu[idx])
-            bn = gap[idx] / sg
-            Gi = G[idx]
-            if N <= BATCH_MAX_ROWS:
-                # small problems: every working set at once; the rest by the active-set loop
-                delta, conv = solve_batch_enum(self.spec, rn, zln, zun, Gi, bn)
-                iters[idx] = 1
-                rest = np.flatnonzero(~conv)
-                if rest.size:
-                    d2, c2, its = solve_batch_rows(self.spec, rn[rest], zln[rest], zun[rest],
-                                                   Gi[rest], bn[rest])
-                    delta[rest], conv[rest] = d2, c2
-                    iters[idx[rest]] = its
-                solver[idx] = "batch"
-            else:  # many rows: one exact DAQP solve per state is faster
-                delta = np.empty_like(rn)
-                conv = np.zeros(idx.size, dtype=bool)
-            for j in np.flatnonzero(~conv):  # one by one, exactly
-                if self._batch_exact is None:
-                    self._batch_exact = DAQPCore(self.spec)
-                raw = self._batch_exact.solve(rn[j], zln[j], zun[j], Gi[j], bn[j])
-                if not raw.ok or raw.z is None:  # pragma: no cover - DAQP solves these
-                    raise RuntimeError(f"DAQP failed on a batch state: {raw.status}")
-                delta[j] = raw.z
-                iters[idx[j]] += raw.iterations
-                solver[idx[j]] = "daqp"
-            delta = np.minimum(np.maximum(delta, zln), zun)
-            value[idx] = z0[idx] + sg * delta
-        np.maximum(value, zl, out=value)
-        np.minimum(value, zu, out=value)
-        if self.upper:
-            value[:, self._up] = Fa[:, self._up]
-        rows_gap = gap - np.einsum("kin,kn->ki", G, value - z0)
-        short = np.maximum(rows_gap, 0.0)
-        scale = np.where(solve, sigma, np.maximum(np.abs(z0).max(axis=1), _TINY))
-        violated = short > self.slack_tol * sigma[:, None]
-        violated &= solve[:, None]
-        active = rows_gap >= -self._active_tol * scale[:, None]
-        slack = short * norm
-        status = np.where(violated.any(axis=1), "solved_with_slack", "solved")
-        return value, status, slack, active, violated, solver.astype(str), scale, iters
+    def _batch_daqp(self) -> Any:
+        """The DAQP core of the batch states solved one by one (built on first use)."""
+        if self._batch_exact is None:
+            from edsm_qp.qp.daqp_core import DAQPCore
+
+            self._batch_exact = DAQPCore(self.spec)
+        return self._batch_exact
 
     def __call__(self, x: Any, f_x: Any, t: float = 0.0) -> np.ndarray:
         """The filtered velocity only (``filter(x, f_x, t).velocity``), ``(n,)``."""

@@ -31,7 +31,8 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from edsm_qp._validate import as_real_array
+from edsm_qp._validate import as_real_array, positive
+from edsm_qp.constants import INACTIVE
 from edsm_qp.errors import InputError, ShapeError
 from edsm_qp.qp.result import FilterResult
 
@@ -41,11 +42,11 @@ __all__ = [
     "ProjectionSpec",
     "RawSolution",
     "finish",
+    "input_box",
+    "rate_bounds",
     "slack_linear_weight",
 ]
 
-#: A row bound at or below this is treated as inactive (``-inf``).
-INACTIVE = -1e20
 
 
 class RawSolution(NamedTuple):
@@ -278,3 +279,36 @@ def check_vector(name: str, v: Any, size: int) -> np.ndarray:
     if a.shape != (size,):
         raise ShapeError(f"{name} must have shape ({size},) or be a scalar, got {a.shape}")
     return a
+
+
+def input_box(input_limits: Any, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """The checked box ``(lb, ub)`` (``(size,)`` each) of ``input_limits`` (a pair of scalars
+    or ``(size,)`` arrays [state units/s], ``±inf`` allowed; None: unbounded).  Raises
+    :class:`~edsm_qp.errors.InputError` for NaN, ``lb > ub`` or not a pair."""
+    if input_limits is None:
+        return np.full(size, -np.inf), np.full(size, np.inf)
+    try:
+        lo, hi = input_limits
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"input_limits must be a pair (lb, ub), got {input_limits!r}") from exc
+    lb = check_vector("input_limits[0]", lo, size)
+    ub = check_vector("input_limits[1]", hi, size)
+    if np.isnan(lb).any() or np.isnan(ub).any() or np.any(lb > ub):
+        raise InputError(
+            f"input_limits need lb <= ub without NaN, got lb={lb.tolist()}, ub={ub.tolist()}"
+        )
+    return lb, ub
+
+
+def rate_bounds(rate_limit: Any, dt: Any, size: int) -> tuple[np.ndarray | None, float | None]:
+    """``(a_max dt (size,) or None, dt [s] or None)`` of a rate limit ``a_max`` [state
+    units/s^2] (scalar or ``(size,)``, finite and ``> 0``), which needs ``dt > 0`` [s]."""
+    if rate_limit is None:
+        return None, (None if dt is None else positive(dt, "dt", " [s]"))
+    a = check_vector("rate_limit", rate_limit, size)
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise InputError(f"rate_limit must be finite and > 0, got {a.tolist()}")
+    if dt is None:
+        raise InputError(f"rate_limit needs dt > 0 [s], got dt={dt!r}")
+    step = positive(dt, "dt (needed by rate_limit)", " [s]")
+    return a * step, step

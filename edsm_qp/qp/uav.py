@@ -351,7 +351,7 @@ class UAVPolygonFilter:
         """The QP of :meth:`filter` solved by DAQP (where OSQP did not converge twice)."""
         import daqp
 
-        from edsm_qp.qp.daqp_core import _EXIT, DAQP_INF
+        from edsm_qp.qp.daqp_core import DAQP_INF, daqp_status
         from edsm_qp.qp.projection import RawSolution
 
         N, M = self._N, self._M
@@ -373,7 +373,7 @@ class UAVPolygonFilter:
             x, _, flag, info = daqp.solve(H, f, A, bu, bl, sense, primal_tol=1e-10)
         except Exception as exc:  # pragma: no cover - any failure of the extension is a status
             return RawSolution(None, f"solver_error: {type(exc).__name__}", False, 0)
-        status = _EXIT.get(int(flag), f"daqp_exitflag_{int(flag)}")
+        status = daqp_status(flag)
         ok = status == "solved"
         z = np.array(x[:2], dtype=float) if ok else None
         return RawSolution(z, status, ok, int(info.get("iterations", 0)))
