@@ -1,9 +1,11 @@
 /*
  * edsm_qp._native: the whole SafetyFilter call of the exact path in compiled code.
  *
- * The mathematics is that of edsm_qp/qp/filter.py (SafetyFilter._data, _solve) and
- * edsm_qp/qp/projection.py (finish), which stay the reference implementation; the tests hold
- * this file equal to them (tests/test_native.py).  One call:
+ * The mathematics is that of edsm_qp/qp/rows.py (rows_reference; eval_rows below is its
+ * "c_eval_rows" path), edsm_qp/qp/problem.py (normalise; prepare below is its "c_prepare"
+ * path) and edsm_qp/qp/projection.py (finish), which stay the reference implementation; the
+ * tests hold this file equal to them (tests/test_paths_qp.py by path, tests/test_native.py on
+ * whole calls).  One call:
  *
  *   rows      n_i = Gr_i / |Gr_i|, b_i = target_i / |Gr_i| (|Gr_i| <= 1e-12: inactive row);
  *   clip      z0 = clip(r, zl, zu)  (fixed components have zl = zu);

@@ -217,21 +217,23 @@ def _importable(module: str) -> Callable[[], bool]:
 class BackendRecord(NamedTuple):
     """One backend of :data:`BACKENDS`: ``build(spec, **settings)`` makes it (settings as the
     backend takes them, a bad one raises :class:`~edsm_qp.errors.InputError`);
-    ``available()`` says whether its package is installed; ``summary`` one line for the
-    docs."""
+    ``available()`` says whether its package is installed; ``tolerances``: it takes
+    ``eps_abs`` / ``eps_rel`` (OSQP's), which :class:`~edsm_qp.qp.uav.UAVSafetyFilter` passes
+    on; ``summary`` one line for the docs."""
 
     build: Callable[..., ProjectionBackend]
     available: Callable[[], bool]
+    tolerances: bool
     summary: str
 
 
 #: The backends built without qpsolvers (any other name goes through it).
 BACKENDS: dict[str, BackendRecord] = {
-    "osqp": BackendRecord(_build_osqp, _importable("osqp"),
+    "osqp": BackendRecord(_build_osqp, _importable("osqp"), True,
                           "OSQP, fixed sparsity, update + warm start (two stages)"),
-    "daqp": BackendRecord(_build_daqp, _importable("daqp"),
+    "daqp": BackendRecord(_build_daqp, _importable("daqp"), False,
                           "DAQP's dual active-set method, exact, called directly"),
-    "cvxpy": BackendRecord(_build_cvxpy, _importable("cvxpy"),
+    "cvxpy": BackendRecord(_build_cvxpy, _importable("cvxpy"), False,
                            "the same QP in cvxpy (DPP), the test reference"),
 }
 

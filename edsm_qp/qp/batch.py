@@ -109,13 +109,8 @@ def linear_weights(
 
 
 def solve_batch(
-    spec: ProjectionSpec,
-    r: np.ndarray,
-    zl: np.ndarray,
-    zu: np.ndarray,
-    G: np.ndarray,
-    b: np.ndarray,
-    max_iter: int = 30,
+    spec: ProjectionSpec, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray,
+    b: np.ndarray, max_iter: int = 30,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Solve ``K`` projection QPs.
 
@@ -231,13 +226,8 @@ def solve_batch(
 
 
 def solve_batch_rows(
-    spec: ProjectionSpec,
-    r: np.ndarray,
-    zl: np.ndarray,
-    zu: np.ndarray,
-    G: np.ndarray,
-    b: np.ndarray,
-    max_iter: int = 40,
+    spec: ProjectionSpec, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray,
+    b: np.ndarray, max_iter: int = 40,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     r"""The same ``K`` QPs as :func:`solve_batch`, with the slacks eliminated: systems of size
     ``N`` (rows) instead of ``2 (N + n)``.
@@ -372,11 +362,7 @@ def _enum_sets(m: int, N: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def solve_batch_enum(
-    spec: ProjectionSpec,
-    r: np.ndarray,
-    zl: np.ndarray,
-    zu: np.ndarray,
-    G: np.ndarray,
+    spec: ProjectionSpec, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray,
     b: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     r"""The QPs of :func:`solve_batch_rows` where at most :data:`ENUM_MAX_FREE` components are

@@ -434,6 +434,13 @@ class OSQPCore:
         return CoreBuffers(self._lz, self._uz, self._lb, self._GT.T)
 
     @property
+    def loads_vectors(self) -> bool:
+        """True when OSQP's extension is reached directly (its vectors are updated in place):
+        then :meth:`vectors` + :meth:`solve_loaded` is the fast route that the compiled path
+        of :mod:`edsm_qp.qp.exact` takes."""
+        return self._ext is not None
+
+    @property
     def infinity(self) -> float:
         """OSQP's infinity (1e30): bounds at or beyond it are inactive."""
         return self._inf

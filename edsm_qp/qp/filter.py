@@ -20,6 +20,12 @@ system a rate limit ``|z − z_prev| ≤ a_max Δt`` bounds the lower part inste
 the box.  Each row is divided by ``|n_i|`` (conditioning; the constraint is unchanged).  The
 linear slack weight ``ρ_1`` is **[our choice]**: it makes the penalty exact (see
 :mod:`edsm_qp.qp.projection`).
+
+This module orchestrates a call; the pieces are each in one place: the rows in
+:mod:`edsm_qp.qp.rows`, the normalisation in :mod:`edsm_qp.qp.problem` (each a reference with
+its fast paths and a ``PATHS`` table), the solver choice in the registry of
+:mod:`edsm_qp.qp.backends`, the rescue in :mod:`edsm_qp.qp.rescue`, ``filter_batch``'s solve in
+:mod:`edsm_qp.qp.batch_states`, the compiled call in :mod:`edsm_qp.qp.exact`.
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ from edsm_qp.qp.exact import DEFER, SHORTCUT, SLACK, SOLVE
 from edsm_qp.qp.problem import (
     NormalisedProblem,
     ProjectionData,
+    as_infinite,
     normalise,
     normalise_in_place,
 )
@@ -355,9 +362,8 @@ class SafetyFilter:
         self._direct = isinstance(self.backend, OSQPCore)
         # OSQP with the rows, normalisation and finish compiled (no time limit: its best
         # effort is the Python path's)
-        self._native_osqp = (choice.compiled == "osqp" and self._direct
-                             and self.time_limit is None
-                             and getattr(self.backend, "_ext", None) is not None)
+        self._native_osqp = (choice.compiled == "osqp" and isinstance(self.backend, OSQPCore)
+                             and self.time_limit is None and self.backend.loads_vectors)
 
     def _set_buffers(self, lb: np.ndarray, ub: np.ndarray) -> None:
         """The per-call buffers of the Python path (OSQP's own vectors where it is the
@@ -490,8 +496,7 @@ class SafetyFilter:
         xa, fa, tf = self._check(x, f_x, t)
         zp = self._prev(z_prev)
         d = self._data(xa, fa, tf, self._reference(xa, fa, tf), zp)
-        zl, zu, b = (np.where(a >= 1e30, np.inf, np.where(a <= -1e30, -np.inf, a))
-                     for a in d[1:3] + d[4:5])
+        zl, zu, b = (as_infinite(a) for a in d[1:3] + d[4:5])
         return ProjectionData(d.r.copy(), zl, zu, d.G.copy(), b, d.row_scale.copy())
 
     def _prev(self, z_prev: Any) -> np.ndarray | None:

@@ -243,11 +243,7 @@ def finish(
 
 
 def finite_box(
-    spec: ProjectionSpec,
-    r: np.ndarray,
-    zl: np.ndarray,
-    zu: np.ndarray,
-    G: np.ndarray,
+    spec: ProjectionSpec, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray,
     b: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Replace infinite box bounds by finite ones that cannot be active at the optimum.

@@ -21,7 +21,7 @@ import numpy as np
 
 from edsm_qp._validate import as_index, as_real_array, nonnegative, positive, real_number
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
-from edsm_qp.qp.backends import make_backend
+from edsm_qp.qp.backends import BACKENDS, make_backend
 from edsm_qp.qp.projection import ProjectionSpec, finish
 from edsm_qp.qp.result import FilterResult
 
@@ -90,18 +90,9 @@ class UAVSafetyFilter:
     """
 
     def __init__(
-        self,
-        n_obstacles: int,
-        a_max: float,
-        dims: int = 1,
-        slack_weight: float = 1e4,
-        eps_abs: float = 1e-6,
-        eps_rel: float = 1e-6,
-        *,
-        slack_linear: float = 0.0,
-        slack_tol: float = 1e-2,
-        solver: str = "osqp",
-        **osqp_settings: Any,
+        self, n_obstacles: int, a_max: float, dims: int = 1, slack_weight: float = 1e4,
+        eps_abs: float = 1e-6, eps_rel: float = 1e-6, *, slack_linear: float = 0.0,
+        slack_tol: float = 1e-2, solver: str = "osqp", **osqp_settings: Any,
     ) -> None:
         n_obs, nd = as_index(n_obstacles, "n_obstacles"), as_index(dims, "dims")
         if n_obs < 0:
@@ -121,7 +112,8 @@ class UAVSafetyFilter:
             slack_linear=nonnegative(slack_linear, "slack_linear", " [-]"),
         )
         settings = dict(osqp_settings)
-        if solver == "osqp":
+        record = BACKENDS.get(solver) if isinstance(solver, str) else None
+        if record is not None and record.tolerances:  # OSQP: eps_abs / eps_rel given here
             settings.setdefault("eps_abs", eps_abs)
             settings.setdefault("eps_rel", eps_rel)
         self.backend = make_backend(self.spec, solver, **settings)
@@ -219,15 +211,8 @@ class UAVPolygonFilter:
     """
 
     def __init__(
-        self,
-        n_obstacles: int,
-        a_max: float,
-        sides: int = 24,
-        slack_weight: float = 1e4,
-        eps_abs: float = 1e-6,
-        eps_rel: float = 1e-6,
-        *,
-        slack_tol: float = 1e-2,
+        self, n_obstacles: int, a_max: float, sides: int = 24, slack_weight: float = 1e4,
+        eps_abs: float = 1e-6, eps_rel: float = 1e-6, *, slack_tol: float = 1e-2,
         **osqp_settings: Any,
     ) -> None:
         import osqp
@@ -302,10 +287,9 @@ class UAVPolygonFilter:
 
         Raises
         ------
-        NonFiniteError
-            NaN/inf in ``a_ref`` or ``G``, NaN in ``lower``.
-        ShapeError
-            Wrong shapes.
+        NonFiniteError, ShapeError
+            As :meth:`UAVSafetyFilter.filter`: NaN/inf in ``a_ref`` or ``G``, NaN in ``lower``;
+            wrong shapes.
         """
         from edsm_qp.qp.core import osqp_status
         from edsm_qp.qp.projection import RawSolution
