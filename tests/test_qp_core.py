@@ -458,3 +458,51 @@ def test_rows_reachable_known_answers_and_the_compiled_flag():
         OSQPCore.solve_loaded = real  # type: ignore[method-assign]
     assert seen and all(a == b for a, b in seen)
     assert {a for a, _ in seen} == {True, False}
+
+
+def test_the_solver_registry():
+    """Every backend of the registry builds where it is installed and answers the same QP;
+    ``SafetyFilter``'s solver names map to their records (case-insensitive); other names
+    pass through to qpsolvers; a non-string is an InputError."""
+    from edsm_qp.qp.backends import BACKENDS, SOLVERS, SolverChoice, solver_choice
+    from edsm_qp.qp.rescue import RESCUES
+
+    spec = ProjectionSpec(nz=2, n_rows=1, weights=(1.0, 1.0), slack_weight=1e2,
+                          slack_linear=10.0)  # an exact penalty: the row holds
+    r, zl, zu = np.array([1.0, 0.0]), np.full(2, -2.0), np.full(2, 2.0)
+    G, b = np.array([[-1.0, 0.0]]), np.array([-0.5])  # z_0 <= 0.5
+    for name, record in BACKENDS.items():
+        assert record.available(), name
+        raw = record.build(spec).solve(r, zl, zu, G, b)
+        assert raw.ok and np.allclose(raw.z, [0.5, 0.0], atol=1e-4), name
+    for name, choice in SOLVERS.items():
+        assert solver_choice(name.upper()) == choice
+        assert choice.backend in BACKENDS
+        assert choice.rescue is None or choice.rescue in RESCUES
+        assert choice.compiled in (None, "call", "osqp")
+    assert solver_choice("Clarabel") == SolverChoice("clarabel", None, False, None)
+    with pytest.raises(InputError, match="solver must be a string"):
+        solver_choice(3)
+
+
+def test_obstacle_set_public_data_for_the_compiled_rows():
+    """``ObstacleSet.fast_data`` / ``halfspace_data``: the stacked, read-only arrays the
+    compiled rows use, None where not every obstacle is of that kind."""
+    from edsm_qp.obstacles import Ellipsoid, HalfSpace, ObstacleSet, Sphere
+
+    quads = ObstacleSet([Sphere([1.0, 2.0], 0.5),
+                         Ellipsoid([0.0, -1.0], [2.0, 4.0], velocity=[0.5, 0.0])])
+    fast = quads.fast_data()
+    assert fast is not None and fast.moving
+    np.testing.assert_array_equal(fast.C0, [[1.0, 2.0], [0.0, -1.0]])
+    np.testing.assert_array_equal(fast.V, [[0.0, 0.0], [0.5, 0.0]])
+    np.testing.assert_array_equal(fast.inv_a, [[2.0, 2.0], [0.5, 0.25]])
+    assert not fast.C0.flags.writeable and quads.halfspace_data() is None
+    halves = ObstacleSet([HalfSpace([3.0, 4.0], 1.0), HalfSpace([0.0, -1.0], 2.0)])
+    hs = halves.halfspace_data()
+    assert hs is not None and halves.fast_data() is None
+    np.testing.assert_allclose(hs.normals, [[0.6, 0.8], [0.0, -1.0]])
+    np.testing.assert_array_equal(hs.offsets, [halves.obstacles[0].offset, 2.0])
+    assert not hs.normals.flags.writeable
+    mixed = ObstacleSet([Sphere([0.0, 0.0], 1.0), HalfSpace([0.0, 1.0], 1.0)])
+    assert mixed.fast_data() is None and mixed.halfspace_data() is None
