@@ -76,12 +76,7 @@ from edsm_qp.qp.rescue import (
     daqp_rescue,
 )
 from edsm_qp.qp.result import FilterBatchResult, FilterResult
-from edsm_qp.qp.rows import (
-    load_native_obstacles,
-    row_bounds,
-    row_bounds_batch,
-    unit_rows,
-)
+from edsm_qp.qp.rows import batch_rows, load_native_obstacles, row_bounds, unit_rows
 
 # the QP's data and the rescue's limits are defined in edsm_qp.qp.problem and .rescue; their
 # names stay importable from here
@@ -717,13 +712,8 @@ class SafetyFilter:
                 raise ShapeError(f"reference returned shape {R.shape}, expected {(K, n)}")
             if not np.isfinite(R).all():
                 raise NonFiniteError("reference returned non-finite values")
-        H, Gr, Ht = self._oset.evaluate_batch(Xa, tf)
-        # edsm_qp.qp.rows; overflow to ±inf as in _data: checked below
-        target, norm = row_bounds_batch(H, Gr, Ht, Fa, self._neg_gamma, self._xi_fn, self._xi)
-        if not ((target < np.inf).all() and (norm < np.inf).all()):
-            k = int(np.argmax(~((target < np.inf) & (norm < np.inf)).all(axis=1)))
-            raise NonFiniteError(f"the obstacle rows of state {k} (x={Xa[k].tolist()}, "
-                                 f"f_x={Fa[k].tolist()}) overflow float64")
+        Gr, target, norm = batch_rows(self._oset, Xa, Fa, tf, self._neg_gamma, self._xi_fn,
+                                      self._xi)
         lb, ub = self.input_limits
         zl = np.empty((K, n))
         zu = np.empty((K, n))

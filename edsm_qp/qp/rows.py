@@ -33,10 +33,12 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from edsm_qp.constants import CODE_NONFINITE, GRAD_EPS
+from edsm_qp.errors import NonFiniteError
 
 __all__ = [
     "PATHS",
     "RowSpec",
+    "batch_rows",
     "load_native_obstacles",
     "row_bounds",
     "row_bounds_batch",
@@ -116,6 +118,23 @@ def row_bounds_batch(
     return target, norm
 
 
+def batch_rows(
+    oset: Any, X: np.ndarray, F: np.ndarray, t: float, neg_gamma: float,
+    xi_fn: Callable[[np.ndarray], np.ndarray] | None, xi: Callable[[Any], Any] | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``filter_batch``'s rows before the division: ``(Gr (K, N, n), target (K, N),
+    norm (K, N))`` at the states ``X`` with velocities ``F`` ``(K, n)``, time ``t`` [s]
+    (arguments of :func:`row_bounds`).  Raises :class:`~edsm_qp.errors.NonFiniteError` where a
+    bound is ``+inf`` or NaN or a gradient norm overflows (module docstring)."""
+    H, Gr, Ht = oset.evaluate_batch(X, t)
+    target, norm = row_bounds_batch(H, Gr, Ht, F, neg_gamma, xi_fn, xi)
+    if not ((target < np.inf).all() and (norm < np.inf).all()):
+        k = int(np.argmax(~((target < np.inf) & (norm < np.inf)).all(axis=1)))
+        raise NonFiniteError(f"the obstacle rows of state {k} (x={X[k].tolist()}, "
+                             f"f_x={F[k].tolist()}) overflow float64")
+    return Gr, target, norm
+
+
 def unit_rows(target: np.ndarray, Gr: np.ndarray, norm: np.ndarray, G: np.ndarray,
               b: np.ndarray, inactive: float) -> None:
     """Divide the rows by ``norm = |∇h|`` into ``G (N, n)`` and ``b (N,)`` (written in place);
@@ -165,10 +184,10 @@ def _path_single(oset: Any, x: np.ndarray, f: np.ndarray, t: float,
 
 def _path_batch(oset: Any, x: np.ndarray, f: np.ndarray, t: float,
                 spec: RowSpec) -> tuple[np.ndarray, np.ndarray]:
-    """``"batch"``: ``filter_batch``'s rows with ``K = 1``."""
-    H, Gr, Ht = oset.evaluate_batch(x[None], t)
+    """``"batch"``: ``filter_batch``'s rows (:func:`batch_rows`, :func:`unit_rows_batch`) with
+    ``K = 1``."""
     xi_fn, xi = xi_functions(spec)
-    target, norm = row_bounds_batch(H, Gr, Ht, f[None], -spec.gamma, xi_fn, xi)
+    Gr, target, norm = batch_rows(oset, x[None], f[None], t, -spec.gamma, xi_fn, xi)
     G, b = unit_rows_batch(target, Gr, norm)
     return G[0], b[0]
 
