@@ -13,11 +13,14 @@ of :mod:`edsm_qp.guidance.engagement` and :mod:`edsm_qp.guidance.laws`.  Quick u
 from __future__ import annotations
 
 from .engagement import (
+    COINCIDENT_DISTANCE,
     Engagement,
     RelativeKinematics,
     body_terms,
+    body_terms_2d,
     body_terms_3d,
     engagement,
+    frame_2d,
     frame_3d,
     normal_basis,
     relative_kinematics,
@@ -49,6 +52,7 @@ from .scenarios import (
 from .simulation import GuidanceMetrics, GuidanceResult, run_sweep, simulate
 
 __all__ = [
+    "COINCIDENT_DISTANCE",
     "EDSMGuidance",
     "Engagement",
     "G0",
@@ -69,8 +73,10 @@ __all__ = [
     "UAVSpec",
     "XI_FORMS",
     "body_terms",
+    "body_terms_2d",
     "body_terms_3d",
     "engagement",
+    "frame_2d",
     "frame_3d",
     "law_parameters",
     "list_scenarios",

@@ -41,7 +41,8 @@ For the target the same quantities are the range ``r``, LOS angle ``q``, ``r_dot
 bodies and any leading batch axes, e.g. time) and by :func:`body_terms` (the scalar form used
 by the guidance laws' hot path; tests check that both agree).
 
-Degenerate geometry: a body at zero distance (``d < 1e-12`` m) has no LOS; there the LOS is
+Degenerate geometry: a body at zero distance (``d <`` :data:`COINCIDENT_DISTANCE` = 1e-12 m) has
+no LOS; there the LOS is
 taken along the UAV heading (``theta = sigma``, so ``g = 0``) and the ``1/d`` terms
 (``theta_dot`` and the centripetal part of ``b``) are set to 0 **[our choice]**, so no NaN or
 inf ever leaves this module.
@@ -50,8 +51,9 @@ inf ever leaves this module.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -59,18 +61,25 @@ from numpy.typing import ArrayLike
 from ..errors import ShapeError
 
 __all__ = [
+    "COINCIDENT_DISTANCE",
+    "PATHS",
     "Engagement",
     "RelativeKinematics",
     "body_terms",
+    "body_terms_2d",
     "body_terms_3d",
     "engagement",
+    "frame_2d",
     "frame_3d",
+    "kinematics_reference",
     "normal_basis",
     "relative_kinematics",
 ]
 
-#: distance [m] below which a body is treated as coincident with the UAV
-_TINY = 1e-12
+#: Distance [m] below which a body is treated as coincident with the UAV (it then has no LOS:
+#: module docstring).  A floor on a distance in metres, not a divisor guard: it is far above
+#: :data:`edsm_qp.constants.TINY` and the same number as ``GRAD_EPS`` by chance only.
+COINCIDENT_DISTANCE = 1e-12
 
 
 @dataclass(frozen=True)
@@ -233,7 +242,7 @@ def relative_kinematics(
     vh = v_hat[..., None, :]
     r = bp - p[..., None, :]
     d = np.sqrt(np.sum(r * r, axis=-1))
-    coincident = d < _TINY
+    coincident = d < COINCIDENT_DISTANCE
     safe_d = np.where(coincident, 1.0, d)
     e = np.where(coincident[..., None], vh, r / safe_d[..., None])
     w = bv - v[..., None, None] * vh
@@ -331,7 +340,9 @@ def body_terms(
     px: float, py: float, cs: float, sn: float, v: float,
     bx: float, by: float, bvx: float, bvy: float, bax: float = 0.0, bay: float = 0.0,
 ) -> tuple[float, float, float, float, float]:
-    """Scalar LOS kinematics of one body (the hot-path form of :func:`relative_kinematics`).
+    """Scalar planar LOS kinematics of one body (the scalar form of :func:`relative_kinematics`).
+
+    The same numbers as :func:`body_terms_2d` (which the laws call), in the planar layout.
 
     Parameters
     ----------
@@ -349,22 +360,75 @@ def body_terms(
     tuple of float
         ``(d, d_dot, theta_dot, b, g)`` in [m], [m/s], [rad/s], [m/s^2], [-].
     """
+    d, dd, _, _, thd, b, g, _ = body_terms_2d((px, py), (cs, sn), v, (bx, by), (bvx, bvy),
+                                              (bax, bay))
+    return d, dd, thd, b, g
+
+
+def frame_2d(heading: float, flight_path: float = 0.0) -> tuple[float, ...]:
+    """Scalar planar basis in the layout of :func:`frame_3d` (the plane ``z = 0``, ``gamma = 0``).
+
+    Parameters
+    ----------
+    heading : float
+        Heading ``sigma`` [rad].
+    flight_path : float
+        Ignored (a planar UAV has none); there for the signature of :func:`frame_3d`.
+
+    Returns
+    -------
+    tuple of float
+        ``(cos s, sin s, 0, -sin s, cos s, 0, 0, 0, 1)``: ``v_hat``, ``e_1`` (left) and
+        ``e_2 = z`` (normal to the plane) [-].
+    """
+    cs = math.cos(heading)
+    sn = math.sin(heading)
+    return (cs, sn, 0.0, -sn, cs, 0.0, 0.0, 0.0, 1.0)
+
+
+def body_terms_2d(
+    p: Sequence[float], f: Sequence[float], v: float,
+    bp: Sequence[float], bv: Sequence[float], ba: Sequence[float] = (0.0, 0.0),
+) -> tuple[float, float, float, float, float, float, float, float]:
+    """Scalar planar LOS kinematics of one body, in the layout of :func:`body_terms_3d`.
+
+    The planar body as a 3-D one in the plane ``z = 0``: ``Omega = (0, 0, theta_dot)`` and
+    ``g = (g, 0)``, computed with planar operations (``hypot`` for the distance), so that one
+    law kernel serves both dimensions (:mod:`edsm_qp.guidance.kernel`).
+
+    Parameters and return values as for :func:`body_terms_3d`, with 2 floats for ``p``, ``bp``,
+    ``bv``, ``ba``; of the basis ``f`` only ``f[0], f[1] = cos(sigma), sin(sigma)`` are read
+    (:func:`frame_2d`).  The result is ``(d, d_dot, 0, 0, theta_dot, b, g, 0)``.
+
+    Raises
+    ------
+    ValueError
+        A body vector without exactly 2 components (the laws report it as a
+        :class:`~edsm_qp.errors.ShapeError`).
+    """
+    px, py = p
+    bx, by = bp
+    bvx, bvy = bv
+    bax, bay = ba
+    cs = f[0]
+    sn = f[1]
     rx = bx - px
     ry = by - py
     d = math.hypot(rx, ry)
     wx = bvx - v * cs
     wy = bvy - v * sn
-    if d < _TINY:
-        return d, wx * cs + wy * sn, 0.0, bax * cs + bay * sn, 0.0
+    if d < COINCIDENT_DISTANCE:
+        return d, wx * cs + wy * sn, 0.0, 0.0, 0.0, bax * cs + bay * sn, 0.0, 0.0
     ex = rx / d
     ey = ry / d
     w_perp = wy * ex - wx * ey
     return (
         d,
         wx * ex + wy * ey,
-        w_perp / d,
+        0.0, 0.0, w_perp / d,
         bax * ex + bay * ey + w_perp * w_perp / d,
         sn * ex - cs * ey,
+        0.0,
     )
 
 
@@ -422,7 +486,7 @@ def body_terms_3d(
     wx = bv[0] - v * f[0]
     wy = bv[1] - v * f[1]
     wz = bv[2] - v * f[2]
-    if d < _TINY:
+    if d < COINCIDENT_DISTANCE:
         return (d, wx * f[0] + wy * f[1] + wz * f[2], 0.0, 0.0, 0.0,
                 ba[0] * f[0] + ba[1] * f[1] + ba[2] * f[2], 0.0, 0.0)
     ex = rx / d
@@ -439,3 +503,52 @@ def body_terms_3d(
         -(f[3] * ex + f[4] * ey + f[5] * ez),
         -(f[6] * ex + f[7] * ey + f[8] * ez),
     )
+
+
+def _scalar_path(terms: Callable[..., tuple[float, ...]],
+                 frame: Callable[[float, float], tuple[float, ...]],
+                 layout: str) -> Callable[..., tuple[np.ndarray, ...]]:
+    """A scalar kinematics function as a :data:`PATHS` entry (loop over the bodies)."""
+
+    def path(uav_pos: ArrayLike, heading: float, speed: float, body_pos: ArrayLike,
+             body_vel: ArrayLike, body_acc: ArrayLike | None = None,
+             flight_path: float | None = None) -> tuple[np.ndarray, ...]:
+        p = np.asarray(uav_pos, dtype=float).tolist()
+        bp = np.asarray(body_pos, dtype=float)
+        ba = np.zeros_like(bp) if body_acc is None else np.asarray(body_acc, dtype=float)
+        f = frame(heading, 0.0 if flight_path is None else flight_path)
+        rows: list[tuple[Any, ...]] = []
+        for q, w, c in zip(bp.tolist(), np.asarray(body_vel, float).tolist(), ba.tolist(),
+                           strict=True):
+            if layout == "planar":
+                rows.append(body_terms(p[0], p[1], f[0], f[1], speed, *q, *w, *c))
+                continue
+            d, dd, ox, oy, oz, b, g1, g2 = terms(p, f, speed, q, w, c)
+            if layout == "2d":
+                rows.append((d, dd, oz, b, g1))
+            else:
+                rows.append((d, dd, (ox, oy, oz), b, (g1, g2)))
+        return tuple(np.array([r[j] for r in rows], dtype=float) for j in range(5))
+
+    return path
+
+
+def kinematics_reference(uav_pos: ArrayLike, heading: float, speed: float, body_pos: ArrayLike,
+                         body_vel: ArrayLike, body_acc: ArrayLike | None = None,
+                         flight_path: float | None = None) -> tuple[np.ndarray, ...]:
+    """The reference of :data:`PATHS`: :func:`relative_kinematics` of one UAV state as
+    ``(d, d_dot, theta_dot, b, g)`` (``theta_dot`` ``(K, 3)`` and ``g`` ``(K, 2)`` in 3-D)."""
+    rk = relative_kinematics(uav_pos, heading, speed, body_pos, body_vel, body_acc,
+                             flight_path)
+    return rk.d, rk.d_dot, rk.theta_dot, rk.b, rk.g
+
+
+#: The scalar (hot-path) forms of :func:`kinematics_reference`, each adapted to its call
+#: signature (one UAV state, ``K`` bodies): ``body_terms`` and ``body_terms_2d`` for planar
+#: arrays, ``body_terms_3d`` for 3-D ones (``tests/test_paths_guidance.py`` holds every entry
+#: equal to the reference).
+PATHS: dict[str, Callable[..., tuple[np.ndarray, ...]]] = {
+    "body_terms": _scalar_path(body_terms_2d, frame_2d, "planar"),
+    "body_terms_2d": _scalar_path(body_terms_2d, frame_2d, "2d"),
+    "body_terms_3d": _scalar_path(body_terms_3d, frame_3d, "3d"),
+}

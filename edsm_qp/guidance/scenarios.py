@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ScenarioError
+from .parameters import LAW_NAMES, XI_FORMS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -313,8 +314,6 @@ class SweepSpec:
     @classmethod
     def from_dict(cls, data: Any, where: str = "sweep") -> SweepSpec:
         """Build from the ``[sweep]`` table (``parameter``, ``values``, ``law``)."""
-        from .laws import LAW_NAMES
-
         d = _table(data, where)
         _check_keys(d, {"parameter", "values", "law"}, where)
         par = d.get("parameter")
@@ -380,8 +379,6 @@ def _guidance(data: Any, where: str = "guidance") -> LawParameters:
             if not isinstance(val, str):
                 raise ScenarioError(f"{where}.{key} must be a string, got {val!r}")
             if key == "xi_form":
-                from .laws import XI_FORMS
-
                 if val not in XI_FORMS:
                     raise ScenarioError(f"{where}.xi_form must be one of {XI_FORMS}, "
                                         f"got {val!r}")

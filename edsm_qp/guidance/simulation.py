@@ -27,9 +27,10 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError, ShapeError
-from .engagement import Engagement, engagement
-from .laws import G0, GuidanceLaw, Snapshot, make_law
+from ..errors import InputError
+from .engagement import Engagement
+from .laws import G0, GuidanceLaw, make_law
+from .motion import Motion, motion_for
 from .scenarios import GuidanceScenario
 
 __all__ = ["GuidanceMetrics", "GuidanceResult", "run_sweep", "simulate"]
@@ -170,25 +171,12 @@ class GuidanceResult:
     def engagement(self) -> Engagement:
         """Relative kinematics along the run (shapes ``(T,)`` / ``(T, N)``; 3-D as in
         :func:`~edsm_qp.guidance.engagement`)."""
-        sc = self.scenario
-        th, gt = self.target_heading, self.target_flight_path
-        spd = np.array([o.speed for o in sc.obstacles])
-        om = np.array([o.turn_rate for o in sc.obstacles])
-        ch, sh = np.cos(self.obstacle_heading), np.sin(self.obstacle_heading)
-        if self.dim == 2:
-            tv = sc.target.speed * np.stack((np.cos(th), np.sin(th)), axis=-1)
-            ov = np.stack((spd * ch, spd * sh), axis=-1)
-            oa = np.stack((-spd * om * sh, spd * om * ch), axis=-1)
-            return engagement(self.uav, self.heading, sc.uav.speed, self.target, tv,
-                              self.obstacles, ov, oa)
-        assert gt is not None and self.flight_path is not None
-        tv = sc.target.speed * np.stack((np.cos(gt) * np.cos(th), np.cos(gt) * np.sin(th),
-                                         np.sin(gt)), axis=-1)
-        wz = np.broadcast_to(np.array([o.vertical_speed for o in sc.obstacles]), ch.shape)
-        ov = np.stack((spd * ch, spd * sh, wz), axis=-1)
-        oa = np.stack((-spd * om * sh, spd * om * ch, np.zeros_like(ch)), axis=-1)
-        return engagement(self.uav, self.heading, sc.uav.speed, self.target, tv,
-                          self.obstacles, ov, oa, flight_path=self.flight_path)
+        zeros = np.zeros(self.t.shape[0])
+        fp = self.flight_path if self.flight_path is not None else zeros
+        tfp = self.target_flight_path if self.target_flight_path is not None else zeros
+        return motion_for(self.scenario).engagement(
+            self.uav, self.heading, fp, self.target, self.target_heading, tfp,
+            self.obstacles, self.obstacle_heading)
 
     def gamma(self, k: float | Sequence[float] | None = None,
               alpha: float | Sequence[float] | None = None) -> np.ndarray:
@@ -203,24 +191,6 @@ class GuidanceResult:
         return self.engagement().gamma(radii, kk, aa)
 
 
-def _segment_min(p0: tuple[float, ...], p1: tuple[float, ...]) -> float:
-    """Smallest norm on the segment p0 -> p1 (2 or 3 components)."""
-    if len(p0) == 2:
-        p0x, p0y = p0
-        dx = p1[0] - p0x
-        dy = p1[1] - p0y
-        aa = dx * dx + dy * dy
-        s = 0.0 if aa == 0.0 else min(1.0, max(0.0, -(p0x * dx + p0y * dy) / aa))
-        return math.hypot(p0x + s * dx, p0y + s * dy)
-    p0x, p0y, p0z = p0
-    dx = p1[0] - p0x
-    dy = p1[1] - p0y
-    dz = p1[2] - p0z
-    aa = dx * dx + dy * dy + dz * dz
-    s = 0.0 if aa == 0.0 else min(1.0, max(0.0, -(p0x * dx + p0y * dy + p0z * dz) / aa))
-    return math.hypot(p0x + s * dx, p0y + s * dy, p0z + s * dz)
-
-
 def _entry(p0: tuple[float, ...], p1: tuple[float, ...], radius: float) -> float:
     """First s in [0, 1] with |p0 + s (p1 - p0)| = radius (0 if already inside)."""
     dd = [b - a for a, b in zip(p0, p1, strict=True)]
@@ -231,6 +201,38 @@ def _entry(p0: tuple[float, ...], p1: tuple[float, ...], radius: float) -> float
         return 0.0
     disc = max(bb * bb - aa * cc, 0.0)
     return min(1.0, max(0.0, (-bb - math.sqrt(disc)) / aa))
+
+
+def _law(scenario: GuidanceScenario, law: str | GuidanceLaw,
+         law_params: dict[str, Any]) -> GuidanceLaw:
+    """The law object of a :func:`simulate` call (checked)."""
+    if not isinstance(scenario, GuidanceScenario):
+        raise InputError(f"scenario must be a GuidanceScenario, got {type(scenario).__name__}")
+    if isinstance(law, str):
+        law = make_law(law, scenario, **law_params)
+    elif law_params:
+        raise InputError(f"law parameters {sorted(law_params)} given with a law object; "
+                         "pass them to make_law instead")
+    if not callable(law):
+        raise InputError(f"law must be a law name or a callable GuidanceLaw, got {law!r}")
+    return law
+
+
+def _start_notes(mo: Motion, S: np.ndarray, radii: np.ndarray,
+                 notes: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Notes on the start (UAV or target inside an obstacle); returns the start's relative
+    positions ``(nb - 1, d)``, obstacle distances and the target-inside flags."""
+    dim = mo.dim
+    rel0 = S[1:, :dim] - S[0, :dim]
+    dist0 = mo.norms(rel0)
+    for jj in np.flatnonzero(dist0[1:] < radii).tolist():
+        notes.append(f"UAV starts inside obstacle {jj}'s safety {mo.shape} "
+                     f"(distance {dist0[1 + jj]:.3g} m < R = {radii[jj]:.3g} m)")
+    tgt_in = mo.norms(S[2:, :dim] - S[1, :dim]) < radii if mo.n_obs else np.zeros(0, bool)
+    for jj in np.flatnonzero(tgt_in).tolist():
+        notes.append(f"target starts inside obstacle {jj}'s safety {mo.shape}: interception "
+                     "and avoidance conflict")
+    return rel0, dist0[1:].copy(), tgt_in
 
 
 def simulate(
@@ -253,99 +255,28 @@ def simulate(
     -------
     GuidanceResult
     """
-    if not isinstance(scenario, GuidanceScenario):
-        raise InputError(f"scenario must be a GuidanceScenario, got {type(scenario).__name__}")
-    if isinstance(law, str):
-        law = make_law(law, scenario, **law_params)
-    elif law_params:
-        raise InputError(f"law parameters {sorted(law_params)} given with a law object; "
-                         "pass them to make_law instead")
-    if not callable(law):
-        raise InputError(f"law must be a law name or a callable GuidanceLaw, got {law!r}")
+    law = _law(scenario, law, law_params)
+    mo = motion_for(scenario)  # everything that depends on the dimension
     sim = scenario.simulation
-    dim = scenario.dim
-    three = dim == 3
-    n_obs = len(scenario.obstacles)
-    nb = n_obs + 2
-    v = scenario.uav.speed
-    tgt = scenario.target
+    dim = mo.dim
     dt_c = 1.0 / sim.control_rate
     n_sub = sim.substeps
     h = dt_c / n_sub
     n_steps = max(1, int(math.ceil(sim.t_max / dt_c - 1e-9)))
     hit = sim.hit_radius
-    ih = dim  # column of the heading; 3-D: flight-path angle in column dim + 1
-
     radii = np.array([o.radius for o in scenario.obstacles], dtype=float)
-    spd = np.array([v, tgt.speed] + [o.speed for o in scenario.obstacles], dtype=float)
-    rates = np.array([0.0, 0.0] + [o.turn_rate for o in scenario.obstacles], dtype=float)
-    wz = np.array([0.0, 0.0] + [o.vertical_speed for o in scenario.obstacles], dtype=float)
-    o_spd = spd[2:]
-    o_wz = wz[2:]
-    o_acc_gain = spd[2:] * rates[2:]
-    S = np.empty((nb, 2 * dim - 1))
-    if three:
-        S[0] = (*scenario.uav.position, scenario.uav.heading, scenario.uav.flight_path)
-        S[1] = (*tgt.position, tgt.heading, tgt.flight_path)
-        for j, o in enumerate(scenario.obstacles):
-            S[2 + j] = (*o.position, o.heading, 0.0)
-    else:
-        S[0] = (*scenario.uav.position, scenario.uav.heading)
-        S[1] = (*tgt.position, tgt.heading)
-        for j, o in enumerate(scenario.obstacles):
-            S[2 + j] = (*o.position, o.heading)
-
-    base3 = np.zeros((nb, 5))
-    base3[:, 3] = rates
-
-    def deriv(X: np.ndarray, tt: float, a: Any) -> np.ndarray:
-        if three:
-            ang = X[:, 3:]
-            ca = np.cos(ang)
-            sa = np.sin(ang)
-            out = base3.copy()
-            sc_ = spd * ca[:, 1]
-            out[:, 0] = sc_ * ca[:, 0]
-            out[:, 1] = sc_ * sa[:, 0]
-            out[:, 2] = spd * sa[:, 1] + wz
-            out[0, 3] = a[0] / (v * ca[0, 1])
-            out[0, 4] = a[1] / v
-            out[1, 3] = tgt.heading_rate(tt)
-            out[1, 4] = tgt.climb_rate(tt)
-            return out
-        hd = X[:, ih]
-        out = np.empty((nb, 2 * dim - 1))
-        out[:, 0] = spd * np.cos(hd)
-        out[:, 1] = spd * np.sin(hd)
-        out[:, 2] = rates
-        out[0, 2] = a / v
-        out[1, 2] = tgt.heading_rate(tt)
-        return out
-
-    def norms(rel: np.ndarray) -> np.ndarray:
-        if three:
-            return np.sqrt(rel[:, 0] ** 2 + rel[:, 1] ** 2 + rel[:, 2] ** 2)
-        return np.hypot(rel[:, 0], rel[:, 1])
+    S = mo.initial_state()
+    deriv = mo.deriv
 
     cap = n_steps + 2
     t_hist = np.empty(cap)
-    s_hist = np.empty((cap, nb, 2 * dim - 1))
-    a_hist = np.zeros((cap, 2)) if three else np.zeros(cap)
+    s_hist = np.empty((cap, mo.nb, mo.columns))
+    a_hist = np.zeros((cap,) + np.shape(mo.zero_command))
     times = np.empty(n_steps + 1)
 
     notes: list[str] = []
     t = 0.0
-    rel0 = S[1:, :dim] - S[0, :dim]
-    dist0 = norms(rel0)
-    dmin = dist0[1:].copy()
-    shape = "sphere" if three else "circle"
-    for jj in np.flatnonzero(dist0[1:] < radii).tolist():
-        notes.append(f"UAV starts inside obstacle {jj}'s safety {shape} "
-                     f"(distance {dist0[1 + jj]:.3g} m < R = {radii[jj]:.3g} m)")
-    tgt_in = norms(S[2:, :dim] - S[1, :dim]) < radii if n_obs else np.zeros(0, bool)
-    for jj in np.flatnonzero(tgt_in).tolist():
-        notes.append(f"target starts inside obstacle {jj}'s safety {shape}: interception and "
-                     "avoidance conflict")
+    rel0, dmin, tgt_in = _start_notes(mo, S, radii, notes)
     r_vec = tuple(float(x) for x in rel0[0])
     r_prev = math.hypot(*r_vec)
     miss = r_prev
@@ -359,43 +290,18 @@ def simulate(
     if hasattr(law, "reset"):
         law.reset()
     k = 0
-    a: Any = (0.0, 0.0) if three else 0.0
+    a: Any = mo.zero_command
     n_calls = 0
     for i_ctrl in range(n_steps):
         t_hist[k] = t
         s_hist[k] = S
-        hd = S[2:, ih]
-        ch, sh = np.cos(hd), np.sin(hd)
-        if three:
-            th, tg = float(S[1, 3]), float(S[1, 4])
-            cgt = math.cos(tg)
-            snap = Snapshot(
-                t=t, uav_pos=S[0, :3].copy(), heading=float(S[0, 3]), speed=v,
-                target_pos=S[1, :3].copy(),
-                target_vel=tgt.speed * np.array([cgt * math.cos(th), cgt * math.sin(th),
-                                                 math.sin(tg)]),
-                obstacle_pos=S[2:, :3].copy(),
-                obstacle_vel=np.stack((o_spd * ch, o_spd * sh, o_wz), axis=-1),
-                obstacle_acc=np.stack((-o_acc_gain * sh, o_acc_gain * ch, np.zeros(n_obs)),
-                                      axis=-1),
-                flight_path=float(S[0, 4]),
-            )
-        else:
-            snap = Snapshot(
-                t=t, uav_pos=S[0, :2].copy(), heading=float(S[0, 2]), speed=v,
-                target_pos=S[1, :2].copy(),
-                target_vel=np.array([tgt.speed * math.cos(S[1, 2]),
-                                     tgt.speed * math.sin(S[1, 2])]),
-                obstacle_pos=S[2:, :2].copy(),
-                obstacle_vel=np.stack((o_spd * ch, o_spd * sh), axis=-1),
-                obstacle_acc=np.stack((-o_acc_gain * sh, o_acc_gain * ch), axis=-1),
-            )
+        snap = mo.snapshot(t, S)
         t0 = time.perf_counter()
         a_new = law(snap)
         times[n_calls] = time.perf_counter() - t0
         n_calls += 1
-        a_new = _command(a_new, three)
-        if not all(math.isfinite(x) for x in (a_new if three else (a_new,))):
+        a_new = mo.command(a_new)
+        if not mo.finite(a_new):
             if not any(n.startswith("law returned") for n in notes):
                 notes.append(f"law returned a non-finite command at t = {t:.3f} s; "
                              "the previous command was held")
@@ -412,25 +318,18 @@ def simulate(
             k4 = deriv(S + h * k3, t + h, a)
             S = S + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
             rel = S[1:, :dim] - S[0, :dim]
-            dist = norms(rel)
+            dist = mo.norms(rel)
             np.minimum(dmin, dist[1:], out=dmin)
             n_vec = tuple(float(x) for x in rel[0])
-            seg = _segment_min(r_vec, n_vec)
+            seg = mo.segment_min(r_vec, n_vec)
             miss = min(miss, seg)
             if seg <= hit:
                 intercept_time = t + h * _entry(r_vec, n_vec, hit)
                 stop = "intercepted"
             r_now = math.hypot(*n_vec)
-            if stop != "intercepted" and r_now > r_prev:
-                # the target is behind the UAV and the range grows: closest approach passed
-                if three:
-                    cgu = math.cos(S[0, 4])
-                    ahead = (n_vec[0] * cgu * math.cos(S[0, 3]) + n_vec[1] * cgu
-                             * math.sin(S[0, 3]) + n_vec[2] * math.sin(S[0, 4]))
-                else:
-                    ahead = n_vec[0] * math.cos(S[0, 2]) + n_vec[1] * math.sin(S[0, 2])
-                if ahead < 0.0:
-                    stop = "passed"
+            # the target is behind the UAV and the range grows: closest approach passed
+            if stop != "intercepted" and r_now > r_prev and mo.ahead(n_vec, S) < 0.0:
+                stop = "passed"
             t = (i_ctrl * n_sub + i_sub + 1) * h
             r_vec, r_prev = n_vec, r_now
             if stop != "time_limit":
@@ -442,29 +341,31 @@ def simulate(
         s_hist[k] = S
         a_hist[k] = a
         k += 1
-    T = k
-    tt = t_hist[:T].copy()
-    sh_ = s_hist[:T]
-    acc = a_hist[:T].copy()
+    return _result(scenario, law, mo, t_hist[:k].copy(), s_hist[:k], a_hist[:k].copy(),
+                   times[:n_calls], radii, dmin, tgt_in, miss, intercept_time, stop, notes)
+
+
+def _result(scenario: GuidanceScenario, law: GuidanceLaw, mo: Motion, tt: np.ndarray,
+            sh_: np.ndarray, acc: np.ndarray, ct: np.ndarray, radii: np.ndarray,
+            dmin: np.ndarray, tgt_in: np.ndarray, miss: float, intercept_time: float | None,
+            stop: str, notes: list[str]) -> GuidanceResult:
+    """The :class:`GuidanceResult` of a run from its histories (``T`` samples)."""
+    dim = mo.dim
+    ih = mo.heading_column
+    T = tt.shape[0]
     uav = sh_[:, 0, :dim].copy()
     target = sh_[:, 1, :dim].copy()
     obst = sh_[:, 2:, :dim].copy()
-    rng = np.sqrt(np.sum((target - uav) ** 2, axis=-1)) if three else np.hypot(*(target - uav).T)
-    orel = obst - uav[:, None, :]
-    odist = np.sqrt(np.sum(orel ** 2, axis=-1)) if three else np.hypot(orel[..., 0],
-                                                                        orel[..., 1])
-    if n_obs:
-        trel = obst - target[:, None, :]
-        tdist = np.sqrt(np.sum(trel ** 2, axis=-1)) if three else np.hypot(trel[..., 0],
-                                                                            trel[..., 1])
-        tin = tdist < radii
+    rng = mo.norms_along(target - uav)
+    odist = mo.norms_along(obst - uav[:, None, :])
+    if mo.n_obs:
+        tin = mo.norms_along(obst - target[:, None, :]) < radii
         for jj in np.flatnonzero(tin.any(axis=0) & ~tgt_in).tolist():
-            notes.append(f"target enters obstacle {jj}'s safety {shape} during the run")
+            notes.append(f"target enters obstacle {jj}'s safety {mo.shape} during the run")
 
-    amag = np.hypot(acc[:, 0], acc[:, 1]) if three else np.abs(acc)
+    amag = mo.accel_norm(acc)
     applied = amag[:-1] if T > 1 else amag
     effort = float(np.sum(amag[:-1] ** 2 * np.diff(tt))) if T > 1 else 0.0
-    ct = times[:n_calls]
     clearance = dmin - radii
     metrics = GuidanceMetrics(
         intercepted=intercept_time is not None,
@@ -474,14 +375,14 @@ def simulate(
         collided=bool(np.any(clearance < 0.0)),
         peak_overload_g=float(np.max(applied) / G0),
         effort=effort,
-        path_length=float(v * tt[-1]),
+        path_length=float(mo.v * tt[-1]),
         flight_time=float(tt[-1]),
         stop_reason=stop,
         compute_time_median=float(np.median(ct)),
         compute_time_p95=float(np.percentile(ct, 95)),
         compute_time_max=float(np.max(ct)),
         compute_time_p99=float(np.percentile(ct, 99)),
-        law_calls=n_calls,
+        law_calls=int(ct.shape[0]),
         solver_failures=int(getattr(law, "solver_failures", 0)),
         max_slack=float(getattr(law, "max_slack", 0.0)),
     )
@@ -492,20 +393,9 @@ def simulate(
         obstacle_distance=_ro(odist), metrics=metrics,
         law=str(getattr(law, "name", type(law).__name__)), scenario=scenario,
         notes=tuple(notes),
-        flight_path=_ro(sh_[:, 0, ih + 1].copy() if three else np.zeros(T)),
-        target_flight_path=_ro(sh_[:, 1, ih + 1].copy() if three else np.zeros(T)),
+        flight_path=_ro(mo.flight_path(sh_, 0)),
+        target_flight_path=_ro(mo.flight_path(sh_, 1)),
     )
-
-
-def _command(a: Any, three: bool) -> Any:
-    """A law's return value as the command the loop holds: a float (2-D) or 2 floats (3-D)."""
-    if not three:
-        return float(a)
-    arr = np.asarray(a, dtype=float).reshape(-1)
-    if arr.shape != (2,):
-        raise ShapeError(f"a 3-D guidance law must return the two normal-acceleration "
-                         f"components (a_1, a_2) [m/s^2], got shape {np.shape(a)}")
-    return float(arr[0]), float(arr[1])
 
 
 def run_sweep(scenario: GuidanceScenario, law: str | None = None,

@@ -1,0 +1,562 @@
+"""The guidance-law kernel: proportional navigation and the EDSM avoidance law, d = 2 and 3.
+
+Every law is a callable object ``law(snapshot) -> a`` returning the UAV normal acceleration
+[m/s^2] (positive turns left) from a :class:`Snapshot` of the engagement; given a 3-D snapshot
+(``(3,)`` positions) it returns the two components ``(a_1, a_2)`` along ``e_1`` (left) and
+``e_2`` (up) of :func:`~edsm_qp.guidance.normal_basis` -- the same law, of which the planar one
+is the d = 2 case (3-D PN: :meth:`ProportionalNavigation.nominal_3d`; 3-D EDSM and its
+invariance: :meth:`EDSMGuidance.avoid`; 3-D QP: :class:`~edsm_qp.guidance.QPGuidance`).
+Build them by name with :func:`~edsm_qp.guidance.make_law` (``"pn"``, ``"tpn"``,
+``"pn+edsm"``, ``"tpn+edsm"``, ``"pn+edsm+qp"``, ``"pn+cbf-qp"``) or directly from the classes.
+
+The EDSM avoidance law (MATH.md section 5, **our derivation** of the paper's Eq. (36), whose
+displayed form is lost) treats each obstacle ``i`` as an expanded obstacle in the state
+``(d_i, d_dot_i)``::
+
+    Gamma_i     = k_i (d_i - R_i - alpha) + d_dot_i                 [m/s]
+    Gamma_dot_i = k_i d_dot_i + b_i + g_i a = c_i + g_i a
+    xi_i        = 1 - (1 + max(Gamma_i, 0) / (1 m/s))^(-tau)        (our choice of Eq. (33))
+    a           = a0 + sum_{i active} (xi_i - 1) Gamma_dot0_i / g_i,  Gamma_dot0_i = c_i + g_i a0
+
+so that, with one active obstacle and no saturation, ``Gamma_dot_i = xi_i Gamma_dot0_i``: the
+EDSM modulation ``d_ddot* = xi (k d_dot + d_ddot0) - k d_dot`` of MATH.md section 4.
+
+Scale factor (``xi_form``, **our choice**; the paper's Eq. (33) is lost, only the names of its
+parameters, "safety" alpha and "sensitivity" tau, survive):
+
+* ``"power"`` (default): ``xi = 1 - (1 + Gamma)^(-tau)``, ``Gamma`` taken as a number in m/s
+  (made dimensionless by 1 m/s), ``tau`` [-].  This is the paper's own Eq. (10) family
+  ``xi = 1 - Gamma_DSM^(-1/rho)`` with ``Gamma_DSM = 1 + h``, ``h = Gamma`` and ``tau = 1/rho``.
+  Chosen because on the Fig. 9 set-up (``tau-sweep``) it is the form under which tau in the
+  paper's range 0.1-3 behaves as the paper reports: an interior minimum of the effort with the
+  shortest interception at the same tau (near 1), both ends of the range much worse, and a
+  smaller tau reacting earlier (README, ``examples/fig9_tau_sweep.py``).
+* ``"exp-speed"``: ``xi = 1 - exp(-tau max(Gamma, 0) / v)`` (``Gamma`` made dimensionless by the
+  UAV speed ``v``), ``tau`` [-]: an interior effort minimum too (tau = 1.4 there, 0.8-3 over
+  the ten variants of ``examples/xi_form_study.py``), but the shortest interception at tau = 3,
+  the end of the range, in all ten.
+* ``"exp"`` (the law before this choice): ``xi = 1 - exp(-tau max(Gamma, 0))``, ``tau`` [s/m];
+  its least effort is at tau = 0.1 s/m, the range's lower end, in all ten variants.
+
+Invariance (every form): ``xi(0) = 0`` and ``xi(Gamma) <= L Gamma`` for ``Gamma >= 0`` with
+``L = tau`` [s/m] (power: ``xi`` is concave with ``xi'(0) = tau`` per m/s; exp: the same bound;
+exp-speed: ``L = tau / v``).  Along a run with one active obstacle and no saturation,
+``Gamma_dot = xi(Gamma) Gamma_dot0 >= -L Gamma |Gamma_dot0|`` while the obstacle is approached
+(``Gamma_dot0 < 0``) and ``Gamma_dot = Gamma_dot0 >= 0`` otherwise, so by Gronwall
+``Gamma(t) >= Gamma(t0) exp(-L int |Gamma_dot0| dt) > 0`` for bounded ``Gamma_dot0``: ``Gamma >= 0``
+is invariant, hence ``d_i - R_i - alpha >= (d_i(0) - R_i - alpha) e^(-k t)``.
+
+Several active obstacles: the corrections are summed (the paper's "sum of m parts, one per
+obstacle"; **our derivation**).  Each part is exact for its own obstacle only while the others'
+parts vanish; with two or more acting the realised rate is ::
+
+    Gamma_dot_i = xi_i Gamma_dot0_i - g_i sum_{j != i} (1 - xi_j) Gamma_dot0_j / g_j
+
+so ``Gamma_dot_i = xi_i Gamma_dot0_i`` is **not** exact and ``Gamma_i >= 0`` is **not**
+guaranteed.  Obstacles on opposite sides of the heading (``g`` of opposite signs) pull the
+command in opposite directions: the sum steers the UAV to the middle of the gap between them,
+where the parts cancel.  That is right for a wide gap and wrong for a closed one.  Worst case
+we built (``tests/test_guidance_simulation.py``): two overlapping circles (R = 10 m, centres
+16 m apart) mirrored about the line of sight cancel exactly, the law flies PN's own path through
+both (clearance -2 m) though each one alone is avoided; shifted 4 m off symmetry, PN alone would
+clear one of them, the summed law still enters both.  ``m = 1`` (only the most critical
+obstacle) gets round the shifted pair but not the mirrored one; the QP law ``"pn+edsm+qp"``
+imposes every acting row at once and, where they conflict, reports the slack it needed.
+**One kernel for d = 2 and d = 3.**  Every law computes in the 3-D layout: the normal
+acceleration is the pair ``(a_1, a_2)`` along ``(e_1, e_2)``, each obstacle's gain the pair
+``g = (g_1, g_2)``.  A planar snapshot is the plane ``z = 0`` of it: its kinematics
+(:func:`~edsm_qp.guidance.body_terms_2d`, :func:`~edsm_qp.guidance.frame_2d`) give ``g_2 = 0``
+and ``Omega = (0, 0, q_dot)``, so ``a_2`` stays 0 and ``a_1`` is the planar command with the
+planar floating-point operations (the added terms are exact zeros).  What differs between the
+dimensions is chosen once per call from the snapshot, as a :class:`Dimension` record: the
+frame, the body kinematics, the head-on side rule and the output (a float clipped to
+``|a| <= n_max G0`` in the plane, the ``(2,)`` array scaled back radially in 3-D).  The
+head-on rule (``g = 0`` exactly, ``side = "auto"``) is the one place where the planar law is
+not the 3-D law restricted to the plane: the planar rule turns to the target's side of the
+obstacle LOS, the 3-D rule along the target LOS projected on the normal plane; the two agree
+for an obstacle dead ahead and differ for one exactly behind or coincident with the UAV.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._validate import as_real_array, real_number
+from ..errors import InputError, NonFiniteError, ShapeError
+from .engagement import body_terms_2d, body_terms_3d, frame_2d, frame_3d
+from .parameters import (
+    G0,
+    SIDES,
+    XI_FORMS,
+    per_obstacle,
+    positive_parameter,
+    xi_weight,
+)
+
+__all__ = [
+    "PLANAR",
+    "SPATIAL",
+    "Dimension",
+    "EDSMGuidance",
+    "GuidanceLaw",
+    "ProportionalNavigation",
+    "Row",
+    "Snapshot",
+]
+
+#: An obstacle row of the kernel: ``(Gamma, c, g_1, g_2, u_1, u_2, g_eff, index)``
+#: (:meth:`EDSMGuidance.obstacle_rows`); an acting row has ``(Gamma_dot0, 1 - xi)`` appended
+#: (:meth:`EDSMGuidance.active`).
+Row = tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What a guidance law sees at one control instant.
+
+    Attributes
+    ----------
+    t : float
+        Time [s].
+    uav_pos : (2,) ndarray
+        UAV position [m].
+    heading : float
+        UAV heading ``sigma`` [rad].
+    speed : float
+        UAV speed ``v`` [m/s].
+    target_pos, target_vel : (2,) ndarray
+        Target position [m] and velocity [m/s].
+    obstacle_pos, obstacle_vel, obstacle_acc : (N, 2) ndarray
+        Obstacle centre positions [m], velocities [m/s] and accelerations [m/s^2].
+    flight_path : float
+        UAV flight-path angle ``gamma`` [rad] (3-D only; default 0).
+
+    Notes
+    -----
+    A 3-D snapshot has ``(3,)`` / ``(N, 3)`` arrays (the dimension is read from ``uav_pos``);
+    every law then returns the two normal-acceleration components ``(a_1, a_2)`` [m/s^2] in the
+    basis ``e_1`` (left, horizontal), ``e_2`` (up) of :func:`~edsm_qp.guidance.normal_basis`
+    instead of the planar scalar.
+    """
+
+    t: float
+    uav_pos: np.ndarray
+    heading: float
+    speed: float
+    target_pos: np.ndarray
+    target_vel: np.ndarray
+    obstacle_pos: np.ndarray
+    obstacle_vel: np.ndarray
+    obstacle_acc: np.ndarray
+    flight_path: float = 0.0
+
+
+def _head_on_2d(p: list[float], f: Sequence[float], tp: list[float],
+                op: list[float]) -> tuple[float, float]:
+    """Planar head-on side (``g == 0``): towards the target's side of the obstacle LOS (left if
+    that is exactly aligned too)."""
+    cross = (op[0] - p[0]) * (tp[1] - p[1]) - (op[1] - p[1]) * (tp[0] - p[0])
+    return (-1.0 if cross < 0.0 else 1.0), 0.0
+
+
+def _head_on_3d(p: list[float], f: Sequence[float], tp: list[float],
+                op: list[float]) -> tuple[float, float]:
+    """3-D head-on direction (``g == 0``): the target LOS projected on the normal plane
+    (``e_1``, left, if that vanishes too)."""
+    rx, ry, rz = tp[0] - p[0], tp[1] - p[1], tp[2] - p[2]
+    t1 = rx * f[3] + ry * f[4] + rz * f[5]
+    t2 = rx * f[6] + ry * f[7] + rz * f[8]
+    tn = math.hypot(t1, t2)
+    return (t1 / tn, t2 / tn) if tn > 0.0 else (1.0, 0.0)
+
+
+def _out_2d(law: GuidanceLaw, a1: float, a2: float) -> float:
+    """The planar command: ``a1`` clipped to ``|a| <= n_max G0`` (``a2`` is 0 in the plane)."""
+    if not math.isfinite(a1):
+        raise NonFiniteError(f"the {law.name} command is {a1!r}: the snapshot must hold "
+                             "finite positions, velocities and accelerations")
+    am = law.a_max
+    return am if a1 > am else (-am if a1 < -am else a1)
+
+
+def _out_3d(law: GuidanceLaw, a1: float, a2: float) -> np.ndarray:
+    """The 3-D command scaled back radially to ``|a| <= n_max G0`` (the cap is on ``|a|``).
+
+    In a plane (``a2 == 0``) this is the planar clip exactly (``a1 / |a1| = +-1``).
+    """
+    if not (math.isfinite(a1) and math.isfinite(a2)):
+        raise NonFiniteError(f"the {law.name} command is {(a1, a2)!r}: the snapshot must "
+                             "hold finite positions, velocities and accelerations")
+    am = law.a_max
+    n = math.hypot(a1, a2)
+    if n > am:
+        a1 = a1 / n * am
+        a2 = a2 / n * am
+    return np.array((a1, a2))
+
+
+@dataclass(frozen=True)
+class Dimension:
+    """What the one law kernel needs of a dimension ``d`` (chosen once per call).
+
+    Attributes
+    ----------
+    d : int
+        2 (planar) or 3.
+    label : str
+        Prefix of the messages (``""`` or ``"3-D "``).
+    frame : callable
+        ``(heading, flight_path) -> 9 floats``: :func:`~edsm_qp.guidance.frame_2d` /
+        :func:`~edsm_qp.guidance.frame_3d`.
+    terms : callable
+        ``(p, f, v, bp, bv[, ba]) -> (d, d_dot, Omega_x, Omega_y, Omega_z, b, g_1, g_2)``:
+        :func:`~edsm_qp.guidance.body_terms_2d` / :func:`~edsm_qp.guidance.body_terms_3d`.
+    head_on : callable
+        ``(p, f, target_pos, obstacle_pos) -> (u_1, u_2)``: the correction direction of the
+        ``side = "auto"`` rule for ``g = 0`` exactly (module docstring).
+    out : callable
+        ``(law, a_1, a_2) -> command``: the capped command (a float in the plane, ``(2,)``
+        in 3-D); raises :class:`~edsm_qp.errors.NonFiniteError` on a non-finite command.
+    """
+
+    d: int
+    label: str
+    frame: Callable[[float, float], tuple[float, ...]]
+    terms: Callable[..., tuple[float, ...]]
+    head_on: Callable[[list[float], Sequence[float], list[float], list[float]],
+                      tuple[float, float]]
+    out: Callable[[GuidanceLaw, float, float], Any]
+
+
+#: the planar (d = 2) record of the kernel
+PLANAR = Dimension(2, "", frame_2d, body_terms_2d, _head_on_2d, _out_2d)
+#: the 3-D record of the kernel
+SPATIAL = Dimension(3, "3-D ", frame_3d, body_terms_3d, _head_on_3d, _out_3d)
+
+
+def _gamma_then_index(row: Row) -> tuple[float, int]:
+    return row[0], row[7]
+
+
+class GuidanceLaw:
+    """Base class of the guidance laws.
+
+    Attributes
+    ----------
+    name : str
+        Short name (as in :data:`~edsm_qp.guidance.LAW_NAMES`).
+    n_max : float
+        Overload cap [g]; the command is clipped to ``|a| <= n_max * G0``.
+    a_max : float
+        The cap ``n_max * G0`` [m/s^2].
+    solver_failures : int
+        QP calls that did not return a solved problem since :meth:`reset` (0 for closed forms).
+    max_slack : float
+        Largest QP slack since :meth:`reset` [m/s^2] (0 for closed forms).
+    """
+
+    name = "law"
+
+    def __init__(self, n_max: float = 2.5) -> None:
+        self.n_max = positive_parameter(n_max, "n_max", " [g]", allow_inf=True)
+        self.a_max = self.n_max * G0
+        self.solver_failures = 0
+        self.max_slack = 0.0
+
+    def reset(self) -> None:
+        """Forget the statistics of previous runs (called by the simulation at its start)."""
+        self.solver_failures = 0
+        self.max_slack = 0.0
+
+    def __call__(self, s: Snapshot) -> Any:
+        """Return the commanded normal acceleration [m/s^2] (``(2,)`` in 3-D)."""
+        raise NotImplementedError
+
+
+class ProportionalNavigation(GuidanceLaw):
+    """Proportional navigation ``a0 = N v q_dot`` (pure) or ``a0 = N V_c q_dot`` (true).
+
+    Parameters
+    ----------
+    N : float
+        Navigation constant [-], > 0 (3-5 is usual); default 4.
+    variant : {"pure", "true"}
+        Pure PN uses the UAV speed ``v``; true PN the closing speed ``V_c = -r_dot`` [m/s].
+    n_max : float
+        Overload cap [g]; default 2.5 (``inf`` for none).
+    """
+
+    def __init__(self, N: float = 4.0, variant: str = "pure", n_max: float = 2.5) -> None:
+        super().__init__(n_max)
+        self.N = positive_parameter(N, "N", " [-]")
+        if variant not in ("pure", "true"):
+            raise InputError(f"variant must be 'pure' or 'true', got {variant!r}")
+        self.variant = variant
+        self.name = "pn" if variant == "pure" else "tpn"
+
+    def _nominal(self, terms: Callable[..., tuple[float, ...]], p: list[float],
+                 f: Sequence[float], v: float, tp: Sequence[float],
+                 tv: Sequence[float]) -> tuple[float, float]:
+        """The kernel's PN ``(a_1, a_2)`` [m/s^2] with either dimension's ``terms``
+        (:meth:`nominal_3d`; in the plane ``a_2 = 0``)."""
+        _, r_dot, ox, oy, oz, _, _, _ = terms(p, f, v, tp, tv)
+        gain = self.N * (v if self.variant == "pure" else -r_dot)
+        return (gain * (ox * f[6] + oy * f[7] + oz * f[8]),
+                -gain * (ox * f[3] + oy * f[4] + oz * f[5]))
+
+    def nominal(self, px: float, py: float, cs: float, sn: float, v: float,
+                tp: list[float], tv: list[float]) -> float:
+        """Unsaturated PN command [m/s^2] from scalar UAV state and target position/velocity."""
+        f = (cs, sn, 0.0, -sn, cs, 0.0, 0.0, 0.0, 1.0)
+        return self._nominal(body_terms_2d, [px, py], f, v, tp[:2], tv[:2])[0]
+
+    def nominal_3d(self, p: list[float], f: tuple[float, ...], v: float,
+                   tp: list[float], tv: list[float]) -> tuple[float, float]:
+        """Unsaturated 3-D PN command ``(a_1, a_2)`` [m/s^2] (basis ``f`` of ``frame_3d``).
+
+        Pure PN ``a = N v (Omega x v_hat)``, true PN ``a = N V_c (Omega x v_hat)`` with the LOS
+        rate vector ``Omega = (r x r_dot) / |r|^2`` and ``V_c = -r_dot``; ``Omega x v_hat`` is
+        normal to the velocity, with components ``(Omega . e_2, -Omega . e_1)`` (``v_hat, e_1,
+        e_2`` right-handed).  In a plane ``Omega = (0, 0, q_dot)`` and this is ``(N v q_dot,
+        0)``: the planar law.
+        """
+        return self._nominal(body_terms_3d, p, f, v, tp, tv)
+
+    def __call__(self, s: Snapshot) -> Any:
+        """Return the PN command clipped to the overload cap [m/s^2] (``(2,)`` in 3-D)."""
+        dm = SPATIAL if len(s.uav_pos) == 3 else PLANAR
+        a1, a2 = self._nominal(dm.terms, s.uav_pos.tolist(), dm.frame(s.heading, s.flight_path),
+                               s.speed, s.target_pos.tolist(), s.target_vel.tolist())
+        return dm.out(self, a1, a2)
+
+
+class EDSMGuidance(ProportionalNavigation):
+    """PN with the EDSM obstacle-avoidance term (MATH.md section 5).
+
+    Parameters
+    ----------
+    radii : sequence of float
+        Safety radius ``R_i`` of every obstacle [m], > 0; fixes the obstacle count N.
+    N : float
+        Navigation constant of the nominal PN [-]; default 4.
+    variant : {"pure", "true"}
+        Nominal PN variant; default pure.
+    k : float or sequence of float
+        Slope ``k_i`` of the expanded surface ``Gamma_i = k_i (d - R - alpha) + d_dot`` [1/s],
+        > 0; default 1.
+    alpha : float or sequence of float
+        Expansion (safety) parameter ``alpha`` [m], >= 0; larger gives a larger minimum
+        distance.  Default 0.
+    tau : float
+        Sensitivity ``tau`` of the scale factor ``xi`` [-] (``xi_form="exp"``: [s/m]), > 0;
+        smaller reacts earlier.  Default 1 (near the effort optimum of the ``tau-sweep``
+        scenario).
+    xi_form : {"power", "exp-speed", "exp"}
+        Form of ``xi(Gamma)`` **[our choice]** (module docstring): ``"power"`` (default)
+        ``1 - (1 + Gamma)^(-tau)`` with ``Gamma`` in m/s; ``"exp-speed"``
+        ``1 - exp(-tau Gamma / v)``; ``"exp"`` ``1 - exp(-tau Gamma)``, ``tau`` in s/m (the
+        form used before; its effort optimum lies below tau = 0.1 s/m).
+    influence_eps : float
+        An obstacle acts only while ``1 - xi > influence_eps`` [-], in [0, 1); default 1e-6
+        (the core EDSM's "within influence" rule).  It matters for the power form, whose
+        ``1 - xi`` decays only like ``Gamma^(-tau)``: without it an obstacle 10^6 m away would
+        still bend the command.
+    m : int or None
+        Number of obstacles used: the ``m`` approaching obstacles with the smallest ``Gamma_i``
+        (ties by index) **[our choice of "nearest"]**; ``None`` (default) uses every
+        approaching obstacle.
+    g_min : float
+        Smallest ``|g_i|`` used in the division [-], in (0, 1]; default 0.05.  Where
+        ``|g_i| < g_min`` (flying almost straight at the centre) ``g_min`` is used with the
+        sign given by ``side`` **[our choice]**.
+    side : {"auto", "left", "right"}
+        Side rule for ``|g_i| < g_min``: ``"auto"`` (default) keeps the sign of ``g_i``
+        (obstacle right of the heading: turn left) and, for ``g_i == 0`` exactly, turns to the
+        side of the target LOS (left if that is also exactly aligned); ``"left"``/``"right"``
+        always turn that way.  In 3-D (``g_i`` a vector): ``"auto"`` keeps the direction of
+        ``g_i`` and, for ``g_i = 0`` exactly, turns towards the target LOS projected on the
+        plane normal to the velocity; ``"left"`` / ``"right"`` use ``+-e_1``.
+    n_max : float
+        Overload cap [g]; default 2.5 (``inf`` for none).  In 3-D it caps ``|a|`` (radial
+        saturation of the two components).
+
+    Notes
+    -----
+    Tail effect: only obstacles with ``Gamma_dot0_i < 0`` (approaching under the nominal
+    command) and within influence act.  An obstacle already entered (``Gamma_i < 0``) gets
+    ``xi_i = 0``: the law then holds ``Gamma_i`` instead of driving it back.
+    """
+
+
+    def __init__(
+        self,
+        radii: Sequence[float],
+        N: float = 4.0,
+        variant: str = "pure",
+        k: float | Sequence[float] = 1.0,
+        alpha: float | Sequence[float] = 0.0,
+        tau: float = 1.0,
+        m: int | None = None,
+        g_min: float = 0.05,
+        side: str = "auto",
+        n_max: float = 2.5,
+        xi_form: str = "power",
+        influence_eps: float = 1e-6,
+    ) -> None:
+        super().__init__(N=N, variant=variant, n_max=n_max)
+        r = np.atleast_1d(as_real_array(radii, "radii", "numbers > 0 [m]"))
+        if r.ndim != 1 or not np.all(np.isfinite(r)) or np.any(r <= 0):
+            raise InputError(f"radii must be finite numbers > 0 [m], got {radii!r}")
+        n = r.shape[0]
+        self.n_obstacles = n
+        self.radii = tuple(float(x) for x in r)
+        self.k = per_obstacle(k, n, "k", " [1/s]", 0.0, True)
+        self.alpha = per_obstacle(alpha, n, "alpha", " [m]", 0.0, False)
+        if xi_form not in XI_FORMS:
+            raise InputError(f"xi_form must be one of {XI_FORMS}, got {xi_form!r}")
+        self.xi_form = xi_form
+        eps = real_number(influence_eps, "influence_eps", " [-]")
+        if not (0.0 <= eps < 1.0):
+            raise InputError(f"influence_eps must lie in [0, 1) [-], got {influence_eps!r}")
+        self.influence_eps = eps
+        self.tau = positive_parameter(tau, "tau", " [s/m]" if xi_form == "exp" else " [-]")
+        self._omx = xi_weight(xi_form, self.tau)
+        if m is not None:
+            if isinstance(m, bool) or not isinstance(m, (int, np.integer)) or m < 1:
+                raise InputError(f"m must be a positive integer or None, got {m!r}")
+            m = int(m)
+        self.m = m
+        g_min = real_number(g_min, "g_min", " [-]")
+        if not (0.0 < g_min <= 1.0):
+            raise InputError(f"g_min must be in (0, 1] [-], got {g_min!r}")
+        self.g_min = g_min
+        if side not in SIDES:
+            raise InputError(f"side must be one of {SIDES}, got {side!r}")
+        self.side = side
+        self.name = "pn+edsm" if variant == "pure" else "tpn+edsm"
+        self._rk = tuple(ki * (ri + ai)
+                         for ki, ri, ai in zip(self.k, self.radii, self.alpha, strict=True))
+
+    def one_minus_xi(self, gamma: float, speed: float) -> float:
+        """``1 - xi(Gamma)`` for ``Gamma`` [m/s] (clamped at 0) and UAV speed [m/s]
+        (:func:`~edsm_qp.guidance.parameters.xi_weight`)."""
+        return self._omx(gamma, speed)
+
+    def xi(self, gamma: float, speed: float) -> float:
+        """Scale factor ``xi(Gamma)`` [-] in [0, 1) (module docstring; ``Gamma`` [m/s])."""
+        return 1.0 - self._omx(gamma, speed)
+
+    def obstacle_rows(self, s: Snapshot) -> tuple[Dimension, tuple[float, float], list[Row]]:
+        """The snapshot's dimension, nominal command ``a0 = (a_1, a_2)`` and obstacle rows.
+
+        Each row is ``(Gamma, c, g_1, g_2, u_1, u_2, g_eff, i)``: ``Gamma`` [m/s], ``c`` =
+        ``k d_dot + b`` [m/s^2] and the gain ``g = (g_1, g_2)`` [-] of ``Gamma_dot = c + g . a``
+        (``g_2 = 0`` in the plane), and the unit vector ``u`` along which the correction is
+        applied with gain ``g_eff`` [-]:
+
+        * ``|g| >= g_min``: ``u = g / |g|``, ``g_eff = |g|`` -- the minimum-norm correction,
+          exact: ``g . (a - a0) = (xi - 1) Gamma_dot0`` (in the plane ``u_1 = sign(g)``, and
+          ``u_1 / |g| = 1 / g``);
+        * ``|g| < g_min`` (flying almost straight at the centre): ``g_eff = g_min`` and ``u``
+          by ``side`` **[our choice]**: ``"auto"`` keeps the direction of ``g`` (away from the
+          obstacle) and, for ``g == 0`` exactly (head-on), the dimension's head-on rule
+          (module docstring); ``"left"`` / ``"right"`` always use ``+e_1`` / ``-e_1``.
+
+        Raises
+        ------
+        ShapeError
+            The obstacle arrays are not ``(n_obstacles, d)``.
+        """
+        dm = SPATIAL if len(s.uav_pos) == 3 else PLANAR
+        terms = dm.terms
+        p = s.uav_pos.tolist()
+        f = dm.frame(s.heading, s.flight_path)
+        v = s.speed
+        tp = s.target_pos.tolist()
+        a0 = self._nominal(terms, p, f, v, tp, s.target_vel.tolist())
+        rows: list[Row] = []
+        g_min = self.g_min
+        side = self.side
+        hypot = math.hypot
+        try:
+            for i, (op, ov, oa, ki, rki) in enumerate(zip(
+                s.obstacle_pos.tolist(), s.obstacle_vel.tolist(), s.obstacle_acc.tolist(),
+                self.k, self._rk, strict=True,
+            )):
+                d, dd, _, _, _, b, g1, g2 = terms(p, f, v, op, ov, oa)
+                gam = ki * d - rki + dd
+                c = ki * dd + b
+                gn = hypot(g1, g2)
+                if gn >= g_min:
+                    rows.append((gam, c, g1, g2, g1 / gn, g2 / gn, gn, i))
+                    continue
+                if side == "left":
+                    u1, u2 = 1.0, 0.0
+                elif side == "right":
+                    u1, u2 = -1.0, 0.0
+                elif gn > 0.0:
+                    u1, u2 = g1 / gn, g2 / gn
+                else:
+                    u1, u2 = dm.head_on(p, f, tp, op)
+                rows.append((gam, c, g1, g2, u1, u2, g_min, i))
+        except (ValueError, TypeError, IndexError) as exc:
+            raise ShapeError(
+                f"{dm.label}snapshot obstacle arrays must have shape ({self.n_obstacles}, "
+                f"{dm.d}), got {np.shape(s.obstacle_pos)}, {np.shape(s.obstacle_vel)}, "
+                f"{np.shape(s.obstacle_acc)}") from exc
+        return dm, a0, rows
+
+    def active(self, a0: tuple[float, float], rows: list[Row], speed: float) -> list[Row]:
+        """Rows of the acting obstacles with ``(Gamma_dot0, 1 - xi)`` appended.
+
+        Acting: approaching under the nominal command (``Gamma_dot0 = c + g . a0 < 0``) and
+        within influence (``1 - xi > influence_eps``), then the ``m`` with the smallest
+        ``Gamma`` (ties by index).
+        """
+        omx = self._omx
+        eps = self.influence_eps
+        a01, a02 = a0
+        act = []
+        for row in rows:
+            gd0 = row[1] + row[2] * a01 + row[3] * a02
+            if gd0 < 0.0:
+                w = omx(row[0], speed)
+                if w > eps:
+                    act.append((*row, gd0, w))
+        m = self.m
+        if m is not None and len(act) > m:
+            act.sort(key=_gamma_then_index)
+            del act[m:]
+        return act
+
+    def avoid(self, a0: tuple[float, float], acting: list[Row]) -> tuple[float, float]:
+        """Unsaturated EDSM command ``a0 + sum (xi_i - 1) Gamma_dot0_i u_i / g_eff_i``.
+
+        Invariance (one active obstacle, no saturation, ``|g| >= g_min``): with
+        ``u = g / |g|``, ``g . (a - a0) = -(1 - xi) Gamma_dot0``, so ``Gamma_dot = c + g . a =
+        xi(Gamma) Gamma_dot0`` exactly, in the plane as in 3-D, and the Gronwall argument of
+        the module docstring keeps ``Gamma = k (d - R - alpha) + d_dot`` from crossing zero:
+        while the obstacle is approached ``Gamma_dot >= -L Gamma |Gamma_dot0|`` (``xi(Gamma) <=
+        L Gamma``, ``xi(0) = 0``), so ``Gamma`` can decay towards 0 but never reach it.  With
+        ``|g| < g_min`` the correction is ``|g| / g_min`` times too weak along ``g`` and the
+        argument does not hold.
+        """
+        a1, a2 = a0
+        for row in acting:
+            corr = row[9] * row[8]
+            ge = row[6]
+            a1 -= corr * row[4] / ge
+            a2 -= corr * row[5] / ge
+        return a1, a2
+
+    def __call__(self, s: Snapshot) -> Any:
+        """Return the EDSM avoidance command clipped to the overload cap [m/s^2] (``(2,)`` in
+        3-D)."""
+        dm, a0, rows = self.obstacle_rows(s)
+        a1, a2 = self.avoid(a0, self.active(a0, rows, s.speed))
+        return dm.out(self, a1, a2)
