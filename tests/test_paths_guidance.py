@@ -18,6 +18,7 @@ from edsm_qp.guidance import (
     EDSMGuidance,
     QPGuidance,
     Snapshot,
+    kernel,
     law_parameters,
     make_law,
 )
@@ -61,6 +62,60 @@ def test_scalar_kinematics_path_equals_the_vectorised_reference(name: str) -> No
         assert got[0][1] == 0.0 and got[4][0] == pytest.approx(0.0, abs=1e-15)  # branches hit
         for g, r in zip(got, ref, strict=True):
             np.testing.assert_allclose(g, r, rtol=1e-12, atol=1e-12)
+
+
+#: the laws each kernel fast path is run with (parameters chosen to reach every branch)
+KERNEL_CASES: dict[str, list[tuple[str, dict[str, Any]]]] = {
+    "planar_pn": [("pn", {}), ("tpn", {})],
+    "planar_rows": [("pn+edsm", {}), ("tpn+edsm", {}), ("pn+edsm", {"side": "left"}),
+                    ("pn+edsm", {"side": "right"}), ("pn+edsm", {"g_min": 0.5})],
+}
+
+
+def test_every_kernel_path_has_a_case() -> None:
+    assert set(kernel.PATHS) == set(KERNEL_CASES)
+
+
+def _planar_snapshot(rng: np.random.Generator, j: int) -> Snapshot:
+    """A planar snapshot; obstacle 0 dead ahead (``g = 0``: the head-on rule) every third
+    time, obstacle 1 nearly ahead (``0 < |g| < g_min``) and obstacle 2 coincident (``d = 0``)
+    every fifth."""
+    p = rng.uniform(-50, 50, 2)
+    h = float(rng.uniform(-math.pi, math.pi))
+    vh = np.array([math.cos(h), math.sin(h)])
+    op = rng.uniform(-80, 150, (5, 2))
+    if j % 3 == 0:
+        op[0] = p + 40.0 * vh
+    if j % 5 == 0:
+        op[1] = p + 50.0 * vh + 0.5 * np.array([-vh[1], vh[0]])
+        op[2] = p
+    return Snapshot(0.0, p, h, float(rng.uniform(15, 40)), rng.uniform(-100, 500, 2),
+                    rng.uniform(-8, 8, 2), op, rng.uniform(-6, 6, (5, 2)),
+                    rng.uniform(-1, 1, (5, 2)))
+
+
+@pytest.mark.parametrize("name", sorted(kernel.PATHS))
+def test_kernel_fast_path_equals_the_nd_reference(name: str) -> None:
+    # the planar fast paths give the n-D reference's numbers exactly (rows and nominal)
+    rng = np.random.default_rng(13)
+    reference = kernel.reference_pn if name == "planar_pn" else kernel.reference_rows
+    branches: set[str] = set()
+    for law_name, kw in KERNEL_CASES[name]:
+        if name == "planar_pn":
+            law = make_law(law_name, **kw)
+        else:
+            law = make_law(law_name, radii=[10.0, 5.0, 20.0, 8.0, 12.0], **kw)
+        for j in range(40):
+            s = _planar_snapshot(rng, j)
+            got, want = kernel.PATHS[name](law, s), reference(law, s)
+            assert got == want
+            for row in got[1]:
+                g, ge = row[2], row[6]
+                branches.add("weak" if ge == law.g_min and abs(g) < ge else
+                             ("left" if g > 0 else "right"))
+                branches.add("head-on" if g == 0.0 else "")
+    if name == "planar_rows":
+        assert {"weak", "left", "right", "head-on"} <= branches
 
 
 def _embed(s: Snapshot) -> Snapshot:

@@ -113,8 +113,8 @@ def _three_d(quick: bool, calls: int) -> dict[str, Any]:
              for dy, dz in zip(np.linspace(-2.0, 2.0, 20), np.linspace(1.0, -1.0, 20),
                                strict=True)]
     law = make_law("pn+edsm", sc)
-    _, a0w, rows_w = law.obstacle_rows(worst[0])  # type: ignore[attr-defined]
-    n_active = len(law.active(a0w, rows_w, 30.0))  # type: ignore[attr-defined]
+    _, _, rows_w = law.obstacle_rows(worst[0])  # type: ignore[attr-defined]
+    n_active = len(law.active(rows_w, 30.0))  # type: ignore[attr-defined]
     st = _stats(_per_call(law, worst, calls))
     st["batched_mean_us"] = _batched(law, worst, 3 if quick else 15) * 1e6
     st["active_obstacles"] = n_active

@@ -340,9 +340,7 @@ def body_terms(
     px: float, py: float, cs: float, sn: float, v: float,
     bx: float, by: float, bvx: float, bvy: float, bax: float = 0.0, bay: float = 0.0,
 ) -> tuple[float, float, float, float, float]:
-    """Scalar planar LOS kinematics of one body (the scalar form of :func:`relative_kinematics`).
-
-    The same numbers as :func:`body_terms_2d` (which the laws call), in the planar layout.
+    """Scalar LOS kinematics of one body (the hot-path form of :func:`relative_kinematics`).
 
     Parameters
     ----------
@@ -360,9 +358,23 @@ def body_terms(
     tuple of float
         ``(d, d_dot, theta_dot, b, g)`` in [m], [m/s], [rad/s], [m/s^2], [-].
     """
-    d, dd, _, _, thd, b, g, _ = body_terms_2d((px, py), (cs, sn), v, (bx, by), (bvx, bvy),
-                                              (bax, bay))
-    return d, dd, thd, b, g
+    rx = bx - px
+    ry = by - py
+    d = math.hypot(rx, ry)
+    wx = bvx - v * cs
+    wy = bvy - v * sn
+    if d < COINCIDENT_DISTANCE:
+        return d, wx * cs + wy * sn, 0.0, bax * cs + bay * sn, 0.0
+    ex = rx / d
+    ey = ry / d
+    w_perp = wy * ex - wx * ey
+    return (
+        d,
+        wx * ex + wy * ey,
+        w_perp / d,
+        bax * ex + bay * ey + w_perp * w_perp / d,
+        sn * ex - cs * ey,
+    )
 
 
 def frame_2d(heading: float, flight_path: float = 0.0) -> tuple[float, ...]:
@@ -393,8 +405,8 @@ def body_terms_2d(
     """Scalar planar LOS kinematics of one body, in the layout of :func:`body_terms_3d`.
 
     The planar body as a 3-D one in the plane ``z = 0``: ``Omega = (0, 0, theta_dot)`` and
-    ``g = (g, 0)``, computed with planar operations (``hypot`` for the distance), so that one
-    law kernel serves both dimensions (:mod:`edsm_qp.guidance.kernel`).
+    ``g = (g, 0)``, the numbers of :func:`body_terms`, so that the n-D law kernel
+    (:mod:`edsm_qp.guidance.kernel`) serves both dimensions.
 
     Parameters and return values as for :func:`body_terms_3d`, with 2 floats for ``p``, ``bp``,
     ``bv``, ``ba``; of the basis ``f`` only ``f[0], f[1] = cos(sigma), sin(sigma)`` are read
@@ -402,34 +414,12 @@ def body_terms_2d(
 
     Raises
     ------
-    ValueError
+    TypeError
         A body vector without exactly 2 components (the laws report it as a
         :class:`~edsm_qp.errors.ShapeError`).
     """
-    px, py = p
-    bx, by = bp
-    bvx, bvy = bv
-    bax, bay = ba
-    cs = f[0]
-    sn = f[1]
-    rx = bx - px
-    ry = by - py
-    d = math.hypot(rx, ry)
-    wx = bvx - v * cs
-    wy = bvy - v * sn
-    if d < COINCIDENT_DISTANCE:
-        return d, wx * cs + wy * sn, 0.0, 0.0, 0.0, bax * cs + bay * sn, 0.0, 0.0
-    ex = rx / d
-    ey = ry / d
-    w_perp = wy * ex - wx * ey
-    return (
-        d,
-        wx * ex + wy * ey,
-        0.0, 0.0, w_perp / d,
-        bax * ex + bay * ey + w_perp * w_perp / d,
-        sn * ex - cs * ey,
-        0.0,
-    )
+    d, dd, thd, b, g = body_terms(p[0], p[1], f[0], f[1], v, *bp, *bv, *ba)
+    return d, dd, 0.0, 0.0, thd, b, g, 0.0
 
 
 def frame_3d(heading: float, flight_path: float) -> tuple[float, ...]:

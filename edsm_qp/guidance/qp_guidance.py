@@ -116,7 +116,7 @@ class QPGuidance(EDSMGuidance):
                 G[i, 1] = row[3]
                 lower[i] = -gamma * row[0] - row[1]
         else:
-            acting = self.active(a0, rows, s.speed)
+            acting = self.active(rows, s.speed)
             a_ref = self.avoid(a0, acting)
             act = {row[7]: (row[8], 1.0 - row[9]) for row in acting}
             for row in rows:

@@ -8,7 +8,8 @@ RK4 at ``substeps`` steps per control period.  In 3-D every body's state is
 (``w_z`` an obstacle's vertical speed), the UAV turned by ``psi_dot = a_1 / (v cos g)``,
 ``gamma_dot = a_2 / v`` (:mod:`edsm_qp.guidance.engagement`); with ``z``, ``gamma`` and ``a_2``
 zero these are the planar equations with the same floating-point operations, so one loop runs
-both.  The run stops
+both; what differs between the dimensions (state layout, right-hand side, snapshot, norms) is
+one :class:`~edsm_qp.guidance.motion.Motion` chosen once per run.  The run stops
 
 * at interception: the range, tracked on every RK4 step with the relative motion taken as
   linear within the step, falls to ``hit_radius`` (default 1 m);
