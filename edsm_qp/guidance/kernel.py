@@ -342,7 +342,7 @@ def _pn_2d_path(law: ProportionalNavigation, s: Snapshot) -> tuple[tuple[float, 
     return _pn_2d(law, s), []
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Dimension:
     """What the law kernel needs of a dimension ``d`` (chosen once per call).
 
