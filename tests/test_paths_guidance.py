@@ -18,7 +18,7 @@ from edsm_qp.guidance import (
     EDSMGuidance,
     QPGuidance,
     Snapshot,
-    kernel,
+    dimensions,
     law_parameters,
     make_law,
 )
@@ -73,7 +73,7 @@ KERNEL_CASES: dict[str, list[tuple[str, dict[str, Any]]]] = {
 
 
 def test_every_kernel_path_has_a_case() -> None:
-    assert set(kernel.PATHS) == set(KERNEL_CASES)
+    assert set(dimensions.PATHS) == set(KERNEL_CASES)
 
 
 def _planar_snapshot(rng: np.random.Generator, j: int) -> Snapshot:
@@ -94,11 +94,11 @@ def _planar_snapshot(rng: np.random.Generator, j: int) -> Snapshot:
                     rng.uniform(-1, 1, (5, 2)))
 
 
-@pytest.mark.parametrize("name", sorted(kernel.PATHS))
+@pytest.mark.parametrize("name", sorted(dimensions.PATHS))
 def test_kernel_fast_path_equals_the_nd_reference(name: str) -> None:
     # the planar fast paths give the n-D reference's numbers exactly (rows and nominal)
     rng = np.random.default_rng(13)
-    reference = kernel.reference_pn if name == "planar_pn" else kernel.reference_rows
+    reference = dimensions.reference_pn if name == "planar_pn" else dimensions.reference_rows
     branches: set[str] = set()
     for law_name, kw in KERNEL_CASES[name]:
         if name == "planar_pn":
@@ -107,7 +107,7 @@ def test_kernel_fast_path_equals_the_nd_reference(name: str) -> None:
             law = make_law(law_name, radii=[10.0, 5.0, 20.0, 8.0, 12.0], **kw)
         for j in range(40):
             s = _planar_snapshot(rng, j)
-            got, want = kernel.PATHS[name](law, s), reference(law, s)
+            got, want = dimensions.PATHS[name](law, s), reference(law, s)
             assert got == want
             for row in got[1]:
                 g, ge = row[2], row[6]

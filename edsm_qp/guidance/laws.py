@@ -8,10 +8,11 @@ it returns the two components ``(a_1, a_2)`` along ``e_1`` (left) and ``e_2`` (u
 the classes.
 
 Where things are: the laws' mathematics (the EDSM avoidance law, the scale factor ``xi``, the
-invariance argument, the one kernel for d = 2 and 3) in :mod:`edsm_qp.guidance.kernel`, the QP
-laws in :mod:`edsm_qp.guidance.qp_guidance`, parameter names and checks in
-:mod:`edsm_qp.guidance.parameters`.  This module maps the names to the classes and re-exports
-them (their public import path).
+invariance argument, the one kernel for d = 2 and 3) in :mod:`edsm_qp.guidance.kernel`, what
+differs between the dimensions (and the planar fast paths) in
+:mod:`edsm_qp.guidance.dimensions`, the QP laws in :mod:`edsm_qp.guidance.qp_guidance`,
+parameter names and checks in :mod:`edsm_qp.guidance.parameters`.  This module maps the
+names to the classes and re-exports them (their public import path).
 """
 
 from __future__ import annotations

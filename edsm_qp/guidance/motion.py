@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ShapeError
+from .dimensions import Snapshot
 from .engagement import Engagement, engagement
-from .kernel import Snapshot
 from .scenarios import GuidanceScenario
 
 __all__ = ["Motion", "PlanarMotion", "SpatialMotion", "motion_for"]
