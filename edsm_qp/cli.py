@@ -595,23 +595,23 @@ def _builtin_files() -> dict[str, Path]:
     """Built-in scenario name -> its TOML file (DS, then UAV)."""
     from importlib import resources
 
-    from .compare.runner import _uav_scenarios
+    from .compare.runner import uav_scenario_names
     from .compare.scenarios import builtin_ds_scenarios
 
     files: dict[str, Path] = {}
     root = Path(str(resources.files("edsm_qp") / "scenarios"))
     for s in builtin_ds_scenarios().values():
         files[s.name] = root / s.source.split(":", 1)[1]
-    if _uav_scenarios():
+    if uav_scenario_names():
         from .guidance.scenarios import scenario_dir
 
-        for name in _uav_scenarios():
+        for name in uav_scenario_names():
             files[name] = scenario_dir() / f"{name}.toml"
     return files
 
 
 def cmd_scenarios(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .compare.runner import _uav_scenarios
+    from .compare.runner import uav_scenario_names
     from .compare.scenarios import builtin_ds_scenarios
 
     if args.show is not None:
@@ -627,7 +627,7 @@ def cmd_scenarios(args: argparse.Namespace, argv: Sequence[str]) -> int:
     for s in builtin_ds_scenarios().values():
         extra = f" [{s.paper}, in its spirit]" if s.paper else ""
         lines.append((s.name, "ds", f"{s.description}{extra}"))
-    for name in _uav_scenarios():
+    for name in uav_scenario_names():
         desc = ""
         try:
             from .guidance import load_scenario

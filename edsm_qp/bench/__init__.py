@@ -205,7 +205,8 @@ def write_bench_report(results: Mapping[str, Mapping[str, Any]], out: str | Path
     dict
         ``{"markdown": path, "html": path, "figures": [paths], "note": str | None}``.
     """
-    from ..report import PLOT_HINT, _documents, plotting_available
+    from ..report.documents import Code, write_documents
+    from ..report.style import PLOT_HINT, plotting_available
 
     out = Path(out)
     figs: list[Path] = []
@@ -228,24 +229,18 @@ def write_bench_report(results: Mapping[str, Mapping[str, Any]], out: str | Path
     sections = []
     for area, res in results.items():
         text = format_results(res)
-        sections.append((area, f"```text\n{text}\n```", f"<pre>{_esc(text)}</pre>"))
-    md, hp = _documents(out, "edsm_qp benchmarks", "Per-call compute times [µs] on this "
+        sections.append((area, [Code(text)]))
+    md, hp = write_documents(out, "edsm_qp benchmarks", "Per-call compute times [µs] on this "
                         "machine (they depend on the machine and its load).", sections,
                         {"figures": figs} if figs else {}, {"areas": ", ".join(results)},
                         "bench", note)
     return {"markdown": md, "html": hp, "figures": figs, "note": note}
 
 
-def _esc(text: str) -> str:
-    import html
-
-    return html.escape(text)
-
-
 def _scaling_figure(result: Mapping[str, Any], path: Path) -> None:
-    from ..report import _plt
+    from ..report.style import load_pyplot
 
-    plt = _plt()
+    plt = load_pyplot()
     rows = [r for r in result.get("results", []) if isinstance(r, Mapping)]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
     for ax, sweep, x in ((a1, "obstacles", "n_obstacles"), (a2, "dim", "dim")):
@@ -272,9 +267,9 @@ def _scaling_figure(result: Mapping[str, Any], path: Path) -> None:
 
 
 def _latency_figure(area: str, result: Mapping[str, Any], path: Path) -> None:
-    from ..report import _plt
+    from ..report.style import load_pyplot
 
-    plt = _plt()
+    plt = load_pyplot()
     timed = _timed(result)[:30]
     fig, ax = plt.subplots(figsize=(9, 0.3 * len(timed) + 1.4))
     ys = range(len(timed))

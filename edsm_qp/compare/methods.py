@@ -34,6 +34,7 @@ from .scenarios import DSScenario, Realization
 __all__ = [
     "DS_METHODS",
     "METHODS",
+    "MULTIROTOR_METHODS",
     "Method",
     "UAV_METHODS",
     "build_ds_step",
@@ -96,6 +97,8 @@ UAV_METHODS: tuple[Method, ...] = (
     Method("pn+cbf-qp", "uav", "PN reference + standard CBF-QP acceleration filter"),
 )
 METHODS: dict[str, Method] = {m.name: m for m in DS_METHODS + UAV_METHODS}
+#: The DS methods flown on multirotor scenarios (:mod:`edsm_qp.compare.multirotor`).
+MULTIROTOR_METHODS: tuple[str, ...] = ("nominal", "dsm", "edsm", "dsm+qp", "edsm+qp", "cbf-qp")
 
 
 def get_method(name: str) -> Method:
@@ -117,12 +120,10 @@ def get_method(name: str) -> Method:
 def methods_for(kind: str) -> tuple[Method, ...]:
     """All registered methods applicable to a scenario kind (``"ds"``, ``"uav"``, ``"multirotor"``).
 
-    Multirotor scenarios fly the DS methods of
-    :data:`~edsm_qp.compare.multirotor.MULTIROTOR_METHODS` (a second-order DS view).
+    Multirotor scenarios fly the DS methods of :data:`MULTIROTOR_METHODS` (a second-order DS
+    view).
     """
     if kind == "multirotor":
-        from .multirotor import MULTIROTOR_METHODS
-
         return tuple(m for m in DS_METHODS if m.name in MULTIROTOR_METHODS)
     return DS_METHODS if kind == "ds" else UAV_METHODS
 

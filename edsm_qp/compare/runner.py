@@ -89,7 +89,9 @@ def _uav_name(ref: str) -> str:
     return Path(ref).stem if ref.endswith(".toml") else ref
 
 
-def _uav_scenarios() -> list[str]:
+def uav_scenario_names() -> list[str]:
+    """Names of the built-in UAV guidance scenarios (empty when :mod:`edsm_qp.guidance` is
+    unavailable)."""
     try:
         from ..guidance import list_scenarios
     except ImportError:
@@ -150,7 +152,7 @@ def resolve_scenario(name_or_path: str) -> DSScenario | str:
             f"scenario file {name_or_path!r}: kind must be 'ds', 'uav' or 'multirotor', "
             f"got {kind!r}"
         )
-    uav = _uav_scenarios()
+    uav = uav_scenario_names()
     if name_or_path in uav:
         return name_or_path
     known = list(builtins) + uav + list(builtin_multirotor_scenarios())
@@ -188,7 +190,7 @@ def default_scenarios() -> list[DSScenario | str | Any]:
     ``edsm-qp sweep`` (or name them with ``--scenario`` to get that one row).
     """
     out: list[DSScenario | str | Any] = list(builtin_ds_scenarios().values())
-    uav: list[str] = sorted((n for n in _uav_scenarios() if not _is_sweep_setup(n)),
+    uav: list[str] = sorted((n for n in uav_scenario_names() if not _is_sweep_setup(n)),
                             key=lambda n: (not n.startswith("paper-"), n))
     out.extend(uav)
     from ..sim import rotorpy_available

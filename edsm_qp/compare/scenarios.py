@@ -254,7 +254,7 @@ class DSScenario:
             x0 = starts if x0 is None else np.vstack([x0, starts])
         if x0 is None or x0.shape[0] == 0:
             raise ScenarioError(f"scenario {self.name!r}: no initial states (x0 or [random])")
-        obstacles = tuple(_build_obstacle(s, self.dim, self.name) for s in specs)
+        obstacles = tuple(build_obstacle(s, self.dim, self.name) for s in specs)
         return Realization(system, obstacles, tuple(specs), x0, goal, self.upper)
 
 
@@ -373,7 +373,7 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
             f"{where}: modulation.free must be 'orthogonal' or 'biased', "
             f"got {modulation.get('free')!r}"
         )
-    _check_numbers(modulation, "modulation", where, positive=("rho", "tau"), real=("beta",))
+    check_numbers(modulation, "modulation", where, positive=("rho", "tau"), real=("beta",))
     if "m" in modulation and (isinstance(modulation["m"], bool)
                               or not isinstance(modulation["m"], int) or modulation["m"] < 1):
         raise ScenarioError(f"{where}: modulation.m must be an integer >= 1, got "
@@ -382,7 +382,7 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
         raise ScenarioError(f"{where}: modulation.tail_effect must be true or false, got "
                             f"{modulation['tail_effect']!r}")
     filt = dict(data.get("filter", {}))
-    _check_numbers(filt, "filter", where, positive=("gamma", "rate_limit", "slack_weight"),
+    check_numbers(filt, "filter", where, positive=("gamma", "rate_limit", "slack_weight"),
                    real=())
     if "input_limits" in filt:
         lim = filt["input_limits"]
@@ -430,7 +430,7 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     return scen
 
 
-def _check_numbers(
+def check_numbers(
     d: Mapping[str, Any], table: str, where: str, *, positive: Sequence[str], real: Sequence[str]
 ) -> None:
     """Raise :class:`ScenarioError` unless ``d[key]`` is a finite number (> 0 for ``positive``)."""
@@ -520,7 +520,16 @@ def _build_system(spec: Mapping[str, Any], dim: int) -> tuple[Any, np.ndarray | 
     return UniformFlow(v), None
 
 
-def _build_obstacle(spec: Mapping[str, Any], dim: int, scen: str) -> Any:
+def build_obstacle(spec: Mapping[str, Any], dim: int, scen: str) -> Any:
+    """The obstacle of one ``[[obstacles]]`` table (validated) in ``dim`` dimensions.
+
+    ``scen`` names the scenario in error messages.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the bad key or value.
+    """
     from ..obstacles import Ellipsoid, HalfSpace, Sphere
 
     otype = spec["type"]

@@ -1,0 +1,117 @@
+"""Reports of a comparison or a sweep: Markdown, self-contained HTML, PNG figures.
+
+:func:`write_report` turns the tidy rows (and the traces of seed 0) of a comparison into
+
+* ``report.md`` — a ``## Summary`` first (:func:`verdict_sections`: per scenario kind and
+  method the collision-free and success rates with Wilson 95 % intervals over every seed, worst
+  clearance, limit use, violated runs, median / p99 time, and a ranked recommendation), then
+  the per-scenario tables ("best" in bold only among the collision-free methods; collisions,
+  violations and errors marked ✗), a timing table, figures linked from ``figures/``, and a
+  "how this was run" block (versions, command, seeds);
+* ``report.html`` — the same, self-contained: figures embedded as base64 PNGs, best values
+  green, collisions and violations red; tables scroll instead of being cut off;
+* ``figures/*.png`` — per scenario: trajectories with the obstacles drawn, and clearance and
+  input (DS) / overload (UAV) histories, all of seed 0 (the titles say so).
+
+A scenario kind (``"ds"``, ``"uav"``, or a new one) plugs into the summary and the tables with
+:func:`register_kind`.  :func:`load_results` / :func:`load_traces` read a run directory back
+(``edsm-qp report DIR``).  :func:`write_sweep_report` does the same for a parameter sweep (line
+plots with the min–max over seeds for one parameter, heat maps of the mean and of the spread
+for two).  Figures need matplotlib (the ``plot`` extra); without it the reports are written
+without figures and :data:`PLOT_HINT` says what to install.  matplotlib is imported only
+inside the plotting functions (never by ``import edsm_qp``), with the non-interactive Agg
+backend.
+
+Modules (one concept each): :mod:`~edsm_qp.report.style` (colours, matplotlib, number format),
+:mod:`~edsm_qp.report.tables` (scenario kinds' columns, aggregation, best / bad marks, terminal
+tables), :mod:`~edsm_qp.report.verdict` (rates, ranking, recommendation),
+:mod:`~edsm_qp.report.files` (result files, traces, run info),
+:mod:`~edsm_qp.report.figures` and ``figures_ds`` / ``figures_uav`` / ``figures_multirotor``
+(figures per scenario kind), :mod:`~edsm_qp.report.documents` (one document model rendered as
+Markdown and as HTML), :mod:`~edsm_qp.report.comparison` (:func:`write_report`) and
+:mod:`~edsm_qp.report.sweep` (:func:`write_sweep_report`).
+"""
+
+from __future__ import annotations
+
+# The standard-library and typing names below were module attributes of the single-file
+# ``edsm_qp.report``; they are kept so that ``dir(edsm_qp.report)`` does not lose a name.
+import base64  # noqa: F401
+import html  # noqa: F401
+import math  # noqa: F401
+import platform  # noqa: F401
+import sys  # noqa: F401
+from collections.abc import Mapping, Sequence  # noqa: F401
+from dataclasses import dataclass  # noqa: F401
+from pathlib import Path  # noqa: F401
+from typing import Any  # noqa: F401
+
+import numpy as np  # noqa: F401
+
+from ..compare.metrics import HIGHER_IS_BETTER, LOWER_IS_BETTER  # noqa: F401
+from .comparison import write_report
+from .figures import make_figures
+from .files import load_results, load_traces, run_info, save_trace
+from .style import PLOT_HINT, fmt, plotting_available
+from .sweep import PARAM_UNITS, SWEEP_LABELS, sweep_points, write_sweep_report
+from .tables import (
+    DS_SUMMARY,
+    KINDS,
+    TERMINAL_HEADERS,
+    TERMINAL_SKIP,
+    TERMINAL_WIDTH,
+    TIMING,
+    UAV_SUMMARY,
+    VIOLATION_TOL,
+    KindReport,
+    format_table,
+    register_kind,
+    summarize,
+    table_marks,
+)
+from .verdict import (
+    method_verdicts,
+    rank_methods,
+    recommendation,
+    verdict_cells,
+    verdict_sections,
+    wilson,
+)
+
+__all__ = [
+    "DS_SUMMARY",
+    "KINDS",
+    "PARAM_UNITS",
+    "PLOT_HINT",
+    "SWEEP_LABELS",
+    "TERMINAL_HEADERS",
+    "TERMINAL_SKIP",
+    "TERMINAL_WIDTH",
+    "TIMING",
+    "UAV_SUMMARY",
+    "VIOLATION_TOL",
+    "KindReport",
+    "format_table",
+    "load_results",
+    "load_traces",
+    "make_figures",
+    "method_verdicts",
+    "plotting_available",
+    "rank_methods",
+    "recommendation",
+    "register_kind",
+    "run_info",
+    "save_trace",
+    "summarize",
+    "sweep_points",
+    "verdict_sections",
+    "wilson",
+    "write_report",
+    "write_sweep_report",
+]
+
+# Former private names still read by docs/make_tables.py (public now as fmt, table_marks,
+# verdict_cells); drop them once it imports the public names.
+_fmt = fmt
+_table_marks = table_marks
+_verdict_cells = verdict_cells
