@@ -361,6 +361,31 @@ def _run(
     return [traces[i] for i in sorted(traces)], mode
 
 
+def _finish(writer: Any, meta: dict[str, Any], mode: str,
+            t0: float) -> tuple[list[dict[str, Any]], float]:
+    """Rows in task order and the wall time [s]; the files rewritten with the execution mode
+    and wall time in their run information."""
+    rows = writer.finalize()
+    wall = time.perf_counter() - t0
+    meta.update(execution=mode, wall_time_s=round(wall, 1))
+    writer.meta = meta
+    writer.finalize()
+    return rows, wall
+
+
+def _outcome(rows: Sequence[dict[str, Any]], mode: str, wall: float, rep: dict[str, Any],
+             writer: Any, see: str) -> tuple[int, str, str]:
+    """Error count, the one-line outcome (``see`` follows the error count) and the line
+    naming the written files."""
+    errors = sum(1 for r in rows if r.get("status") != "ok")
+    outcome = (f"{len(rows)} runs ({mode}) in {wall:.1f} s"
+               + (f", {errors} with errors{see}" if errors else ""))
+    files = (f"wrote {writer.out}{os.sep}: {Path(rep['markdown']).name}, "
+             f"{Path(rep['html']).name}, {writer.csv_path.name}, {writer.json_path.name}"
+             + (", figures/" if rep["figures"] else ""))
+    return errors, outcome, files
+
+
 def _print_json(obj: Any) -> None:
     print(json.dumps(obj, indent=1, default=_json_default))
 
@@ -390,18 +415,9 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     t0 = time.perf_counter()
     writer = ResultWriter(out, meta=meta)
     traces, mode = _run(tasks, writer, args, "compare", done)
-    rows = writer.finalize()
-    wall = time.perf_counter() - t0
-    meta.update(execution=mode, wall_time_s=round(wall, 1))
-    writer.meta = meta
-    writer.finalize()
+    rows, wall = _finish(writer, meta, mode, t0)
     rep = write_report(rows, traces, out, meta, figures=not args.no_figures)
-    errors = sum(1 for r in rows if r.get("status") != "ok")
-    outcome = (f"{len(rows)} runs ({mode}) in {wall:.1f} s"
-               + (f", {errors} with errors (see the report)" if errors else ""))
-    files = (f"wrote {out}{os.sep}: {Path(rep['markdown']).name}, {Path(rep['html']).name}, "
-             f"{writer.csv_path.name}, {writer.json_path.name}"
-             + (", figures/" if rep["figures"] else ""))
+    errors, outcome, files = _outcome(rows, mode, wall, rep, writer, " (see the report)")
     if args.json:
         _print_json({"summary": verdict_sections(rows)["data"], "runs": len(rows),
                      "errors": errors, "execution": mode, "wall_time_s": round(wall, 1),
@@ -478,13 +494,13 @@ def _estimate(tasks: list[Any], args: argparse.Namespace) -> tuple[str, Any]:
 
 
 def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .compare.kinds import get_kind
     from .compare.runner import ResultWriter, scenario_kind, sweep_tasks
     from .report import run_info, write_sweep_report
 
     out = _out_dir(args.out)
     scen = _resolve([args.scenario])[0]
-    kind = scenario_kind(scen)
-    method = args.method or ("edsm" if kind == "ds" else "pn+edsm")
+    method = args.method or get_kind(scenario_kind(scen)).sweep_method
     grid: dict[str, list[float]] = {}
     for name, values in args.param:
         if name in grid:
@@ -511,18 +527,9 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
     t0 = time.perf_counter()
     _, mode = _run(tasks, writer, args, "sweep", done,
                    ran={tasks[0].index: first} if first is not None else None)
-    rows = writer.finalize()
-    wall = time.perf_counter() - t0
-    meta.update(execution=mode, wall_time_s=round(wall, 1))
-    writer.meta = meta
-    writer.finalize()
+    rows, wall = _finish(writer, meta, mode, t0)
     rep = write_sweep_report(rows, params, out, meta, figures=not args.no_figures)
-    errors = sum(1 for r in rows if r.get("status") != "ok")
-    outcome = (f"{len(rows)} runs ({mode}) in {wall:.1f} s"
-               + (f", {errors} with errors" if errors else ""))
-    files = (f"wrote {out}{os.sep}: {Path(rep['markdown']).name}, {Path(rep['html']).name}, "
-             f"{writer.csv_path.name}, {writer.json_path.name}"
-             + (", figures/" if rep["figures"] else ""))
+    errors, outcome, files = _outcome(rows, mode, wall, rep, writer, "")
     if args.json:
         _print_json({"points": rep["points"], "runs": len(rows), "errors": errors,
                      "execution": mode, "wall_time_s": round(wall, 1)})
@@ -592,27 +599,18 @@ def _json_default(obj: Any) -> Any:
 
 
 def _builtin_files() -> dict[str, Path]:
-    """Built-in scenario name -> its TOML file (DS, then UAV)."""
-    from importlib import resources
-
-    from .compare.runner import uav_scenario_names
-    from .compare.scenarios import builtin_ds_scenarios
+    """Built-in scenario name -> its TOML file (the kinds that show their files)."""
+    from .compare.kinds import KINDS, resolve
 
     files: dict[str, Path] = {}
-    root = Path(str(resources.files("edsm_qp") / "scenarios"))
-    for s in builtin_ds_scenarios().values():
-        files[s.name] = root / s.source.split(":", 1)[1]
-    if uav_scenario_names():
-        from .guidance.scenarios import scenario_dir
-
-        for name in uav_scenario_names():
-            files[name] = scenario_dir() / f"{name}.toml"
+    for kind in KINDS.values():
+        if kind.files:
+            files.update(resolve(kind.files)())
     return files
 
 
 def cmd_scenarios(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .compare.runner import uav_scenario_names
-    from .compare.scenarios import builtin_ds_scenarios
+    from .compare.kinds import KINDS, resolve
 
     if args.show is not None:
         files = _builtin_files()
@@ -623,24 +621,8 @@ def cmd_scenarios(args: argparse.Namespace, argv: Sequence[str]) -> int:
         print(f"# copy it, edit it and pass the copy: {PROG} compare --scenario my.toml")
         print(path.read_text(encoding="utf-8").rstrip())
         return 0
-    lines = []
-    for s in builtin_ds_scenarios().values():
-        extra = f" [{s.paper}, in its spirit]" if s.paper else ""
-        lines.append((s.name, "ds", f"{s.description}{extra}"))
-    for name in uav_scenario_names():
-        desc = ""
-        try:
-            from .guidance import load_scenario
-
-            sc = load_scenario(name)
-            desc = str(getattr(sc, "description", "") or "")
-        except Exception:  # a broken built-in is listed, not fatal
-            desc = "(could not be loaded)"
-        lines.append((name, "uav", desc))
-    from .compare.multirotor import builtin_multirotor_scenarios
-
-    for m in builtin_multirotor_scenarios().values():
-        lines.append((m.name, "multirotor", f"{m.description} (needs the sim extra: rotorpy)"))
+    lines = [(name, kind.name, desc) for kind in KINDS.values()
+             for name, desc in resolve(kind.listing)()]
     if args.json:
         _print_json([{"name": n, "kind": k, "description": d} for n, k, d in lines])
         return 0

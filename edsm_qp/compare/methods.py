@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from .kinds import KINDS
 from .scenarios import DSScenario, Realization
 
 __all__ = [
     "DS_METHODS",
     "METHODS",
-    "MULTIROTOR_METHODS",
     "Method",
     "UAV_METHODS",
     "build_ds_step",
@@ -97,8 +97,6 @@ UAV_METHODS: tuple[Method, ...] = (
     Method("pn+cbf-qp", "uav", "PN reference + standard CBF-QP acceleration filter"),
 )
 METHODS: dict[str, Method] = {m.name: m for m in DS_METHODS + UAV_METHODS}
-#: The DS methods flown on multirotor scenarios (:mod:`edsm_qp.compare.multirotor`).
-MULTIROTOR_METHODS: tuple[str, ...] = ("nominal", "dsm", "edsm", "dsm+qp", "edsm+qp", "cbf-qp")
 
 
 def get_method(name: str) -> Method:
@@ -120,12 +118,14 @@ def get_method(name: str) -> Method:
 def methods_for(kind: str) -> tuple[Method, ...]:
     """All registered methods applicable to a scenario kind (``"ds"``, ``"uav"``, ``"multirotor"``).
 
-    Multirotor scenarios fly the DS methods of :data:`MULTIROTOR_METHODS` (a second-order DS
-    view).
+    The kind's record (:data:`~edsm_qp.compare.kinds.KINDS`) names the method family and,
+    optionally, the subset it runs: multirotor scenarios fly the DS methods of
+    :data:`~edsm_qp.compare.multirotor.MULTIROTOR_METHODS` (a second-order DS view).  An
+    unregistered kind gets the UAV methods, as before the registry.
     """
-    if kind == "multirotor":
-        return tuple(m for m in DS_METHODS if m.name in MULTIROTOR_METHODS)
-    return DS_METHODS if kind == "ds" else UAV_METHODS
+    spec = KINDS.get(kind, KINDS["uav"])
+    return tuple(m for m in METHODS.values()
+                 if m.kind == spec.family and (spec.only is None or m.name in spec.only))
 
 
 def _settings(

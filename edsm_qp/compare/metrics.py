@@ -35,12 +35,18 @@ Columns (``None`` where a metric does not apply):
 ``max_slack``          largest QP slack [rate units]; ``violated_steps`` calls with slack > tol
 =====================  ==========================================================================
 
+:data:`METRICS` is the metric table: one :class:`Metric` record per column (header, unit,
+aggregation, which way is better, tie and violation tolerances, terminal header);
+:data:`COLUMNS`, :data:`HIGHER_IS_BETTER`, :data:`LOWER_IS_BETTER`, :data:`TIMING_COLUMNS`, the
+report's summary and terminal tables and the scenario kinds' summary columns are derived from it.
+
 Timing columns (``t_*_us``, ``wall_s``) are the only ones that differ between two runs with the
 same seeds; :data:`TIMING_COLUMNS` names them.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -49,80 +55,126 @@ __all__ = [
     "COLUMNS",
     "HIGHER_IS_BETTER",
     "LOWER_IS_BETTER",
+    "METRIC",
+    "METRICS",
     "TIMING_COLUMNS",
+    "TRACE_POINTS",
+    "Metric",
     "clearance_history",
+    "summary_column",
     "timing_stats",
+    "trace_indices",
 ]
 
-COLUMNS: tuple[str, ...] = (
-    "kind",
-    "scenario",
-    "method",
-    "seed",
-    "params",
-    "status",
-    "n_traj",
-    "collisions",
-    "collision_free",
-    "min_clearance",
-    "clearance_measure",
-    "upper_violation",
-    "upper_violation_int",
-    "limit_violation",
-    "converged",
-    "final_error",
-    "intercepted",
-    "intercept_time",
-    "miss_distance",
-    "peak_overload_g",
-    "effort",
-    "path_length",
-    "time_to_goal",
-    "tracking_error",
-    "accel_error",
-    "peak_thrust",
-    "peak_tilt",
-    "calls",
-    "t_median_us",
-    "t_p95_us",
-    "t_p99_us",
-    "t_max_us",
-    "solver_failures",
-    "max_slack",
-    "violated_steps",
-    "wall_s",
+@dataclass(frozen=True)
+class Metric:
+    """One column of the tidy rows: what it is, how it is summed up and which way is better.
+
+    Attributes
+    ----------
+    key
+        Row key (a column of ``results.csv``).
+    header
+        Header of its summary column (a scenario kind may use its own, with its units: see
+        :class:`~edsm_qp.compare.kinds.ScenarioKind`); ``""`` for identity columns.
+    unit
+        Unit (``"-"`` dimensionless, ``"state units"`` / ``"m"`` by scenario kind, ``""``
+        for identity and text columns).
+    how
+        Aggregation over seeds in a summary: ``"sum"``, ``"min"``, ``"max"``, ``"mean"``,
+        ``"median"``; ``""`` for columns that are not summed up.
+    better
+        ``"higher"`` or ``"lower"`` (the report marks the best method by it), ``""`` when
+        neither is better.
+    tie
+        Absolute tolerance under which two summary values are a tie.
+    violation
+        A value above it is a violation (drawn red; ``None``: never).
+    short
+        Header of the terminal table (``""``: the summary header); ``terminal=False`` leaves
+        the column out of the terminal table (it stays in the reports and the files).
+    timing
+        The column differs between two runs with the same seeds (a compute or wall time).
+    """
+
+    key: str
+    header: str = ""
+    unit: str = ""
+    how: str = ""
+    better: str = ""
+    tie: float = 0.0
+    violation: float | None = None
+    short: str = ""
+    terminal: bool = True
+    timing: bool = False
+
+
+_US = "µs"
+#: The metric table: every column of the tidy rows, in file order.
+METRICS: tuple[Metric, ...] = (
+    Metric("kind"),
+    Metric("scenario"),
+    Metric("method"),
+    Metric("seed"),
+    Metric("params"),
+    Metric("status"),
+    Metric("n_traj", unit="count"),
+    Metric("collisions", "collisions", "count", "sum", "lower", short="coll."),
+    Metric("collision_free", "collision-free [-]", "-", "mean", "higher", terminal=False),
+    Metric("min_clearance", "min clearance", "state units, m or h", "min", "higher",
+           short="min clear."),
+    Metric("clearance_measure"),
+    Metric("upper_violation", "upper viol. [1/s]", "state units/s", "max", "lower", tie=1e-9,
+           violation=1e-6, short="upper viol."),
+    Metric("upper_violation_int", "upper viol. ∫", "state units", "max", terminal=False),
+    Metric("limit_violation", "limit use [-]", "-", "max", "lower", tie=1e-9,
+           violation=1.0 + 1e-6, short="limit use"),
+    Metric("converged", "converged [-]", "-", "mean", "higher", short="conv."),
+    Metric("final_error", "final error", "state units", "max", "lower"),
+    Metric("intercepted", "intercepted", "bool", "mean", "higher", short="hit"),
+    Metric("intercept_time", "intercept time [s]", "s", "mean", "lower", terminal=False),
+    Metric("miss_distance", "miss [m]", "m", "max", "lower", terminal=False),
+    Metric("peak_overload_g", "peak overload [g]", "g", "max", "lower", short="peak [g]"),
+    Metric("effort", "effort", "units²/s³ or units²/s", "mean", "lower", terminal=False),
+    Metric("path_length", "path length", "state units", "mean", "lower", terminal=False),
+    Metric("time_to_goal", "time to goal [s]", "s", "mean", "lower"),
+    Metric("tracking_error", "tracking err. [m]", "m", "max", "lower"),
+    Metric("accel_error", "accel. err. rms [m/s²]", "m/s²", "max", "lower"),
+    Metric("peak_thrust", "peak thrust [×weight]", "× weight", "max", "lower"),
+    Metric("peak_tilt", "peak tilt [deg]", "deg", "max", "lower"),
+    Metric("calls", "calls", "count", "sum"),
+    Metric("t_median_us", f"t median [{_US}]", _US, "median", "lower", short=f"med [{_US}]",
+           timing=True),
+    Metric("t_p95_us", f"t p95 [{_US}]", _US, "median", "lower", timing=True),
+    Metric("t_p99_us", f"t p99 [{_US}]", _US, "median", "lower", short=f"p99 [{_US}]",
+           timing=True),
+    Metric("t_max_us", f"t max [{_US}]", _US, "max", "lower", timing=True),
+    Metric("solver_failures", "QP failures", "count", "sum", "lower", violation=0.0,
+           terminal=False),
+    Metric("max_slack", "max slack", "rate units", "max", "lower", tie=1e-6, violation=1e-6,
+           terminal=False),
+    Metric("violated_steps", "violated steps", "count", "sum", "lower", violation=0.0,
+           short="viol."),
+    Metric("wall_s", "wall time [s]", "s", "sum", timing=True),
 )
-TIMING_COLUMNS: frozenset[str] = frozenset(
-    {"t_median_us", "t_p95_us", "t_p99_us", "t_max_us", "wall_s"})
+#: The metric table by key.
+METRIC: dict[str, Metric] = {m.key: m for m in METRICS}
+
+COLUMNS: tuple[str, ...] = tuple(m.key for m in METRICS)
+#: Columns that differ between two runs with the same seeds.
+TIMING_COLUMNS: frozenset[str] = frozenset(m.key for m in METRICS if m.timing)
 #: Metrics where a larger value is better (for highlighting the best method).
-HIGHER_IS_BETTER: frozenset[str] = frozenset(
-    {"min_clearance", "converged", "intercepted", "collision_free"})
+HIGHER_IS_BETTER: frozenset[str] = frozenset(m.key for m in METRICS if m.better == "higher")
 #: Metrics where a smaller value is better.
-LOWER_IS_BETTER: frozenset[str] = frozenset(
-    {
-        "collisions",
-        "upper_violation",
-        "limit_violation",
-        "final_error",
-        "intercept_time",
-        "miss_distance",
-        "peak_overload_g",
-        "effort",
-        "path_length",
-        "time_to_goal",
-        "tracking_error",
-        "accel_error",
-        "peak_thrust",
-        "peak_tilt",
-        "t_median_us",
-        "t_p95_us",
-        "t_p99_us",
-        "t_max_us",
-        "solver_failures",
-        "max_slack",
-        "violated_steps",
-    }
-)
+LOWER_IS_BETTER: frozenset[str] = frozenset(m.key for m in METRICS if m.better == "lower")
+
+
+def summary_column(key: str, header: str = "") -> tuple[str, str, str]:
+    """``(key, header, aggregation)`` of a summary table from the metric table (``header``
+    overrides the metric's)."""
+    m = METRIC[key]
+    return key, header or m.header, m.how
+
 
 #: A trajectory *collided* when its clearance (distance to a sphere or ball, ``h`` of other
 #: shapes) falls below ``-COLLISION_TOL``: the fixed-step RK4 of the comparison undershoots a
@@ -130,6 +182,16 @@ LOWER_IS_BETTER: frozenset[str] = frozenset(
 #: in 500; it shrinks like dt², see tests/test_clutter_safety.py), which is integration error,
 #: not an entry (a real entry goes to -1e-2 ... -1).
 COLLISION_TOL = 1e-3
+
+
+#: Largest number of samples kept per trajectory in a trace (plots only).
+TRACE_POINTS = 400
+
+
+def trace_indices(n: int) -> np.ndarray:
+    """At most :data:`TRACE_POINTS` evenly spread indices of ``n`` samples (first and last
+    included), for a trace."""
+    return np.unique(np.linspace(0, n - 1, min(n, TRACE_POINTS)).round().astype(int))
 
 
 def timing_stats(seconds: np.ndarray) -> dict[str, float | None]:

@@ -91,7 +91,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import ScenarioError
-from .methods import MULTIROTOR_METHODS, build_ds_step
+from .kinds import KINDS
+from .methods import build_ds_step
+from .metrics import timing_stats, trace_indices
 from .scenarios import Realization, builtin_tomls, check_numbers, read_toml
 
 __all__ = [
@@ -99,29 +101,23 @@ __all__ = [
     "MULTIROTOR_SUMMARY",
     "MultirotorScenario",
     "builtin_multirotor_scenarios",
+    "default_multirotor_scenarios",
     "load_multirotor_scenario",
+    "multirotor_listing",
     "multirotor_scenario_from_dict",
+    "require_rotorpy",
+    "run_multirotor",
     "true_clearance",
 ]
 
 
-#: Summary columns of multirotor scenarios in the report: (row key, header, aggregation).
-MULTIROTOR_SUMMARY: tuple[tuple[str, str, str], ...] = (
-    ("collisions", "collisions", "sum"),
-    ("min_clearance", "min clearance [m]", "min"),
-    ("converged", "reached goal [-]", "mean"),
-    ("time_to_goal", "time to goal [s]", "mean"),
-    ("tracking_error", "tracking err. [m]", "max"),
-    ("accel_error", "accel. err. rms [m/s²]", "max"),
-    ("peak_thrust", "peak thrust [×weight]", "max"),
-    ("peak_tilt", "peak tilt [deg]", "max"),
-    ("t_median_us", "t median [µs]", "median"),
-    ("t_p99_us", "t p99 [µs]", "median"),
-    ("solver_failures", "QP failures", "sum"),
-)
+#: The DS methods flown on multirotor scenarios (the ``"multirotor"`` kind's record).
+MULTIROTOR_METHODS: tuple[str, ...] = KINDS["multirotor"].only or ()
+#: Summary columns of multirotor scenarios in the report: (row key, header, aggregation),
+#: from the kind's record and the metric table.
+MULTIROTOR_SUMMARY: tuple[tuple[str, str, str], ...] = KINDS["multirotor"].summary_columns
 
 _OBSTACLE_TYPES = ("sphere", "column")
-_TRACE_POINTS = 400
 
 
 @dataclass(frozen=True)
@@ -487,13 +483,42 @@ def builtin_multirotor_scenarios() -> dict[str, MultirotorScenario]:
     return out
 
 
+def default_multirotor_scenarios() -> list[MultirotorScenario]:
+    """The built-in multirotor scenarios when rotorpy is installed (else none)."""
+    from ..sim import rotorpy_available
+
+    return list(builtin_multirotor_scenarios().values()) if rotorpy_available() else []
+
+
+def require_rotorpy(scen: MultirotorScenario) -> MultirotorScenario:
+    """``scen`` when rotorpy is installed.
+
+    Raises
+    ------
+    ScenarioError
+        With the install hint when rotorpy is missing.
+    """
+    from ..sim import rotorpy_available
+
+    if not rotorpy_available():
+        raise ScenarioError(
+            f"scenario {scen.name!r} flies a rotorpy multirotor: pip install \"edsm_qp[sim]\""
+        )
+    return scen
+
+
+def multirotor_listing() -> list[tuple[str, str]]:
+    """``(name, description)`` of each built-in multirotor scenario."""
+    return [(m.name, f"{m.description} (needs the sim extra: rotorpy)")
+            for m in builtin_multirotor_scenarios().values()]
+
+
 # -- running one task -------------------------------------------------------------------------
 def run_multirotor(task: Any, row: dict[str, Any]) -> dict[str, Any] | None:
     """Fly ``task.method`` on ``task.scenario``; fill ``row``; return the trace (or ``None``)."""
     from typing import cast
 
     from ..sim import fly
-    from .metrics import timing_stats
     from .scenarios import DSScenario
 
     scen: MultirotorScenario = task.scenario
@@ -553,8 +578,7 @@ def run_multirotor(task: Any, row: dict[str, Any]) -> dict[str, Any] | None:
             and np.size(i.violated) and bool(np.any(i.violated)))
     if not task.trace:
         return None
-    idx = np.unique(np.linspace(0, len(fl.t) - 1, min(len(fl.t), _TRACE_POINTS))
-                    .round().astype(int))
+    idx = trace_indices(len(fl.t))
     return {
         "kind": "multirotor",
         "scenario": scen.name,

@@ -28,22 +28,30 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, ScenarioError
+from .kinds import KINDS, get_kind, resolve
 from .methods import build_ds_step, get_method, methods_for
-from .metrics import COLLISION_TOL, COLUMNS, clearance_history, timing_stats
-from .scenarios import DSScenario, builtin_ds_scenarios, load_ds_scenario
+from .metrics import (
+    COLLISION_TOL,
+    COLUMNS,
+    TRACE_POINTS,
+    clearance_history,
+    timing_stats,
+    trace_indices,
+)
+from .scenarios import DSScenario
 
 __all__ = [
+    "TRACE_POINTS",
     "ResultWriter",
     "Task",
     "compare_tasks",
     "resolve_scenario",
+    "run_ds",
     "run_task",
     "scenario_kind",
     "sweep_tasks",
 ]
 
-#: Largest number of samples kept per trajectory in a trace (plots only).
-TRACE_POINTS = 400
 #: Slack above this counts as a violated QP row [rate units] (FilterResult.violated is used
 #: when present).
 SLACK_TOL = 1e-6
@@ -89,17 +97,6 @@ def _uav_name(ref: str) -> str:
     return Path(ref).stem if ref.endswith(".toml") else ref
 
 
-def uav_scenario_names() -> list[str]:
-    """Names of the built-in UAV guidance scenarios (empty when :mod:`edsm_qp.guidance` is
-    unavailable)."""
-    try:
-        from ..guidance import list_scenarios
-    except ImportError:
-        return []
-    names = list_scenarios()
-    return [n if isinstance(n, str) else str(getattr(n, "name", n)) for n in names]
-
-
 def scenario_kind(ref: DSScenario | str | Any) -> str:
     """``"ds"``, ``"uav"`` or ``"multirotor"`` for a resolved scenario reference."""
     if isinstance(ref, DSScenario):
@@ -107,24 +104,25 @@ def scenario_kind(ref: DSScenario | str | Any) -> str:
     return "uav" if isinstance(ref, str) else str(getattr(ref, "kind", "uav"))
 
 
-def resolve_scenario(name_or_path: str) -> DSScenario | str:
+def resolve_scenario(name_or_path: str) -> DSScenario | str | Any:
     """Resolve a built-in name or a TOML path to a scenario reference.
 
-    Returns a :class:`DSScenario` for DS scenarios, or the name / path string of a UAV
-    scenario (loaded by :mod:`edsm_qp.guidance` where it runs).
+    Returns a :class:`DSScenario` for DS scenarios, the name / path string of a UAV scenario
+    (loaded by :mod:`edsm_qp.guidance` where it runs), or a
+    :class:`~edsm_qp.compare.multirotor.MultirotorScenario`: each kind's built-ins and loader
+    are those of its record in :data:`~edsm_qp.compare.kinds.KINDS`.
 
     Raises
     ------
     ScenarioError
         Unknown name, missing file, or malformed TOML (the message says which).
     """
-    builtins = builtin_ds_scenarios()
-    if name_or_path in builtins:
-        return builtins[name_or_path]
-    from .multirotor import builtin_multirotor_scenarios, load_multirotor_scenario
-
-    if name_or_path in builtin_multirotor_scenarios():
-        return _needs_rotorpy(builtin_multirotor_scenarios()[name_or_path])
+    known: list[str] = []
+    for kind in KINDS.values():
+        builtins = resolve(kind.builtins)()
+        if name_or_path in builtins:
+            return _ready(kind.name, builtins[name_or_path])
+        known += list(builtins)
     if name_or_path.endswith(".toml") or os.sep in name_or_path:
         path = Path(name_or_path)
         if not path.is_file():
@@ -138,45 +136,23 @@ def resolve_scenario(name_or_path: str) -> DSScenario | str:
                 f"scenario file {name_or_path!r} is not valid TOML: {exc}"
             ) from None
         # a guidance scenario has [uav] and [target] tables (edsm_qp.guidance schema)
-        kind = data.get("kind", "uav" if "uav" in data and "target" in data else "ds")
-        if kind == "ds":
-            return load_ds_scenario(path)
-        if kind == "multirotor":
-            return _needs_rotorpy(load_multirotor_scenario(path))
-        if kind == "uav":
-            from ..guidance import load_scenario
-
-            load_scenario(str(path))  # validate now, in the caller's process
-            return str(path.resolve())
+        kind_name = data.get("kind", "uav" if "uav" in data and "target" in data else "ds")
+        if kind_name in KINDS:
+            return _ready(kind_name, resolve(KINDS[kind_name].load)(path))
+        names = [f"'{k}'" for k in KINDS]
         raise ScenarioError(
-            f"scenario file {name_or_path!r}: kind must be 'ds', 'uav' or 'multirotor', "
-            f"got {kind!r}"
+            f"scenario file {name_or_path!r}: kind must be {', '.join(names[:-1])} or "
+            f"{names[-1]}, got {kind_name!r}"
         )
-    uav = uav_scenario_names()
-    if name_or_path in uav:
-        return name_or_path
-    known = list(builtins) + uav + list(builtin_multirotor_scenarios())
     raise ScenarioError(
         f"unknown scenario {name_or_path!r}; expected a TOML file or one of {', '.join(known)}"
     )
 
 
-def _needs_rotorpy(scen: Any) -> Any:
-    """``scen`` when rotorpy is installed; a :class:`ScenarioError` with the install hint else."""
-    from ..sim import rotorpy_available
-
-    if not rotorpy_available():
-        raise ScenarioError(
-            f"scenario {scen.name!r} flies a rotorpy multirotor: pip install \"edsm_qp[sim]\""
-        )
-    return scen
-
-
-def _is_sweep_setup(name: str) -> bool:
-    """A built-in UAV scenario with a ``[sweep]`` table (a set-up for ``edsm-qp sweep``)."""
-    from ..guidance import load_scenario
-
-    return load_scenario(name).sweep is not None
+def _ready(kind: str, ref: Any) -> Any:
+    """``ref`` once the kind's optional dependency is checked (see ``ScenarioKind.ready``)."""
+    ready = KINDS[kind].ready
+    return resolve(ready)(ref) if ready else ref
 
 
 def default_scenarios() -> list[DSScenario | str | Any]:
@@ -189,15 +165,9 @@ def default_scenarios() -> list[DSScenario | str | Any]:
     row at their default parameters says nothing about the sweep they name; run them with
     ``edsm-qp sweep`` (or name them with ``--scenario`` to get that one row).
     """
-    out: list[DSScenario | str | Any] = list(builtin_ds_scenarios().values())
-    uav: list[str] = sorted((n for n in uav_scenario_names() if not _is_sweep_setup(n)),
-                            key=lambda n: (not n.startswith("paper-"), n))
-    out.extend(uav)
-    from ..sim import rotorpy_available
-    from .multirotor import builtin_multirotor_scenarios
-
-    if rotorpy_available():
-        out.extend(builtin_multirotor_scenarios().values())
+    out: list[DSScenario | str | Any] = []
+    for kind in KINDS.values():
+        out.extend(resolve(kind.defaults)())
     return out
 
 
@@ -212,7 +182,8 @@ def compare_tasks(
     """Tasks of a comparison: every scenario × applicable method × seed.
 
     Deterministic scenarios run seed 0 only; random fields run seeds ``0 .. seeds-1``,
-    multirotor scenarios ``0 .. multirotor_seeds-1`` (default ``seeds``).
+    multirotor scenarios (kinds with ``separate_seeds``) ``0 .. multirotor_seeds-1`` (default
+    ``seeds``).
     A trace is kept for seed 0 when ``trace`` is true.
     """
     if seeds < 1:
@@ -227,7 +198,7 @@ def compare_tasks(
         names = [m.name for m in methods_for(kind) if methods is None or m.name in methods]
         random = not isinstance(scen, str) and bool(scen.is_random)
         n_seeds = seeds
-        if kind == "multirotor" and multirotor_seeds is not None:
+        if get_kind(kind).separate_seeds and multirotor_seeds is not None:
             n_seeds = multirotor_seeds
         for name in names:
             for seed in range(n_seeds if random else 1):
@@ -337,14 +308,7 @@ def run_task(task: Task) -> tuple[dict[str, Any], dict[str, Any] | None]:
     row = _empty_row(task)
     trace: dict[str, Any] | None = None
     try:
-        if isinstance(task.scenario, DSScenario):
-            trace = _run_ds(task, row)
-        elif scenario_kind(task.scenario) == "multirotor":
-            from .multirotor import run_multirotor
-
-            trace = run_multirotor(task, row)
-        else:
-            trace = _run_uav(task, row)
+        trace = resolve(get_kind(str(row["kind"])).run)(task, row)
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # reported as a status, see docstring
@@ -394,15 +358,21 @@ class _Recorder:
         return z
 
 
-def _downsample(n: int) -> np.ndarray:
-    return np.unique(np.linspace(0, n - 1, min(n, TRACE_POINTS)).round().astype(int))
+def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
+    """Integrate ``task.method`` on the DS scenario ``task.scenario`` from every start of its
+    seed (:func:`~edsm_qp.simulate.simulate_rk4`, the scenario's step); fill ``row``; return
+    the trace (or ``None``).
 
-
-def _run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
+    Raises
+    ------
+    InputError
+        If the task's scenario is not a :class:`DSScenario`.
+    """
     from ..simulate import simulate_rk4
 
     scen = task.scenario
-    assert isinstance(scen, DSScenario)
+    if not isinstance(scen, DSScenario):
+        raise InputError(f"run_ds needs a DS scenario, got {type(scen).__name__}")
     real = scen.realize(task.seed)
     params = dict(task.params)
     upper = list(real.upper)
@@ -475,8 +445,8 @@ def _run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
                 violated += 1
         per.append(p)
         if task.trace:
-            k = _downsample(len(t))
-            kc = _downsample(len(uk))
+            k = trace_indices(len(t))
+            kc = trace_indices(len(uk))
             traces.append(
                 {
                     "t": t[k],
@@ -533,79 +503,6 @@ def _clearance_measure(obstacles: Sequence[Any]) -> str | None:
         return None
     euclid = [isinstance(o, (Sphere, ExpandedObstacle)) for o in obstacles]
     return "distance" if all(euclid) else "h" if not any(euclid) else "mixed"
-
-
-def _metric(metrics: Any, *names: str) -> Any:
-    for name in names:
-        if isinstance(metrics, Mapping) and name in metrics:
-            return metrics[name]
-        if hasattr(metrics, name):
-            return getattr(metrics, name)
-    return None
-
-
-def _run_uav(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
-    from ..guidance import G0, load_scenario, make_law, simulate
-
-    assert isinstance(task.scenario, str)
-    scen = load_scenario(task.scenario)
-    law = make_law(task.method, scen, **dict(task.params))
-    res = simulate(scen, law)
-    m = res.metrics
-    clear = np.atleast_1d(np.asarray(_metric(m, "min_clearance"), dtype=float))
-    row["n_traj"] = 1
-    row["min_clearance"] = float(np.min(clear)) if clear.size else None
-    row["clearance_measure"] = "distance" if clear.size else None
-    collided = _metric(m, "collided")
-    if collided is None:
-        collided = clear.size > 0 and float(np.min(clear)) < 0.0
-    row["collisions"] = int(bool(collided))
-    row["collision_free"] = 1.0 - row["collisions"]
-    for key in ("intercepted", "intercept_time", "miss_distance", "peak_overload_g", "effort",
-                "path_length"):
-        row[key] = _metric(m, key)
-    if "qp" in task.method:
-        row["solver_failures"] = _metric(m, "solver_failures")
-        row["max_slack"] = _metric(m, "max_slack")
-    n_max = dict(getattr(scen, "guidance", {}) or {}).get("n_max")
-    if n_max is not None and row["peak_overload_g"] is not None:
-        row["limit_violation"] = float(row["peak_overload_g"]) / float(n_max)
-    row["t_median_us"] = _us(_metric(m, "compute_time_median", "compute_median", "t_median"))
-    row["t_p95_us"] = _us(_metric(m, "compute_time_p95", "compute_p95", "t_p95"))
-    row["t_p99_us"] = _us(_metric(m, "compute_time_p99", "compute_p99", "t_p99"))
-    row["t_max_us"] = _us(_metric(m, "compute_time_max", "compute_max", "t_max"))
-    row["calls"] = int(np.asarray(res.t).shape[0])
-    if row["intercepted"] is not None:
-        row["intercepted"] = bool(row["intercepted"])
-    if not task.trace:
-        return None
-    radii = _metric(scen, "obstacle_radii", "radii")
-    if radii is None:
-        obs = _metric(scen, "obstacles")
-        radii = [float(_metric(o, "radius", "safety_radius") or 0.0) for o in (obs or [])]
-    k = _downsample(len(res.t))
-    accel = np.asarray(res.accel, dtype=float).reshape(len(res.t), -1)
-    dist = np.asarray(res.obstacle_distance, dtype=float)
-    r = np.asarray(radii, dtype=float).reshape(1, -1) if len(radii) else np.zeros((1, 0))
-    clearance = (dist - r).min(axis=1) if dist.size else np.full(len(res.t), np.inf)
-    return {
-        "kind": "uav",
-        "scenario": task.scenario_name,
-        "method": task.method,
-        "radii": [float(a) for a in np.ravel(r)],
-        "t": np.asarray(res.t)[k],
-        "uav": np.asarray(res.uav)[k],
-        "target": np.asarray(res.target)[k],
-        "obstacles_xy": np.asarray(res.obstacles)[k],
-        "clearance": clearance[k],
-        # |a|: the planar |a|, the norm of the two normal components in 3-D
-        "overload_g": np.sqrt(np.sum(accel * accel, axis=1))[k] / G0,
-        "dim": int(np.asarray(res.uav).shape[-1]),
-    }
-
-
-def _us(seconds: Any) -> float | None:
-    return None if seconds is None else float(seconds) * 1e6
 
 
 # -- files ----------------------------------------------------------------------------------

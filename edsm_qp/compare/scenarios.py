@@ -82,6 +82,9 @@ __all__ = [
     "Realization",
     "UniformFlow",
     "builtin_ds_scenarios",
+    "default_ds_scenarios",
+    "ds_files",
+    "ds_listing",
     "load_ds_scenario",
     "ds_scenario_from_dict",
 ]
@@ -490,6 +493,23 @@ def builtin_ds_scenarios() -> dict[str, DSScenario]:
         scen = ds_scenario_from_dict(data, source=f"built-in:{fname}")
         out[scen.name] = scen
     return out
+
+
+def default_ds_scenarios() -> list[DSScenario]:
+    """The DS scenarios ``edsm-qp compare`` runs by default: every built-in."""
+    return list(builtin_ds_scenarios().values())
+
+
+def ds_listing() -> list[tuple[str, str]]:
+    """``(name, description)`` of each built-in DS scenario (the paper figure it follows)."""
+    return [(s.name, s.description + (f" [{s.paper}, in its spirit]" if s.paper else ""))
+            for s in builtin_ds_scenarios().values()]
+
+
+def ds_files() -> dict[str, Path]:
+    """Built-in DS scenario name -> its TOML file."""
+    root = Path(str(resources.files("edsm_qp") / "scenarios"))
+    return {s.name: root / s.source.split(":", 1)[1] for s in builtin_ds_scenarios().values()}
 
 
 def _build_system(spec: Mapping[str, Any], dim: int) -> tuple[Any, np.ndarray | None]:

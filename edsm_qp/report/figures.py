@@ -3,36 +3,31 @@
 :func:`make_figures` groups the traces (seed 0) by scenario and calls the figure maker of the
 scenario's kind: trajectories with the obstacles drawn (``<scenario>_trajectories.png``) and
 clearance and input / overload histories (``<scenario>_histories.png``).  A figure maker is
-``maker(traces, trajectories_png, histories_png)``; :data:`FIGURE_MAKERS` names them by kind as
-``"module:function"`` and they are imported when first drawn (matplotlib and the plotting
-modules stay unimported otherwise).
+``maker(traces, trajectories_png, histories_png)``, named in the kind's record
+(:attr:`edsm_qp.compare.kinds.ScenarioKind.figures`) as ``"module:function"`` and imported when
+first drawn (matplotlib and the plotting modules stay unimported otherwise).
 """
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..compare.kinds import KINDS, resolve
 from .style import slug
 
 __all__ = ["FIGURE_MAKERS", "figure_maker", "make_figures"]
 
-#: Figure maker of each scenario kind, as ``"module:function"``.
-FIGURE_MAKERS: dict[str, str] = {
-    "ds": "edsm_qp.report.figures_ds:ds_figures",
-    "uav": "edsm_qp.report.figures_uav:uav_figures",
-    "multirotor": "edsm_qp.report.figures_multirotor:multirotor_figures",
-}
+#: Figure maker of each scenario kind, as ``"module:function"`` (from the kinds' records).
+FIGURE_MAKERS: dict[str, str] = {k.name: k.figures for k in KINDS.values()}
 
 
 def figure_maker(kind: str) -> Callable[[Sequence[Mapping[str, Any]], Path, Path], None]:
     """The figure maker of scenario kind ``kind`` (imported on first use; a kind without one
     is drawn as a UAV scenario, from the same trace keys)."""
-    module, _, name = FIGURE_MAKERS.get(kind, FIGURE_MAKERS["uav"]).partition(":")
-    maker: Callable[[Sequence[Mapping[str, Any]], Path, Path], None] = getattr(
-        importlib.import_module(module), name)
+    spec = KINDS.get(kind, KINDS["uav"])
+    maker: Callable[[Sequence[Mapping[str, Any]], Path, Path], None] = resolve(spec.figures)
     return maker
 
 

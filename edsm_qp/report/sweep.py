@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..compare.kinds import KINDS
 from .documents import Table, write_documents
 from .style import PLOT_HINT, fmt, load_pyplot, plotting_available
 from .tables import aggregate
@@ -19,19 +20,12 @@ __all__ = ["PARAM_UNITS", "SWEEP_LABELS", "sweep_points", "write_sweep_report"]
 
 #: Metrics whose least value a one-parameter sweep plot marks (lower is better).
 _SWEEP_MARK_LEAST = frozenset({"effort", "intercept_time"})
-#: Axis labels (with units) of the swept metrics, by scenario kind.
-SWEEP_LABELS: dict[str, dict[str, str]] = {
-    "ds": {"min_clearance": "min clearance [state units, or h]",
-           "effort": "effort ∫|u|² dt [units²/s³ or /s]",
-           "path_length": "path length [state units]", "collisions": "collisions [count]"},
-    "uav": {"min_clearance": "min clearance [m]", "effort": "effort ∫a² dt [m²/s³]",
-            "intercept_time": "intercept time [s]", "peak_overload_g": "peak overload [g]"},
-}
-#: Units of swept parameters, by scenario kind.
-PARAM_UNITS: dict[str, dict[str, str]] = {
-    "ds": {"rho": "-", "tau": "1/state units", "beta": "-", "m": "-", "gamma": "1/s"},
-    "uav": {"tau": "-", "alpha": "m", "k": "1/s", "N": "-"},
-}
+#: Axis labels (with units) of the swept metrics, by scenario kind (from the kinds' records).
+SWEEP_LABELS: dict[str, dict[str, str]] = {k.name: k.sweep_labels for k in KINDS.values()
+                                           if k.sweep_labels}
+#: Units of swept parameters, by scenario kind (from the kinds' records).
+PARAM_UNITS: dict[str, dict[str, str]] = {k.name: k.param_units for k in KINDS.values()
+                                          if k.param_units}
 
 
 def _param_label(kind: str, name: str) -> str:
@@ -149,12 +143,8 @@ def write_sweep_report(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     kind = str(rows[0].get("kind", "ds")) if rows else "ds"
-    metrics = (
-        ["min_clearance", "effort", "intercept_time", "peak_overload_g"]
-        if kind == "uav"
-        else ["min_clearance", "effort", "path_length", "collisions"]
-    )
-    metrics = [m for m in metrics if any(r.get(m) is not None for r in rows)]
+    swept = KINDS[kind].sweep_metrics if kind in KINDS else KINDS["ds"].sweep_metrics
+    metrics = [m for m in swept if any(r.get(m) is not None for r in rows)]
     note = None
     figs: dict[str, list[Path]] = {}
     plotted = list(params[:2])

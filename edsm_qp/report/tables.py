@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ..compare.metrics import HIGHER_IS_BETTER, LOWER_IS_BETTER
+from ..compare.kinds import KINDS as SCENARIO_KINDS
+from ..compare.metrics import HIGHER_IS_BETTER, LOWER_IS_BETTER, METRICS, summary_column
 from .style import fmt
 
 __all__ = [
@@ -39,60 +40,21 @@ __all__ = [
     "text_grid",
 ]
 
-#: Summary columns of DS and UAV scenarios: (row key, header, aggregation).
-DS_SUMMARY: tuple[tuple[str, str, str], ...] = (
-    ("collisions", "collisions", "sum"),
-    ("collision_free", "collision-free [-]", "mean"),
-    ("min_clearance", "min clearance", "min"),
-    ("upper_violation", "upper viol. [1/s]", "max"),
-    ("limit_violation", "limit use [-]", "max"),
-    ("converged", "converged [-]", "mean"),
-    ("effort", "effort", "mean"),
-    ("path_length", "path length", "mean"),
-    ("t_median_us", "t median [µs]", "median"),
-    ("t_p99_us", "t p99 [µs]", "median"),
-    ("solver_failures", "QP failures", "sum"),
-    ("violated_steps", "violated steps", "sum"),
-    ("max_slack", "max slack", "max"),
-)
-UAV_SUMMARY: tuple[tuple[str, str, str], ...] = (
-    ("collisions", "collisions", "sum"),
-    ("min_clearance", "min clearance [m]", "min"),
-    ("intercepted", "intercepted", "mean"),
-    ("intercept_time", "intercept time [s]", "mean"),
-    ("miss_distance", "miss [m]", "max"),
-    ("peak_overload_g", "peak overload [g]", "max"),
-    ("limit_violation", "limit use [-]", "max"),
-    ("effort", "effort [m²/s³]", "mean"),
-    ("t_median_us", "t median [µs]", "median"),
-    ("t_p99_us", "t p99 [µs]", "median"),
-    ("solver_failures", "QP failures", "sum"),
-    ("max_slack", "max slack", "max"),
-)
+#: Summary columns of DS and UAV scenarios: (row key, header, aggregation), from the kinds'
+#: records (:data:`edsm_qp.compare.kinds.KINDS`) and the metric table.
+DS_SUMMARY: tuple[tuple[str, str, str], ...] = SCENARIO_KINDS["ds"].summary_columns
+UAV_SUMMARY: tuple[tuple[str, str, str], ...] = SCENARIO_KINDS["uav"].summary_columns
 
 #: Columns left out of the terminal table (they stay in the reports and the files).
-TERMINAL_SKIP: frozenset[str] = frozenset(
-    {"path_length", "max_slack", "upper_violation_int", "collision_free", "effort",
-     "miss_distance", "solver_failures", "intercept_time"})
+TERMINAL_SKIP: frozenset[str] = frozenset(m.key for m in METRICS if not m.terminal)
 #: Short headers of the terminal table (it has to fit 100 columns).
-TERMINAL_HEADERS: dict[str, str] = {
-    "collisions": "coll.",
-    "min_clearance": "min clear.",
-    "upper_violation": "upper viol.",
-    "limit_violation": "limit use",
-    "converged": "conv.",
-    "intercepted": "hit",
-    "peak_overload_g": "peak [g]",
-    "t_median_us": "med [µs]",
-    "t_p99_us": "p99 [µs]",
-    "violated_steps": "viol.",
-}
+TERMINAL_HEADERS: dict[str, str] = {m.key: m.short for m in METRICS if m.short}
 #: Widest terminal table line [characters].
 TERMINAL_WIDTH = 100
 TIMING: tuple[tuple[str, str, str], ...] = (
-    ("calls", "calls", "sum"),
-    ("t_median_us", "median [µs]", "median"),
-    ("t_p99_us", "p99 [µs]", "median"),
+    summary_column("calls"),
+    summary_column("t_median_us", "median [µs]"),
+    summary_column("t_p99_us", "p99 [µs]"),
 )
 
 
@@ -139,20 +101,13 @@ def register_kind(spec: KindReport) -> None:
     KINDS[spec.kind] = spec
 
 
-register_kind(KindReport("ds", "Dynamical-system scenarios", DS_SUMMARY,
-                         ("converged", "converged"), clearance_unit="distance or h"))
-register_kind(KindReport("uav", "UAV guidance scenarios", UAV_SUMMARY,
-                         ("intercepted", "intercepted"), clearance_unit="m"))
+for _k in SCENARIO_KINDS.values():
+    register_kind(KindReport(_k.name, _k.heading, _k.summary_columns, _k.success,
+                             clearance_unit=_k.clearance_unit))
 
 
 def kind_report(kind: str) -> KindReport:
     """The :class:`KindReport` of ``kind`` (an unregistered kind gets one with the DS columns)."""
-    if kind == "multirotor" and kind not in KINDS:  # its module is imported only when needed
-        from ..compare.multirotor import MULTIROTOR_SUMMARY
-
-        register_kind(KindReport("multirotor", "Multirotor scenarios (rotorpy)",
-                                 MULTIROTOR_SUMMARY, ("converged", "reached goal"),
-                                 clearance_unit="m"))
     if kind not in KINDS:  # an unregistered kind still gets a table of its numeric columns
         register_kind(KindReport(kind, f"{kind} scenarios", DS_SUMMARY, None))
     return KINDS[kind]
@@ -227,12 +182,12 @@ def summarize(
 
 
 #: Absolute tolerance under which two summary values count as a tie (per metric).
-_TIE_TOL: dict[str, float] = {"max_slack": 1e-6, "upper_violation": 1e-9, "limit_violation": 1e-9}
+_TIE_TOL: dict[str, float] = {m.key: m.tie for m in METRICS if m.tie}
 #: Tolerances above which a value is a *violation* (drawn red): upper-part violation
-#: [state units/s], limit use [-] (1 = at the limit), QP slack [rate units].
-VIOLATION_TOL: dict[str, float] = {"upper_violation": 1e-6, "limit_violation": 1.0 + 1e-6,
-                                   "max_slack": 1e-6, "violated_steps": 0.0,
-                                   "solver_failures": 0.0}
+#: [state units/s], limit use [-] (1 = at the limit), QP slack [rate units], QP failures and
+#: violated steps [count] (from the metric table).
+VIOLATION_TOL: dict[str, float] = {m.key: m.violation for m in METRICS
+                                   if m.violation is not None}
 
 
 def bad_keys(s: Mapping[str, Any], collision_key: str = "collisions") -> set[str]:
@@ -353,8 +308,9 @@ def format_table(
             if r[0] != prev:
                 seeds = f"{s['seeds']} seed{'s' if s['seeds'] != 1 else ''}"
                 measure = s.get("clearance_measure")
-                lines.append(f"{r[0]}  ({seeds}" + (f"; clearance = {measure}" if measure
-                                                    and k == "ds" else "") + ")")
+                named = measure and k in SCENARIO_KINDS and SCENARIO_KINDS[k].names_measure
+                lines.append(f"{r[0]}  ({seeds}" + (f"; clearance = {measure}" if named
+                                                    else "") + ")")
                 prev = r[0]
             lines.append(g)
         parts.append("\n".join(lines))
