@@ -386,6 +386,16 @@ def _outcome(rows: Sequence[dict[str, Any]], mode: str, wall: float, rep: dict[s
     return errors, outcome, files
 
 
+def _say_done(body: str, outcome: str, note: str | None, files: str) -> int:
+    """Print the tables, the outcome, the note (if any) and the written files; exit code 0."""
+    print(body)
+    print(f"\n{outcome}")
+    if note:
+        print(f"note: {note}")
+    print(files)
+    return 0
+
+
 def _print_json(obj: Any) -> None:
     print(json.dumps(obj, indent=1, default=_json_default))
 
@@ -427,14 +437,8 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if args.quiet:
         print(f"{outcome}; {files}")
         return 0
-    print(verdict_sections(rows)["text"])
-    print()
-    print(format_table(rows))
-    print(f"\n{outcome}")
-    if rep["note"]:
-        print(f"note: {rep['note']}")
-    print(files)
-    return 0
+    return _say_done(verdict_sections(rows)["text"] + "\n\n" + format_table(rows), outcome,
+                     rep["note"], files)
 
 
 def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -537,13 +541,9 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if args.quiet:
         print(f"{outcome}; {files}")
         return 0
-    print(Path(rep["markdown"]).read_text(encoding="utf-8").split("## Results", 1)[1]
-          .split("##", 1)[0].strip())
-    print(f"\n{outcome}")
-    if rep["note"]:
-        print(f"note: {rep['note']}")
-    print(files)
-    return 0
+    table = (Path(rep["markdown"]).read_text(encoding="utf-8").split("## Results", 1)[1]
+             .split("##", 1)[0].strip())
+    return _say_done(table, outcome, rep["note"], files)
 
 
 def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:

@@ -42,6 +42,15 @@ def run_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[s
     )
 
 
+def _env_without(module: str, tmp_path: Path) -> dict[str, str]:
+    """An environment in which importing ``module`` raises ImportError (a fake package first
+    on PYTHONPATH)."""
+    fake = tmp_path / "fake"
+    (fake / module).mkdir(parents=True)
+    (fake / module / "__init__.py").write_text(f"raise ImportError('no {module}')\n")
+    return dict(os.environ, PYTHONPATH=f"{fake}{os.pathsep}{ROOT}")
+
+
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
     p = tmp_path_factory.mktemp("scen") / "tiny.toml"
@@ -211,10 +220,7 @@ def test_interrupt_keeps_finished_rows(tiny: Path, tmp_path: Path) -> None:
 
 
 def test_missing_matplotlib_names_the_extra(tiny: Path, tmp_path: Path) -> None:
-    fake = tmp_path / "fake"
-    (fake / "matplotlib").mkdir(parents=True)
-    (fake / "matplotlib" / "__init__.py").write_text("raise ImportError('no matplotlib')\n")
-    env = dict(os.environ, PYTHONPATH=f"{fake}{os.pathsep}{ROOT}")
+    env = _env_without("matplotlib", tmp_path)
     res = subprocess.run(
         [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", str(tiny), "--method",
          "edsm", "--workers", "0", "--out", str(tmp_path / "o")],
@@ -250,10 +256,7 @@ def test_bench_reports_a_failing_area_and_runs_the_rest(
 
 
 def test_without_dask_runs_sequentially(tiny: Path, tmp_path: Path) -> None:
-    fake = tmp_path / "fake"
-    (fake / "distributed").mkdir(parents=True)
-    (fake / "distributed" / "__init__.py").write_text("raise ImportError('no dask')\n")
-    env = dict(os.environ, PYTHONPATH=f"{fake}{os.pathsep}{ROOT}")
+    env = _env_without("distributed", tmp_path)
     res = subprocess.run(
         [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", str(tiny), "--method",
          "nominal", "--method", "edsm", "--workers", "2", "--no-figures", "--out",
@@ -502,10 +505,7 @@ def test_bench_json_and_no_banners(
 
 
 def test_examples_without_matplotlib_say_what_to_install(tmp_path: Path) -> None:
-    fake = tmp_path / "fake"
-    (fake / "matplotlib").mkdir(parents=True)
-    (fake / "matplotlib" / "__init__.py").write_text("raise ImportError('no matplotlib')\n")
-    env = dict(os.environ, PYTHONPATH=f"{fake}{os.pathsep}{ROOT}")
+    env = _env_without("matplotlib", tmp_path)
     res = subprocess.run([sys.executable, str(ROOT / "examples" / "fig6_double_integrator.py")],
                          capture_output=True, text=True, timeout=60, env=env, cwd=tmp_path)
     assert res.returncode == 1

@@ -1,9 +1,13 @@
 """Comparison of obstacle-avoidance methods on shared scenarios.
 
+* :mod:`~edsm_qp.compare.kinds` — the scenario-kind registry (``"ds"``, ``"uav"``,
+  ``"multirotor"``: methods, built-ins, loader, runner, summary columns, figure maker);
 * :mod:`~edsm_qp.compare.scenarios` — DS scenarios (built-in TOML files and a loader);
+* :mod:`~edsm_qp.compare.uav` — UAV guidance scenarios (built-ins, loader, one run);
+* :mod:`~edsm_qp.compare.multirotor` — rotorpy multirotor scenarios (schema, one flight);
 * :mod:`~edsm_qp.compare.methods` — the method registry (``nominal``, ``dsm``, ``edsm``,
   ``dsm+qp``, ``edsm+qp``, ``cbf-qp``; UAV: ``pn``, ``pn+edsm``, ``pn+edsm+qp``, ``pn+cbf-qp``);
-* :mod:`~edsm_qp.compare.metrics` — the metrics of MATH §7 and the row schema;
+* :mod:`~edsm_qp.compare.metrics` — the metric table (MATH §7) and the row schema;
 * :mod:`~edsm_qp.compare.runner` — tasks, one run per task, incremental CSV/JSON files.
 
 :func:`run_comparison` ties them together (the ``edsm-qp compare`` command without the report).

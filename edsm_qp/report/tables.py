@@ -101,13 +101,22 @@ def register_kind(spec: KindReport) -> None:
     KINDS[spec.kind] = spec
 
 
-for _k in SCENARIO_KINDS.values():
-    register_kind(KindReport(_k.name, _k.heading, _k.summary_columns, _k.success,
-                             clearance_unit=_k.clearance_unit))
+def _from_record(name: str) -> KindReport:
+    k = SCENARIO_KINDS[name]
+    return KindReport(k.name, k.heading, k.summary_columns, k.success,
+                      clearance_unit=k.clearance_unit)
+
+
+for _name in SCENARIO_KINDS:
+    register_kind(_from_record(_name))
 
 
 def kind_report(kind: str) -> KindReport:
-    """The :class:`KindReport` of ``kind`` (an unregistered kind gets one with the DS columns)."""
+    """The :class:`KindReport` of ``kind``: registered here, else from its scenario-kind record
+    (:data:`edsm_qp.compare.kinds.KINDS`, e.g. a kind registered after this module was
+    imported), else one with the DS columns."""
+    if kind not in KINDS and kind in SCENARIO_KINDS:
+        register_kind(_from_record(kind))
     if kind not in KINDS:  # an unregistered kind still gets a table of its numeric columns
         register_kind(KindReport(kind, f"{kind} scenarios", DS_SUMMARY, None))
     return KINDS[kind]
