@@ -28,7 +28,10 @@ from typing import Any
 
 import numpy as np
 
+from ..dsm import DSM
+from ..edsm import EDSM
 from ..errors import InputError
+from ..scaling import exponential, power
 from .kinds import KINDS
 from .scenarios import DSScenario, Realization
 
@@ -151,16 +154,12 @@ def _settings(
 
 
 def _scaling(mod: Mapping[str, Any]) -> Any:
-    from .. import exponential, power
-
     if mod.get("scaling", "power") == "exponential":
         return exponential(float(mod.get("tau", 1.0)))
     return power(float(mod.get("rho", 1.0)))
 
 
 def _modulator(kind: str, real: Realization, mod: Mapping[str, Any]) -> Any:
-    from .. import DSM, EDSM
-
     if kind == "dsm":
         return DSM(
             real.obstacles,

@@ -51,6 +51,8 @@ from typing import Any
 
 import numpy as np
 
+from ..obstacles import ExpandedObstacle, Sphere
+
 __all__ = [
     "COLUMNS",
     "HIGHER_IS_BETTER",
@@ -236,8 +238,6 @@ def clearance_history(
         ``(T, N)``: Euclidean distance to the surface for spheres and for the balls of
         expanded obstacles (not their barrier) [state units], ``h`` for other obstacle types.
     """
-    from ..obstacles import ExpandedObstacle, Sphere
-
     T = X.shape[0]
     N = len(obstacles)
     H = np.empty((T, N))

@@ -91,10 +91,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import ScenarioError
+from ..obstacles import ExpandedObstacle
+from ..systems import SecondOrderSystem
 from .kinds import KINDS
 from .methods import build_ds_step
 from .metrics import timing_stats, trace_indices
-from .scenarios import Realization, builtin_tomls, check_numbers, read_toml
+from .scenarios import DSScenario, Realization, builtin_tomls, check_numbers, read_toml
 
 __all__ = [
     "MULTIROTOR_METHODS",
@@ -187,9 +189,6 @@ class MultirotorScenario:
 
     def realize(self, seed: int = 0) -> Realization:
         """The DS view of ``seed``: PD system, inflated expanded obstacles, start state."""
-        from ..obstacles import ExpandedObstacle
-        from ..systems import SecondOrderSystem
-
         start, goal, specs = self.scene(seed)
         grow = self.radius
         k, alpha = self.k, self.margin
@@ -519,7 +518,6 @@ def run_multirotor(task: Any, row: dict[str, Any]) -> dict[str, Any] | None:
     from typing import cast
 
     from ..sim import fly
-    from .scenarios import DSScenario
 
     scen: MultirotorScenario = task.scenario
     real = scen.realize(task.seed)

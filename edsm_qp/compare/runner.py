@@ -28,17 +28,19 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, ScenarioError
+from ..obstacles import ExpandedObstacle, Sphere
 from .kinds import KINDS, get_kind, resolve
-from .methods import build_ds_step, get_method, methods_for
+from .methods import DS_METHOD_PARAMS, build_ds_step, get_method, methods_for
 from .metrics import (
     COLLISION_TOL,
     COLUMNS,
+    TIMING_COLUMNS,
     TRACE_POINTS,
     clearance_history,
     timing_stats,
     trace_indices,
 )
-from .scenarios import DSScenario
+from .scenarios import DSScenario, tomllib
 
 __all__ = [
     "TRACE_POINTS",
@@ -127,8 +129,6 @@ def resolve_scenario(name_or_path: str) -> DSScenario | str | Any:
         path = Path(name_or_path)
         if not path.is_file():
             raise ScenarioError(f"scenario file not found: {name_or_path!r}")
-        from .scenarios import tomllib
-
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -250,8 +250,6 @@ def sweep_tasks(
 def _check_params(method: str, kind: str, params: Iterable[str]) -> None:
     """Reject parameter names the method does not take (before anything runs)."""
     if kind == "ds":
-        from .methods import DS_METHOD_PARAMS
-
         accepted: Sequence[str] = DS_METHOD_PARAMS.get(method, ())
     else:
         from ..guidance import law_parameters
@@ -497,8 +495,6 @@ def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
 
 def _clearance_measure(obstacles: Sequence[Any]) -> str | None:
     """``"distance"``, ``"h"`` or ``"mixed"``: what :func:`clearance_history` reports."""
-    from ..obstacles import ExpandedObstacle, Sphere
-
     if not obstacles:
         return None
     euclid = [isinstance(o, (Sphere, ExpandedObstacle)) for o in obstacles]
@@ -592,8 +588,6 @@ class ResultWriter:
 
 def task_rows_equal(a: Iterable[Mapping[str, Any]], b: Iterable[Mapping[str, Any]]) -> bool:
     """True when two row lists agree in every non-timing column."""
-    from .metrics import TIMING_COLUMNS
-
     la, lb = list(a), list(b)
     if len(la) != len(lb):
         return False

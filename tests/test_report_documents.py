@@ -1,0 +1,94 @@
+"""The report's document model: one list of blocks, rendered as Markdown and as HTML."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import edsm_qp.report as report
+from edsm_qp.report.documents import (
+    Code,
+    Heading,
+    Image,
+    ItemList,
+    Paragraph,
+    Table,
+    render_html,
+    render_markdown,
+    write_documents,
+)
+
+#: The public names of the single-file ``edsm_qp.report`` before it became a package.
+OLD_NAMES = (
+    "DS_SUMMARY", "HIGHER_IS_BETTER", "KINDS", "KindReport", "LOWER_IS_BETTER", "PARAM_UNITS",
+    "PLOT_HINT", "SWEEP_LABELS", "TERMINAL_HEADERS", "TERMINAL_SKIP", "TERMINAL_WIDTH", "TIMING",
+    "UAV_SUMMARY", "VIOLATION_TOL", "format_table", "load_results", "load_traces",
+    "make_figures", "method_verdicts", "plotting_available", "rank_methods", "recommendation",
+    "register_kind", "run_info", "save_trace", "summarize", "sweep_points", "verdict_sections",
+    "wilson", "write_report", "write_sweep_report",
+)
+
+
+def test_every_old_public_name_is_still_there():
+    missing = [n for n in OLD_NAMES if not hasattr(report, n)]
+    assert not missing
+    assert set(report.__all__) <= set(dir(report))
+
+
+BLOCKS = [
+    Heading(2, "Tables & more"),
+    Table(["method", "value"], [[("edsm", ""), ("0.5", "best")], [("dsm", "bad"), ("2", "")]],
+          css="verdict"),
+    Paragraph("plain **bold** <tag>"),
+    Paragraph("small print", "note"),
+    Paragraph("careful", "quote"),
+    ItemList(["first **win**", "second"], ordered=True, bold=True),
+    ItemList(["a **b**"]),
+    Code("key: value\nother: 1"),
+]
+
+
+def test_markdown_of_each_block():
+    md = render_markdown(BLOCKS)
+    assert md.split("\n\n") == [
+        "## Tables & more",
+        "| method | value |\n|---|---|\n| edsm | **0.5** |\n| dsm ✗ | 2 |",
+        "plain **bold** <tag>",
+        "small print",
+        "> careful",
+        "1. first **win**\n2. second",
+        "* a **b**",
+        "```text\nkey: value\nother: 1\n```",
+    ]
+
+
+def test_html_of_each_block():
+    page = render_html("t & u", BLOCKS)
+    assert page.startswith("<!DOCTYPE html>") and page.endswith("</body></html>")
+    assert "<title>t &amp; u</title>" in page
+    assert "<h2>Tables &amp; more</h2>" in page
+    assert '<table class="verdict">' in page
+    assert '<td class="best">0.5</td>' in page
+    assert '<tr class="bad"><td class="bad">dsm</td><td>2</td></tr>' in page
+    assert "<p>plain <strong>bold</strong> &lt;tag&gt;</p>" in page
+    assert "<p class='note'>small print</p>" in page
+    assert "<p><em>careful</em></p>" in page
+    assert "<ol><li>first <strong>win</strong></li><li>second</li></ol>" in page
+    assert "<ul><li>a **b**</li></ul>" in page  # bullets carry no markup
+    assert "<pre>key: value\nother: 1</pre>" in page
+
+
+def test_write_documents_links_and_embeds_the_same_figure(tmp_path: Path):
+    png = tmp_path / "figures" / "a.png"
+    png.parent.mkdir()
+    png.write_bytes(b"\x89PNG fake")
+    md_path, html_path = write_documents(
+        tmp_path, "title", "intro", [("Section", [Paragraph("body")])], {"group": [png]},
+        {"command": "edsm-qp x", "versions": {"numpy": "2"}}, "doc", "a note")
+    md = md_path.read_text(encoding="utf-8")
+    assert md == ("# title\n\nintro\n\n> a note\n\n## Section\n\nbody\n\n## Figures\n\n"
+                  "### group\n\n![a](figures/a.png)\n\n## How this was run\n\n```text\n"
+                  "command: edsm-qp x\nversions: numpy 2\n```\n")
+    page = html_path.read_text(encoding="utf-8")
+    assert '<img alt="a" src="data:image/png;base64,' in page
+    assert "<h3>group</h3>" in page and "<pre>command: edsm-qp x\nversions: numpy 2</pre>" in page
+    assert Image(png, "figures/a.png").rel == "figures/a.png"
