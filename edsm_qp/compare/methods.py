@@ -28,7 +28,11 @@ from typing import Any
 
 import numpy as np
 
+from ..dsm import DSM
+from ..edsm import EDSM
 from ..errors import InputError
+from ..scaling import exponential, power
+from .kinds import KINDS
 from .scenarios import DSScenario, Realization
 
 __all__ = [
@@ -117,14 +121,14 @@ def get_method(name: str) -> Method:
 def methods_for(kind: str) -> tuple[Method, ...]:
     """All registered methods applicable to a scenario kind (``"ds"``, ``"uav"``, ``"multirotor"``).
 
-    Multirotor scenarios fly the DS methods of
-    :data:`~edsm_qp.compare.multirotor.MULTIROTOR_METHODS` (a second-order DS view).
+    The kind's record (:data:`~edsm_qp.compare.kinds.KINDS`) names the method family and,
+    optionally, the subset it runs: multirotor scenarios fly the DS methods of
+    :data:`~edsm_qp.compare.multirotor.MULTIROTOR_METHODS` (a second-order DS view).  An
+    unregistered kind gets the UAV methods, as before the registry.
     """
-    if kind == "multirotor":
-        from .multirotor import MULTIROTOR_METHODS
-
-        return tuple(m for m in DS_METHODS if m.name in MULTIROTOR_METHODS)
-    return DS_METHODS if kind == "ds" else UAV_METHODS
+    spec = KINDS.get(kind, KINDS["uav"])
+    return tuple(m for m in METHODS.values()
+                 if m.kind == spec.family and (spec.only is None or m.name in spec.only))
 
 
 def _settings(
@@ -150,16 +154,12 @@ def _settings(
 
 
 def _scaling(mod: Mapping[str, Any]) -> Any:
-    from .. import exponential, power
-
     if mod.get("scaling", "power") == "exponential":
         return exponential(float(mod.get("tau", 1.0)))
     return power(float(mod.get("rho", 1.0)))
 
 
 def _modulator(kind: str, real: Realization, mod: Mapping[str, Any]) -> Any:
-    from .. import DSM, EDSM
-
     if kind == "dsm":
         return DSM(
             real.obstacles,

@@ -1,0 +1,46 @@
+"""The per-scenario figures of a comparison report.
+
+:func:`make_figures` groups the traces (seed 0) by scenario and calls the figure maker of the
+scenario's kind: trajectories with the obstacles drawn (``<scenario>_trajectories.png``) and
+clearance and input / overload histories (``<scenario>_histories.png``).  A figure maker is
+``maker(traces, trajectories_png, histories_png)``, named in the kind's record
+(:attr:`edsm_qp.compare.kinds.ScenarioKind.figures`) as ``"module:function"`` and imported when
+first drawn (matplotlib and the plotting modules stay unimported otherwise).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..compare.kinds import KINDS, resolve
+from .style import slug
+
+__all__ = ["FIGURE_MAKERS", "figure_maker", "make_figures"]
+
+#: Figure maker of each scenario kind, as ``"module:function"`` (from the kinds' records).
+FIGURE_MAKERS: dict[str, str] = {k.name: k.figures for k in KINDS.values()}
+
+
+def figure_maker(kind: str) -> Callable[[Sequence[Mapping[str, Any]], Path, Path], None]:
+    """The figure maker of scenario kind ``kind`` (imported on first use; a kind without one
+    is drawn as a UAV scenario, from the same trace keys)."""
+    spec = KINDS.get(kind, KINDS["uav"])
+    maker: Callable[[Sequence[Mapping[str, Any]], Path, Path], None] = resolve(spec.figures)
+    return maker
+
+
+def make_figures(traces: Sequence[Mapping[str, Any]], fig_dir: Path) -> dict[str, list[Path]]:
+    """Write the per-scenario figures; return ``{scenario: [paths]}``."""
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    by_scen: dict[str, list[Mapping[str, Any]]] = {}
+    for tr in traces:
+        by_scen.setdefault(str(tr["scenario"]), []).append(tr)
+    out: dict[str, list[Path]] = {}
+    for scen, trs in by_scen.items():
+        p1 = fig_dir / f"{slug(scen)}_trajectories.png"
+        p2 = fig_dir / f"{slug(scen)}_histories.png"
+        figure_maker(str(trs[0]["kind"]))(trs, p1, p2)
+        out[scen] = [p1, p2]
+    return out
