@@ -5,9 +5,9 @@
 
 Runs each ``examples/*.py`` script (needs the plot extra), stores what it printed as
 ``docs/img/examples/<script>.txt`` and a down-sampled copy of its PNG (at most ``MAX_WIDTH``
-pixels wide, 256 colours) as ``docs/img/examples/<script>.png``. The Sphinx build only reads
-these committed files, so building the documentation neither runs the examples nor needs a
-network.
+pixels wide, 256 colours) as ``docs/img/examples/<script>.png``. The documentation's gallery
+runs the fast scripts itself (sphinx-gallery, ``docs/conf.py``); the pages of the long studies
+it does not run (``NOT_RUN`` in ``docs/conf.py``) show these committed files instead.
 """
 
 from __future__ import annotations

@@ -1,4 +1,10 @@
-"""Small plotting helpers shared by the example scripts (matplotlib, 2-D obstacle outlines)."""
+"""Small plotting helpers shared by the example scripts (matplotlib, 2-D obstacle outlines).
+
+Not an example itself: the gallery (sphinx-gallery) skips files whose name starts with ``_``.
+The scripts import it by name (``python examples/x.py`` puts ``examples/`` on ``sys.path``, so
+does the gallery, and the tests prepend it); everything they write goes through :func:`save`
+into ``OUTPUT``, which the tests point at a temporary folder.
+"""
 
 from __future__ import annotations
 
@@ -44,9 +50,35 @@ def ellipsoid_surface(ax, center, axes, color="0.6"):
                     center[2] + a[2] * np.cos(v), color=color, alpha=0.35, linewidth=0)
 
 
-def save(fig, name):
-    """Write ``output/<name>`` and return its path."""
+def save(fig, name, dpi=130, tight=True):
+    """Write ``OUTPUT/<name>`` at ``dpi`` (cropped to the drawing when ``tight``), close the
+    figure, print ``wrote <path>`` and return the path."""
     OUTPUT.mkdir(parents=True, exist_ok=True)
     path = OUTPUT / name
-    fig.savefig(path, dpi=130, bbox_inches="tight")
+    fig.savefig(path, dpi=dpi, **({"bbox_inches": "tight"} if tight else {}))
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    print(f"wrote {path}")
     return path
+
+
+def sweep_axes(plt):
+    """The four-panel layout of the parameter sweeps (Fig. 9, Fig. 10): a wide top panel (a)
+    and three below (b)-(d); returns ``(fig, [a, b, c, d])``."""
+    fig = plt.figure(figsize=(15, 10.5))
+    gs = fig.add_gridspec(2, 3, height_ratios=[1.15, 1])
+    axes = [fig.add_subplot(gs[0, :]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1]),
+            fig.add_subplot(gs[1, 2])]
+    return fig, axes
+
+
+def twin_legend(ax, twin, loc):
+    """One legend on ``ax`` for the lines of ``ax`` and of its ``twinx()`` axes ``twin``."""
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = twin.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize=8, loc=loc)
+
+
+#: The subtitle the UAV sweeps share (the scale factor of the guidance law is our choice).
+XI_NOTE = "xi = 1 - (1 + Gamma)^-tau (our choice; our scenario values)"

@@ -1,4 +1,11 @@
-"""Fig. 10 of Zhang, Wang & Yu (2022): fixed tau, varying expansion alpha.
+"""
+Fig. 10: fixed tau, varying expansion alpha
+===========================================
+
+The parameter sweep of Zhang, Wang & Yu (2022), Fig. 10: one static obstacle, a static target,
+the sensitivity tau fixed and the expansion alpha varied.
+
+*Scenario family:* ``alpha-sweep`` (UAV parameter sweep).
 
 Runs the ``alpha-sweep`` scenario (one static obstacle, static target; our design values) for
 every alpha of its ``[sweep]`` table (tau fixed; scale factor ``xi = 1 - (1 + Gamma)^(-tau)``,
@@ -12,31 +19,19 @@ Run: ``python examples/fig10_alpha_sweep.py``
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
+from _plotting import XI_NOTE, pyplot, save, sweep_axes, twin_legend
 
 from edsm_qp.guidance import G0, load_scenario, run_sweep
-
-OUT = Path(__file__).with_name("output")
 
 
 def main() -> None:
     """Write the figure and print one line per alpha."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from _plotting import pyplot
-
     plt = pyplot()
-
     sc = load_scenario("alpha-sweep")
     out = run_sweep(sc)
     ob = sc.obstacles[0]
-    fig = plt.figure(figsize=(15, 10.5))
-    gs = fig.add_gridspec(2, 3, height_ratios=[1.15, 1])
-    ax = [fig.add_subplot(gs[0, :]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1]),
-          fig.add_subplot(gs[1, 2])]
+    fig, ax = sweep_axes(plt)
     cmap = plt.get_cmap("plasma")
     for j, (alpha, r) in enumerate(out):
         col = cmap(j / max(1, len(out) - 1))
@@ -76,18 +71,11 @@ def main() -> None:
             label="peak overload [g]")
     tw.set_ylim(0, sc.guidance["n_max"])
     tw.set_ylabel("peak overload [g] (axis up to the cap)", color="C3")
-    h1, l1 = ax[3].get_legend_handles_labels()
-    h2, l2 = tw.get_legend_handles_labels()
-    ax[3].legend(h1 + h2, l1 + l2, fontsize=8, loc="lower right")
+    twin_legend(ax[3], tw, loc="lower right")
     ax[3].set_title("(d) alpha moves the clearance, not the overload")
-    fig.suptitle("Fig. 10: fixed tau, varying alpha; xi = 1 - (1 + Gamma)^-tau "
-                 "(our choice; our scenario values)")
+    fig.suptitle(f"Fig. 10: fixed tau, varying alpha; {XI_NOTE}")
     fig.tight_layout()
-    OUT.mkdir(parents=True, exist_ok=True)
-    path = OUT / "fig10_alpha_sweep.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    print(f"wrote {path}")
+    save(fig, "fig10_alpha_sweep.png", dpi=120, tight=False)
 
 
 if __name__ == "__main__":

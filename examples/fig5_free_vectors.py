@@ -1,4 +1,11 @@
-"""Fig. 5 of the paper: original vs EDSM-modulated trajectories in 2-D and 3-D.
+"""
+Fig. 5: free vectors choose the side of avoidance
+=================================================
+
+Original vs EDSM-modulated trajectories of linear attractors in 2-D and 3-D (the paper's Fig. 5).
+
+*Scenario family:* ``fig5-case1``, ``fig5-case2``, ``fig5-case3`` (first-order linear
+attractors).
 
 Three scenes (ours — the paper's Table 1 values are lost), shipped as built-in scenarios:
 
@@ -16,6 +23,7 @@ Run: ``python examples/fig5_free_vectors.py``
 from __future__ import annotations
 
 import numpy as np
+from _plotting import draw_obstacles_2d, ellipsoid_surface, pyplot, save
 
 from edsm_qp import EDSM, power, simulate_rk4
 from edsm_qp.compare.scenarios import builtin_ds_scenarios
@@ -34,11 +42,7 @@ def trajectories(scenario, free):
 
 
 def main() -> None:
-    from _plotting import pyplot
-
     plt = pyplot()
-    from _plotting import draw_obstacles_2d, ellipsoid_surface, save
-
     scen = builtin_ds_scenarios()
     fig = plt.figure(figsize=(15, 4.8))
     for k, (name, free, title) in enumerate([
@@ -66,7 +70,7 @@ def main() -> None:
         print(f"fig5-case3 x0={modl.x[0].round(2).tolist()}: min h = {modl.min_h.min():.3f}")
     ax3.set(title="(c) Case 3: 3-D system", xlabel="x1", ylabel="x2", zlabel="x3")
     fig.suptitle("EDSM (solid) vs original trajectories (dashed) — scenarios are ours")
-    print("wrote", save(fig, "fig5_free_vectors.png"))
+    save(fig, "fig5_free_vectors.png")
 
 
 if __name__ == "__main__":

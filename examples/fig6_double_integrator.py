@@ -1,4 +1,10 @@
-"""Fig. 6 of the paper: DSM vs EDSM on the double integrator ``ẋ₁ = x₂`` (Cases 4 and 5).
+"""
+Fig. 6: DSM vs EDSM on the double integrator
+============================================
+
+DSM and EDSM on the double integrator ``ẋ₁ = x₂`` (the paper's Cases 4 and 5).
+
+*Scenario family:* ``fig6-double-integrator`` (second-order, upper part ``ẋ₁ = x₂``).
 
 A circle in the ``(x₁, x₂)`` state plane (scenario ``fig6-double-integrator``, ours). Both
 modulations avoid it, but DSM modulates ``ẋ₁`` too, so its path breaks ``ẋ₁ = x₂`` — no input
@@ -11,14 +17,13 @@ Run: ``python examples/fig6_double_integrator.py``
 from __future__ import annotations
 
 import numpy as np
+from _plotting import draw_obstacles_2d, pyplot, save
 
 from edsm_qp import DSM, EDSM, simulate_rk4
 from edsm_qp.compare.scenarios import builtin_ds_scenarios
 
 
 def main() -> None:
-    from _plotting import draw_obstacles_2d, pyplot, save
-
     plt = pyplot()
 
     sc = builtin_ds_scenarios()["fig6-double-integrator"]
@@ -51,7 +56,7 @@ def main() -> None:
     fig.suptitle("Double integrator: original (red, dashed) vs modulated (blue, solid) — "
                  "scenario is ours")
     fig.tight_layout()
-    print("wrote", save(fig, "fig6_double_integrator.png"))
+    save(fig, "fig6_double_integrator.png")
 
 
 if __name__ == "__main__":

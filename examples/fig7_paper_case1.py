@@ -1,4 +1,11 @@
-"""Fig. 7 of Zhang, Wang & Yu (2022): guidance among five moving obstacles, steady target.
+"""
+Fig. 7: UAV guidance among five moving obstacles
+================================================
+
+The UAV guidance law of Zhang, Wang & Yu (2022), proportional navigation plus EDSM avoidance,
+among five moving obstacles with a steady (constant-velocity) target.
+
+*Scenario family:* ``paper-case1`` (UAV, moving obstacles, constant-velocity target).
 
 Runs the ``paper-case1`` scenario (our design values; the paper's Tables 2-4 are lost) with
 pure PN and with PN + EDSM avoidance, and plots (a) the trajectories, (b) the range to the
@@ -13,19 +20,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from _plotting import pyplot, save
 
 from edsm_qp.guidance import G0, load_scenario, simulate
-
-OUT = Path(__file__).with_name("output")
 
 
 def plot_case(case: str, out_name: str, title: str) -> Path:
     """Run ``case`` with PN and PN + EDSM and write the four-panel figure; returns the PNG path."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from _plotting import pyplot
-
     plt = pyplot()
     sc = load_scenario(case)
     pn = simulate(sc, "pn")
@@ -83,18 +84,13 @@ def plot_case(case: str, out_name: str, title: str) -> Path:
     d.legend(fontsize=8, ncol=2)
     fig.suptitle(title + " (our scenario values; the paper's tables are lost)")
     fig.tight_layout()
-    OUT.mkdir(parents=True, exist_ok=True)
-    path = OUT / out_name
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save(fig, out_name, dpi=120, tight=False)
 
 
 def main() -> None:
     """Print the metrics of both laws and write the figure."""
-    path = plot_case("paper-case1", "fig7_paper_case1.png",
-                     "Fig. 7: five moving obstacles, constant-velocity target")
-    print(f"wrote {path}")
+    plot_case("paper-case1", "fig7_paper_case1.png",
+              "Fig. 7: five moving obstacles, constant-velocity target")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,11 @@
-"""Fig. 9 of Zhang, Wang & Yu (2022): fixed alpha, varying sensitivity tau.
+"""
+Fig. 9: fixed alpha, varying sensitivity tau
+============================================
+
+The parameter sweep of Zhang, Wang & Yu (2022), Fig. 9: one static obstacle, a static target,
+the expansion alpha fixed and the sensitivity tau varied.
+
+*Scenario family:* ``tau-sweep`` (UAV parameter sweep).
 
 Runs the ``tau-sweep`` scenario (one static obstacle, static target; our design values) for
 every tau of its ``[sweep]`` table with the default scale factor
@@ -14,13 +21,10 @@ Run: ``python examples/fig9_tau_sweep.py``
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
+from _plotting import XI_NOTE, pyplot, save, sweep_axes, twin_legend
 
 from edsm_qp.guidance import G0, GuidanceResult, load_scenario, run_sweep
-
-OUT = Path(__file__).with_name("output")
 
 
 def reaction_index(res: GuidanceResult, offset: float = 2.0) -> int:
@@ -34,11 +38,6 @@ def reaction_index(res: GuidanceResult, offset: float = 2.0) -> int:
 
 def main() -> None:
     """Write the figure and print one line per tau."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from _plotting import pyplot
-
     plt = pyplot()
     import matplotlib
 
@@ -59,10 +58,7 @@ def main() -> None:
         print(f"{tau:7.2f} {m.effort:16.1f} {absint:13.1f} {m.peak_overload_g:8.2f} "
               f"{m.intercept_time:13.3f} {m.min_clearance[0]:14.1f} {react[j]:19.1f}{mark}")
 
-    fig = plt.figure(figsize=(15, 10.5))
-    gs = fig.add_gridspec(2, 3, height_ratios=[1.15, 1])
-    ax = [fig.add_subplot(gs[0, :]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1]),
-          fig.add_subplot(gs[1, 2])]
+    fig, ax = sweep_axes(plt)
     cmap = plt.get_cmap("viridis")
     norm = matplotlib.colors.Normalize(vmin=float(taus.min()), vmax=float(taus.max()))
     for tau, r in out:
@@ -100,9 +96,7 @@ def main() -> None:
     tw.plot(taus, t_int, "s--", color="C2", label="interception time")
     tw.set_ylabel("interception time [s]", color="C2")
     ax[2].axvline(taus[best], color="C3", lw=0.8, ls=":")
-    h1, l1 = ax[2].get_legend_handles_labels()
-    h2, l2 = tw.get_legend_handles_labels()
-    ax[2].legend(h1 + h2, l1 + l2, fontsize=8, loc="center right")
+    twin_legend(ax[2], tw, loc="center right")
     ax[2].set_title("(c) least effort and shortest interception at the same tau")
 
     ax[3].plot(taus, react, "o-", color="C1")
@@ -110,14 +104,9 @@ def main() -> None:
     ax[3].set_xlabel("tau [-]")
     ax[3].set_ylabel("clearance d - R at reaction [m]")
     ax[3].set_title("(d) smaller tau reacts earlier (2 m off the line of sight)")
-    fig.suptitle("Fig. 9: fixed alpha, varying tau; xi = 1 - (1 + Gamma)^-tau "
-                 "(our choice; our scenario values)")
+    fig.suptitle(f"Fig. 9: fixed alpha, varying tau; {XI_NOTE}")
     fig.tight_layout()
-    OUT.mkdir(parents=True, exist_ok=True)
-    path = OUT / "fig9_tau_sweep.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    print(f"wrote {path}")
+    save(fig, "fig9_tau_sweep.png", dpi=110, tight=False)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,11 @@
-"""3-D guidance: PN and EDSM avoidance of moving spheres in three dimensions.
+"""
+3-D guidance among moving spheres
+=================================
+
+PN and EDSM avoidance of moving spheres in three dimensions.
+
+*Scenario family:* ``paper-case1-3d``, ``paper-case2-3d`` (UAV in 3-D, moving spheres;
+constant-velocity and weaving target).
 
 Runs the ``paper-case2-3d`` scenario (the planar ``paper-case2`` scene given altitude offsets
 and vertical velocities, a target weaving in heading *and* climb; our design values) with pure
@@ -14,24 +21,18 @@ Run: ``python examples/guidance_3d.py``
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
+from _plotting import pyplot, save
 
 from edsm_qp.guidance import G0, load_scenario, simulate
 
-OUT = Path(__file__).with_name("output")
 LAWS = (("pn", "0.5", "--"), ("pn+edsm", "tab:blue", "-"), ("pn+edsm+qp", "tab:green", "-"),
         ("pn+cbf-qp", "tab:purple", "-"))
 
 
 def main(case: str = "paper-case2-3d") -> dict[str, object]:
     """Run the four laws on ``case``, write the figure, print the metrics; return the runs."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     sc = load_scenario(case)
     runs = {name: simulate(sc, name) for name, _, _ in LAWS}
     ed = runs["pn+edsm"]
@@ -99,11 +100,7 @@ def main(case: str = "paper-case2-3d") -> dict[str, object]:
     ovl.set_title(f"(e) overload (cap {cap:g} g on |a|)")
     fig.suptitle(f"{case}: 3-D engagement, 5 moving spheres (R = 10 m); our scenario values")
     fig.tight_layout()
-    OUT.mkdir(parents=True, exist_ok=True)
-    path = OUT / "guidance_3d.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    print(f"wrote {path}")
+    save(fig, "guidance_3d.png", dpi=110, tight=False)
     return dict(runs)
 
 

@@ -1,4 +1,19 @@
-"""A multirotor through a forest: EDSM and the QP filter in front of rotorpy's SE(3) controller.
+"""
+A quadrotor through a forest (rotorpy)
+======================================
+
+EDSM and the QP filter in front of rotorpy's SE(3) controller. Not run by the documentation
+build (it needs the sim extra): the figure below is the committed one, ``python
+docs/make_figures.py quadrotor`` redraws it.
+
+*Scenario family:* ``quadrotor-forest``, ``quadrotor-moving`` (a rotorpy Crazyflie, the ``sim``
+extra).
+
+.. image:: /img/examples/quadrotor_forest.png
+   :alt: the flown paths in 3-D, the top view and the clearance over time
+
+.. literalinclude:: /img/examples/quadrotor_forest.txt
+   :language: text
 
 Scenario ``quadrotor-forest`` (seed 0): a Crazyflie (rotorpy: rigid body, motor lag, rotor drag)
 flies from start to goal between seven spheres and five floor-to-ceiling columns.  The nominal
@@ -28,19 +43,17 @@ Run: ``python examples/quadrotor_forest.py``
 from __future__ import annotations
 
 import numpy as np
+from _plotting import pyplot, save
 
 from edsm_qp import EDSM, SafetyFilter
 from edsm_qp.compare.multirotor import builtin_multirotor_scenarios, true_clearance
 from edsm_qp.sim import fly
 
+# sphinx_gallery_thumbnail_path = "img/examples/quadrotor_forest.png"
+
 
 def main() -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from _plotting import save
-
+    plt = pyplot()
     scen = builtin_multirotor_scenarios()["quadrotor-forest"]
     real = scen.realize(0)  # the DS view: PD system, inflated expanded obstacles, x0 = [p0; 0]
     f = real.system

@@ -1,4 +1,12 @@
-"""Random clutter: EDSM, EDSM + QP and CBF-QP on seeded fields of circles (``random-2d``).
+"""
+Random clutter: EDSM, EDSM + QP and CBF-QP
+==========================================
+
+The avoiding methods on seeded fields of circles (``random-2d``).
+
+*Scenario family:* ``random-2d``, ``random-3d`` (seeded random clutter); ``clutter-2d``,
+``clutter-3d``, ``clutter-2nd-order`` (the seeded tight clutter of the safety tests, run by
+``edsm-qp compare``).
 
 Not a figure of the paper: a Monte Carlo check of the multi-obstacle rule. Each panel is one
 seed of the built-in ``random-2d`` scenario (six circles of radius 0.5–1.2 around a 2-D linear
@@ -15,6 +23,7 @@ Run: ``python examples/random_clutter.py``
 from __future__ import annotations
 
 import numpy as np
+from _plotting import draw_obstacles_2d, pyplot, save
 
 from edsm_qp import EDSM, SafetyFilter, simulate_rk4
 from edsm_qp.compare.scenarios import builtin_ds_scenarios
@@ -40,11 +49,7 @@ def _filtered(flt):
 
 
 def main() -> None:
-    from _plotting import pyplot
-
     plt = pyplot()
-    from _plotting import draw_obstacles_2d, save
-
     sc = builtin_ds_scenarios()["random-2d"]
     colors = {"EDSM": "tab:blue", "EDSM + QP": "tab:green", "CBF-QP": "tab:purple"}
     fig, axes = plt.subplots(1, len(SEEDS), figsize=(5 * len(SEEDS), 5))
@@ -76,7 +81,7 @@ def main() -> None:
     axes[0].legend(loc="lower left", fontsize=8)
     fig.suptitle("Random clutter: original (dashed, red) vs avoiding methods (solid) — "
                  "scenario is ours")
-    print("wrote", save(fig, "random_clutter.png"))
+    save(fig, "random_clutter.png")
 
 
 if __name__ == "__main__":

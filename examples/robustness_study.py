@@ -1,4 +1,17 @@
-"""Robustness of the PN + EDSM law to uncertainty: a small seeded study (no paper figure).
+"""
+Robustness of the PN + EDSM law to uncertainty
+==============================================
+
+A small seeded study (no paper figure), not run by the documentation build (about a minute):
+the figure below is the committed one, ``python docs/make_figures.py robustness`` redraws it.
+
+*Scenario family:* ``paper-case1`` with a random target manoeuvre and obstacle-velocity errors.
+
+.. image:: /img/examples/robustness_study.png
+   :alt: minimum clearance of every seeded run against the obstacle-velocity error sigma
+
+.. literalinclude:: /img/examples/robustness_study.txt
+   :language: text
 
 The paper says a good (alpha, tau) "will significantly improve ... the robustness of the
 obstacle avoidance, under the impact of uncertainty" but its study is lost.  Ours, on
@@ -24,13 +37,14 @@ Run: ``python examples/robustness_study.py`` (about a minute).
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
+from _plotting import pyplot, save
 
 from edsm_qp.guidance import GuidanceLaw, Snapshot, load_scenario, make_law, simulate
 
-OUT = Path(__file__).with_name("output")
+# sphinx_gallery_thumbnail_path = "img/examples/robustness_study.png"
+
 SEEDS = 8
 SIGMAS = (0.0, 1.0, 2.0, 4.0)  # obstacle-velocity error [m/s]
 SETTINGS = (
@@ -109,11 +123,6 @@ def main(seeds: int = SEEDS, sigmas=SIGMAS, settings=SETTINGS) -> dict:
 
 
 def _figure(results, settings, sigmas) -> None:
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from _plotting import pyplot
-
     plt = pyplot()
 
     fig, ax = plt.subplots(figsize=(8.5, 4.8))
@@ -134,11 +143,7 @@ def _figure(results, settings, sigmas) -> None:
     ax.set_ylim(min(lo, 0.0) - 2.0, hi + 0.45 * (hi - min(lo, 0.0)))
     ax.legend(fontsize=8, loc="upper right", ncol=2)
     fig.tight_layout()
-    OUT.mkdir(parents=True, exist_ok=True)
-    path = OUT / "robustness_study.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    print(f"wrote {path}")
+    save(fig, "robustness_study.png", dpi=110, tight=False)
 
 
 if __name__ == "__main__":

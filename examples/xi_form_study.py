@@ -1,4 +1,14 @@
-"""Which scale factor makes tau behave as the paper's Fig. 9 says?  (No figure, a table.)
+"""
+Which scale factor makes tau behave as Fig. 9 says?
+===================================================
+
+No figure, a table; not run by the documentation build (2-3 minutes): the numbers below are the
+committed ones, ``python docs/make_figures.py xi_form`` reprints them.
+
+*Scenario family:* ``tau-sweep`` and nine variants of it.
+
+.. literalinclude:: /img/examples/xi_form_study.txt
+   :language: text
 
 The paper's Eq. (33) (the UAV law's scale factor) is lost; only "sensitivity tau, usually best
 in 0.1-3" and "best near 1.8-2.2: less energy and shorter interception" survive.  This script

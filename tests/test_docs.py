@@ -1,5 +1,5 @@
-"""The documentation's contracts: every public name is in the API reference, every example has
-a tutorial page with its figure, the CLI reference covers every sub-command, the comparison
+"""The documentation's contracts: every public name is in the API reference, every example is
+a gallery page with its figure, the CLI reference covers every sub-command, the comparison
 tables render from a results file, and the files pyproject.toml and the README name exist.
 
 The Sphinx build itself (``sphinx-build -W``) runs in ``.ci/run``; these tests are the fast part.
@@ -86,28 +86,51 @@ def test_api_pages_name_nothing_that_does_not_exist():
     assert not stale, f"docs/api/*.rst documents names that are gone: {stale}"
 
 
-def test_every_example_has_a_tutorial_page_with_its_figure(tmp_path):
-    import tutorials
+def example_scripts() -> list[Path]:
+    """The gallery's scripts: ``examples/*.py`` without the ``_`` helpers."""
+    return sorted(p for p in (ROOT / "examples").glob("*.py") if not p.name.startswith("_"))
 
-    scripts = tutorials.example_scripts()
+
+def test_every_example_is_a_gallery_page_with_its_figure():
+    import ast
+
+    import conf
+
+    scripts = example_scripts()
     assert {s.stem for s in scripts} >= {"fig5_free_vectors", "fig6_double_integrator"}
-    pages = tutorials.generate(tmp_path)
-    assert [p.stem for p in pages] == [s.stem for s in scripts]
-    for script, page in zip(scripts, pages):
-        text = page.read_text(encoding="utf-8")
+    gallery = conf.sphinx_gallery_conf
+    assert (ROOT / "examples" / "GALLERY_HEADER.txt").is_file()
+    assert re.search(gallery["ignore_pattern"], "_plotting.py")
+    assert set(conf.NOT_RUN) <= {s.stem for s in scripts}, "NOT_RUN names a script that is gone"
+    docs = {}
+    for script in scripts:
+        text = script.read_text(encoding="utf-8")
+        doc = ast.get_docstring(ast.parse(text), clean=False) or ""
+        docs[script.stem] = doc
+        lines = doc.strip("\n").splitlines()
+        # sphinx-gallery's header: a reST title (text, then '=' as long), then a description
+        assert len(lines) > 3 and lines[0].strip() and lines[1] == "=" * len(lines[0]), (
+            f"{script.name}: the docstring must open with a reST title for the gallery")
+        assert not re.search(gallery["ignore_pattern"], str(script))
+        runs = re.search(gallery["filename_pattern"], str(script)) is not None
+        assert runs == (script.stem not in conf.NOT_RUN), script.name
         png = DOCS / "img" / "examples" / f"{script.stem}.png"
-        if "savefig" in script.read_text(encoding="utf-8"):  # scripts that draw a figure
+        if re.search(r"\bsave(?:fig)?\(", text):  # scripts that draw a figure
             assert png.exists(), f"run `python docs/make_figures.py {script.stem}` and commit {png}"
-            assert f"/img/examples/{png.name}" in text
-        assert f"/../examples/{script.name}" in text
-        assert text.splitlines()[2].strip(), "the page needs a title from the script docstring"
-    # a scenario family per built-in scenario
-    families = " ".join(tutorials.FAMILIES.values())
+            if not runs:  # the page shows the committed figure, and uses it as thumbnail
+                assert f".. image:: /img/examples/{png.name}" in doc
+                assert f'sphinx_gallery_thumbnail_path = "img/examples/{png.name}"' in text
+        if not runs:
+            txt = DOCS / "img" / "examples" / f"{script.stem}.txt"
+            assert txt.exists() and f".. literalinclude:: /img/examples/{txt.name}" in doc
+    # a scenario family per built-in scenario, named in the script that walks through it
+    families = " ".join(m.group(1) for d in docs.values()
+                        if (m := re.search(r"\*Scenario family:\*(.*?)(?:\n\s*\n|$)", d, re.S)))
     from edsm_qp.compare import builtin_ds_scenarios
     from edsm_qp.guidance import list_scenarios
 
     for name in [*builtin_ds_scenarios(), *list_scenarios()]:
-        assert f"``{name}``" in families, f"no tutorial family names scenario {name!r}"
+        assert f"``{name}``" in families, f"no example's scenario family names {name!r}"
 
 
 def test_cli_reference_covers_every_subcommand():

@@ -19,13 +19,15 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def _load(name: str, out: Path, monkeypatch: pytest.MonkeyPatch) -> ModuleType:
+    monkeypatch.syspath_prepend(str(EXAMPLES))  # the scripts import _plotting by name
+    import _plotting
+
+    monkeypatch.setattr(_plotting, "OUTPUT", out)  # every script saves through _plotting.save
     spec = importlib.util.spec_from_file_location(name, EXAMPLES / f"{name}.py")
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, name, mod)
     spec.loader.exec_module(mod)
-    if hasattr(mod, "OUT"):
-        monkeypatch.setattr(mod, "OUT", out)
     return mod
 
 
