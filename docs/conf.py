@@ -66,7 +66,7 @@ html_theme_options = {
     "use_edit_page_button": False,
     "show_nav_level": 1,
     "navigation_depth": 3,
-    "header_links_before_dropdown": 6,
+    "header_links_before_dropdown": 5,
     "footer_start": ["copyright"],
     "footer_end": ["sphinx-version"],
     "icon_links": [],
@@ -100,7 +100,7 @@ sphinx_gallery_conf = {
     "gallery_dirs": "tutorials",
     "filename_pattern": r"[\\/](?!(" + "|".join(NOT_RUN) + r")\.py)[^\\/_][^\\/]*\.py$",
     "ignore_pattern": r"(^|[\\/])_[^\\/]*\.py$",  # _plotting.py: helpers, not examples
-    "within_subsection_order": "FileNameSortKey",
+    "within_subsection_order": "gallery_scraper.figure_order",
     "image_scrapers": ("gallery_scraper.png_scraper",),
     "reset_modules": ("matplotlib", "gallery_scraper.mark_start"),
     "download_all_examples": False,

@@ -20,7 +20,7 @@ sys.path.insert(0, str(DOCS / "_ext"))
 sys.path.insert(0, str(DOCS))
 
 PUBLIC_MODULES = ("edsm_qp", "edsm_qp.qp", "edsm_qp.guidance", "edsm_qp.compare", "edsm_qp.bench",
-                  "edsm_qp.sim")
+                  "edsm_qp.sim", "edsm_qp.report")
 
 _DIRECTIVE = re.compile(
     r"^\.\. (?:auto(?:class|function|exception|data|module)|py:(?:data|module|function|class))"
@@ -84,6 +84,37 @@ def test_api_pages_name_nothing_that_does_not_exist():
         if not hasattr(module, attr):
             stale.append(name)
     assert not stale, f"docs/api/*.rst documents names that are gone: {stale}"
+
+
+_CLASS = re.compile(r"^\.\. auto(?:class|exception):: (\S+)\n((?:\n|   .*\n)*)", re.M)
+_EXAMPLE = re.compile(r"^   \.\. code-block:: python\n\n((?:      .*\n|\n)+)", re.M)
+
+
+def api_examples() -> list[tuple[str, str]]:
+    """``(page:class, code)`` of the example under each class of the API pages."""
+    out = []
+    for page in sorted((DOCS / "api").glob("*.rst")):
+        for m in _CLASS.finditer(page.read_text(encoding="utf-8")):
+            ex = _EXAMPLE.search(m.group(2))
+            code = "" if ex is None else "\n".join(ln[6:] for ln in ex.group(1).splitlines())
+            out.append((f"{page.stem}:{m.group(1)}", code))
+    return out
+
+
+def test_every_class_in_the_api_reference_has_an_example():
+    examples = api_examples()
+    assert len(examples) > 40
+    missing = [name for name, code in examples if not code.strip()]
+    # one example serves the whole error hierarchy (it is shown under the base class)
+    missing = [n for n in missing if not n.startswith("errors:") or n == "errors:EDSMError"]
+    assert not missing, f"add a short example under these classes: {missing}"
+
+
+@pytest.mark.parametrize("name, code", [e for e in api_examples() if e[1].strip()],
+                         ids=[e[0] for e in api_examples() if e[1].strip()])
+def test_api_example_runs(name, code, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, f"docs/api {name}", "exec"), {"__name__": "api_example"})  # noqa: S102
 
 
 def example_scripts() -> list[Path]:

@@ -1,4 +1,4 @@
-"""sphinx-gallery hooks: show the PNG an example script writes, not a re-drawn figure.
+"""sphinx-gallery hooks: show the PNG an example script writes (not a re-drawn figure); order.
 
 The example scripts save their figure with ``_plotting.save`` into ``examples/output/`` (and
 close it), exactly as when they run from the command line. ``mark_start`` (a ``reset_modules``
@@ -10,6 +10,7 @@ writes.
 
 from __future__ import annotations
 
+import re
 import shutil
 import time
 from pathlib import Path
@@ -37,3 +38,10 @@ def png_scraper(block: Any, block_vars: dict[str, Any], gallery_conf: dict[str, 
         shutil.copyfile(src, dst)
         images.append(dst)
     return figure_rst(images, gallery_conf["src_dir"])
+
+
+def figure_order(filename: str) -> tuple[int, str]:
+    """Gallery order (``within_subsection_order``): the paper's figures in their order (Fig. 5
+    before Fig. 10), then the other scripts by name."""
+    m = re.match(r"fig(\d+)", Path(filename).stem)
+    return (int(m.group(1)) if m else 1000, Path(filename).stem)
