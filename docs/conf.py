@@ -13,6 +13,7 @@ needs a network: the site opens from a ``file://`` URL on a machine without inte
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -127,6 +128,19 @@ napoleon_google_docstring = False
 napoleon_numpy_docstring = True
 napoleon_use_rtype = False
 napoleon_preprocess_types = False
+
+
+def _alias_names(app, what, name, obj, options, signature, return_annotation):  # noqa: ANN001, ANN202
+    """Sphinx 9 prints an alias nested in a union or tuple as ``TypeAliasForwardRef('X')``:
+    show ``X``, as it does for an alias on its own."""
+    def fix(text: str | None) -> str | None:
+        return None if text is None else re.sub(r"TypeAliasForwardRef\('([^']+)'\)", r"\1", text)
+
+    return fix(signature), fix(return_annotation)
+
+
+def setup(app):  # noqa: ANN001, ANN201 - Sphinx's extension protocol
+    app.connect("autodoc-process-signature", _alias_names)
 
 # Targeted suppressions (each one listed with its reason; keep this list short):
 suppress_warnings: list[str] = []

@@ -8,6 +8,7 @@ into ``OUTPUT``, which the tests point at a temporary folder.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -59,7 +60,11 @@ def save(fig, name, dpi=130, tight=True):
     import matplotlib.pyplot as plt
 
     plt.close(fig)
-    print(f"wrote {path}")
+    try:  # relative to the working directory: no machine's folders in the gallery's pages
+        shown = os.path.relpath(path)
+    except ValueError:  # another drive (Windows)
+        shown = str(path)
+    print(f"wrote {shown}")
     return path
 
 
