@@ -51,9 +51,14 @@ def ellipsoid_surface(ax, center, axes, color="0.6"):
                     center[2] + a[2] * np.cos(v), color=color, alpha=0.35, linewidth=0)
 
 
-def save(fig, name, dpi=130, tight=True):
-    """Write ``OUTPUT/<name>`` at ``dpi`` (cropped to the drawing when ``tight``), close the
-    figure, print ``wrote <path>`` and return the path."""
+def save(fig, name, dpi=130, tight=True, title=None, layout=False):
+    """Give ``fig`` its ``title`` (``suptitle``) and lay it out (``tight_layout``, when
+    ``layout``), write ``OUTPUT/<name>`` at ``dpi`` (cropped to the drawing when ``tight``),
+    close the figure, print ``wrote <path>`` and return the path."""
+    if title is not None:
+        fig.suptitle(title)
+    if layout:
+        fig.tight_layout()
     OUTPUT.mkdir(parents=True, exist_ok=True)
     path = OUTPUT / name
     fig.savefig(path, dpi=dpi, **({"bbox_inches": "tight"} if tight else {}))

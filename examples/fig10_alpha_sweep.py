@@ -73,9 +73,8 @@ def main() -> None:
     tw.set_ylabel("peak overload [g] (axis up to the cap)", color="C3")
     twin_legend(ax[3], tw, loc="lower right")
     ax[3].set_title("(d) alpha moves the clearance, not the overload")
-    fig.suptitle(f"Fig. 10: fixed tau, varying alpha; {XI_NOTE}")
-    fig.tight_layout()
-    save(fig, "fig10_alpha_sweep.png", dpi=120, tight=False)
+    save(fig, "fig10_alpha_sweep.png", dpi=120, tight=False, layout=True,
+         title=f"Fig. 10: fixed tau, varying alpha; {XI_NOTE}")
 
 
 if __name__ == "__main__":

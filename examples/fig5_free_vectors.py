@@ -69,8 +69,8 @@ def main() -> None:
         ax3.plot(*modl.x.T, "-", color="tab:blue", lw=1.6)
         print(f"fig5-case3 x0={modl.x[0].round(2).tolist()}: min h = {modl.min_h.min():.3f}")
     ax3.set(title="(c) Case 3: 3-D system", xlabel="x1", ylabel="x2", zlabel="x3")
-    fig.suptitle("EDSM (solid) vs original trajectories (dashed) — scenarios are ours")
-    save(fig, "fig5_free_vectors.png")
+    save(fig, "fig5_free_vectors.png",
+         title="EDSM (solid) vs original trajectories (dashed) — scenarios are ours")
 
 
 if __name__ == "__main__":

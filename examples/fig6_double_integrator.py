@@ -53,10 +53,9 @@ def main() -> None:
     axes[2].set(title="upper-part violation |x1' - x2|\n(EDSM: exactly 0, drawn at 1e-17)",
                 xlabel="t [s]", ylabel="|x1' - x2| [state units/s] (log)", ylim=(1e-18, 10))
     axes[2].legend(fontsize=8)
-    fig.suptitle("Double integrator: original (red, dashed) vs modulated (blue, solid) — "
-                 "scenario is ours")
-    fig.tight_layout()
-    save(fig, "fig6_double_integrator.png")
+    save(fig, "fig6_double_integrator.png", layout=True,
+         title="Double integrator: original (red, dashed) vs modulated (blue, solid) — "
+               "scenario is ours")
 
 
 if __name__ == "__main__":

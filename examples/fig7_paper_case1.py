@@ -82,9 +82,8 @@ def plot_case(case: str, out_name: str, title: str) -> Path:
     d.set_ylabel("distance d_i [m]")
     d.set_title(f"(d) obstacle distances; min clearance {m.min_clearance.min():.1f} m")
     d.legend(fontsize=8, ncol=2)
-    fig.suptitle(title + " (our scenario values; the paper's tables are lost)")
-    fig.tight_layout()
-    return save(fig, out_name, dpi=120, tight=False)
+    return save(fig, out_name, dpi=120, tight=False, layout=True,
+                title=title + " (our scenario values; the paper's tables are lost)")
 
 
 def main() -> None:

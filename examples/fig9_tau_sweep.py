@@ -104,9 +104,8 @@ def main() -> None:
     ax[3].set_xlabel("tau [-]")
     ax[3].set_ylabel("clearance d - R at reaction [m]")
     ax[3].set_title("(d) smaller tau reacts earlier (2 m off the line of sight)")
-    fig.suptitle(f"Fig. 9: fixed alpha, varying tau; {XI_NOTE}")
-    fig.tight_layout()
-    save(fig, "fig9_tau_sweep.png", dpi=110, tight=False)
+    save(fig, "fig9_tau_sweep.png", dpi=110, tight=False, layout=True,
+         title=f"Fig. 9: fixed alpha, varying tau; {XI_NOTE}")
 
 
 if __name__ == "__main__":

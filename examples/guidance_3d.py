@@ -98,9 +98,8 @@ def main(case: str = "paper-case2-3d") -> dict[str, object]:
     ovl.set_xlabel("t [s]")
     ovl.set_ylabel("overload |a| / g0 [g]")
     ovl.set_title(f"(e) overload (cap {cap:g} g on |a|)")
-    fig.suptitle(f"{case}: 3-D engagement, 5 moving spheres (R = 10 m); our scenario values")
-    fig.tight_layout()
-    save(fig, "guidance_3d.png", dpi=110, tight=False)
+    save(fig, "guidance_3d.png", dpi=110, tight=False, layout=True,
+         title=f"{case}: 3-D engagement, 5 moving spheres (R = 10 m); our scenario values")
     return dict(runs)
 
 

@@ -126,8 +126,7 @@ def main() -> None:
     clr.set_ylabel("clearance [m]")
     clr.set_title("true clearance (vehicle ball to nearest obstacle)")
     clr.legend(fontsize=8)
-    fig.tight_layout()
-    save(fig, "quadrotor_forest.png")
+    save(fig, "quadrotor_forest.png", layout=True)
 
 
 if __name__ == "__main__":

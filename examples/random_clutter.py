@@ -79,9 +79,9 @@ def main() -> None:
         ax.set(xlim=lim[0], ylim=lim[1], aspect="equal", title=f"random-2d, seed {seed}",
                xlabel="x1", ylabel="x2")
     axes[0].legend(loc="lower left", fontsize=8)
-    fig.suptitle("Random clutter: original (dashed, red) vs avoiding methods (solid) — "
-                 "scenario is ours")
-    save(fig, "random_clutter.png")
+    save(fig, "random_clutter.png",
+         title="Random clutter: original (dashed, red) vs avoiding methods (solid) — "
+               "scenario is ours")
 
 
 if __name__ == "__main__":

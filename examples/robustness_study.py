@@ -142,8 +142,7 @@ def _figure(results, settings, sigmas) -> None:
     hi = max(float(m.min_clearance.min()) for runs in results.values() for m in runs)
     ax.set_ylim(min(lo, 0.0) - 2.0, hi + 0.45 * (hi - min(lo, 0.0)))
     ax.legend(fontsize=8, loc="upper right", ncol=2)
-    fig.tight_layout()
-    save(fig, "robustness_study.png", dpi=110, tight=False)
+    save(fig, "robustness_study.png", dpi=110, tight=False, layout=True)
 
 
 if __name__ == "__main__":
