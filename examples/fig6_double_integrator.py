@@ -1,4 +1,10 @@
-"""Fig. 6 of the paper: DSM vs EDSM on the double integrator ``ẋ₁ = x₂`` (Cases 4 and 5).
+"""
+Fig. 6: DSM vs EDSM on the double integrator
+============================================
+
+DSM and EDSM on the double integrator ``ẋ₁ = x₂`` (the paper's Cases 4 and 5).
+
+*Scenario family:* ``fig6-double-integrator`` (second-order, upper part ``ẋ₁ = x₂``).
 
 A circle in the ``(x₁, x₂)`` state plane (scenario ``fig6-double-integrator``, ours). Both
 modulations avoid it, but DSM modulates ``ẋ₁`` too, so its path breaks ``ẋ₁ = x₂`` — no input
@@ -11,14 +17,13 @@ Run: ``python examples/fig6_double_integrator.py``
 from __future__ import annotations
 
 import numpy as np
+from _plotting import draw_obstacles_2d, pyplot, save
 
 from edsm_qp import DSM, EDSM, simulate_rk4
 from edsm_qp.compare.scenarios import builtin_ds_scenarios
 
 
 def main() -> None:
-    from _plotting import draw_obstacles_2d, pyplot, save
-
     plt = pyplot()
 
     sc = builtin_ds_scenarios()["fig6-double-integrator"]
@@ -48,10 +53,9 @@ def main() -> None:
     axes[2].set(title="upper-part violation |x1' - x2|\n(EDSM: exactly 0, drawn at 1e-17)",
                 xlabel="t [s]", ylabel="|x1' - x2| [state units/s] (log)", ylim=(1e-18, 10))
     axes[2].legend(fontsize=8)
-    fig.suptitle("Double integrator: original (red, dashed) vs modulated (blue, solid) — "
-                 "scenario is ours")
-    fig.tight_layout()
-    print("wrote", save(fig, "fig6_double_integrator.png"))
+    save(fig, "fig6_double_integrator.png", layout=True,
+         title="Double integrator: original (red, dashed) vs modulated (blue, solid) — "
+               "scenario is ours")
 
 
 if __name__ == "__main__":
