@@ -534,6 +534,29 @@ class ObstacleSet:
     def __len__(self) -> int:
         return len(self.obstacles)
 
+    @property
+    def moving(self) -> bool:
+        """True if some stacked quadric moves (a non-zero velocity)."""
+        return self._moving
+
+    @property
+    def all_fast(self) -> bool:
+        """True if every obstacle is an axis-aligned quadric in linear motion (then one
+        vectorised evaluation serves the whole set)."""
+        return self._all_fast
+
+    @property
+    def has_rates(self) -> bool:
+        """True if some obstacle may have ``∂h/∂t != 0`` (moving quadrics or balls, or any
+        other kind)."""
+        return self._rates
+
+    def evaluate_finite(self, i: int, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray,
+                                                                        FloatArray]:
+        """Obstacle ``i``'s ``h (K,)``, ``grad (K, n)``, ``dhdt (K,)`` for a validated, finite
+        batch ``X`` (no input checks: the caller's hot path has done them)."""
+        return self.obstacles[i]._evaluate(X, t)
+
     def fast_data(self) -> FastQuadrics | None:
         """The stacked quadrics (:class:`FastQuadrics`) when *every* obstacle is an
         axis-aligned quadric ellipsoid or sphere in linear motion (one vectorised

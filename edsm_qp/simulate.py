@@ -86,7 +86,7 @@ def _min_h(obstacles: Sequence[Obstacle] | ObstacleSet, t: FloatArray, x: FloatA
     oset = _as_set(obstacles)
     if len(oset) == 0:
         return np.zeros(0)
-    if oset._all_fast and not oset._moving:  # static quadrics: one batched evaluation
+    if oset.all_fast and not oset.moving:  # static quadrics: one batched evaluation
         H, _, _ = oset.evaluate_batch(x, 0.0)
         return H.min(axis=0)
     return np.array([evaluate_obstacles(oset, xi, ti)[0] for ti, xi in zip(t, x)]).min(axis=0)
@@ -305,7 +305,7 @@ def simulate_ivp(
     events: list[Callable[..., float]] = []
     for i in range(len(oset)):
         def ev(t: float, y: FloatArray, i: int = i) -> float:
-            return float(oset.obstacles[i]._evaluate(y[None, :], t)[0][0])
+            return float(oset.evaluate_finite(i, y[None, :], t)[0][0])
         ev.terminal = True  # type: ignore[attr-defined]
         ev.direction = -1  # type: ignore[attr-defined]
         events.append(ev)

@@ -372,7 +372,9 @@ def jittered_states(case: FuzzCase, rng: np.random.Generator):
 def test_the_two_batch_solvers_agree():
     """solve_batch_rows (slacks eliminated, used by filter_batch) and solve_batch (the stacked
     formulation) on the normalised QPs of fuzz states: same optimum where both settle."""
-    from edsm_qp.qp.batch import solve_batch, solve_batch_rows
+    from support.batch_stacked import solve_batch
+
+    from edsm_qp.qp.batch import solve_batch_rows
 
     rng = np.random.default_rng(8)
     settled = 0

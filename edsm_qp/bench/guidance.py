@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from edsm_qp.errors import EDSMError
+
 from ..guidance import LAW_NAMES, Snapshot, engagement, load_scenario, make_law, simulate
 
 __all__ = ["run"]
@@ -41,7 +43,8 @@ def _snapshots_3d(n: int) -> list[Snapshot]:
     idx = np.linspace(0, res.t.shape[0] - 2, n).astype(int)
     out = []
     fp, tfp = res.flight_path, res.target_flight_path
-    assert fp is not None and tfp is not None
+    if fp is None or tfp is None:  # simulate records them for every 3-D run
+        raise EDSMError("the 3-D run recorded no flight-path angles")
     for i in idx:
         h = res.obstacle_heading[i]
         ov = np.stack((spd * np.cos(h), spd * np.sin(h), wz), axis=-1)

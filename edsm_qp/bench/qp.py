@@ -34,6 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from edsm_qp.errors import EDSMError
+
 __all__ = ["cbf_comparison", "run"]
 
 Step = tuple[np.ndarray, np.ndarray, float]  # (x, f(x), t) of one recorded call
@@ -300,7 +302,8 @@ def _case(sc: dict[str, Any], steps: int, rounds: int) -> dict[str, Any]:
                 add(f"qpsolvers.{name}", w)
                 acc[f"qpsolvers.{name}.max_dev_from_cvxpy"] = [np.array([np.abs(oz - cz).max()])]
                 acc[f"qpsolvers.{name}.solved"] = [ook]
-    assert z_ref is not None
+    if z_ref is None:  # the timing rounds above always run at least once
+        raise EDSMError(f"scene {sc['name']!r}: no reference solution was recorded")
     cat = {k: np.concatenate(v) for k, v in acc.items()}
     out: dict[str, Any] = {"name": sc["name"], "dim": sc["dim"],
                            "n_obstacles": len(sc["obstacles"]), "calls_per_round": len(seq),

@@ -80,7 +80,13 @@ class DSM:
         self.scaling = power(self.rho)
         self.dim = self._set.dim
         # the single-state path applies: static quadrics only
-        self._one_ok = bool(not self._set._moving and self._set._all_fast)
+        self._one_ok = bool(not self._set.moving and self._set.all_fast)
+
+    @property
+    def obstacle_set(self) -> ObstacleSet:
+        """The validated, stacked obstacles (a filter built on this reference shares them, so
+        the obstacles are evaluated once per call)."""
+        return self._set
 
     def __repr__(self) -> str:
         return (

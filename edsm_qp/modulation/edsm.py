@@ -245,9 +245,15 @@ class EDSM:
             side_sign=side_sign(n, self.upper, self.lower) if len(lower) == 2 else 1.0,
             # the lean paths of the safe rule apply (edsm_qp.modulation.safe.lean_one)
             lean=bool(l == 0 and self.beta is None and scaling.eta_is_two_minus_xi),
-            free_term=bool(oset._moving or not oset._all_fast),
-            rates=bool(oset._rates),
+            free_term=bool(oset.moving or not oset.all_fast),
+            rates=bool(oset.has_rates),
         )
+
+    @property
+    def obstacle_set(self) -> ObstacleSet:
+        """The validated, stacked obstacles (a filter built on this reference shares them, so
+        the obstacles are evaluated once per call)."""
+        return self._set
 
     def __repr__(self) -> str:
         return (

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from edsm_qp.errors import SolverNotFoundError
+from edsm_qp.errors import EDSMError, SolverNotFoundError
 from edsm_qp.qp.projection import (
     INACTIVE,
     ProjectionSpec,
@@ -106,7 +106,8 @@ class CvxpyFilter:
                 cost = cost + self.rho1 * cp.sum(self.s)
             cons += [self.G @ self.z + self.s >= self.b, self.s >= 0]
         self.problem = cp.Problem(cp.Minimize(cost), cons)
-        assert self.problem.is_dpp()
+        if not self.problem.is_dpp():  # by construction; checked so a cvxpy change cannot slip by
+            raise EDSMError("the cvxpy projection problem is not DPP (cvxpy changed its rules?)")
 
     def solve(
         self, r: np.ndarray, zl: np.ndarray, zu: np.ndarray, G: np.ndarray, b: np.ndarray

@@ -281,7 +281,7 @@ class SafetyFilter:
         if isinstance(obstacles, Obstacle):
             obstacles = [obstacles]
         self._oset = obstacles if isinstance(obstacles, ObstacleSet) else ObstacleSet(obstacles)
-        ref_set = getattr(reference, "_set", None)
+        ref_set = getattr(reference, "obstacle_set", None)
         if isinstance(ref_set, ObstacleSet) and ref_set.obstacles == self._oset.obstacles:
             self._oset = ref_set
         if len(self._oset) == 0:
