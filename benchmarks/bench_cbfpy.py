@@ -12,7 +12,7 @@ writes ``benchmarks/results/cbf_comparison.json``.  Without cbfpy the edsm_qp ro
 measured.  The problem: 2-D single integrator ``ẋ = u``, ``N`` circles
 ``h_i = |x − c_i|²/R_i² − 1`` (edsm_qp's :class:`~edsm_qp.Sphere`), CBF rows
 ``∇h_i·u >= −γ h_i`` with ``γ = 1``, box ``|u| <= 2``, ``u_des = −x``; states outside every
-circle, from ``edsm_qp/bench/cbf_scenes.py``.  cbfpy relaxes both the CBF rows (penalty 1e3)
+circle, from ``edsm_qp/testing/cbf_scenes.py``.  cbfpy relaxes both the CBF rows (penalty 1e3)
 and the box (1e5); where no relaxation is needed its optimum equals edsm_qp's.
 """
 

@@ -2,14 +2,12 @@
 
     python docs/make_tables.py                         # run `edsm-qp compare` now, then build
     python docs/make_tables.py edsm_qp_report/results.json   # build from an earlier run
-    python docs/make_tables.py --readme ...            # also refresh the README's table
 
 Writes ``docs/generated/compare.rst``: where and how the numbers were made, a per-method summary
 over the DS scenarios, the full DS and UAV tables (best value per scenario in bold, the same
 aggregation as the CLI's table) and reST substitutions (``|dsm-upper-viol|``, …) that the
-prose of ``choosing.rst`` uses, so the page's sentences follow the numbers. With ``--readme``
-it also rewrites the abridged table of ``README.md`` between its ``<!-- compare:begin -->`` and
-``<!-- compare:end -->`` markers.
+prose of ``choosing.rst`` uses, so the page's sentences follow the numbers. (The README's
+short results table is written by hand from these numbers.)
 """
 
 from __future__ import annotations
@@ -22,19 +20,12 @@ import platform
 import subprocess
 import sys
 import tempfile
-import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "docs" / "generated" / "compare.rst"
-README = ROOT / "README.md"
-BEGIN, END = "<!-- compare:begin -->", "<!-- compare:end -->"
-
-#: The README's abridged tables: the scenarios shown in full.
-README_DS = ("fig5-case1", "fig6-double-integrator")
-README_UAV = ("paper-case1", "paper-case2")
 
 #: Per-method summary over every DS scenario: (key, header, aggregation).
 METHOD_SUMMARY = (
@@ -88,7 +79,7 @@ def _list_table(header: Sequence[str], cells: Sequence[Sequence[tuple[str, bool]
 
 def _verdict_tables(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     """The report's summary (collision-free and success rates with 95 % intervals, ranked)."""
-    from edsm_qp.report import KINDS, _verdict_cells, method_verdicts, recommendation
+    from edsm_qp.report import KINDS, method_verdicts, recommendation, verdict_cells
 
     out: list[str] = []
     for kind, spec in KINDS.items():
@@ -98,7 +89,7 @@ def _verdict_tables(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         label = spec.success[1] if spec.success else None
         title = f"Summary: {spec.heading}"
         out += [title, "~" * len(title), ""]
-        header, cells = _verdict_cells(verdicts, label)
+        header, cells = verdict_cells(verdicts, label)
         out += _list_table(header, [[(c + (" ✗" if m == "bad" else ""), False) for c, m in row]
                                     for row in cells])
         out += [line.replace("*", "") for line in
@@ -115,9 +106,9 @@ def _scenario_tables(rows: Sequence[Mapping[str, Any]], kind: str) -> list[str]:
     sub = [r for r in rows if r.get("kind", "ds") == kind]
     if not sub:
         return []
-    from edsm_qp.report import _table_marks
+    from edsm_qp.report import table_marks
 
-    header, marks = _table_marks(summarize(sub, cols), cols)
+    header, marks = table_marks(summarize(sub, cols), cols)
     prev = None
     shown = []
     for row in marks:
@@ -137,9 +128,9 @@ def method_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _num(v: Any) -> str:
-    from edsm_qp.report import _fmt
+    from edsm_qp.report import fmt
 
-    return _fmt(v)
+    return fmt(v)
 
 
 def substitutions(rows: Sequence[Mapping[str, Any]]) -> dict[str, str]:
@@ -210,55 +201,12 @@ def render(data: Mapping[str, Any], machine: str, source: str) -> str:
     return "\n".join(out)
 
 
-def readme_block(data: Mapping[str, Any], machine: str) -> str:
-    """The README's comparison block (between the markers), from ``results.json``: the verdict
-    of every scenario kind, then the abridged per-scenario tables (at most 100 columns)."""
-    from edsm_qp.report import format_table, summarize, verdict_sections
-
-    rows = data["rows"]
-    meta = data.get("meta", {})
-    lines = [f"{len(rows)} runs in {meta.get('wall_time_s', '?')} s "
-             f"({meta.get('execution', '?')}) on {machine}:", "", "```"]
-    lines += verdict_sections(rows)["text"].splitlines()
-    lines.append("")
-    shown = [r for r in rows if r.get("scenario") in README_DS + README_UAV]
-    table = format_table(shown).splitlines()
-    lines += table[:-1]
-    rnd = [r for r in rows if str(r.get("scenario", "")).startswith("random-")]
-    if rnd:
-        cols = (("collisions", "", "sum"), ("min_clearance", "", "min"))
-        summ = summarize(rnd, cols)
-        names = sorted({str(r["scenario"]) for r in rnd})
-        nom = {s["scenario"]: s for s in summ if s["method"] == "nominal"}
-        others = [s for s in summ if s["method"] != "nominal"]
-        hits = sum(int(s["collisions"] or 0) for s in others)
-        lines += textwrap.wrap(
-            f"{' / '.join(names)}: nominal collides "
-            + " / ".join(_num(nom[n]["collisions"]) for n in names if n in nom) + " times, "
-            + "min clearance " + " / ".join(_num(nom[n]["min_clearance"]) for n in names
-                                            if n in nom)
-            + f"; avoiding methods: {hits} collisions in total", 100)
-        lines.append("")
-    lines.append(table[-1])
-    lines.append("```")
-    return "\n".join(line.rstrip() for line in lines)
-
-
-def update_readme(data: Mapping[str, Any], machine: str, path: Path = README) -> None:
-    """Replace the README's table between the compare markers."""
-    text = path.read_text(encoding="utf-8")
-    i, j = text.index(BEGIN) + len(BEGIN), text.index(END)
-    path.write_text(text[:i] + "\n" + readme_block(data, machine) + "\n" + text[j:],
-                    encoding="utf-8")
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("results", nargs="?", help="results.json of an edsm-qp compare run; "
                    "default: run edsm-qp compare now")
     p.add_argument("--machine", default=None, help="machine description; default: this one")
     p.add_argument("--out", default=str(OUT), help=f"output file; default {OUT}")
-    p.add_argument("--readme", action="store_true", help="also rewrite README.md's table")
     args = p.parse_args(argv)
     sys.path.insert(0, str(ROOT))
     with tempfile.TemporaryDirectory() as tmp:
@@ -269,9 +217,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text, encoding="utf-8")
     print("wrote", args.out)
-    if args.readme:
-        update_readme(data, args.machine or machine_description())
-        print("wrote", README)
     return 0
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from edsm_harness import draw_field
+from support.edsm_harness import draw_field
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from edsm_harness import draw_field
+from support.edsm_harness import draw_field
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -277,9 +277,8 @@ def test_static_expanded_balls_are_always_feasible():
 
 
 # -- the least-distance projection ------------------------------------------------------------
-def test_ldp_matches_cvxpy_and_nnls_matches_scipy():
+def test_ldp_matches_cvxpy_and_nnls_meets_its_kkt_conditions():
     import cvxpy as cp
-    from scipy.optimize import nnls as scipy_nnls
 
     rng = np.random.default_rng(0)
     infeasible = 0
@@ -299,8 +298,10 @@ def test_ldp_matches_cvxpy_and_nnls_matches_scipy():
             assert prob.status == "infeasible" and not ok1 and not ok2[0]
             infeasible += 1
         E, b = rng.normal(size=(n + 1, p)), rng.normal(size=n + 1)
-        u = nnls(E, b)
-        assert np.abs(u - scipy_nnls(E, b)[0]).max() < 1e-9
+        u = nnls(E, b)  # min |E u - b| over u >= 0 (scipy's NNLS behind it): its KKT conditions
+        g = E.T @ (E @ u - b)
+        tol = 1e-9 * (1.0 + np.abs(E).max() * (np.abs(b).max() + 1.0))
+        assert u.min() >= 0.0 and g.min() >= -tol and abs(float(u @ g)) <= tol
     assert infeasible > 5
 
 

@@ -1,6 +1,6 @@
 """The guidance kernel: scalar kinematics paths against the vectorised reference, the planar law
 as the 3-D law in a plane, the scale factor against ``edsm_qp.scaling``, and the golden outputs
-of the laws and runs from before the laws became one kernel (``tests/guidance_golden.py``)."""
+of the laws and runs from before the laws became one kernel (``tests/support/guidance_golden.py``)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from guidance_golden import compute
+from support.guidance_golden import compute
 
 from edsm_qp.guidance import (
     XI_FORMS,
@@ -204,7 +204,7 @@ def test_qp_law_takes_the_edsm_parameters_without_restating_them() -> None:
 
 
 def test_laws_and_runs_reproduce_the_golden_outputs() -> None:
-    # made by the code before the one-kernel change (tests/guidance_golden.py): the closed
+    # made by the code before the one-kernel change (tests/support/guidance_golden.py): the closed
     # forms and the runs to the last bit, the QP laws to their solver's round-off
     want = np.load(GOLDEN)
     got = compute()

@@ -421,7 +421,7 @@ def _pct(a: Any) -> dict[str, float]:
 
 def _fuzz(quick: bool) -> dict[str, Any]:
     """Iteration and latency percentiles of :class:`SafetyFilter` on the seeded fuzz of
-    :mod:`edsm_qp.bench.qp_fuzz` (the one ``tests/test_qp_fuzz.py`` checks), by obstacle
+    :mod:`edsm_qp.testing.qp_fuzz` (the one ``tests/test_qp_fuzz.py`` checks), by obstacle
     count, for the default filter, with ``time_limit`` and for the compiled exact path
     (``solver="exact"``).
 
@@ -572,7 +572,7 @@ def _cbfpy_filters(sc: dict[str, Any]) -> dict[str, tuple[Any, Any]] | None:
 
 def cbf_comparison(quick: bool = False) -> dict[str, Any]:
     """The CBF-QP of cbfpy's comparison (2-D single integrator, circles, |u| <= 2, γ = 1,
-    ``u_des = −x``; ``edsm_qp/bench/cbf_scenes.py``), every method in the same process on the
+    ``u_des = −x``; ``edsm_qp/testing/cbf_scenes.py``), every method in the same process on the
     same states, in interleaved rounds: ``SafetyFilter`` with the compiled exact path
     (``solver="exact"``), with DAQP (``"daqp"``, the Python reference of the call) and with
     the OSQP default; bare ``daqp.solve`` on the normalised data; the cvxpy DPP filter;
@@ -720,7 +720,7 @@ def cbf_comparison(quick: bool = False) -> dict[str, Any]:
               + f"; filter_batch {row['batch']['filter_batch_states_per_s']:.3g} states/s",
               flush=True)
     return {"problem": "2-D single integrator, circles, |u| <= 2, gamma = 1, u_des = -x "
-                       "(edsm_qp/bench/cbf_scenes.py)",
+                       "(edsm_qp/testing/cbf_scenes.py)",
             "cbfpy": cbfpy_version or "not installed: pip install -e \".[bench-cbfpy]\"",
             "rows": rows}
 

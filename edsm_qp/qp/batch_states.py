@@ -26,7 +26,7 @@ __all__ = ["BATCH_MAX_ROWS", "solve_states", "solve_states_compiled"]
 
 #: filter_batch solves all states at once (:func:`edsm_qp.qp.batch.solve_batch_rows`) up to
 #: this many obstacle rows, one DAQP solve per state above **[our choice]**: on the 2-D cbfpy
-#: scenes (``edsm_qp/bench/cbf_scenes.py``, 2,000 states, loaded machine) the vectorised
+#: scenes (``edsm_qp/testing/cbf_scenes.py``, 2,000 states, loaded machine) the vectorised
 #: solve ran ~6e4 states/s with 5 circles but ~2.5e3 with 20 (more iterations, larger
 #: working sets), where a DAQP loop ran ~3.7e4
 BATCH_MAX_ROWS = 10

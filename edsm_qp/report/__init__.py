@@ -91,6 +91,7 @@ __all__ = [
     "UAV_SUMMARY",
     "VIOLATION_TOL",
     "KindReport",
+    "fmt",
     "format_table",
     "load_results",
     "load_traces",
@@ -104,14 +105,11 @@ __all__ = [
     "save_trace",
     "summarize",
     "sweep_points",
+    "table_marks",
+    "verdict_cells",
     "verdict_sections",
     "wilson",
     "write_report",
     "write_sweep_report",
 ]
 
-# Former private names still read by docs/make_tables.py (public now as fmt, table_marks,
-# verdict_cells); drop them once it imports the public names.
-_fmt = fmt
-_table_marks = table_marks
-_verdict_cells = verdict_cells

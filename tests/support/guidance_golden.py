@@ -4,7 +4,7 @@
 d = 2 and 3 (issue #22), so that the committed file ``tests/data/guidance_golden.npz`` was made
 by the code before that change::
 
-    PYTHONPATH=<checkout before the change> python tests/guidance_golden.py \
+    PYTHONPATH=<checkout before the change> python tests/support/guidance_golden.py \
         tests/data/guidance_golden.npz
 
 (no independent computation can reproduce closed-loop trajectories to the last bit; the file
