@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from support.edsm_harness import draw_field
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from support.edsm_harness import draw_field
 
 from edsm_qp import (
     DSM,
