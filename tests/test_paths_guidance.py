@@ -1,6 +1,7 @@
 """The guidance kernel: scalar kinematics paths against the vectorised reference, the planar law
 as the 3-D law in a plane, the scale factor against ``edsm_qp.scaling``, and the golden outputs
-of the laws and runs from before the laws became one kernel (``tests/support/guidance_golden.py``)."""
+of the laws and runs from before the laws became one kernel
+(``tests/support/guidance_golden.py``)."""
 
 from __future__ import annotations
 
