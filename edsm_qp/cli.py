@@ -118,8 +118,10 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--resume", action="store_true",
-                   help="keep the finished rows already in DIR (results of an interrupted run "
-                   "with the same arguments) and run only the missing ones")
+                   help="carry on an interrupted run in DIR: keep its rows unchanged and run "
+                   "only the missing ones (and those that ended in an error); refused, with "
+                   "nothing written, when DIR holds the results of a run with other "
+                   "scenarios, methods, seeds, --dt, --t-final or --param grid")
     _add_output_options(p)
 
 
@@ -281,59 +283,57 @@ def _override(scens: list[Any], t_final: float | None, dt: float | None) -> list
     return out
 
 
-def _out_dir(text: str) -> Path:
-    """``--out`` as a directory: a one-line error if it names an existing file."""
+def _out_dir(text: str, what: str = "--out") -> Path:
+    """``--out`` as a directory: a one-line error if it is empty, names an existing file or
+    lies inside one."""
+    if not text.strip():
+        raise _Fail(f"{what} {text!r} is empty; give a directory (e.g. {what} .)")
     out = Path(text)
     if out.exists() and not out.is_dir():
-        raise _Fail(f"--out {text!r} is an existing file, not a directory; give a directory")
+        raise _Fail(f"{what} {text!r} is an existing file, not a directory; give a directory")
+    for parent in out.absolute().parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise _Fail(f"{what} {text!r} lies inside {str(parent)!r}, an existing file; "
+                            "give a directory")
+            break
     return out
 
 
-def _task_key(task: Any) -> tuple[str, str, int, str]:
-    return (task.scenario_name, task.method, int(task.seed),
-            json.dumps(dict(task.params), sort_keys=True))
+def _earlier(tasks: list[Any], out: Path, stem: str, signature: dict[str, Any],
+             args: argparse.Namespace) -> tuple[dict[int, dict[str, Any]], dict[int, Any]]:
+    """With ``--resume``: the rows of the earlier run in ``out`` (refused, with nothing
+    written, when they are of another run) and the traces of its finished rows."""
+    from .compare.runner import is_finished, resume_rows
+    from .report import load_traces
 
-
-def _row_key(row: dict[str, Any]) -> tuple[str, str, int, str]:
-    return (str(row["scenario"]), str(row["method"]), int(row.get("seed") or 0),
-            json.dumps(dict(row.get("params") or {}), sort_keys=True))
-
-
-def _resumed(tasks: list[Any], out: Path, stem: str) -> dict[int, dict[str, Any]]:
-    """Finished (status ok) rows of ``out/<stem>.json`` by the index of their task."""
-    from .report import load_results
-
-    try:
-        _, rows = load_results(out, stem)
-    except FileNotFoundError:
-        return {}
-    done = {_row_key(r): r for r in rows if str(r.get("status", "ok")) == "ok"}
-    return {t.index: done[_task_key(t)] for t in tasks if _task_key(t) in done}
+    if not args.resume:
+        return {}, {}
+    rows = resume_rows(out, stem, signature, tasks)
+    traces = load_traces(out) if rows and not args.no_figures else {}
+    return rows, {i: traces[i] for i in rows if i in traces and is_finished(rows[i])}
 
 
 def _run(
     tasks: list[Any], writer: Any, args: argparse.Namespace, desc: str,
-    done: dict[int, dict[str, Any]] | None = None,
+    traces: dict[int, Any] | None = None,
     ran: dict[int, tuple[dict[str, Any], Any]] | None = None,
 ) -> tuple[list, str]:
-    """Run the tasks not in ``done`` (rows resumed from DIR) or ``ran`` (results already
-    computed here) and write every row; Ctrl-C keeps the rows and ends in one line."""
-    from .compare.runner import run_task
+    """Run the tasks whose rows the writer does not hold finished (rows resumed from DIR,
+    with their ``traces``) and are not in ``ran`` (results already computed here); write
+    every row; Ctrl-C keeps the rows and ends in one line."""
+    from .compare.runner import is_finished, run_task
     from .distributed import run_tasks
-    from .report import load_traces, save_trace
+    from .report import save_trace
 
-    traces: dict[int, Any] = {}
+    traces = dict(traces or {})
     trace_dir = writer.out / "traces"
-    if done:
-        for i, row in done.items():
-            writer.add(i, row)
-        old = load_traces(writer.out)
-        traces.update({i: old[i] for i in done if i in old})
+    done = {i for i, row in writer.rows.items() if is_finished(row)}
     for i, (row, trace) in (ran or {}).items():
         writer.add(i, row)
         if trace is not None:
             traces[i] = trace
-    todo = [t for t in tasks if t.index not in (done or {}) and t.index not in (ran or {})]
+    todo = [t for t in tasks if t.index not in done and t.index not in (ran or {})]
 
     def on_result(i: int, result: Any) -> None:
         row, trace = result
@@ -402,7 +402,13 @@ def _print_json(obj: Any) -> None:
 
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .compare.methods import methods_for
-    from .compare.runner import ResultWriter, compare_tasks, default_scenarios, scenario_kind
+    from .compare.runner import (
+        ResultWriter,
+        compare_tasks,
+        default_scenarios,
+        run_signature,
+        scenario_kind,
+    )
     from .report import format_table, run_info, verdict_sections, write_report
 
     out = _out_dir(args.out)
@@ -415,16 +421,20 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
         kinds = sorted({scenario_kind(s) for s in scens})
         valid = [m.name for k in kinds for m in methods_for(k)]
         raise _Fail(f"no method given applies to the scenarios; expected some of {valid}")
-    done = _resumed(tasks, out, "results") if args.resume else {}
+    signature = run_signature("compare", tasks, seeds=seeds,
+                              multirotor_seeds=1 if args.seeds is None else args.seeds,
+                              t_final=args.t_final, dt=args.dt)
+    earlier, old_traces = _earlier(tasks, out, "results", signature, args)
     meta = run_info(
         [PROG, *argv], seeds=f"0..{seeds - 1} for random fields"
         + ("" if args.seeds is not None else " (0 for multirotor scenarios)") + ", 0 otherwise",
         scenarios=", ".join(dict.fromkeys(t.scenario_name for t in tasks)),
         methods=", ".join(dict.fromkeys(t.method for t in tasks)),
+        signature=signature,
     )
     t0 = time.perf_counter()
-    writer = ResultWriter(out, meta=meta)
-    traces, mode = _run(tasks, writer, args, "compare", done)
+    writer = ResultWriter(out, meta=meta, rows=earlier)
+    traces, mode = _run(tasks, writer, args, "compare", old_traces)
     rows, wall = _finish(writer, meta, mode, t0)
     rep = write_report(rows, traces, out, meta, figures=not args.no_figures)
     errors, outcome, files = _outcome(rows, mode, wall, rep, writer, " (see the report)")
@@ -450,7 +460,7 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
         write_sweep_report,
     )
 
-    d = Path(args.dir)
+    d = _out_dir(args.dir, "DIR")
     if not d.is_dir():
         raise _Fail(f"{args.dir!r} is not a directory (give the --out of a compare or sweep run)")
     stem = "sweep" if (d / "sweep.json").is_file() or (d / "sweep.csv").is_file() else "results"
@@ -499,7 +509,13 @@ def _estimate(tasks: list[Any], args: argparse.Namespace) -> tuple[str, Any]:
 
 def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .compare.kinds import get_kind
-    from .compare.runner import ResultWriter, scenario_kind, sweep_tasks
+    from .compare.runner import (
+        ResultWriter,
+        is_finished,
+        run_signature,
+        scenario_kind,
+        sweep_tasks,
+    )
     from .report import run_info, write_sweep_report
 
     out = _out_dir(args.out)
@@ -520,16 +536,19 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
                     "run it, or use fewer values / seeds")
     tasks = sweep_tasks(scen, method, grid, seeds=args.seeds)
     params = sorted(grid)
-    done = _resumed(tasks, out, "sweep") if args.resume else {}
+    signature = run_signature("sweep", tasks, grid=grid, seeds=args.seeds)
+    earlier, _ = _earlier(tasks, out, "sweep", signature, args)
     first = None
-    if not args.quiet and not args.json and len(tasks) >= 20 and tasks[0].index not in done:
+    if not args.quiet and not args.json and len(tasks) >= 20 and not (
+            tasks[0].index in earlier and is_finished(earlier[tasks[0].index])):
         text, first = _estimate(tasks, args)
         print(f"sweep: {len(tasks)} runs, estimated {text}", flush=True)
-    meta = run_info([PROG, *argv], seeds=f"0..{args.seeds - 1}", grid=json.dumps(grid))
+    meta = run_info([PROG, *argv], seeds=f"0..{args.seeds - 1}", grid=json.dumps(grid),
+                    signature=signature)
     writer = ResultWriter(out, extra_columns=[f"param_{p}" for p in params],
-                          meta=meta, stem="sweep")
+                          meta=meta, stem="sweep", rows=earlier)
     t0 = time.perf_counter()
-    _, mode = _run(tasks, writer, args, "sweep", done,
+    _, mode = _run(tasks, writer, args, "sweep",
                    ran={tasks[0].index: first} if first is not None else None)
     rows, wall = _finish(writer, meta, mode, t0)
     rep = write_sweep_report(rows, params, out, meta, figures=not args.no_figures)

@@ -8,38 +8,10 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
-
-TINY = """
-name = "tiny"
-description = "one circle in front of a 2-D attractor"
-dim = 2
-t_final = 2.0
-dt = 0.05
-x0 = [[-4.0, 0.3], [-4.0, -0.6]]
-
-[system]
-type = "linear"
-x_star = [0.0, 0.0]
-
-[[obstacles]]
-type = "sphere"
-center = [-2.0, 0.0]
-radius = 0.5
-"""
-
-
-def run_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    return subprocess.run(
-        [sys.executable, "-m", "edsm_qp.cli", *args],
-        capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env,
-    )
+from support.cli_harness import ROOT, TINY, default_sigint, run_cli, wait_for_lines
 
 
 def _env_without(module: str, tmp_path: Path) -> dict[str, str]:
@@ -185,13 +157,6 @@ def test_help_states_units(sub: str) -> None:
     assert "[s]" in res.stdout or "[µs]" in res.stdout or "[m]" in res.stdout
 
 
-def _default_sigint() -> None:
-    """In the child before exec: SIGINT back to its default, as in a terminal.  A test run
-    started as a background job of a non-interactive shell (``cmd &``) ignores SIGINT, and
-    the child would inherit that and never see the Ctrl-C these tests send."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def test_interrupt_keeps_finished_rows(tiny: Path, tmp_path: Path) -> None:
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen(
@@ -199,14 +164,10 @@ def test_interrupt_keeps_finished_rows(tiny: Path, tmp_path: Path) -> None:
         [sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario", "random-2d",
          "--seeds", "100", "--workers", "0", "--no-figures", "--out", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env,
-        preexec_fn=_default_sigint,
+        preexec_fn=default_sigint,
     )
     csv_path = tmp_path / "results.csv"
-    deadline = time.monotonic() + 120  # generous: CI machines are shared
-    while time.monotonic() < deadline:
-        if csv_path.is_file() and len(csv_path.read_text(encoding="utf-8").splitlines()) >= 3:
-            break
-        time.sleep(0.2)
+    wait_for_lines(csv_path, 3, timeout=120)  # generous: CI machines are shared
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=180)
     assert proc.returncode == 130
@@ -465,14 +426,10 @@ def test_interrupt_under_dask_is_one_line(tmp_path: Path) -> None:
          "--seeds", "100", "--workers", "2", "--no-figures", "--out", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env,
         start_new_session=True,  # Ctrl-C in a terminal signals the whole process group
-        preexec_fn=_default_sigint,
+        preexec_fn=default_sigint,
     )
     csv_path = tmp_path / "results.csv"
-    deadline = time.monotonic() + 150
-    while time.monotonic() < deadline:
-        if csv_path.is_file() and len(csv_path.read_text(encoding="utf-8").splitlines()) >= 3:
-            break
-        time.sleep(0.2)
+    wait_for_lines(csv_path, 3, timeout=150)
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130

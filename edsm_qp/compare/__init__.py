@@ -8,7 +8,8 @@
 * :mod:`~edsm_qp.compare.methods` — the method registry (``nominal``, ``dsm``, ``edsm``,
   ``dsm+qp``, ``edsm+qp``, ``cbf-qp``; UAV: ``pn``, ``pn+edsm``, ``pn+edsm+qp``, ``pn+cbf-qp``);
 * :mod:`~edsm_qp.compare.metrics` — the metric table (MATH §7) and the row schema;
-* :mod:`~edsm_qp.compare.runner` — tasks, one run per task, incremental CSV/JSON files.
+* :mod:`~edsm_qp.compare.runner` — tasks, one run per task, incremental CSV/JSON files
+  (written atomically), reading them back checked, and resuming a run (its signature).
 
 :func:`run_comparison` ties them together (the ``edsm-qp compare`` command without the report).
 """
@@ -27,6 +28,7 @@ from .runner import (
     compare_tasks,
     default_scenarios,
     resolve_scenario,
+    run_signature,
     run_task,
     sweep_tasks,
     task_rows_equal,
@@ -78,7 +80,8 @@ def run_comparison(
     seeds
         Seeds per random-field scenario [count].
     out
-        If given, ``results.csv`` / ``results.json`` are written there incrementally.
+        If given, ``results.csv`` / ``results.json`` are written there incrementally (with
+        the run signature in the JSON's ``meta``, as ``edsm-qp compare`` writes it).
     workers, scheduler
         Execution (see :func:`edsm_qp.distributed.run_tasks`); default sequential.
     trace
@@ -91,7 +94,11 @@ def run_comparison(
     else:
         scens = [s if isinstance(s, DSScenario) else resolve_scenario(s) for s in scenarios]
     tasks = compare_tasks(scens, methods, seeds=seeds, trace=trace)
-    writer = ResultWriter(Path(out)) if out is not None else None
+    writer = None
+    if out is not None:
+        signature = run_signature("compare", tasks, seeds=seeds, multirotor_seeds=seeds,
+                                  t_final=None, dt=None)
+        writer = ResultWriter(Path(out), meta={"signature": signature})
 
     def on_result(i: int, result: Any) -> None:
         if writer is not None:

@@ -7,7 +7,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import platform
@@ -18,51 +17,28 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["load_results", "load_traces", "run_info", "save_trace"]
+from ..compare.runner import atomic_write_text, read_json_file, read_results
+from ..errors import InputError
 
-
-def _csv_value(text: str) -> Any:
-    if text == "":
-        return None
-    if text in ("True", "False"):
-        return text == "True"
-    if text.startswith("{"):
-        return json.loads(text)
-    try:
-        return int(text)
-    except ValueError:
-        pass
-    try:
-        return float(text)
-    except ValueError:
-        return text
+__all__ = ["TRACE_KEYS", "load_results", "load_traces", "run_info", "save_trace"]
 
 
 def load_results(directory: str | Path, stem: str = "results") -> tuple[dict[str, Any],
                                                                         list[dict[str, Any]]]:
-    """``(meta, rows)`` of a run directory: ``<stem>.json``, else ``<stem>.csv``.
+    """``(meta, rows)`` of a run directory: ``<stem>.json``, else ``<stem>.csv``, checked
+    (:func:`edsm_qp.compare.runner.read_results`: ``meta`` a mapping, ``rows`` a list of rows
+    with the expected keys and types, every number finite).
 
     Raises
     ------
     FileNotFoundError
         If neither file exists.
+    InputError
+        Naming the file and what was expected when it is not a results file of edsm-qp
+        (empty, not UTF-8, not JSON / CSV, NaN, a list, missing keys, wrong types).  A
+        broken ``<stem>.json`` is an error even when ``<stem>.csv`` is there too.
     """
-    d = Path(directory)
-    jp, cp = d / f"{stem}.json", d / f"{stem}.csv"
-    if jp.is_file():
-        try:
-            data = json.loads(jp.read_text(encoding="utf-8"))
-            return dict(data.get("meta") or {}), list(data.get("rows") or [])
-        except (ValueError, AttributeError):
-            if not cp.is_file():
-                raise
-    if not cp.is_file():
-        raise FileNotFoundError(f"no {stem}.json or {stem}.csv in {str(d)!r}")
-    with cp.open(encoding="utf-8", newline="") as fh:
-        rows = [{k: _csv_value(v) for k, v in r.items()} for r in csv.DictReader(fh)]
-    for r in rows:
-        r["params"] = r.get("params") or {}
-    return {}, rows
+    return read_results(directory, stem)
 
 
 def _jsonable(obj: Any) -> Any:
@@ -82,9 +58,10 @@ def _jsonable(obj: Any) -> Any:
 
 
 def save_trace(trace: Mapping[str, Any], path: Path) -> None:
-    """Write one figure trace as JSON (so ``edsm-qp report DIR`` can redraw the figures)."""
+    """Write one figure trace as JSON (so ``edsm-qp report DIR`` can redraw the figures),
+    atomically (:func:`~edsm_qp.compare.runner.atomic_write_text`)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(_jsonable(trace)), encoding="utf-8")
+    atomic_write_text(path, json.dumps(_jsonable(trace)))
 
 
 def _arrays(obj: Any) -> Any:
@@ -101,15 +78,28 @@ def _arrays(obj: Any) -> Any:
     return obj
 
 
+#: Keys every figure trace holds (text each).
+TRACE_KEYS = ("kind", "scenario", "method")
+
+
 def load_traces(directory: str | Path) -> dict[int, dict[str, Any]]:
-    """The traces saved under ``directory/traces/<task index>.json``, by task index."""
+    """The traces saved under ``directory/traces/<task index>.json``, by task index.
+
+    Raises
+    ------
+    InputError
+        Naming the file when a trace is not one :func:`save_trace` writes (empty, not UTF-8,
+        not JSON, NaN, not an object with text ``kind``, ``scenario`` and ``method``).
+    """
     out: dict[int, dict[str, Any]] = {}
+    expected = ("a figure trace of edsm-qp compare, an object with text "
+                f"{', '.join(TRACE_KEYS)} (remove the file, or pass --no-figures)")
     for p in sorted((Path(directory) / "traces").glob("*.json")):
-        if p.stem.isdigit():
-            try:
-                tr = json.loads(p.read_text(encoding="utf-8"))
-            except ValueError:  # a trace cut short by an interrupt
-                continue
+        if p.stem.isdigit() and p.is_file():
+            tr = read_json_file(p, expected)
+            if not isinstance(tr, dict) or not all(isinstance(tr.get(k), str)
+                                                   for k in TRACE_KEYS):
+                raise InputError(f"{str(p)!r} is not a figure trace; expected {expected}")
             tr = _arrays(tr)
             for key in ("obstacles", "upper", "radii"):
                 if key in tr and isinstance(tr[key], np.ndarray):
