@@ -916,6 +916,9 @@ class ResultWriter:
         self.csv_path = self.out / f"{self.stem}.csv"
         self.json_path = self.out / f"{self.stem}.json"
         self.rows = {i: self._filled(r) for i, r in self.rows.items()}
+        #: Each row as written (its JSON and its CSV line), by task index: a file is these
+        #: joined, so rewriting it per row costs no new encoding of the earlier rows.
+        self._text = {i: self._encoded(r) for i, r in self.rows.items()}
         self._write()
 
     def _filled(self, row: Mapping[str, Any]) -> dict[str, Any]:
@@ -932,7 +935,13 @@ class ResultWriter:
         Extra columns named ``param_<name>`` are filled from the row's ``params``.
         """
         self.rows[index] = self._filled(row)
+        self._text[index] = self._encoded(self.rows[index])
         self._write()
+
+    def _encoded(self, row: Mapping[str, Any]) -> tuple[str, str]:
+        buf = io.StringIO()
+        csv.writer(buf).writerow(self._csv_values(row))
+        return json.dumps(row), buf.getvalue()
 
     def _csv_values(self, row: Mapping[str, Any]) -> list[str]:
         vals = []
@@ -953,15 +962,16 @@ class ResultWriter:
         return [self.rows[i] for i in sorted(self.rows)]
 
     def _write(self) -> None:
-        rows = self.ordered()
-        buf = io.StringIO()
-        w = csv.writer(buf)
-        w.writerow(self.columns)
-        for r in rows:
-            w.writerow(self._csv_values(r))
-        atomic_write_text(self.csv_path, buf.getvalue())
-        payload = {"meta": self.meta, "columns": self.columns, "rows": rows}
-        atomic_write_text(self.json_path, json.dumps(payload, indent=1, sort_keys=False))
+        """Both files, in task order: the CSV a header and a line per row; the JSON an object
+        with ``meta``, ``columns`` and ``rows`` (one row a line)."""
+        text = [self._text[i] for i in sorted(self._text)]
+        head = io.StringIO()
+        csv.writer(head).writerow(self.columns)
+        atomic_write_text(self.csv_path, head.getvalue() + "".join(c for _, c in text))
+        rows = "[]" if not text else "[\n  " + ",\n  ".join(j for j, _ in text) + "\n ]"
+        meta = json.dumps(self.meta, indent=1).replace("\n", "\n ")
+        atomic_write_text(self.json_path, f'{{\n "meta": {meta},\n "columns": '
+                          f'{json.dumps(self.columns)},\n "rows": {rows}\n}}\n')
 
     def finalize(self) -> list[dict[str, Any]]:
         """Rewrite both files (with the current ``meta``) and return the rows in task order."""
