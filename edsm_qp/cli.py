@@ -287,7 +287,7 @@ def _out_dir(text: str, what: str = "--out") -> Path:
     """``--out`` as a directory: a one-line error if it is empty, names an existing file or
     lies inside one."""
     if not text.strip():
-        raise _Fail(f"{what} {text!r} is empty; give a directory (e.g. {what} .)")
+        raise _Fail(f"{what} {text!r} is empty; give a directory ('.' for this one)")
     out = Path(text)
     if out.exists() and not out.is_dir():
         raise _Fail(f"{what} {text!r} is an existing file, not a directory; give a directory")
@@ -311,7 +311,19 @@ def _earlier(tasks: list[Any], out: Path, stem: str, signature: dict[str, Any],
         return {}, {}
     rows = resume_rows(out, stem, signature, tasks)
     traces = load_traces(out) if rows and not args.no_figures else {}
-    return rows, {i: traces[i] for i in rows if i in traces and is_finished(rows[i])}
+    by_index = {t.index: t for t in tasks}
+    return rows, {i: traces[i] for i in rows if i in traces and is_finished(rows[i])
+                  and by_index[i].trace and traces[i]["scenario"] == by_index[i].scenario_name
+                  and traces[i]["method"] == by_index[i].method}
+
+
+def _clear_traces(out: Path, args: argparse.Namespace) -> None:
+    """A new run (not ``--resume``) in ``out``: the figure traces of the run it replaces go
+    (``report DIR`` would draw them with the new rows)."""
+    if not args.resume:
+        for p in (out / "traces").glob("*.json"):
+            if p.stem.isdigit() and p.is_file():
+                p.unlink()
 
 
 def _run(
@@ -434,6 +446,7 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     )
     t0 = time.perf_counter()
     writer = ResultWriter(out, meta=meta, rows=earlier)
+    _clear_traces(out, args)
     traces, mode = _run(tasks, writer, args, "compare", old_traces)
     rows, wall = _finish(writer, meta, mode, t0)
     rep = write_report(rows, traces, out, meta, figures=not args.no_figures)

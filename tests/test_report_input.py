@@ -271,7 +271,7 @@ def test_resume_on_a_broken_directory_writes_nothing(
 @pytest.mark.parametrize(
     ("out", "message"),
     [
-        ("", "--out '' is empty; give a directory (e.g. --out .)"),
+        ("", "--out '' is empty; give a directory ('.' for this one)"),
         ("  ", "--out '  ' is empty"),
         ("FILE/sub", "lies inside 'FILE', an existing file; give a directory"),
         ("FILE/a/b", "lies inside 'FILE', an existing file"),

@@ -206,3 +206,16 @@ def test_an_error_row_is_run_again_in_its_place(tmp_path: Path,
     rows = json.loads((out / "results.json").read_text(encoding="utf-8"))["rows"]
     assert rows[0] == data["rows"][0]
     assert rows[1]["status"] == "ok" and rows[1]["min_clearance"] == good["min_clearance"]
+
+
+def test_a_new_run_drops_the_traces_of_the_run_it_replaces(tmp_path: Path) -> None:
+    from edsm_qp.cli import main
+
+    argv, out = _tiny_argv(tmp_path, "compare", "--method", "edsm")
+    (out / "traces").mkdir(parents=True)
+    stale = out / "traces" / "0.json"
+    stale.write_text('{"kind": "ds", "scenario": "other", "method": "dsm"}', encoding="utf-8")
+    keep = out / "traces" / "notes.json"
+    keep.write_text("{}", encoding="utf-8")
+    assert main(argv) == 0
+    assert not stale.exists() and keep.exists()
