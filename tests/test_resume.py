@@ -219,3 +219,16 @@ def test_a_new_run_drops_the_traces_of_the_run_it_replaces(tmp_path: Path) -> No
     keep.write_text("{}", encoding="utf-8")
     assert main(argv) == 0
     assert not stale.exists() and keep.exists()
+
+
+def test_the_python_api_writes_a_directory_the_cli_resumes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from edsm_qp.cli import main
+    from edsm_qp.compare import run_comparison
+
+    argv, out = _tiny_argv(tmp_path, "compare", "--method", "edsm", "--seeds", "1")
+    rows, _ = run_comparison([argv[2]], ["edsm"], seeds=1, out=out)
+    assert main([*argv, "--resume"]) == 0
+    assert "1 rows resumed" in capsys.readouterr().out
+    assert json.loads((out / "results.json").read_text(encoding="utf-8"))["rows"] == rows

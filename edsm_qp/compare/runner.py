@@ -608,12 +608,22 @@ def read_json_file(path: str | Path, expected: str) -> Any:
         raise _bad(path, f"is not valid JSON ({exc})", expected) from None
     except RecursionError:
         raise _bad(path, "is nested too deeply", expected) from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise _bad(path, f"is not valid JSON ({str(exc).split(';')[0]})", expected) from None
     _check_finite(path, value, "top level", expected)
     return value
 
 
 def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _is_float(v: Any) -> bool:
+    """A number (or boolean) that is a finite float (an integer within the float range)."""
+    try:
+        return isinstance(v, (int, float)) and math.isfinite(float(v))
+    except OverflowError:
+        return False
 
 
 def _check_row(path: Path, where: str, row: Any) -> dict[str, Any]:
@@ -634,7 +644,7 @@ def _check_row(path: Path, where: str, row: Any) -> dict[str, Any]:
         raise _bad(path, f"{where}: 'kind' is {row['kind']!r}",
                    f"one of {', '.join(map(repr, KINDS))}")
     for name, v in row["params"].items():
-        if not ((_is_number(v) and math.isfinite(v)) or isinstance(v, str)):
+        if not ((_is_number(v) and _is_float(v)) or isinstance(v, str)):
             raise _bad(path, f"{where}: parameter {name!r} is {_brief(v)}",
                        "a finite number or text for each parameter")
     for key, v in row.items():
@@ -643,9 +653,9 @@ def _check_row(path: Path, where: str, row: Any) -> dict[str, Any]:
         if key in TEXT_COLUMNS and not isinstance(v, str):
             raise _bad(path, f"{where}: {key!r} is {_brief(v)}", f"text or null for {key!r}")
         if (key in COLUMNS or key.startswith("param_")) and key not in TEXT_COLUMNS \
-                and not isinstance(v, (int, float)):
+                and not _is_float(v):
             raise _bad(path, f"{where}: {key!r} is {_brief(v)}",
-                       f"a number or null for {key!r}")
+                       f"a finite number or null for {key!r}")
     return row
 
 
