@@ -190,6 +190,7 @@ def _run_dask(
         for fut in as_completed(futures):
             i = position[fut.key]
             r = fut.result()
+            fut.release()  # the result is here: a worker lost later need not recompute it
             results[i] = r
             if on_result is not None:
                 on_result(i, r)
@@ -201,7 +202,8 @@ def _run_dask(
         try:
             with _quiet_start():
                 for f in futures:
-                    f.cancel()
+                    if not f.done():
+                        f.cancel()
                 _close(client, cluster)
         finally:
             signal.signal(signal.SIGINT, previous)
