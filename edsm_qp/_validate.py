@@ -24,8 +24,8 @@ from __future__ import annotations
 import math
 import operator
 import warnings
-from collections.abc import Callable, Sequence
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -300,3 +300,15 @@ def readonly(arr: FloatArray) -> FloatArray:
     """Mark ``arr`` read-only and return it."""
     arr.setflags(write=False)
     return arr
+
+
+_T = TypeVar("_T")
+
+
+def lookup(table: Mapping[str, _T], name: str, what: str) -> _T:
+    """``table[name]``, or an :class:`InputError` naming ``name`` as an unknown ``what`` and
+    listing the registered names."""
+    try:
+        return table[name]
+    except (KeyError, TypeError):
+        raise InputError(f"unknown {what} {name!r}; expected one of {', '.join(table)}") from None

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
+from .._validate import lookup
 from ..errors import InputError
 from .metrics import METRIC, summary_column
 
@@ -133,11 +134,7 @@ def get_kind(name: str) -> ScenarioKind:
     InputError
         For an unknown kind (the message lists the registered ones).
     """
-    try:
-        return KINDS[name]
-    except KeyError:
-        raise InputError(f"unknown scenario kind {name!r}; expected one of "
-                         f"{', '.join(KINDS)}") from None
+    return lookup(KINDS, name, "scenario kind")
 
 
 @cache

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import lookup
 from ..dsm import DSM
 from ..edsm import EDSM
 from ..errors import InputError
@@ -110,12 +111,7 @@ def get_method(name: str) -> Method:
     InputError
         For an unknown name (the message lists the valid ones).
     """
-    try:
-        return METHODS[name]
-    except KeyError:
-        raise InputError(
-            f"unknown method {name!r}; expected one of {', '.join(METHODS)}"
-        ) from None
+    return lookup(METHODS, name, "method")
 
 
 def methods_for(kind: str) -> tuple[Method, ...]:

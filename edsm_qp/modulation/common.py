@@ -21,6 +21,7 @@ from ..obstacles import Obstacle, ObstacleSet
 from ..scaling import ScaleFactors
 
 __all__ = [
+    "Modulator",
     "Settings",
     "bias_direction_lower",
     "bias_direction_rows",
@@ -79,6 +80,18 @@ def side_sign(dim: int, upper: tuple[int, ...], lower: tuple[int, ...]) -> float
     eye = np.eye(dim)
     rows = [eye[lower[0]], *eye[list(upper)], eye[lower[1]]]
     return float(np.sign(np.linalg.det(np.array(rows))))
+
+
+class Modulator:
+    """What EDSM and DSM share: the validated, stacked obstacles they modulate around."""
+
+    _set: ObstacleSet
+
+    @property
+    def obstacle_set(self) -> ObstacleSet:
+        """The validated, stacked obstacles (a filter built on this reference shares them, so
+        the obstacles are evaluated once per call)."""
+        return self._set
 
 
 @dataclass(frozen=True, eq=False)

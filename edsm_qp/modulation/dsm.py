@@ -33,7 +33,7 @@ from .._validate import FloatArray, positive
 from ..constants import GRAD_EPS, TINY
 from ..obstacles import Obstacle, ObstacleSet
 from ..scaling import power
-from .common import make_set, prepare, unit_normals
+from .common import Modulator, make_set, prepare, unit_normals
 
 __all__ = ["DSM", "PATHS", "dsm_weights"]
 
@@ -54,7 +54,7 @@ def dsm_weights(h: FloatArray) -> FloatArray:
     return np.prod(ratio, axis=-1)
 
 
-class DSM:
+class DSM(Modulator):
     r"""Dynamic System Modulation (Khansari-Zadeh & Billard 2012).
 
     Parameters
@@ -81,12 +81,6 @@ class DSM:
         self.dim = self._set.dim
         # the single-state path applies: static quadrics only
         self._one_ok = bool(not self._set.moving and self._set.all_fast)
-
-    @property
-    def obstacle_set(self) -> ObstacleSet:
-        """The validated, stacked obstacles (a filter built on this reference shares them, so
-        the obstacles are evaluated once per call)."""
-        return self._set
 
     def __repr__(self) -> str:
         return (

@@ -49,7 +49,7 @@ from ..errors import InputError
 from ..obstacles import Obstacle, ObstacleSet
 from ..scaling import ScaleFactors, power
 from . import paper
-from .common import Settings, make_set, prepare, side_sign
+from .common import Modulator, Settings, make_set, prepare, side_sign
 from .safe import fast_batch, fast_one
 from .safe import reference as safe_reference
 
@@ -126,7 +126,7 @@ class EDSMDiagnostics:
         return bool(np.any(self.inside))
 
 
-class EDSM:
+class EDSM(Modulator):
     r"""Extended Dynamic System Modulation.
 
     Parameters
@@ -248,12 +248,6 @@ class EDSM:
             free_term=bool(oset.moving or not oset.all_fast),
             rates=bool(oset.has_rates),
         )
-
-    @property
-    def obstacle_set(self) -> ObstacleSet:
-        """The validated, stacked obstacles (a filter built on this reference shares them, so
-        the obstacles are evaluated once per call)."""
-        return self._set
 
     def __repr__(self) -> str:
         return (
