@@ -26,7 +26,7 @@ __all__ = ["TRACE_KEYS", "load_results", "load_traces", "run_info", "save_trace"
 def load_results(directory: str | Path, stem: str = "results") -> tuple[dict[str, Any],
                                                                         list[dict[str, Any]]]:
     """``(meta, rows)`` of a run directory: ``<stem>.json``, else ``<stem>.csv``, checked
-    (:func:`edsm_qp.compare.runner.read_results`: ``meta`` a mapping, ``rows`` a list of rows
+    (:func:`edsm_qp.compare.results.read_results`: ``meta`` a mapping, ``rows`` a list of rows
     with the expected keys and types, every number finite).
 
     Raises
@@ -59,7 +59,7 @@ def _jsonable(obj: Any) -> Any:
 
 def save_trace(trace: Mapping[str, Any], path: Path) -> None:
     """Write one figure trace as JSON (so ``edsm-qp report DIR`` can redraw the figures),
-    atomically (:func:`~edsm_qp.compare.runner.atomic_write_text`)."""
+    atomically (:func:`~edsm_qp.compare.results.atomic_write_text`)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, json.dumps(_jsonable(trace)))
 
