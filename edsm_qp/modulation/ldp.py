@@ -72,7 +72,7 @@ def _ldp_exact(G: FloatArray, c: FloatArray, check: bool = True) -> FloatArray |
     """The LDP answer through NNLS, or ``None`` where the half-spaces do not intersect (with
     ``check=False``: the unchecked answer, ``None`` only if it is not finite)."""
     p, n = G.shape
-    s = max(float(np.abs(G).max()), float(np.abs(c).max()), TINY)
+    s = max(float(np.abs(G).max()), float(c.max()), TINY)  # the bounds that bind: c > 0
     Gs, cs = G / s, c / s  # same solution; keeps NNLS well scaled
     E = np.concatenate([Gs.T, cs[None, :]], axis=0)
     e = np.zeros(n + 1)
@@ -140,7 +140,7 @@ def ldp_batch(G: FloatArray, c: FloatArray, rank: int) -> tuple[FloatArray, NDAr
             out[k], feasible[k] = ldp(G[k][rows], c[k][rows])
         return out, feasible
     Gk, ck = G[ks], np.where(np.isfinite(c[ks]), c[ks], -1e300)
-    scale = np.maximum(np.abs(Gk).max(axis=(1, 2)), np.abs(np.where(ck > -1e299, ck, 0)).max(1))
+    scale = np.maximum(np.abs(Gk).max(axis=(1, 2)), np.maximum(ck, 0.0).max(1))  # c > 0 binds
     scale = np.where(scale > 0.0, scale, 1.0)
     Gs, cs = Gk / scale[:, None, None], ck / scale[:, None]
     tol = 1e-9 * (1.0 + np.abs(np.where(cs > -1e299, cs, 0.0)))

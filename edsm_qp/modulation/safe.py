@@ -62,25 +62,50 @@ from .._validate import FloatArray
 from ..constants import GRAD_EPS
 from ..scaling import ScaleFactors
 from .common import Settings, bias_direction_lower, unit_normals
-from .ldp import ldp, ldp_batch
+from .ldp import PATHS as LDP_PATHS
+from .ldp import ldp_batch
 
 __all__ = [
     "BOUND_RTOL",
     "PATHS",
+    "ROW_EPS",
+    "SATURATE",
+    "SCALE_HI",
+    "SCALE_LO",
     "SafeInfo",
     "activeness",
     "bound",
+    "complete",
+    "exponent",
     "fast_batch",
     "fast_one",
     "inverse_distance",
     "lean_batch",
     "lean_one",
     "reference",
+    "unscale",
     "xi_odd",
 ]
 
-#: Relative tolerance of the bound check (round-off of an exact single-obstacle term).
+#: Relative tolerance of the bound check (round-off of an exact single-obstacle term), in
+#: units of ``|f| + |∂_t h|/|n|`` (no absolute part: the rule is scale invariant).
 BOUND_RTOL = 1e-10
+
+#: ``|f|_∞`` range in which a state is computed in the caller's units.  Outside it (and for
+#: ``f != 0``) the state's ``f``, the obstacles' rates and velocities are first multiplied by
+#: the power of two ``2^-e`` that brings ``|f|_∞`` into ``[1/2, 1)`` (exact), the rule runs,
+#: and the answer is multiplied back by ``2^e``: the rule is homogeneous of degree one in
+#: ``(f, ∂_t h, ċ)``, so this changes nothing but the overflow of ``|f|²`` and the underflow
+#: of tiny velocities (**[our choice]**).
+SCALE_LO, SCALE_HI = 2.0**-200, 2.0**200
+
+#: A completion row (the lower part of a unit normal) with norm at or below this cannot move
+#: the rate: a broken bound on it cannot be met (the completion reports ``infeasible``).
+ROW_EPS = 1e-12
+
+#: Largest magnitude an answer is given: a scaled answer beyond the float range is shrunk along
+#: its direction to this ``|·|_∞`` (**[our choice]**; it meets every bound ``β <= 0`` still).
+SATURATE = 0.5 * float(np.finfo(float).max)
 
 
 @dataclass
@@ -153,15 +178,90 @@ def inverse_distance(hp: FloatArray, phi: FloatArray, infl: NDArray[np.bool_]) -
     return w / np.where(tot > 0.0, tot, 1.0)
 
 
+def exponent(fm: float) -> int:
+    """The ``e`` of the normalisation of a state with ``|f|_∞ = fm``: 0 within
+    ``[SCALE_LO, SCALE_HI]`` (or at 0), else ``frexp(fm)[1]`` (``fm 2^-e ∈ [1/2, 1)``)."""
+    if SCALE_LO <= fm <= SCALE_HI or fm == 0.0:
+        return 0
+    return math.frexp(fm)[1]
+
+
+def exponents(F: FloatArray) -> NDArray[np.int_]:
+    """:func:`exponent` of every row of ``F (K, n)``."""
+    fm = np.abs(F).max(axis=1)
+    keep = ((fm >= SCALE_LO) & (fm <= SCALE_HI)) | (fm == 0.0)
+    return np.where(keep, 0, np.frexp(fm)[1])
+
+
+def unscale(Y: FloatArray, e: NDArray[np.int_]) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """``Y 2^e`` row by row (``Y (K, n)``, ``e (K,)``) -> ``(Y, saturated)``: a row whose
+    magnitude would pass :data:`SATURATE` is shrunk along its direction to it instead."""
+    sat = np.zeros(Y.shape[0], dtype=bool)
+    if not e.any():
+        return Y, sat
+    ym = np.abs(Y).max(axis=1)
+    sat = (ym > 0.0) & (np.frexp(ym)[1] + e > math.frexp(SATURATE)[1])
+    out = np.ldexp(Y, np.where(sat, 0, e)[:, None])
+    if sat.any():
+        out[sat] = Y[sat] * (SATURATE / ym[sat])[:, None]
+    return out, sat
+
+
+def complete(
+    G: FloatArray, c: FloatArray, rank: int, exact: bool = False
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """The safety completion, normalised: ``argmin |δ|  s.t.  G δ >= c`` for ``K`` problems
+    (``G (K, p, n)`` the lower parts of unit normals, ``c (K, p)``, ``-inf`` absent) ->
+    ``(δ (K, n), feasible (K,))``.
+
+    Each row is divided by its norm, the right-hand sides by the largest of them ``σ`` (the
+    largest shortfall), so the least-distance solve sees unit rows and bounds ``<= 1`` whatever
+    the scale of the state, the obstacles or ``f``; ``δ = σ δ_1``.  A row of norm at most
+    :data:`ROW_EPS` is dropped; if its bound is broken the problem is infeasible (no move of
+    the lower part changes that rate).  ``exact`` solves with :func:`~.ldp.ldp` (the
+    reference), otherwise with :func:`~.ldp.ldp_batch`.
+    """
+    gn = np.sqrt(np.einsum("kpn,kpn->kp", G, G))
+    live = gn > ROW_EPS
+    dead = (~live & (c > 0.0)).any(axis=1)
+    gs = np.where(live, gn, 1.0)
+    with np.errstate(over="ignore"):  # a bound far below zero may become -inf: absent, fine
+        cn = np.where(live, c / gs, -np.inf)
+        sigma = np.where(cn > 0.0, cn, 0.0).max(axis=1)
+        sig = np.where(sigma > 0.0, sigma, 1.0)
+        cn = cn / sig[:, None]
+    solve = LDP_PATHS["reference"] if exact else ldp_batch
+    delta, feasible = solve(G / gs[..., None], cn, rank)
+    return delta * sig[:, None], feasible & ~dead
+
+
 # -- the reference: one state, explicit matrices ---------------------------------------------
 def reference(st: Settings, x: FloatArray, f: FloatArray, t: float) -> tuple[FloatArray, SafeInfo]:
-    """The safe rule at one state, written as in the module docstring (slow, explicit)."""
+    """The safe rule at one state, written as in the module docstring (slow, explicit), in
+    the units of :data:`SCALE_LO` (the answer scaled back; ``infeasible`` also where a
+    saturated answer breaks a bound)."""
+    e = exponent(float(np.abs(f).max()))
+    y, info, rows = _reference(st, x, np.ldexp(f, -e), t, math.ldexp(1.0, -e))
+    if not e:
+        return y, info
+    out, sat = unscale(y[None, :], np.array([e]))
+    if sat[0] and rows is not None:  # the shrunk answer, in normalised units
+        G, floor, rt = rows
+        if np.any(G @ (y * math.ldexp(SATURATE / float(np.abs(y).max()), -e)) + rt < floor):
+            info.infeasible = True
+    return out[0], info
+
+
+def _reference(
+    st: Settings, x: FloatArray, f: FloatArray, t: float, inv: float
+) -> tuple[FloatArray, SafeInfo, tuple[FloatArray, FloatArray, FloatArray] | None]:
+    """:func:`reference` in normalised units (``f`` scaled by ``inv``, a power of two)."""
     n, l = st.dim, len(st.upper)
     oset = st.oset
     Hh, Gr, Ht = oset.evaluate_batch(x[None, :], t)
     nhat_all, gnorm_all, zero_grad_all = unit_normals(oset, Gr)
     h, nhat, gn, zero_grad = Hh[0], nhat_all[0], gnorm_all[0], zero_grad_all[0]
-    rt = Ht[0] / gn  # ∂h/∂t / |n|
+    rt = Ht[0] / gn * inv  # ∂h/∂t / |n| (normalised)
     hp = np.maximum(h, 0.0)
     xi = xi_odd(st.scaling, h)
     eta_all = st.scaling.eta(hp)
@@ -171,7 +271,7 @@ def reference(st: Settings, x: FloatArray, f: FloatArray, t: float) -> tuple[Flo
         return f.copy(), SafeInfo(
             h=h.copy(), xi=xi, influence=infl, approaching=nhat @ f + rt < 0.0,
             weights=np.zeros(N), terms=(), unreachable=(), zero_grad=zero_grad, eta=1.0,
-            completed=False, infeasible=False, cond_H=1.0)
+            completed=False, infeasible=False, cond_H=1.0), None
     rate_f = nhat @ f + rt
     approaching = rate_f < 0.0
     phi = activeness(st, xi)
@@ -199,8 +299,8 @@ def reference(st: Settings, x: FloatArray, f: FloatArray, t: float) -> tuple[Flo
             lam = np.concatenate([[xi[k]], np.ones(l), np.full(n - l - 1, eta_all[k])])
             c = np.zeros(n)
             c[0] = -(1.0 - xi[k]) * rt[k]  # relative normal rate scaled (moving obstacles)
-            co = (oset.velocities(t, np.array([k]), nhat[k][None, :], rt[k:k + 1])[0]
-                  if moving else np.zeros(n))
+            co = (oset.velocities(t, np.array([k]), nhat[k][None, :], rt[k:k + 1] / inv)[0]
+                  * inv if moving else np.zeros(n))
             c[l + 1:] = (1.0 - eta_all[k]) * (T @ co)  # free rows: relative velocity scaled
             y_k = np.linalg.solve(H, lam * (H @ f) + c)
             conds.append(float(np.linalg.cond(H)))
@@ -216,15 +316,15 @@ def reference(st: Settings, x: FloatArray, f: FloatArray, t: float) -> tuple[Flo
     scale = np.linalg.norm(f) + np.abs(rt)
     beta = bound(xi, np.where(infl, phi, 1.0), rate_f, scale)
     r_y = nhat @ y_b + rt
-    tol = BOUND_RTOL * (1.0 + scale)
+    tol = BOUND_RTOL * scale
     viol = infl & (r_y < beta - tol)
     completed = infeasible = False
     y = y_b
     if viol.any():
         G = (nhat * lowmask)[infl]
-        delta, feasible = ldp(G, (beta - r_y)[infl])
-        y = y_b + delta * lowmask
-        completed, infeasible = True, not feasible
+        delta, feasible = complete(G[None], (beta - r_y)[infl][None], n - l, exact=True)
+        y = y_b + delta[0] * lowmask
+        completed, infeasible = True, not feasible[0]
     i0 = int(np.argmin(np.where(infl, h, np.inf))) if infl.any() else -1
     info = SafeInfo(
         h=h.copy(), xi=xi, influence=infl, approaching=approaching, weights=w,
@@ -232,21 +332,29 @@ def reference(st: Settings, x: FloatArray, f: FloatArray, t: float) -> tuple[Flo
         eta=float(eta_all[i0]) if i0 >= 0 and n - l - 1 >= 1 else 1.0,
         completed=completed, infeasible=infeasible, cond_H=max(conds),
     )
-    return y, info
+    return y, info, (nhat[infl], beta[infl] - tol[infl], rt[infl])
 
 
 # -- fast paths ------------------------------------------------------------------------------
 def fast_one(
-    st: Settings, x: FloatArray, f: FloatArray, t: float, lean: bool = True
+    st: Settings, x: FloatArray, f: FloatArray, t: float, lean: bool = True, inv: float = 1.0
 ) -> FloatArray:
     """One state; same mathematics as :func:`reference` (tested equal), no explicit ``H``.
 
-    ``lean=False`` skips :func:`lean_one` (the tests reach the general path with it)."""
+    ``lean=False`` skips :func:`lean_one` (the tests reach the general path with it); ``inv``
+    (internal) is the power of two ``f`` was already scaled by (:data:`SCALE_LO`)."""
+    if inv == 1.0:
+        fl = f.tolist()
+        fm = max(max(fl), -min(fl))
+        if not (SCALE_LO <= fm <= SCALE_HI or fm == 0.0):
+            e = math.frexp(fm)[1]
+            y = fast_one(st, x, np.ldexp(f, -e), t, lean, math.ldexp(1.0, -e))
+            return unscale(y[None, :], np.array([e]))[0][0]
     oset = st.oset
     h, G, ht = oset.evaluate_one(x, t)
     gn2 = np.einsum("ij,ij->i", G, G)
     if not gn2.min() > GRAD_EPS * GRAD_EPS:  # vanishing gradient: fallback normals
-        return fast_batch(st, x[None, :], f[None, :], t)[0]
+        return fast_batch(st, x[None, :], f[None, :], t, inv=np.array([inv]))[0]
     sc = st.scaling
     if lean and st.lean and not st.rates:
         hmin = float(h.min())
@@ -268,7 +376,7 @@ def fast_one(
     gn = np.sqrt(gn2)
     nh = G / gn[:, None]
     moving = st.rates
-    rt = ht / gn if moving else np.zeros(idx.size)
+    rt = ht / gn * inv if moving else np.zeros(idx.size)
     a = nh @ f
     rate = a + rt
     eps = st.influence_eps
@@ -306,7 +414,7 @@ def fast_one(
             y += (ws * (eta - 1.0)).sum() * f + (ws * (xs * aj + cj - eta * aj)) @ nj
         nco: FloatArray | float = 0.0
         if moving and j.size:
-            co_full = oset.velocities(t, idx[j], nj, rj)
+            co_full = oset.velocities(t, idx[j], nj, rj / inv) * inv
             co = co_full * st.lowmask if l else co_full
             y += (ws * (1.0 - eta)) @ (co - (q * co).sum(axis=1)[:, None] * q)
             nco = (nj * co_full).sum(axis=1)
@@ -317,7 +425,7 @@ def fast_one(
     scale = math.sqrt(float(f @ f)) + np.abs(rt)
     r_y = nh @ y + rt
     beta = bound(xi, phi, rate, scale)
-    if np.any(r_y < beta - BOUND_RTOL * (1.0 + scale)):
+    if np.any(r_y < beta - BOUND_RTOL * scale):
         y = _complete(st, y, nh, beta - r_y)
     return y
 
@@ -346,7 +454,7 @@ def lean_one(
     fn = math.sqrt(float(f @ f))
     gn = np.sqrt(gn2)
     lhs = G @ y
-    rhs = np.minimum(0.0, xi * a) - ((1.0 - phi) / phi * fn + BOUND_RTOL * (1.0 + fn)) * gn
+    rhs = np.minimum(0.0, xi * a) - ((1.0 - phi) / phi * fn + BOUND_RTOL * fn) * gn
     if (lhs < rhs).any():
         return None
     return y
@@ -385,7 +493,7 @@ def lean_batch(
         slack -= np.minimum(xi * a, 0.0)
         loose = xi / d
         loose *= fn
-        loose += BOUND_RTOL * (1.0 + fn)
+        loose += BOUND_RTOL * fn
         loose *= np.sqrt(gn2)
         slack += loose  # n_kᵀ y - β_k |n_k| (>= 0: the bound holds)
         ok &= _rowmin(slack) >= 0.0
@@ -405,14 +513,24 @@ def _rowmin(A: FloatArray) -> FloatArray:
 def _complete(st: Settings, y: FloatArray, nh: FloatArray, c: FloatArray) -> FloatArray:
     """Least-distance move of the lower part onto ``n̂_L δ >= c`` (step 3)."""
     G = nh * st.lowmask if st.upper else nh
-    delta, _ = ldp_batch(G[None], c[None], st.dim - len(st.upper))
+    delta, _ = complete(G[None], c[None], st.dim - len(st.upper))
     return y + delta[0] * st.lowmask if st.upper else y + delta[0]
 
 
 def fast_batch(
-    st: Settings, X: FloatArray, F: FloatArray, t: float, lean: bool = True
+    st: Settings, X: FloatArray, F: FloatArray, t: float, lean: bool = True,
+    inv: FloatArray | None = None,
 ) -> FloatArray:
-    """``K`` states at once; same mathematics as :func:`reference` (tested equal)."""
+    """``K`` states at once; same mathematics as :func:`reference` (tested equal).
+
+    ``inv`` (internal): the powers of two the rows of ``F`` were already scaled by
+    (:data:`SCALE_LO`); ``None``: scale the rows here, as :func:`fast_one` does."""
+    if inv is None:
+        e = exponents(F)
+        if e.any():
+            Y = fast_batch(st, X, np.ldexp(F, -e[:, None]), t, lean, np.ldexp(1.0, -e))
+            return unscale(Y, e)[0]
+        inv = np.ones(X.shape[0])
     K, n = X.shape
     l = len(st.upper)
     oset = st.oset
@@ -421,7 +539,7 @@ def fast_batch(
         Y_lean, ok = lean_batch(st, F, Hh, Gr)
         if not ok.all():
             rest = np.flatnonzero(~ok)
-            Y_lean[rest] = fast_batch(st, X[rest], F[rest], t, lean=False)
+            Y_lean[rest] = fast_batch(st, X[rest], F[rest], t, lean=False, inv=inv[rest])
         return Y_lean
     nh, gn, _ = unit_normals(oset, Gr)
     sc = st.scaling
@@ -433,9 +551,9 @@ def fast_batch(
     if rows.size == 0:
         return Y
     if rows.size < K:
-        X, F, hp, xi, nh, gn, Ht = (v[rows] for v in (X, F, hp, xi, nh, gn, Ht))
+        X, F, hp, xi, nh, gn, Ht, inv = (v[rows] for v in (X, F, hp, xi, nh, gn, Ht, inv))
         infl = infl[rows]
-    rt = Ht / gn
+    rt = Ht / gn * inv[:, None]
     a = np.einsum("kin,kn->ki", nh, F)
     rate = a + rt
     phi = np.where(infl, activeness(st, xi), 1.0)
@@ -464,7 +582,7 @@ def fast_batch(
     moving = st.rates
     if moving:
         idx = np.broadcast_to(np.arange(hp.shape[1]), hp.shape)
-        co_full = oset.velocities(t, idx, nh, rt)
+        co_full = oset.velocities(t, idx, nh, rt / inv[:, None]) * inv[:, None, None]
         co = co_full * st.lowmask if l else co_full
         Pco = co - np.einsum("kin,kin->ki", q, co)[..., None] * q
         Yb += np.einsum("ki,kin->kn", wa * (1.0 - eta), Pco)
@@ -476,12 +594,12 @@ def fast_batch(
     scale = np.linalg.norm(F, axis=1)[:, None] + np.abs(rt)
     r_y = np.einsum("kin,kn->ki", nh, Yb) + rt
     beta = bound(xi, phi, rate, scale)
-    viol = infl & (r_y < beta - BOUND_RTOL * (1.0 + scale))
+    viol = infl & (r_y < beta - BOUND_RTOL * scale)
     ks = np.flatnonzero(viol.any(axis=1))
     if ks.size:
         Gk = nh[ks] * st.lowmask if l else nh[ks]
         ck = np.where(infl[ks], beta[ks] - r_y[ks], -np.inf)
-        delta, _ = ldp_batch(Gk, ck, n - l)
+        delta, _ = complete(Gk, ck, n - l)
         Yb[ks] += delta * st.lowmask if l else delta
     Y[rows] = Yb
     return Y
