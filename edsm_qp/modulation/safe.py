@@ -103,9 +103,10 @@ SCALE_LO, SCALE_HI = 2.0**-200, 2.0**200
 #: the rate: a broken bound on it cannot be met (the completion reports ``infeasible``).
 ROW_EPS = 1e-12
 
-#: Largest magnitude an answer is given: a scaled answer beyond the float range is shrunk along
-#: its direction to this ``|·|_∞`` (**[our choice]**; it meets every bound ``β <= 0`` still).
-SATURATE = 0.5 * float(np.finfo(float).max)
+#: Largest magnitude an answer is given: an answer beyond the float range is shrunk along its
+#: direction to this ``|·|_∞`` (the largest float but for round-off; **[our choice]**: it
+#: still meets every bound ``β <= 0``, not ``ẋ_U = f_U``).
+SATURATE = float(np.finfo(float).max) * (1.0 - 2.0**-50)
 
 
 @dataclass
@@ -200,7 +201,8 @@ def unscale(Y: FloatArray, e: NDArray[np.int_]) -> tuple[FloatArray, NDArray[np.
     if not e.any():
         return Y, sat
     ym = np.abs(Y).max(axis=1)
-    sat = (ym > 0.0) & (np.frexp(ym)[1] + e > math.frexp(SATURATE)[1])
+    with np.errstate(over="ignore"):  # 2^e past the range for e = 1024: checked by ym below
+        sat = (e > 0) & (ym > np.ldexp(SATURATE, -e))
     out = np.ldexp(Y, np.where(sat, 0, e)[:, None])
     if sat.any():
         out[sat] = Y[sat] * (SATURATE / ym[sat])[:, None]
@@ -348,8 +350,8 @@ def fast_one(
         fm = max(max(fl), -min(fl))
         if not (SCALE_LO <= fm <= SCALE_HI or fm == 0.0):
             e = math.frexp(fm)[1]
-            y = fast_one(st, x, np.ldexp(f, -e), t, lean, math.ldexp(1.0, -e))
-            return unscale(y[None, :], np.array([e]))[0][0]
+            ys = fast_one(st, x, np.ldexp(f, -e), t, lean, math.ldexp(1.0, -e))
+            return unscale(ys[None, :], np.array([e]))[0][0]
     oset = st.oset
     h, G, ht = oset.evaluate_one(x, t)
     gn2 = np.einsum("ij,ij->i", G, G)
