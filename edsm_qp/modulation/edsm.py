@@ -92,7 +92,8 @@ class EDSMDiagnostics:
     infeasible
         ``selection="safe"``: the rate bounds could not all be met; the output breaks the
         fewest by the least (see :mod:`edsm_qp.modulation.safe`). Never for static obstacles without
-        upper part or static expanded balls.
+        upper part or static expanded balls (but for an answer past the float range, shrunk
+        into it, that then breaks a bound).
 
     With ``selection="safe"``, ``selected`` lists the obstacles whose single-obstacle term
     acted (within influence, approaching, reachable), ``cond_H`` the largest condition number
@@ -278,7 +279,10 @@ class EDSM:
         Returns
         -------
         numpy.ndarray
-            ``(n,)`` or ``(K, n)``; finite for every finite input.
+            ``(n,)`` or ``(K, n)``; finite for every finite input (``selection="safe"``: an
+            answer past the float range is shrunk along its direction to
+            :data:`~edsm_qp.modulation.safe.SATURATE`; the rule is scale invariant, see
+            :mod:`edsm_qp.modulation.safe`).
         """
         n = self.dim
         if (

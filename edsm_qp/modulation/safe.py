@@ -46,6 +46,16 @@ Moving obstacles that squeeze the state, and first-order obstacles whose normal 
 upper span (the paper's "unreachable" case, use an expanded obstacle), can make the bounds
 incompatible: the completion then returns the least violation and the diagnostics say
 ``infeasible``.
+
+**Scale invariance [our choice].** The rule is homogeneous of degree one in ``(f, ∂_t h, ċ)``
+and, for obstacles whose ``h`` is dimensionless (ellipsoids, superquadrics), invariant under a
+common scaling of positions; every path keeps both to round-off: the bound check is relative
+(:data:`BOUND_RTOL` of ``|f| + |∂_t h|/|n|``), the completion is solved on rows divided by their
+norms and bounds divided by the largest shortfall (:func:`complete`), and a state whose
+``|f|_∞`` lies outside ``[SCALE_LO, SCALE_HI]`` is computed in units of a power of two
+(:func:`exponent`, :func:`unscale`), so ``|f|`` up to the largest float gives a finite answer,
+no NaN and no numpy warning; an answer past the float range is shrunk along its direction to
+:data:`SATURATE` (the diagnostics then say ``infeasible`` if that breaks a bound).
 """
 
 from __future__ import annotations
