@@ -19,15 +19,7 @@ import warnings
 import numpy as np
 import pytest
 
-from edsm_qp import (
-    EDSM,
-    Ellipsoid,
-    ExpandedObstacle,
-    HalfSpace,
-    Sphere,
-    exponential,
-    power,
-)
+from edsm_qp import EDSM, Ellipsoid, ExpandedObstacle, HalfSpace, Sphere, exponential, power
 from edsm_qp.modulation import safe
 from edsm_qp.modulation.common import unit_normals
 
