@@ -101,7 +101,7 @@ __all__ = [
 #: units of ``|f| + |∂_t h|/|n|`` (no absolute part: the rule is scale invariant).
 BOUND_RTOL = 1e-10
 
-#: ``|f|_∞`` range in which a state is computed in the caller's units.  Outside it (and for
+#: ``|f|`` range in which a state is computed in the caller's units.  Outside it (and for
 #: ``f != 0``) the state's ``f``, the obstacles' rates and velocities are first multiplied by
 #: the power of two ``2^-e`` that brings ``|f|_∞`` into ``[1/2, 1)`` (exact), the rule runs,
 #: and the answer is multiplied back by ``2^e``: the rule is homogeneous of degree one in
@@ -190,18 +190,18 @@ def inverse_distance(hp: FloatArray, phi: FloatArray, infl: NDArray[np.bool_]) -
 
 
 def exponent(fm: float) -> int:
-    """The ``e`` of the normalisation of a state with ``|f|_∞ = fm``: 0 within
-    ``[SCALE_LO, SCALE_HI]`` (or at 0), else ``frexp(fm)[1]`` (``fm 2^-e ∈ [1/2, 1)``)."""
-    if SCALE_LO <= fm <= SCALE_HI or fm == 0.0:
-        return 0
+    """``frexp(fm)[1]`` for ``|f|_∞ = fm``: ``fm 2^-e ∈ [1/2, 1)`` (0 for ``fm = 0``)."""
     return math.frexp(fm)[1]
 
 
 def exponents(F: FloatArray) -> NDArray[np.int_]:
-    """:func:`exponent` of every row of ``F (K, n)``."""
+    """The ``e`` of every row of ``F (K, n)``: 0 where ``|f|`` lies in
+    ``[SCALE_LO, SCALE_HI]`` (or ``f = 0``), else :func:`exponent` of ``|f|_∞``."""
     fm = np.abs(F).max(axis=1)
-    keep = ((fm >= SCALE_LO) & (fm <= SCALE_HI)) | (fm == 0.0)
-    return np.where(keep, 0, np.frexp(fm)[1])
+    e = np.frexp(fm)[1]
+    fn = np.ldexp(np.linalg.norm(np.ldexp(F, -e[:, None]), axis=1), np.minimum(e, 1000))
+    keep = ((fn >= SCALE_LO) & (fn <= SCALE_HI)) | (fm == 0.0)
+    return np.where(keep, 0, e)
 
 
 def unscale(Y: FloatArray, e: NDArray[np.int_]) -> tuple[FloatArray, NDArray[np.bool_]]:
@@ -252,7 +252,7 @@ def reference(st: Settings, x: FloatArray, f: FloatArray, t: float) -> tuple[Flo
     """The safe rule at one state, written as in the module docstring (slow, explicit), in
     the units of :data:`SCALE_LO` (the answer scaled back; ``infeasible`` also where a
     saturated answer breaks a bound)."""
-    e = exponent(float(np.abs(f).max()))
+    e = int(exponents(f[None, :])[0])
     y, info, rows = _reference(st, x, np.ldexp(f, -e), t, math.ldexp(1.0, -e))
     if not e:
         return y, info
@@ -356,10 +356,9 @@ def fast_one(
     ``lean=False`` skips :func:`lean_one` (the tests reach the general path with it); ``inv``
     (internal) is the power of two ``f`` was already scaled by (:data:`SCALE_LO`)."""
     if inv == 1.0:
-        fl = f.tolist()
-        fm = max(max(fl), -min(fl))
-        if not (SCALE_LO <= fm <= SCALE_HI or fm == 0.0):
-            e = math.frexp(fm)[1]
+        fn = math.hypot(*f.tolist())  # inf on overflow, no warning
+        if not (SCALE_LO <= fn <= SCALE_HI or fn == 0.0):
+            e = exponent(float(np.abs(f).max()))
             ys = fast_one(st, x, np.ldexp(f, -e), t, lean, math.ldexp(1.0, -e))
             return unscale(ys[None, :], np.array([e]))[0][0]
     oset = st.oset
