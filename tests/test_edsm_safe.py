@@ -317,3 +317,28 @@ def test_selection_is_validated_and_matrix_is_for_the_papers_rule():
         EDSM(obs).rows([0.0, 0.0], [1.0, 0.0])
     G = EDSM(obs, selection="nearest").matrix([0.0, 0.0], [1.0, 0.0])
     assert G.shape == (2, 2)
+
+
+def test_completion_is_scale_invariant_and_reports_rows_it_cannot_move():
+    """:func:`safe.complete` (rows by their norms, bounds by the largest shortfall): rows and
+    bounds scaled by any positive factors give the scaled answer, both solvers; a broken bound
+    on a row of zero norm makes the problem infeasible, its other rows still solved."""
+    rng = np.random.default_rng(250_126)
+    for _ in range(200):
+        n, p = int(rng.integers(2, 5)), int(rng.integers(1, 6))
+        G = rng.normal(size=(1, p, n))
+        c = rng.normal(size=(1, p))
+        d1, ok1 = _safe.complete(G, c, n)
+        dr, okr = _safe.complete(G, c, n, exact=True)
+        assert ok1[0] == okr[0]
+        if ok1[0]:
+            assert np.abs(d1 - dr).max() <= 1e-9 * (1.0 + np.abs(d1).max())
+        row = 10.0 ** rng.uniform(-6, 6, (1, p))
+        for s in (1e-300, 1e-6, 1e6, 1e300):
+            ds, oks = _safe.complete(G * row[..., None], c * row * s, n)
+            assert oks[0] == ok1[0]
+            assert np.abs(ds / s - d1).max() <= 1e-9 * (1.0 + np.abs(d1).max()), (s, ds, d1)
+    G = np.array([[[1.0, 0.0], [0.0, 0.0]]])
+    for c1, feasible in ((1.0, False), (-1.0, True)):
+        d, ok = _safe.complete(G, np.array([[2.0, c1]]), 2)
+        assert ok[0] == feasible and np.allclose(d[0], [2.0, 0.0])
