@@ -27,7 +27,7 @@ BROWSER = next((b for b in ("chromium", "chromium-browser", "google-chrome") if 
 def _site() -> Path | None:
     for cand in (os.environ.get("EDSM_QP_DOCS_HTML"), ROOT / "docs" / "_build" / "html"):
         if cand and (Path(cand) / "index.html").is_file():
-            return Path(cand)
+            return Path(cand).resolve()
     return None
 
 
