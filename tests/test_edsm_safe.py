@@ -129,7 +129,10 @@ def test_output_meets_every_rate_bound(scene):
 @settings(max_examples=200, deadline=None)
 @given(scenes(max_obs=1) | scenes(moving=True, max_obs=1) | scenes(min_upper=1, max_obs=1))
 def test_one_obstacle_is_the_papers_edsm(scene):
-    """With one obstacle the safe rule is the paper's single-obstacle EDSM (P1-P6 hold).
+    """With one obstacle the safe rule is the paper's single-obstacle EDSM (P1-P6 hold)
+    wherever the field leaves the obstacle or approaches it at more than the tail band
+    (``r(f) <= -TAIL_BAND (|f| + |∂_t h|/|n|)``); in the band the free rows fade to ``f``
+    (the tail blend) and P1 (normal rate ``ξ r(f)``) and P2 still hold exactly.
 
     Outside the obstacle: inside (round-off only) the safe rule's odd extension of ξ pushes
     back out where the paper's clamp ξ = 0 does not."""
@@ -139,8 +142,15 @@ def test_one_obstacle_is_the_papers_edsm(scene):
     paper = EDSM(obs, upper=upper, free=free, scaling=scaling, selection="nearest")
     y, y_p = safe.modulate(x, f, t), paper.modulate(x, f, t)
     d = safe.diagnostics(x, f, t)
-    if not d.completed:  # the paper's field meets its own bound: completion never runs
+    h, g, ht = evaluate_obstacles(obs, x, t)
+    gn = np.linalg.norm(g[0])
+    r_f, r_y = (g[0] @ f + ht[0]) / gn, (g[0] @ y + ht[0]) / gn
+    scale = np.linalg.norm(f) + abs(ht[0]) / gn
+    band = -_safe.TAIL_BAND * scale < r_f < 0.0
+    if not d.completed and not band:  # the paper's field meets its own bound
         assert _close(y, y_p, 1e-12), (y, y_p)
+    if not d.completed and band and d.selected:  # P1 in the band: the normal rate is ξ r(f)
+        assert abs(r_y - d.xi[0] * r_f) <= 1e-10 * (1.0 + scale), (r_y, d.xi[0] * r_f)
     assert not d.completed or d.infeasible or d.unreachable
 
 

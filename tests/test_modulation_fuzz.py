@@ -128,6 +128,10 @@ def _bound_shortfall(e: EDSM, x: np.ndarray, f: np.ndarray, y: np.ndarray, t: fl
     phi = np.where(infl, safe.activeness(e, xi), 1.0)
     scale = np.linalg.norm(fs) + np.abs(rt)
     beta = safe.bound(xi, phi, nh @ fs + rt, scale)
+    bk = e._cfg.brake
+    if bk is not None:  # expanded balls with unequal gains: the relaxed (certified) bound
+        beta = safe.relax(bk, beta, bk.group, np.maximum(h, 0.0), nh, gn, rt, x, fs,
+                          np.ldexp(1.0, -k))
     short = (beta - (nh @ ys + rt)) / np.where(scale > 0, scale, 1.0)
     return float(np.max(np.where(infl, short, -np.inf)))
 

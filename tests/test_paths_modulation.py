@@ -97,6 +97,17 @@ def _obstacles(name: str) -> tuple[list[Any], dict[str, Any], float]:
                ExpandedObstacle([-0.5, 1.6], 0.5, k=1.2, dim=4),
                ExpandedObstacle([0.2, -1.7], 0.7, k=0.6, velocity=[0.2, 0.3], dim=4)]
         return obs, {"upper": (0, 1)}, 0.5
+    if name == "4d-expanded-unequal-gains":  # static: the braking fallback relaxes bounds
+        obs = [ExpandedObstacle([1.5, 0.0], 1.0, k=2.0, dim=4),
+               ExpandedObstacle([-1.05, 0.0], 1.0, k=0.5, alpha=0.02, dim=4),
+               ExpandedObstacle([0.1, 1.8], 0.6, k=3.5, alpha=0.1, dim=4)]
+        return obs, {"upper": (0, 1)}, 0.0
+    if name == "6d-expanded-common-velocity":  # one centre velocity: the fallback applies
+        vel = [0.3, -0.2, 0.1]
+        obs = [ExpandedObstacle([1.4, 0.0, 0.0], 0.9, k=2.5, velocity=vel),
+               ExpandedObstacle([-1.2, 0.3, 0.0], 0.9, k=0.6, velocity=vel),
+               ExpandedObstacle([0.0, -1.3, 0.8], 0.7, k=1.1, alpha=0.05, velocity=vel)]
+        return obs, {"upper": (0, 1, 2), "scaling": power(3.0)}, 0.4
     if name == "3d-halfspace-and-sphere":
         return ([HalfSpace([0.0, 0.0, 1.0], -1.0), Sphere([2.0, 0.0, 0.0], 1.0),
                  Sphere([0.0, 2.2, -0.2], 0.9)], {}, 0.0)
@@ -107,7 +118,7 @@ SCENES = (
     "2d-five-spheres", "2d-far-and-near", "3d-rotated-ellipsoids-exponential", "3d-custom-eta",
     "3d-m1-static", "3d-m2-on-a-ray", "2d-moving-m1", "4d-upper-moving", "2d-upper-unreachable",
     "2d-biased", "4d-biased-upper", "4d-biased-side-moving", "4d-expanded-balls",
-    "3d-halfspace-and-sphere",
+    "3d-halfspace-and-sphere", "4d-expanded-unequal-gains", "6d-expanded-common-velocity",
 )
 
 
@@ -183,6 +194,22 @@ def _scene(name: str, selection: str) -> tuple[EDSM, np.ndarray, np.ndarray, flo
         v = -u * rng.uniform(0.0, 1.5, (12, 1))
         Xe = np.hstack([p, v])
         Fe = np.hstack([v, rng.normal(size=(12, 2)) * 2.0])
+        X, F = np.vstack([X, Xe]), np.vstack([F, Fe])
+    if name in ("4d-expanded-unequal-gains", "6d-expanded-common-velocity"):
+        # between the balls, moving fast towards the stiffest (the relaxation binds), some
+        # starts inside an expanded radius (b < 0: the bound stays strict near its surface)
+        rng = np.random.default_rng(5)
+        d = n // 2
+        C = np.array([o.center_at(t) for o in obs])
+        cd = obs[0].velocity
+        i0 = int(np.argmax([o.k for o in obs]))
+        K = 30
+        p = C.mean(axis=0) + rng.normal(size=(K, d)) * 0.4
+        u = C[i0] - p
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        v = cd + u * rng.uniform(0.3, 2.5, (K, 1)) + rng.normal(size=(K, d)) * 0.3
+        Xe = np.hstack([p, v])
+        Fe = np.hstack([v, rng.normal(size=(K, d)) * 2.0])
         X, F = np.vstack([X, Xe]), np.vstack([F, Fe])
     return e, X, F, t
 
@@ -362,7 +389,7 @@ def test_the_scenes_reach_the_rare_branches():
         ("zero_grad", "inside", "on_surface", "tail", "completed", "infeasible",
          "unreachable_safe", "dependent", "unreachable_paper", "two_rows", "lean_one",
          "lean_one_declined", "lean_batch", "lean_batch_declined", "moving", "upper",
-         "biased"), 0)
+         "biased", "relaxed", "tail_band"), 0)
     for scene in SCENES:
         e, X, F, t = _scene(scene, "safe")
         st = e._cfg
@@ -378,6 +405,12 @@ def test_the_scenes_reach_the_rare_branches():
             seen["completed"] += info.completed
             seen["infeasible"] += info.infeasible
             seen["unreachable_safe"] += bool(info.unreachable)
+            seen["relaxed"] += bool(info.relaxed)
+            Hh, G, Ht = st.oset.evaluate_batch(x[None], t)
+            gn = np.maximum(np.linalg.norm(G[0], axis=1), 1e-300)  # the centre: gradient 0
+            rf = (G[0] @ f + Ht[0]) / gn
+            sg = safe.tail_weight(rf, np.linalg.norm(f) + np.abs(Ht[0]) / gn)
+            seen["tail_band"] += bool((info.influence & (sg > 0.0) & (sg < 1.0)).any())
         if st.lean and not st.rates:
             lean1 = np.all(np.isfinite(safe.PATHS["lean_one"](st, X, F, t)), axis=1)
             leanb = np.all(np.isfinite(safe.PATHS["lean_batch"](st, X, F, t)), axis=1)

@@ -12,19 +12,21 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from .._validate import FloatArray, as_states, as_time
 from ..constants import GRAD_EPS
 from ..errors import InputError, ShapeError
-from ..obstacles import Obstacle, ObstacleSet
+from ..obstacles import ExpandedObstacle, Obstacle, ObstacleSet
 from ..scaling import ScaleFactors
 
 __all__ = [
+    "Brake",
     "Modulator",
     "Settings",
     "bias_direction_lower",
     "bias_direction_rows",
+    "make_brake",
     "make_set",
     "orthogonal_residual",
     "prepare",
@@ -95,6 +97,64 @@ class Modulator:
 
 
 @dataclass(frozen=True, eq=False)
+class Brake:
+    r"""The certified fallback of the safe rule for expanded balls with unequal gains
+    (``docs/mathematics.rst`` §3b, "Unequal gains"; :func:`edsm_qp.modulation.safe.relax`).
+
+    For :class:`~edsm_qp.ExpandedObstacle` balls that share their position / speed indices
+    and one constant centre velocity ``ċ``, with ``upper`` = those positions, the field
+
+    .. math:: y_s = [\,f_U;\ -\mu\,(f_U - \dot c)\,], \qquad \mu = \max_i k_i
+
+    (braking at the largest gain) meets every relaxed rate bound; ``μ`` is a constant, so the
+    relaxed bound stays continuous.
+
+    Attributes
+    ----------
+    group
+        ``(N,)``: the obstacle is one of these balls (its bound may be relaxed).
+    mu
+        ``μ = max k_i`` over the balls [1/s].
+    position, speed
+        The balls' state indices of ``p`` and ``v`` (``d`` each).
+    cdot
+        Their common centre velocity ``ċ`` ``(d,)`` [m/s].
+    """
+
+    group: NDArray[np.bool_]
+    mu: float
+    position: tuple[int, ...]
+    speed: tuple[int, ...]
+    cdot: FloatArray
+
+
+def make_brake(oset: ObstacleSet, upper: tuple[int, ...]) -> Brake | None:
+    """The :class:`Brake` of a set, or ``None`` where it does not apply (nothing to relax).
+
+    It applies when the set's :class:`~edsm_qp.ExpandedObstacle` balls all share their
+    position and speed indices and their centre velocity, ``upper`` is exactly their
+    positions, and their gains ``k`` are not all equal (with equal gains the relaxed bound is
+    the bound itself: the rule is then unchanged, bit for bit).
+    """
+    balls = [(i, o) for i, o in enumerate(oset.obstacles) if isinstance(o, ExpandedObstacle)]
+    if not balls:
+        return None
+    o0 = balls[0][1]
+    same = all(o.position == o0.position and o.speed == o0.speed
+               and np.array_equal(o.velocity, o0.velocity) for _, o in balls)
+    ks = {o.k for _, o in balls}
+    if not same or set(upper) != set(o0.position) or len(ks) == 1:
+        return None
+    group = np.zeros(len(oset), dtype=bool)
+    group[[i for i, _ in balls]] = True
+    group.setflags(write=False)
+    cdot = np.array(o0.velocity, dtype=float)
+    cdot.setflags(write=False)
+    return Brake(group=group, mu=float(max(ks)), position=tuple(o0.position),
+                 speed=tuple(o0.speed), cdot=cdot)
+
+
+@dataclass(frozen=True, eq=False)
 class Settings:
     """What the paths of EDSM's rules need, fixed when an :class:`~edsm_qp.EDSM` is built.
 
@@ -127,6 +187,9 @@ class Settings:
         The free rows need the obstacles' velocities (moving, or not all quadrics).
     rates
         Some obstacle may have ``∂h/∂t != 0``.
+    brake
+        The certified fallback of expanded balls with unequal gains (:class:`Brake`), or
+        ``None``.
     """
 
     oset: ObstacleSet
@@ -145,6 +208,7 @@ class Settings:
     lean: bool
     free_term: bool
     rates: bool
+    brake: Brake | None = None
 
 
 def orthogonal_residual(Q: FloatArray, v: FloatArray) -> FloatArray:

@@ -49,7 +49,7 @@ from ..errors import InputError
 from ..obstacles import Obstacle, ObstacleSet
 from ..scaling import ScaleFactors, power
 from . import paper
-from .common import Modulator, Settings, make_set, prepare, side_sign
+from .common import Modulator, Settings, make_brake, make_set, prepare, side_sign
 from .safe import fast_batch, fast_one
 from .safe import reference as safe_reference
 
@@ -92,8 +92,13 @@ class EDSMDiagnostics:
     infeasible
         ``selection="safe"``: the rate bounds could not all be met; the output breaks the
         fewest by the least (see :mod:`edsm_qp.modulation.safe`). Never for static obstacles without
-        upper part or static expanded balls (but for an answer past the float range, shrunk
-        into it, that then breaks a bound).
+        upper part, nor for expanded balls that share one centre velocity (static, say) with
+        ``upper`` = their positions and start outside their expanded radii ``R + α``, whatever
+        their gains (but for an answer past the float range, shrunk into it, that then
+        breaks a bound; MATH §3b).
+    relaxed
+        ``selection="safe"``: expanded balls (unequal gains) whose rate bound was relaxed to
+        the certified braking fallback (:func:`edsm_qp.modulation.safe.relax`).
 
     With ``selection="safe"``, ``selected`` lists the obstacles whose single-obstacle term
     acted (within influence, approaching, reachable), ``cond_H`` the largest condition number
@@ -115,6 +120,7 @@ class EDSMDiagnostics:
     weights: FloatArray | None = None
     completed: bool = False
     infeasible: bool = False
+    relaxed: tuple[int, ...] = ()
 
     @property
     def m(self) -> int:
@@ -248,6 +254,7 @@ class EDSM(Modulator):
             lean=bool(l == 0 and self.beta is None and scaling.eta_is_two_minus_xi),
             free_term=bool(oset.moving or not oset.all_fast),
             rates=bool(oset.has_rates),
+            brake=make_brake(oset, self.upper),
         )
 
     def __repr__(self) -> str:
@@ -337,7 +344,7 @@ class EDSM(Modulator):
                 dependent=(), unreachable=si.unreachable, cond_H=si.cond_H,
                 degenerate=bool(si.unreachable or np.any(si.zero_grad)),
                 selection="safe", weights=si.weights, completed=si.completed,
-                infeasible=si.infeasible,
+                infeasible=si.infeasible, relaxed=si.relaxed,
             )
         w = self._run(X, F, tt, matrix=False, explicit=True)
         Hm = cast(FloatArray, w.Hm)  # formed with explicit=True

@@ -71,7 +71,7 @@ from numpy.typing import NDArray
 from .._validate import FloatArray
 from ..constants import GRAD_EPS
 from ..scaling import ScaleFactors
-from .common import Settings, bias_direction_lower, unit_normals
+from .common import Brake, Settings, bias_direction_lower, unit_normals
 from .ldp import PATHS as LDP_PATHS
 from .ldp import ldp_batch
 
@@ -83,6 +83,7 @@ __all__ = [
     "SCALE_HI",
     "SCALE_LO",
     "SafeInfo",
+    "TAIL_BAND",
     "activeness",
     "bound",
     "complete",
@@ -93,6 +94,8 @@ __all__ = [
     "lean_batch",
     "lean_one",
     "reference",
+    "relax",
+    "tail_weight",
     "unscale",
     "xi_odd",
 ]
@@ -112,6 +115,14 @@ SCALE_LO, SCALE_HI = 2.0**-200, 2.0**200
 #: A completion row (the lower part of a unit normal) with norm at or below this cannot move
 #: the rate: a broken bound on it cannot be met (the completion reports ``infeasible``).
 ROW_EPS = 1e-12
+
+#: Width of the tail blend, in units of ``|f| + |∂_t h|/|n|`` of the obstacle (**[our
+#: choice]**): an approaching obstacle's free-row correction (the ``η`` stretch, the relative
+#: velocity of the free rows, the bias) enters with the weight ``σ = s(-r(f) / (TAIL_BAND
+#: (|f| + |∂_t h|/|n|)))``, ``s(t) = t²(3 - 2t)`` on ``[0, 1]``: 0 where the field leaves or
+#: grazes the obstacle, 1 once it approaches at a tenth of its speed.  The normal correction
+#: ``(ξ - 1) r(f)`` is never blended (it vanishes at ``r(f) = 0`` by itself).
+TAIL_BAND = 0.1
 
 #: Largest magnitude an answer is given: an answer beyond the float range is shrunk along its
 #: direction to this ``|·|_∞`` (the largest float but for round-off; **[our choice]**: it
@@ -135,6 +146,7 @@ class SafeInfo:
     completed: bool
     infeasible: bool
     cond_H: float
+    relaxed: tuple[int, ...] = ()
 
 
 def bound(xi: FloatArray, phi: FloatArray, rate_f: FloatArray, scale: FloatArray) -> FloatArray:
@@ -147,6 +159,52 @@ def bound(xi: FloatArray, phi: FloatArray, rate_f: FloatArray, scale: FloatArray
     """
     loose = (1.0 - phi) / phi * scale
     return np.where(xi >= 0.0, np.minimum(0.0, xi * rate_f) - loose, -xi * np.abs(rate_f))
+
+
+def tail_weight(rate: FloatArray, scale: FloatArray) -> FloatArray:
+    """The tail blend ``σ ∈ [0, 1]`` of step 1 for approach rates ``rate`` (normalised) and
+    scales ``|f| + |∂_t h|/|n|`` (broadcast): ``s(clip(-rate / (TAIL_BAND scale), 0, 1))``
+    with the smoothstep ``s(t) = t²(3 - 2t)`` — continuous (C¹) in the rate, 0 for
+    ``rate >= 0``, degree 0 in ``(f, ∂_t h)`` (scale invariant)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        tt = np.clip(-rate / (TAIL_BAND * np.where(scale > 0.0, scale, 1.0)), 0.0, 1.0)
+    return tt * tt * (3.0 - 2.0 * tt)
+
+
+def relax(
+    bk: Brake, beta: FloatArray, group: NDArray[np.bool_], hp: FloatArray, nh: FloatArray,
+    gn: FloatArray, rt: FloatArray, x: FloatArray, f: FloatArray, inv: FloatArray | float,
+) -> FloatArray:
+    r"""The bounds of expanded balls with unequal gains, relaxed to the certified fallback
+    (docs/mathematics.rst §3b, "Unequal gains"):
+
+    .. math:: \beta_i' = \min\Bigl(\beta_i,\ r_i(y_s) + \frac{\max(0, \dot d_i - h_i)}{h_i}
+              \,|f_U - \dot c|\Bigr), \qquad y_s = [f_U;\ -\mu (f_U - \dot c)]
+
+    on the balls of the group (``group``, ``h_i > 0``); ``β`` elsewhere.  ``ḋ_i - h_i =
+    -k_i b_i`` with ``b_i = d_i - R_i - α_i``: the extra term is 0 outside the expanded ball
+    (``b_i >= 0``, where ``y_s`` meets ``β_i'``), and tends to ``+∞`` at its surface when
+    ``b_i < 0`` (where the bound stays ``β_i``).  Shapes: one state (``beta (p,)``, ``nh
+    (p, n)``, ``x``, ``f (n,)``) or ``K`` (``(K, p)``, ``(K, p, n)``, ``(K, n)``); ``f``,
+    ``rt`` normalised by ``inv`` (a scalar or ``(K,)``), ``x`` in the caller's units.
+    """
+    pos, spd = list(bk.position), list(bk.speed)
+    inv_a = np.asarray(inv, dtype=float)[..., None]
+    fu = f[..., pos]
+    cd = bk.cdot * inv_a
+    ys = np.zeros_like(f)
+    ys[..., pos] = fu
+    ys[..., spd] = -bk.mu * (fu - cd)
+    rs = np.einsum("...in,...n->...i", nh, ys) + rt
+    # ḋ_i = u_i·(v - ċ): the speed block of an expanded ball's gradient is u_i (|n̂| |n| = n)
+    w = x[..., spd] - bk.cdot
+    ddot = np.einsum("...ij,...j->...i", nh[..., spd] * gn[..., None], w)
+    negkb = np.maximum(ddot - hp, 0.0)
+    sig = np.sqrt(np.einsum("...j,...j->...", fu - cd, fu - cd))[..., None]
+    on = group & (hp > 0.0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        extra = np.where(negkb > 0.0, negkb * sig / np.where(on, hp, 1.0), 0.0)
+    return np.where(on, np.minimum(beta, rs + extra), beta)
 
 
 def xi_odd(sc: ScaleFactors, h: FloatArray) -> FloatArray:
@@ -292,6 +350,8 @@ def _reference(
     lowmask = np.ones(n)
     lowmask[list(st.upper)] = 0.0
     moving = st.rates
+    scale = np.linalg.norm(f) + np.abs(rt)
+    sigma = tail_weight(rate_f, scale)
     terms, unreachable, conds = [], [], [1.0]
     y_b = np.zeros(n)
     for k in range(N):
@@ -314,19 +374,29 @@ def _reference(
             co = (oset.velocities(t, np.array([k]), nhat[k][None, :], rt[k:k + 1] / inv)[0]
                   * inv if moving else np.zeros(n))
             c[l + 1:] = (1.0 - eta_all[k]) * (T @ co)  # free rows: relative velocity scaled
-            y_k = np.linalg.solve(H, lam * (H @ f) + c)
+            y_full = np.linalg.solve(H, lam * (H @ f) + c)
             conds.append(float(np.linalg.cond(H)))
+            # the normal row's correction, H⁻¹ e_0 ((ξ - 1) n̂ᵀf + c_0) = (ξ - 1) r(f) H⁻¹ e_0,
+            # and the rest (the free rows), which the tail blend σ fades out
+            e0 = np.zeros(n)
+            e0[0] = 1.0
+            N_k = np.linalg.solve(H, e0) * ((xi[k] - 1.0) * float(nhat[k] @ f) + c[0])
+            y_k = f + N_k + sigma[k] * (y_full - f - N_k)
             if st.beta is not None and n - l - 1 >= 1:
                 q = qL / np.linalg.norm(qL)
                 d = bias_direction_lower(st, q)
                 a = float(nhat[k] @ f)
                 B = st.beta * (eta_all[k] * a + (1.0 - eta_all[k]) * float(nhat[k] @ co)
-                              - float(nhat[k] @ y_k))
-                y_k = y_k + B * d
+                              - float(nhat[k] @ y_full))
+                y_k = y_k + sigma[k] * B * d
         y_b += w[k] * y_k
     # safety completion
-    scale = np.linalg.norm(f) + np.abs(rt)
     beta = bound(xi, np.where(infl, phi, 1.0), rate_f, scale)
+    relaxed: tuple[int, ...] = ()
+    if st.brake is not None:  # expanded balls with unequal gains: the certified fallback
+        beta0 = beta
+        beta = relax(st.brake, beta, st.brake.group, hp, nhat, gn, rt, x, f, inv)
+        relaxed = tuple(int(i) for i in np.flatnonzero(infl & (beta < beta0)))
     r_y = nhat @ y_b + rt
     tol = BOUND_RTOL * scale
     viol = infl & (r_y < beta - tol)
@@ -342,7 +412,7 @@ def _reference(
         h=h.copy(), xi=xi, influence=infl, approaching=approaching, weights=w,
         terms=tuple(terms), unreachable=tuple(unreachable), zero_grad=zero_grad,
         eta=float(eta_all[i0]) if i0 >= 0 and n - l - 1 >= 1 else 1.0,
-        completed=completed, infeasible=infeasible, cond_H=max(conds),
+        completed=completed, infeasible=infeasible, cond_H=max(conds), relaxed=relaxed,
     )
     return y, info, (nhat[infl], beta[infl] - tol[infl], rt[infl])
 
@@ -400,10 +470,12 @@ def fast_one(
     w = w / w.sum()
     app = rate < 0.0
     y = f.copy()
+    scale = math.sqrt(float(f @ f)) + np.abs(rt)
     if app.any():
         l = len(st.upper)
         j = np.flatnonzero(app)
         xs, ws, nj, aj, rj = xi[j], w[j], nh[j], a[j], rt[j]
+        wt = ws * tail_weight(rate[j], scale[j])  # the free rows' weight: ω σ
         eta = 2.0 - np.maximum(xs, 0.0) if sc.eta_is_two_minus_xi else sc.eta_fn(hp[j])
         cj = -(1.0 - xs) * rj
         if l:
@@ -412,30 +484,32 @@ def fast_one(
             gL = np.sqrt((nL * nL).sum(axis=1))
             ok = gL > st.indep_tol
             if not ok.all():
-                j, xs, ws, nj, aj, rj, eta, cj, nL, gL = (
-                    v[ok] for v in (j, xs, ws, nj, aj, rj, eta, cj, nL, gL))
+                j, xs, ws, wt, nj, aj, rj, eta, cj, nL, gL = (
+                    v[ok] for v in (j, xs, ws, wt, nj, aj, rj, eta, cj, nL, gL))
             q = nL / gL[:, None]
             fL = f * low
             qf = q @ fL
             z = (xs * aj + cj - (aj - gL * qf)) / gL
-            # Δ_k = y_k - f = (η - 1) f_L + (z - η q·f_L) q
-            y += (ws * (eta - 1.0)).sum() * fL + (ws * (z - eta * qf)) @ q
+            # Δ_k = y_k - f = (z - q·f_L) q + σ (η - 1) (f_L - (q·f_L) q): normal + free rows
+            y += (wt * (eta - 1.0)).sum() * fL + (ws * (z - qf) - wt * (eta - 1.0) * qf) @ q
         else:
             q = nj
-            y += (ws * (eta - 1.0)).sum() * f + (ws * (xs * aj + cj - eta * aj)) @ nj
+            y += (wt * (eta - 1.0)).sum() * f + (
+                ws * (xs * aj + cj - aj) - wt * (eta - 1.0) * aj) @ nj
         nco: FloatArray | float = 0.0
         if moving and j.size:
             co_full = oset.velocities(t, idx[j], nj, rj / inv) * inv
             co = co_full * st.lowmask if l else co_full
-            y += (ws * (1.0 - eta)) @ (co - (q * co).sum(axis=1)[:, None] * q)
+            y += (wt * (1.0 - eta)) @ (co - (q * co).sum(axis=1)[:, None] * q)
             nco = (nj * co_full).sum(axis=1)
         if st.beta is not None and st.dim - l - 1 >= 1 and j.size:
             d = bias_direction_lower(st, q)
             B = st.beta * (eta * aj + (1.0 - eta) * nco - (xs * aj + cj))
-            y += (ws * B) @ d
-    scale = math.sqrt(float(f @ f)) + np.abs(rt)
+            y += (wt * B) @ d
     r_y = nh @ y + rt
     beta = bound(xi, phi, rate, scale)
+    if st.brake is not None:  # expanded balls with unequal gains: the certified fallback
+        beta = relax(st.brake, beta, st.brake.group[idx], hp, nh, gn, rt, x, f, inv)
     if np.any(r_y < beta - BOUND_RTOL * scale):
         y = _complete(st, y, nh, beta - r_y)
     return y
@@ -460,10 +534,12 @@ def lean_one(
     wa = np.where(a < 0.0, w, 0.0)
     ws = 1.0 / w.sum()
     one_m = 1.0 - xi
-    y = (1.0 + ws * float(wa @ one_m)) * f - ((2.0 * ws) * wa * one_m * a / gn2) @ G
-    # bounds, multiplied by |n_k|: n_kᵀ y >= min(0, ξ a) - (1 - φ)/φ |f| |n_k|
     fn = math.sqrt(float(f @ f))
     gn = np.sqrt(gn2)
+    sg = tail_weight(a / gn, np.full(a.shape, fn))
+    # y_k - f = σ (1 - ξ) f - (1 + σ)(1 - ξ) a n / |n|²  (free rows blended by σ)
+    y = (1.0 + ws * float((wa * sg) @ one_m)) * f - (ws * wa * one_m * (1.0 + sg) * a / gn2) @ G
+    # bounds, multiplied by |n_k|: n_kᵀ y >= min(0, ξ a) - (1 - φ)/φ |f| |n_k|
     lhs = G @ y
     rhs = np.minimum(0.0, xi * a) - ((1.0 - phi) / phi * fn + BOUND_RTOL * fn) * gn
     if (lhs < rhs).any():
@@ -493,19 +569,22 @@ def lean_batch(
         w = d * (hmin[:, None] / Hh)
         wa = w * (a < 0.0)
         ws = 1.0 / np.einsum("ki->k", w)
-        cf = 1.0 + ws * np.einsum("ki,ki->k", wa, om)
+        fn = np.sqrt(np.einsum("kn,kn->k", F, F))[:, None]
+        gn = np.sqrt(gn2)
+        sg = tail_weight(a / gn, fn)
+        cf = 1.0 + ws * np.einsum("ki,ki->k", wa * sg, om)
         wa *= om
         wa *= a
         wa /= gn2
-        wa *= (2.0 * ws)[:, None]
+        wa *= 1.0 + sg
+        wa *= ws[:, None]
         Y = cf[:, None] * F - np.einsum("ki,kin->kn", wa, G)
-        fn = np.sqrt(np.einsum("kn,kn->k", F, F))[:, None]
         slack = np.einsum("kin,kn->ki", G, Y)
         slack -= np.minimum(xi * a, 0.0)
         loose = xi / d
         loose *= fn
         loose += BOUND_RTOL * fn
-        loose *= np.sqrt(gn2)
+        loose *= gn
         slack += loose  # n_kᵀ y - β_k |n_k| (>= 0: the bound holds)
         ok &= _rowmin(slack) >= 0.0
     return Y, ok
@@ -588,23 +667,26 @@ def fast_batch(
         qf = a
         z = xi * a + c
     wa = np.where(app, w, 0.0)
-    Yb = F + np.einsum("k,kn->kn", (wa * (eta - 1.0)).sum(axis=1), FL) + np.einsum(
-        "ki,kin->kn", wa * (z - eta * qf), q)
+    scale = np.linalg.norm(F, axis=1)[:, None] + np.abs(rt)
+    wt = wa * tail_weight(rate, scale)  # the free rows' weight: ω σ
+    Yb = F + np.einsum("k,kn->kn", (wt * (eta - 1.0)).sum(axis=1), FL) + np.einsum(
+        "ki,kin->kn", wa * (z - qf) - wt * (eta - 1.0) * qf, q)
     moving = st.rates
     if moving:
         idx = np.broadcast_to(np.arange(hp.shape[1]), hp.shape)
         co_full = oset.velocities(t, idx, nh, rt / inv[:, None]) * inv[:, None, None]
         co = co_full * st.lowmask if l else co_full
         Pco = co - np.einsum("kin,kin->ki", q, co)[..., None] * q
-        Yb += np.einsum("ki,kin->kn", wa * (1.0 - eta), Pco)
+        Yb += np.einsum("ki,kin->kn", wt * (1.0 - eta), Pco)
     if st.beta is not None and n - l - 1 >= 1:
         d = bias_direction_lower(st, q)
         nco = np.einsum("kin,kin->ki", nh, co_full) if moving else 0.0
         B = st.beta * (eta * a + (1.0 - eta) * nco - (xi * a + c))
-        Yb += np.einsum("ki,kin->kn", wa * B, d)
-    scale = np.linalg.norm(F, axis=1)[:, None] + np.abs(rt)
+        Yb += np.einsum("ki,kin->kn", wt * B, d)
     r_y = np.einsum("kin,kn->ki", nh, Yb) + rt
     beta = bound(xi, phi, rate, scale)
+    if st.brake is not None:  # expanded balls with unequal gains: the certified fallback
+        beta = relax(st.brake, beta, st.brake.group[None, :], hp, nh, gn, rt, X, F, inv)
     viol = infl & (r_y < beta - BOUND_RTOL * scale)
     ks = np.flatnonzero(viol.any(axis=1))
     if ks.size:
