@@ -122,11 +122,12 @@ def modulate(st, rows_obj, rows, X, F, t=0.0):
     return fast_batch(st, X, F, t, lean=False)
 
 
-def integrate(st, rows_obj, scene_of, X0, goal, nominal, T, dt, goal_tol):
+def integrate(st, rows_obj, scene_of, X0, goal, nominal, T, dt, goal_tol, t_dip=None):
     """RK4 of all rows at once (rows within ``goal_tol`` of their goal, or at rest, freeze);
     ``nominal(X, rows) -> F``.  Returns ``(final states, min h, converged, min clearance)``
     per row: the smallest barrier value at any step and the smallest
-    distance to a body (a ball's surface; the quadric's ``h``)."""
+    distance to a body (a ball's surface; the quadric's ``h``).  ``t_dip``, a dict, receives
+    per row the time of its smallest barrier value."""
     X = X0.copy()
     rows_obj.rows = scene_of
     min_h = rows_obj.evaluate_batch(X, 0.0)[0].min(axis=1)
@@ -150,7 +151,11 @@ def integrate(st, rows_obj, scene_of, X0, goal, nominal, T, dt, goal_tol):
         X = X.copy()
         X[act] = Z + dt * stages / 6.0
         rows_obj.rows = scene_of[act]
-        min_h[act] = np.minimum(min_h[act], rows_obj.evaluate_batch(X[act], 0.0)[0].min(axis=1))
+        hn = rows_obj.evaluate_batch(X[act], 0.0)[0].min(axis=1)
+        if t_dip is not None:
+            for i in act[hn < min_h[act]]:
+                t_dip[int(i)] = (k + 1) * dt
+        min_h[act] = np.minimum(min_h[act], hn)
         clear[act] = np.minimum(clear[act], rows_obj.clearance(X[act]))
         done |= np.linalg.norm(X - goal, axis=1) < goal_tol
         still = np.zeros(len(X), dtype=bool)
