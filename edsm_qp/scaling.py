@@ -13,7 +13,9 @@ Families shipped:
   :math:`\xi = 1 - (1+h)^{-1/\rho}`, :math:`\eta = 1 + (1+h)^{-1/\rho}`.
 * :func:`exponential` — **[our choice]**: :math:`\xi = 1 - e^{-\tau h}`,
   :math:`\eta = 1 + e^{-\tau h}`.
-* :func:`scale_factors` — any user pair, checked against the condition on a grid.
+* :func:`scale_factors` — any user pair, checked against the condition on a grid, and
+  against the two hypotheses of the impenetrability theorem (MATH §3, §3b): :math:`\xi(0) = 0`
+  to round-off and :math:`\xi` Lipschitz at 0 (:math:`\xi(h) \le L h`).
 
 All functions take ``h`` as a scalar or array; negative ``h`` (inside an obstacle) is clamped to
 0, which gives :math:`\xi = 0`.
@@ -36,6 +38,43 @@ ScaleFn = Callable[[FloatArray], FloatArray]
 
 #: Grid of barrier values on which a user pair is checked (0 and 1e-12 ... 1e12).
 CHECK_GRID = np.concatenate(([0.0], np.logspace(-12, 12, 97)))
+
+#: ``|ξ(0)|`` allowed: round-off of a formula that vanishes at 0 (4 ulp of 1), no more — the
+#: theorem needs ``ξ(0) = 0`` (a positive ``ξ(0)`` lets the surface be crossed at the rate
+#: ``ξ(0) r(f)``).
+XI0_TOL = 4.0 * float(np.finfo(float).eps)
+
+#: Quarter decades from 1e-12 to 1 on which the Lipschitz check reads ``ξ`` near 0.
+LIPSCHITZ_GRID = np.logspace(-12, 0, 49)
+
+#: The Lipschitz check: on the points of :data:`LIPSCHITZ_GRID` where ``0 < ξ(h) <= 0.1``
+#: (from the smallest up), the least-squares slope ``p`` of ``log ξ`` against ``log h`` must
+#: be at least this (``ξ ~ h^p``; a Lipschitz ``ξ`` has ``p >= 1``, ``1 - e^{-√h}`` has
+#: ``p = 1/2``).  **[our choice]**: a finite grid cannot tell ``h^{0.95}`` from a steep
+#: Lipschitz function; 0.9 refuses every power below it.
+LIPSCHITZ_SLOPE = 0.9
+
+
+def _lipschitz_slope(xi: ScaleFn, name: str) -> float | None:
+    """The slope ``p`` of the Lipschitz check (``None``: ``ξ = 0`` near 0, nothing to fit).
+
+    Raises :class:`~edsm_qp.errors.ScaleFactorError` when ``ξ`` already exceeds 0.1 at the
+    grid's first two points (too steep at 0 to resolve a Lipschitz constant)."""
+    grid = LIPSCHITZ_GRID
+    with np.errstate(all="ignore"):
+        xv = as_real_array(xi(grid.copy()), "xi(h)")
+    if xv.shape != grid.shape or not np.all(np.isfinite(xv)):
+        raise ScaleFactorError(f"scale factors {name!r} are not finite near h = 0")
+    low = np.cumprod(xv <= 0.1).astype(bool)  # from the smallest h up, while ξ <= 0.1
+    use = low & (xv > 0.0)
+    if int(low.sum()) < 2:
+        raise ScaleFactorError(
+            f"xi must be Lipschitz at 0 (xi(h) <= L h): xi({grid[1]:.3g}) = {xv[1]:g} is "
+            f"already above 0.1 ({name!r})")
+    if int(use.sum()) < 2:
+        return None
+    lh, lx = np.log(grid[use]), np.log(xv[use])
+    return float(np.polyfit(lh, lx, 1)[0])
 
 
 @dataclass(frozen=True)
@@ -120,7 +159,12 @@ def scale_factors(
     r"""Build a user pair :math:`(\xi, \eta)`, checked against the scale-factor condition.
 
     The check runs on a grid of ``h`` from 0 to 1e12 and raises
-    :class:`~edsm_qp.errors.ScaleFactorError` naming the first failed condition.
+    :class:`~edsm_qp.errors.ScaleFactorError` naming the first failed condition.  Besides the
+    paper's condition it checks the hypotheses of the impenetrability theorem: ``ξ(0) = 0``
+    to round-off (:data:`XI0_TOL`, whatever ``atol``) and ``ξ`` Lipschitz at 0, read as
+    ``ξ ~ h^p`` with ``p >= LIPSCHITZ_SLOPE`` on ``[1e-12, h(ξ = 0.1)]``
+    (:data:`LIPSCHITZ_SLOPE`): ``1 - e^{-√h}`` (the surface reached in finite time) is
+    refused.
 
     Parameters
     ----------
@@ -129,7 +173,8 @@ def scale_factors(
     name
         Name used in reports.
     atol
-        Tolerance for :math:`\xi(0) = 0` and :math:`\xi \in [0, 1]` [-]. Default 1e-6.
+        Tolerance for :math:`\xi \in [0, 1]` [-]. Default 1e-6. (:math:`\xi(0) = 0` is held
+        to round-off, :data:`XI0_TOL`.)
     far
         Tolerance for :math:`\xi, \eta \to 1` at ``h = 1e12`` [-]. Default 1e-3.
     """
@@ -157,7 +202,7 @@ def scale_factors(
         raise ScaleFactorError(
             f"xi must lie in [0, 1]; xi(h={grid[i]:g}) = {xv[i]:g} ({name!r})"
         )
-    if abs(xv[0]) > atol:
+    if abs(xv[0]) > XI0_TOL:
         raise ScaleFactorError(
             f"xi must vanish on the surface: expected xi(0) = 0, got {xv[0]:g} ({name!r})"
         )
@@ -173,4 +218,15 @@ def scale_factors(
         raise ScaleFactorError(
             f"eta must tend to 1 far away: expected eta(1e12) ~ 1, got {ev[-1]:g} ({name!r})"
         )
+    try:
+        p = _lipschitz_slope(xi, name)
+    except ScaleFactorError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - report any failure of user code the same way
+        raise ScaleFactorError(f"scale factors {name!r} failed on an array of h: {exc}") from exc
+    if p is not None and p < LIPSCHITZ_SLOPE:
+        raise ScaleFactorError(
+            f"xi must be Lipschitz at 0 (xi(h) <= L h, the impenetrability theorem): near "
+            f"h = 0 it grows like h^{p:.2f}, expected h^p with p >= {LIPSCHITZ_SLOPE} "
+            f"({name!r})")
     return ScaleFactors(name, xi, eta)
