@@ -58,7 +58,6 @@ def test_no_jump_along_random_lines_through_clutter(order):
         sc = clutter_scene(order, 2, seed, n_starts=1)
         e = EDSM(sc.obstacles, upper=sc.upper)
         oset = e.obstacle_set
-        n = 2 * order
         C = np.array([b.center_at(0.0) for b, _ in sc.bodies])
         L = 15  # lines a scene: through a point near an obstacle, random direction
         P = C[rng.integers(len(C), size=L)] + rng.normal(size=(L, 2)) * 1.2

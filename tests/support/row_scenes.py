@@ -84,7 +84,9 @@ class RowQuadrics:
         return self.C.shape[1]
 
     def obstacles(self, s):
-        return [Ellipsoid(c, a, rotation=q) for c, a, q in zip(self.C[s], self.axes[s], self.Q[s])]
+        """The real obstacles of scene ``s`` (an infinite semi-axis, a cylinder's, as 1e8)."""
+        return [Ellipsoid(c, np.minimum(a, 1e8), rotation=q)
+                for c, a, q in zip(self.C[s], self.axes[s], self.Q[s])]
 
     def evaluate_batch(self, X, t):
         s = self.rows
