@@ -11,9 +11,14 @@ The rule, **[our choice]** (the paper's rule, the ``m`` nearest approaching obst
 ``H``, is ``selection="nearest"``, :mod:`edsm_qp.modulation.paper`):
 
 1. **Terms.** For every obstacle ``k`` within influence (``ξ_k < 1 - ε``) a single-obstacle
-   EDSM field ``y_k``: rows ``[n̂_k; ē; e]``, ``Λ = diag(ξ_k, 1, η_k)`` — the paper's EDSM with
-   ``m = 1`` — when the nominal field approaches ``k`` (``r_k(f) < 0``); ``y_k = f`` when it
-   leaves (the tail effect).  ``r_i(y) = n̂_iᵀ y + ∂_t h_i / |n_i|`` is the normalised rate.
+   EDSM field: rows ``[n̂_k; ē; e]``, ``Λ = diag(ξ_k, 1, η_k)`` — the paper's EDSM with
+   ``m = 1``, ``G_k f = f + N_k + F_k`` (normal row's correction ``N_k = (ξ_k - 1) r_k(f)
+   H⁻¹e_1``, free rows' ``F_k``) — when the nominal field approaches ``k`` (``r_k(f) < 0``):
+   ``y_k = f + N_k + σ_k F_k`` with the tail blend ``σ_k`` (:func:`tail_weight`, 0 at
+   ``r_k(f) = 0``, 1 from ``r_k(f) <= -TAIL_BAND (|f| + |∂_t h_k|/|n_k|)``); ``y_k = f`` when
+   it leaves (the tail effect, now without a jump: ``N_k`` vanishes at ``r_k(f) = 0``).
+   ``r_i(y) = n̂_iᵀ y + ∂_t h_i / |n_i|`` is the normalised rate; ``r_k(y_k) = ξ_k r_k(f)``
+   for any ``σ_k``.
 2. **Blend.** ``y_b = Σ_k ω_k y_k`` with ``ω_k ∝ φ_k / h_k`` (inverse-distance weights), where
    ``φ_k = (1 - ε - ξ_k)/(1 - ε) ∈ (0, 1]`` is the obstacle's *activeness* (1 on the surface, 0
    at the influence boundary).  Every term keeps ``ẋ_U = f_U``, so the blend does; with one
@@ -24,6 +29,9 @@ The rule, **[our choice]** (the paper's rule, the ``m`` nearest approaching obst
    .. math::  r_i(\dot x) \ \ge\ \beta_i = \min(0,\ \xi_i\, r_i(f)) - \kappa_i, \qquad
               \kappa_i = \frac{1 - \varphi_i}{\varphi_i}\,(|f| + |\partial_t h_i|/|n_i|).
 
+   For :class:`~edsm_qp.ExpandedObstacle` balls with unequal gains (upper = their
+   positions, one centre velocity) ``β_i`` is relaxed to the braking fallback ``y_s = [f_U;
+   -μ (f_U - ċ)]``, ``μ = max k`` (:func:`relax`, MATH §3b "Unequal gains").
    If ``y_b`` meets every bound it is the answer; otherwise the lower part is moved by the
    least distance that meets all of them (:func:`edsm_qp.modulation.ldp.ldp`, exact), the upper part
    untouched.  ``κ_i → ∞`` at the influence boundary (a far obstacle never triggers it, so the
@@ -37,11 +45,15 @@ obstacle ``i`` within influence, with ``C`` bounded on compact sets (``|ξ_i r_i
 |r_i(f)|`` and ``(1 - φ_i)/φ_i = O(ξ_i) = O(h_i)``); obstacles out of influence have ``h_i >=
 h_ε > 0``.  The barrier value ``h_i`` therefore cannot cross zero: by the comparison lemma
 ``h_i(t) >= h_i(0) e^{-C t} > 0``.  Feasibility always holds (i) for static obstacles with no
-upper part (``δ = -y_b``, i.e. ``ẋ = 0``, meets every bound ``β_i <= 0``) and (ii) for static
-:class:`~edsm_qp.ExpandedObstacle` balls with ``upper`` = the positions: the lower-part rows are
-the unit directions ``u_i``, and by Farkas' lemma the bounds fail together only if some
-``λ >= 0`` has ``Σ λ_i u_i = 0`` and ``Σ λ_i (β_i - k ḋ_i - |w_⊥i|²/ρ_i) > 0`` — impossible, as
-``Σ λ_i u_i = 0`` forces ``Σ λ_i ḋ_i = Σ λ_i u_iᵀ v = 0`` and the other terms are ``<= 0``.
+upper part (``δ = -y_b``, i.e. ``ẋ = 0``, meets every bound ``β_i <= 0``) and (ii) for
+:class:`~edsm_qp.ExpandedObstacle` balls with ``upper`` = the positions (``f_U = v``), one
+centre velocity ``ċ`` and *any* gains, wherever every ball within influence lies outside its
+expanded radius (``b_i = d_i - R_i - α_i >= 0``; a start outside keeps it, ``b_i(t) >= b_i(0)
+e^{-k_i t}`` while ``h_i > 0``): the fallback ``y_s`` meets every relaxed bound ``β_i'``, and
+``β_i' >= min(β_i, -μ(1 + μ) h_i/|n_i|)`` keeps ``ḣ_i >= -C h_i`` (the proof: MATH §3b; the
+old Farkas argument needed ``Σ λ_i k_i ḋ_i = 0``, true for equal gains only — with equal gains
+nothing is relaxed).  (iii) With an upper part, first order: wherever ``[f_U; 0]`` meets every
+bound (e.g. obstacles whose ``h`` does not depend on the upper states).
 Moving obstacles that squeeze the state, and first-order obstacles whose normal lies in the
 upper span (the paper's "unreachable" case, use an expanded obstacle), can make the bounds
 incompatible: the completion then returns the least violation and the diagnostics say
