@@ -252,9 +252,9 @@ def _scalings(rng, S, d):
 
 
 def _balls_nominal(kp, kd, d):
-    def nominal(Z, act):
+    def nominal(Z, scenes):
         p, v = Z[:, :d], Z[:, d:]
-        return np.hstack([v, -kp[act, None] * p - kd[act, None] * v])
+        return np.hstack([v, -kp[scenes, None] * p - kd[scenes, None] * v])
     return nominal
 
 
@@ -282,26 +282,9 @@ DT, T_FINAL, TOL, FINE_TOL, REFINE = 0.025, 16.0, 5e-3, 1e-6, 6
 
 def _run_families(d, balls, X0, nominal, fams, fam_of, dt, only=None, T=None, dips=None):
     """The scenes (``only``: some of them) integrated, one batch per scale-factor family."""
-    S = X0.shape[0]
-    final = X0.copy()
-    min_h, conv, clear = np.full(S, np.inf), np.zeros(S, bool), np.full(S, np.inf)
-    for g, sc in enumerate(fams):
-        rows = np.flatnonzero(fam_of == g)
-        if only is not None:
-            rows = np.intersect1d(rows, only)
-        if rows.size == 0:
-            continue
-        tmpl = EDSM(balls.obstacles(int(rows[0])), upper=list(range(d)), scaling=sc)
-        st_ = rs.row_settings(tmpl, balls, MU)
-        td: dict[int, float] = {}
-        Xf, mh, cv, cl = rs.integrate(
-            st_, balls, rows, X0[rows], np.zeros(2 * d),
-            lambda Z, act, rows=rows: nominal(Z, rows[act]), T_FINAL if T is None else T, dt,
-            5e-2, t_dip=td)
-        final[rows], min_h[rows], conv[rows], clear[rows] = Xf, mh, cv, cl
-        if dips is not None:
-            dips.update({int(rows[i]): t for i, t in td.items()})
-    return final, min_h, conv, clear
+    return rs.run_families(balls, X0, np.zeros_like(X0), nominal, fams, fam_of,
+                           list(range(d)), dt, T_FINAL if T is None else T, 5e-2, mu=MU,
+                           only=only, dips=dips)
 
 
 @pytest.mark.parametrize("d", [2, 3])
@@ -323,11 +306,12 @@ def test_unequal_gains_second_order_never_enter(d):
     assert clear.min() > 0.0, clear.min()  # no ball is ever entered
     assert min_h.min() >= -TOL, min_h.min()
     deepest = np.argsort(min_h)[:REFINE]
-    for s in deepest[min_h[deepest] < -1e-9]:
-        # the integrator, not the field: a finer step (up to just past the dip) removes it
-        fine = _run_families(d, balls, X0, nominal, fams, fam_of, DT / 5, only=np.array([s]),
-                             T=t_dip.get(int(s), T_FINAL) + 0.5)[1]
-        assert fine[s] >= min(-FINE_TOL, 0.1 * min_h[s]), (s, min_h[s], fine[s])
+    deepest = deepest[min_h[deepest] < -1e-9]
+    if deepest.size:  # the integrator, not the field: a finer step (to past the dip) removes it
+        T = max(t_dip.get(int(s), T_FINAL) for s in deepest) + 0.5
+        fine = _run_families(d, balls, X0, nominal, fams, fam_of, DT / 5, only=deepest, T=T)[1]
+        for s in deepest:
+            assert fine[s] >= min(-FINE_TOL, 0.1 * min_h[s]), (s, min_h[s], fine[s])
     stuck = np.flatnonzero(~conv)
     assert len(stuck) <= 0.05 * S, len(stuck)
     unexplained = []

@@ -70,23 +70,9 @@ def _cylinder_scenes(S, seed):
 
 
 def _run(quad, X0, goal, rate, fams, fam_of, dt, only=None, T=None, dips=None):
-    final = X0.copy()
-    min_h, conv = np.full(len(X0), np.inf), np.zeros(len(X0), bool)
-    for g, sc in enumerate(fams):
-        rows = np.flatnonzero(fam_of == g)
-        if only is not None:
-            rows = np.intersect1d(rows, only)
-        if rows.size == 0:
-            continue
-        st = rs.row_settings(EDSM(quad.obstacles(int(rows[0])), upper=(2,), scaling=sc), quad)
-        td: dict[int, float] = {}
-        Xf, mh, cv, _ = rs.integrate(
-            st, quad, rows, X0[rows], goal[rows],
-            lambda Z, act, rows=rows: -rate[rows[act]] * (Z - goal[rows[act]]),
-            T_FINAL if T is None else T, dt, 2e-2, t_dip=td)
-        final[rows], min_h[rows], conv[rows] = Xf, mh, cv
-        if dips is not None:
-            dips.update({int(rows[i]): t for i, t in td.items()})
+    final, min_h, conv, _ = rs.run_families(
+        quad, X0, goal, lambda Z, sc: -rate[sc] * (Z - goal[sc]), fams, fam_of, (2,), dt,
+        T_FINAL if T is None else T, 2e-2, only=only, dips=dips)
     return final, min_h, conv
 
 
@@ -111,10 +97,12 @@ def test_first_order_with_an_upper_part_never_enters():
     final, min_h, conv = _run(quad, X0, goal, rate, fams, fam_of, DT, dips=t_dip)
     assert min_h.min() >= -TOL, min_h.min()
     deepest = np.argsort(min_h)[:REFINE]
-    for s in deepest[min_h[deepest] < -1e-9]:  # RK4's error, not the field's
-        fine = _run(quad, X0, goal, rate, fams, fam_of, DT / 5, only=np.array([s]),
-                    T=t_dip.get(int(s), T_FINAL) + 0.5)[1]
-        assert fine[s] >= min(-FINE_TOL, 0.1 * min_h[s]), (s, min_h[s], fine[s])
+    deepest = deepest[min_h[deepest] < -1e-9]
+    if deepest.size:  # RK4's error, not the field's: a finer step (to past the dip) removes it
+        T = max(t_dip.get(int(s), T_FINAL) for s in deepest) + 0.5
+        fine = _run(quad, X0, goal, rate, fams, fam_of, DT / 5, only=deepest, T=T)[1]
+        for s in deepest:
+            assert fine[s] >= min(-FINE_TOL, 0.1 * min_h[s]), (s, min_h[s], fine[s])
     # the completion is never infeasible (z_0 = [f_U; 0] meets every bound) on the way
     for s in range(0, S, 25):
         e = EDSM(quad.obstacles(s), upper=(2,), scaling=fams[fam_of[s]])

@@ -183,6 +183,12 @@ def tail_weight(rate: FloatArray, scale: FloatArray) -> FloatArray:
     return tt * tt * (3.0 - 2.0 * tt)
 
 
+def _tail_one(rate: FloatArray, scale: FloatArray | float) -> FloatArray:
+    """:func:`tail_weight` for ``scale > 0`` (the single-state paths: no ``errstate``)."""
+    tt = np.minimum(np.maximum(rate * (-1.0 / TAIL_BAND) / scale, 0.0), 1.0)
+    return tt * tt * (3.0 - 2.0 * tt)
+
+
 def relax(
     bk: Brake, beta: FloatArray, group: NDArray[np.bool_], hp: FloatArray, nh: FloatArray,
     gn: FloatArray, rt: FloatArray, x: FloatArray, f: FloatArray, inv: FloatArray | float,
@@ -487,7 +493,7 @@ def fast_one(
         l = len(st.upper)
         j = np.flatnonzero(app)
         xs, ws, nj, aj, rj = xi[j], w[j], nh[j], a[j], rt[j]
-        wt = ws * tail_weight(rate[j], scale[j])  # the free rows' weight: ω σ
+        wt = ws * _tail_one(rate[j], scale[j])  # the free rows' weight: ω σ (scale > 0)
         eta = 2.0 - np.maximum(xs, 0.0) if sc.eta_is_two_minus_xi else sc.eta_fn(hp[j])
         cj = -(1.0 - xs) * rj
         if l:
@@ -520,8 +526,15 @@ def fast_one(
             y += (wt * B) @ d
     r_y = nh @ y + rt
     beta = bound(xi, phi, rate, scale)
-    if st.brake is not None:  # expanded balls with unequal gains: the certified fallback
-        beta = relax(st.brake, beta, st.brake.group[idx], hp, nh, gn, rt, x, f, inv)
+    bk = st.brake
+    if bk is not None:  # expanded balls with unequal gains: the certified fallback
+        # r_i(y_s) >= β_i on every ball leaves β unchanged (min(β, r(y_s) + extra), extra >= 0)
+        ys = np.zeros(st.dim)
+        fu = f[list(bk.position)]
+        ys[list(bk.position)] = fu
+        ys[list(bk.speed)] = -bk.mu * (fu - bk.cdot * inv)
+        if np.any(bk.group[idx] & (nh @ ys + rt < beta)):
+            beta = relax(bk, beta, bk.group[idx], hp, nh, gn, rt, x, f, inv)
     if np.any(r_y < beta - BOUND_RTOL * scale):
         y = _complete(st, y, nh, beta - r_y)
     return y
@@ -547,8 +560,10 @@ def lean_one(
     ws = 1.0 / w.sum()
     one_m = 1.0 - xi
     fn = math.sqrt(float(f @ f))
+    if fn == 0.0:  # f = 0: the answer is 0 (every bound is 0)
+        return f.copy()
     gn = np.sqrt(gn2)
-    sg = tail_weight(a / gn, np.full(a.shape, fn))
+    sg = _tail_one(a / gn, fn)
     # y_k - f = σ (1 - ξ) f - (1 + σ)(1 - ξ) a n / |n|²  (free rows blended by σ)
     y = (1.0 + ws * float((wa * sg) @ one_m)) * f - (ws * wa * one_m * (1.0 + sg) * a / gn2) @ G
     # bounds, multiplied by |n_k|: n_kᵀ y >= min(0, ξ a) - (1 - φ)/φ |f| |n_k|

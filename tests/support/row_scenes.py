@@ -20,7 +20,7 @@ import dataclasses
 
 import numpy as np
 
-from edsm_qp import EDSM, Ellipsoid, ExpandedObstacle, ObstacleSet
+from edsm_qp import EDSM, Ellipsoid, ExpandedObstacle
 from edsm_qp.modulation.common import Brake
 from edsm_qp.modulation.safe import fast_batch
 from edsm_qp.simulate import rk4_stages
@@ -167,6 +167,28 @@ def integrate(st, rows_obj, scene_of, X0, goal, nominal, T, dt, goal_tol, t_dip=
     return X, min_h, conv, clear
 
 
-def real_set(rows_obj, s):
-    """The scene's obstacles as a real :class:`~edsm_qp.ObstacleSet`."""
-    return ObstacleSet(rows_obj.obstacles(s))
+def run_families(rows_obj, X0, goal, nominal, fams, fam_of, upper, dt, T, goal_tol, *,
+                 mu=None, only=None, dips=None):
+    """The scenes (``only``: some of them) integrated by :func:`integrate`, one batch per
+    scale-factor family (``fams[fam_of[s]]`` is scene ``s``'s); ``goal (S, n)``,
+    ``nominal(X, scenes) -> F``.  Returns ``(final, min h, converged, min clearance)`` per
+    scene; ``dips`` (a dict) receives the time of each scene's smallest barrier value."""
+    S = X0.shape[0]
+    final = X0.copy()
+    min_h, conv, clear = np.full(S, np.inf), np.zeros(S, bool), np.full(S, np.inf)
+    for g, sc in enumerate(fams):
+        rows = np.flatnonzero(fam_of == g)
+        if only is not None:
+            rows = np.intersect1d(rows, only)
+        if rows.size == 0:
+            continue
+        st = row_settings(EDSM(rows_obj.obstacles(int(rows[0])), upper=upper, scaling=sc),
+                          rows_obj, mu)
+        td: dict[int, float] = {}
+        Xf, mh, cv, cl = integrate(
+            st, rows_obj, rows, X0[rows], goal[rows],
+            lambda Z, act, rows=rows: nominal(Z, rows[act]), T, dt, goal_tol, t_dip=td)
+        final[rows], min_h[rows], conv[rows], clear[rows] = Xf, mh, cv, cl
+        if dips is not None:
+            dips.update({int(rows[i]): t for i, t in td.items()})
+    return final, min_h, conv, clear
