@@ -563,9 +563,15 @@ def lean_one(
     if fn == 0.0:  # f = 0: the answer is 0 (every bound is 0)
         return f.copy()
     gn = np.sqrt(gn2)
-    sg = _tail_one(a / gn, fn)
-    # y_k - f = σ (1 - ξ) f - (1 + σ)(1 - ξ) a n / |n|²  (free rows blended by σ)
-    y = (1.0 + ws * float((wa * sg) @ one_m)) * f - (ws * wa * one_m * (1.0 + sg) * a / gn2) @ G
+    tt = a * (-1.0 / (TAIL_BAND * fn)) / gn  # -r(f) / (δ |f|): σ = s(clip(tt, 0, 1))
+    wo = wa * one_m
+    if ((tt > 0.0) & (tt < 1.0)).any():  # some obstacle in the tail band: blend its free rows
+        tt = np.minimum(tt, 1.0)
+        sg = tt * tt * (3.0 - 2.0 * tt)
+        # y_k - f = σ (1 - ξ) f - (1 + σ)(1 - ξ) a n / |n|²  (free rows blended by σ)
+        y = (1.0 + ws * float(wo @ sg)) * f - ((ws * (1.0 + sg)) * wo * a / gn2) @ G
+    else:  # σ = 1 on every approaching obstacle: the paper's terms
+        y = (1.0 + ws * float(wo.sum())) * f - ((2.0 * ws) * wo * a / gn2) @ G
     # bounds, multiplied by |n_k|: n_kᵀ y >= min(0, ξ a) - (1 - φ)/φ |f| |n_k|
     lhs = G @ y
     rhs = np.minimum(0.0, xi * a) - ((1.0 - phi) / phi * fn + BOUND_RTOL * fn) * gn
