@@ -29,6 +29,7 @@ from .errors import (
 )
 from .modulation import DSM, EDSM, EDSMDiagnostics
 from .obstacles import (
+    BrakingBall,
     Ellipsoid,
     ExpandedObstacle,
     HalfSpace,
@@ -45,6 +46,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BatchTrajectory",
+    "BrakingBall",
     "ClutterScene",
     "DSM",
     "EDSM",

@@ -45,6 +45,7 @@ from ._validate import (
 from .errors import InputError, ShapeError
 
 __all__ = [
+    "BrakingBall",
     "Ellipsoid",
     "ExpandedObstacle",
     "FastQuadrics",
@@ -53,7 +54,9 @@ __all__ = [
     "Obstacle",
     "ObstacleSet",
     "Sphere",
+    "braking_barrier",
     "evaluate_obstacles",
+    "viable_start",
 ]
 
 CenterSpec = ArrayLike | Callable[[float], ArrayLike]
@@ -64,6 +67,26 @@ _LOG_CAP = 690.0
 _GRAD_LOG_CAP = 340.0
 #: Step [s] of the central difference used for ``velocity`` of a callable centre.
 _FD_STEP = 1e-6
+
+
+def _state_indices(d: int, position: Sequence[int] | None, speed: Sequence[int] | None,
+                   dim: int | None) -> tuple[tuple[int, ...], tuple[int, ...], int]:
+    """The checked ``(position, speed, dim)`` of a ball in a ``[p; v]`` state (``d``
+    indices each, distinct, ``>= 0``; ``dim`` at least one more than the largest)."""
+    pos = tuple(range(d)) if position is None else as_indices(position, "position")
+    spd = tuple(range(d, 2 * d)) if speed is None else as_indices(speed, "speed")
+    if len(pos) != d or len(spd) != d:
+        raise ShapeError(
+            f"position and speed must list {d} indices each (len(center)), "
+            f"got {len(pos)} and {len(spd)}"
+        )
+    if len(set(pos + spd)) != 2 * d or min(pos + spd) < 0:
+        raise InputError(f"position {pos} and speed {spd} must be distinct indices >= 0")
+    need = max(pos + spd) + 1
+    n = need if dim is None else as_index(dim, "dim")
+    if n < need:
+        raise InputError(f"dim must be >= {need} for indices {pos + spd}, got {dim}")
+    return pos, spd, n
 
 
 class Obstacle(ABC):
@@ -363,21 +386,7 @@ class ExpandedObstacle(Obstacle):
         self.velocity = readonly(
             np.zeros(d) if velocity is None else as_vector(velocity, "velocity", d)
         )
-        pos = tuple(range(d)) if position is None else as_indices(position, "position")
-        spd = tuple(range(d, 2 * d)) if speed is None else as_indices(speed, "speed")
-        if len(pos) != d or len(spd) != d:
-            raise ShapeError(
-                f"position and speed must list {d} indices each (len(center)), "
-                f"got {len(pos)} and {len(spd)}"
-            )
-        if len(set(pos + spd)) != 2 * d or min(pos + spd) < 0:
-            raise InputError(f"position {pos} and speed {spd} must be distinct indices >= 0")
-        need = max(pos + spd) + 1
-        self.dim = need if dim is None else as_index(dim, "dim")
-        if self.dim < need:
-            raise InputError(f"dim must be >= {need} for indices {pos + spd}, got {dim}")
-        self.position = pos
-        self.speed = spd
+        self.position, self.speed, self.dim = _state_indices(d, position, speed, dim)
 
     def center_at(self, t: float = 0.0) -> FloatArray:
         """Ball centre ``c(t)`` [m]."""
@@ -410,6 +419,214 @@ class ExpandedObstacle(Obstacle):
             f"ExpandedObstacle(center={self.center.tolist()}, radius={self.radius:g}, "
             f"k={self.k:g}, alpha={self.alpha:g})"
         )
+
+
+class BrakingBall(Obstacle):
+    r"""The braking barrier of a static ball for a double integrator with box-limited input.
+
+    For a state holding a position ``p`` and a velocity ``v`` (``ṗ = v``, ``v̇ = a``) whose
+    input is bounded by ``|a_j| <= a_max`` on every component, and a static ball of centre
+    ``c`` and radius ``R`` with margin ``α``:
+
+    .. math::  h(p, v) = \operatorname{dist}\bigl(c, [p, e]\bigr) - R - \alpha,
+               \qquad e = p + v \Bigl(\frac{|v|}{2 a_{max}} + \tau\Bigr)
+
+    the distance from the centre to the straight stopping segment of full braking, lengthened
+    by the look-ahead ``τ |v|``, less ``R + α``.  ``h >= 0`` implies ``|p − c| >= R + α``
+    (``p`` is on the segment).
+
+    **Theorem (full braking keeps every such barrier; MATH "Input limits: braking
+    barriers").**  The brake ``a_b = −a_max v/|v|`` (``0`` at ``v = 0``) is admissible
+    (``|a_b,j| = a_max |v_j|/|v| <= a_max``).  Under it ``d(v|v|)/dt = −2 a_max v`` and
+    ``d(τ v)/dt = −τ a_max v/|v|``, so ``ė = −τ a_max v/|v|``: the end ``e`` moves back along
+    the segment towards ``p`` while ``p`` moves along it towards ``e`` (at ``v = 0`` both
+    rest).  The segment at a later time is a subset of the earlier one, so
+    ``dist(c, [p, e])`` — hence ``h`` — is non-decreasing, for *every* ball at once (the
+    brake does not depend on the ball).  Where ``v ≠ 0`` and ``c ∉ [p, e]``, ``h`` is C¹
+    (distance to a convex set, envelope theorem): ``∇_p h = n̂``,
+    ``∇_v h = s* Jᵀ n̂``, with ``n̂`` the unit vector from ``c`` to the closest point
+    ``p + s* (e − p)`` and ``J = ∂e/∂v = (|v|/(2 a_max) + τ) I + v vᵀ/(2 a_max |v|)``; along
+    the brake ``ḣ = (1 − s*) n̂ᵀ v − s* τ a_max n̂ᵀ v/|v| >= 0`` (the rate of the distance to
+    a shrinking, nested segment).  At ``v = 0`` the segment is the point ``p`` and ``h`` is
+    ``min(|p − c|, |e − c|) − R − α`` near it, a minimum of two C¹ pieces; the piece of ``e``
+    is the binding one (its ``∇_v h = τ n̂``; the piece of ``p`` has ``ḣ = n̂ᵀ v = 0``
+    there), and it is the one evaluated (``s* = 1``), so a row keeps the minimum (Glotfelter,
+    Cortés & Egerstedt, "Nonsmooth barrier functions", IEEE L-CSS 2017).  Hence at any state
+    with every ``h_i >= 0``, the rate bounds ``∇h_iᵀ ẋ >= β_i`` with ``β_i <= 0``
+    (``β_i = −γ h_i`` of ``rows="cbf"``, ``min(ξ ḣ_i⁰, −γ h_i)`` of ``rows="edsm"``) are met
+    together by ``ẋ = (v, a_b)`` within the box, for any number of balls: the filter's QP is
+    feasible without slack and the closed loop keeps ``ḣ_i >= −γ h_i``, so
+    ``h_i(t) >= h_i(0) e^{−γ t} >= 0`` (comparison lemma) and no ball is entered.
+    ``{x : h_i(x) >= 0 ∀ i}`` is the set of starts the filter certifies
+    (:func:`viable_start`).  Assumptions: ``ṗ = v`` exactly (the filter's upper part is the
+    positions, with ``f_U(x) = v``), ``v̇ = a`` with ``|a_j| <= a_max``, static balls.  A
+    start outside the set may still be saved (the set is part of the viability kernel:
+    straight-line braking only); there the filter may need slack, and says so.
+
+    **Why the look-ahead ``τ`` [our choice].**  With ``τ = 0`` the barrier's input gradient
+    ``∇_v h`` vanishes at ``v = 0``: a state at rest on ``h = 0`` with the nominal pushing
+    into the ball is a sliding stop whose brake switches sign at ``v = 0``, and a sampled
+    loop chatters through it (RK4 at dt = 0.02 s dipped to ``h = −0.02``, shrinking only like
+    dt).  ``τ > 0`` gives the rows authority ``τ`` at rest, so the stop is approached
+    smoothly; it costs a ``τ |v|`` longer segment.
+
+    Parameters
+    ----------
+    center
+        Ball centre [m], shape ``(d,)``.
+    radius
+        Ball radius ``R > 0`` [m].
+    a_max
+        Braking acceleration ``a_max > 0`` [m/s^2]: at most the smallest bound of the input box
+        over the velocity components.
+    alpha
+        Margin ``α >= 0`` [m]. Default 0.
+    lookahead
+        ``τ >= 0`` [s]. Default 0.1.
+    position, speed
+        State indices of ``p`` and ``v`` (``d`` each). Default ``0..d-1`` and ``d..2d-1``.
+    dim
+        State dimension ``n``. Default: one more than the largest index used.
+    """
+
+    def __init__(
+        self,
+        center: ArrayLike,
+        radius: float,
+        a_max: float,
+        alpha: float = 0.0,
+        lookahead: float = 0.1,
+        position: Sequence[int] | None = None,
+        speed: Sequence[int] | None = None,
+        dim: int | None = None,
+    ) -> None:
+        c = as_vector(center, "center")
+        d = c.shape[0]
+        self.center = readonly(c)
+        self.radius = positive(radius, "radius", " [m]")
+        self.a_max = positive(a_max, "a_max", " [m/s^2]")
+        self.alpha = nonnegative(alpha, "alpha", " [m]")
+        self.lookahead = nonnegative(lookahead, "lookahead", " [s]")
+        self.position, self.speed, self.dim = _state_indices(d, position, speed, dim)
+
+    @classmethod
+    def from_expanded(cls, obstacle: ExpandedObstacle, a_max: float,
+                      lookahead: float = 0.1) -> BrakingBall:
+        """The braking barrier of a static :class:`ExpandedObstacle`'s ball (same centre,
+        radius, ``α`` and state indices; its ``k`` has no part in it)."""
+        if not isinstance(obstacle, ExpandedObstacle):
+            raise InputError(f"a braking barrier needs an ExpandedObstacle, got {obstacle!r}")
+        if np.any(obstacle.velocity != 0.0):
+            raise InputError(f"a braking barrier needs a static ball, {obstacle!r} moves with "
+                             f"velocity {obstacle.velocity.tolist()}")
+        return cls(obstacle.center, obstacle.radius, a_max, obstacle.alpha, lookahead,
+                   obstacle.position, obstacle.speed, obstacle.dim)
+
+    def fallback_normal(self) -> FloatArray:
+        e = np.zeros(self.dim)
+        e[self.speed[0]] = 1.0
+        return e
+
+    def _evaluate(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        h, gp, gv = braking_barrier(X[:, None, self.position] - self.center,
+                                    X[:, None, self.speed], self.radius + self.alpha,
+                                    self.a_max, self.lookahead)
+        g = np.zeros_like(X)
+        g[:, self.position] = gp[:, 0]
+        g[:, self.speed] = gv[:, 0]
+        return h[:, 0], g, np.zeros(X.shape[0])
+
+    def __repr__(self) -> str:
+        return (
+            f"BrakingBall(center={self.center.tolist()}, radius={self.radius:g}, "
+            f"a_max={self.a_max:g}, alpha={self.alpha:g}, lookahead={self.lookahead:g})"
+        )
+
+
+def braking_barrier(
+    P: FloatArray, V: FloatArray, margin: ArrayLike, a_max: ArrayLike, lookahead: ArrayLike
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The braking barrier of :class:`BrakingBall` and its gradient, vectorised (the
+    reference; the single state's fast path is held equal to it by a test).
+
+    ``P (..., d)`` the positions relative to the centres, ``V (..., d)`` the velocities (each
+    broadcast against the other), ``margin = R + α`` [m], ``a_max`` [m/s^2] and
+    ``lookahead`` ``τ`` [s] broadcast against ``P[..., 0]``.  Returns ``h (...)``,
+    ``∂h/∂p (..., d)``, ``∂h/∂v (..., d)``.  At ``v = 0`` the end piece (``s* = 1``) is
+    evaluated (the class docstring); where the centre lies on the segment
+    (``h = −R − α``) the gradient is the unit vector of the first axis (never NaN).
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        sp = np.sqrt((V * V).sum(axis=-1))[..., None]
+        inv_2a = 0.5 / np.asarray(a_max, dtype=float)[..., None]
+        cv = sp * inv_2a + np.asarray(lookahead, dtype=float)[..., None]
+        W = V * cv  # e − p
+        ww = (W * W).sum(axis=-1)
+        rw = (P * W).sum(axis=-1)
+        s = np.where(ww > 0.0, np.clip(-rw / np.where(ww > 0.0, ww, 1.0), 0.0, 1.0), 1.0)
+        Q = P + s[..., None] * W
+        rho, U, _ = _radial(Q, 1e-300)
+        vu = (V * U).sum(axis=-1)[..., None]
+        gv = s[..., None] * (cv * U + V * vu * inv_2a / np.where(sp > 0.0, sp, 1.0))
+    return rho - np.asarray(margin, dtype=float), U, gv
+
+
+def _index(ix: list[int]) -> slice | list[int]:
+    """A slice for contiguous increasing indices (cheaper than a fancy index), else them."""
+    return slice(ix[0], ix[-1] + 1) if ix == list(range(ix[0], ix[-1] + 1)) else ix
+
+
+def _braking_one(
+    x: FloatArray, pos: slice | list[int], spd: slice | list[int], C: FloatArray,
+    margin: FloatArray, inv_2a: FloatArray, tau: FloatArray, N: int, n: int,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`braking_barrier` of ``N`` balls at one state ``x (n,)`` (the single call's fast
+    path, held equal to it in ``tests/test_limits_braking.py``): ``h (N,)``, ``grad (N, n)``,
+    ``dhdt (N,)`` (zeros)."""
+    P = x[pos] - C
+    v = x[spd]
+    sp = math.sqrt(float(v @ v))
+    cv = sp * inv_2a + tau  # (N,): e − p = cv v
+    if sp > 0.0:
+        # s* = clip(−P·(e − p) / |e − p|², 0, 1) = clip(−P·v / (cv |v|²), 0, 1)
+        s = np.clip((P @ v) / (-(sp * sp) * cv), 0.0, 1.0)
+        Q = P + (s * cv)[:, None] * v
+    else:  # at rest: the end piece, Q = P
+        s, Q = np.ones(N), P
+    rho = np.sqrt((Q * Q).sum(axis=1))
+    if not rho.min() > 0.0:  # a centre on the segment: the reference (first axis, no NaN)
+        h, gp, gv = braking_barrier(P, v, margin, 0.5 / inv_2a, tau)
+        U, gvel = gp, gv
+    else:
+        h = rho - margin
+        U = Q / rho[:, None]
+        gvel = (s * cv)[:, None] * U
+        if sp > 0.0:
+            gvel += (s * inv_2a * (U @ v) / sp)[:, None] * v
+    G = np.zeros((N, n))
+    G[:, pos] = U
+    G[:, spd] = gvel
+    return h, G, np.zeros(N)
+
+
+def viable_start(obstacles: Sequence[Obstacle] | ObstacleSet, x: ArrayLike, a_max: float,
+                 t: float = 0.0, tol: float = 0.0,
+                 lookahead: float = 0.1) -> bool | NDArray[np.bool_]:
+    """Whether ``x`` (``(n,)``, or a batch ``(K, n)``) lies in the set that full braking at
+    ``a_max`` [m/s^2] keeps clear of every ball (:class:`BrakingBall`'s theorem): every
+    braking barrier (look-ahead ``lookahead`` [s]) ``>= −tol`` [m].  ``obstacles``: static
+    :class:`ExpandedObstacle` (their balls) or :class:`BrakingBall` (their own ``a_max`` and
+    look-ahead).  Use it for EDSM or any controller whose acceleration is bounded by
+    ``a_max``: from a start where it is False, braking alone cannot be shown to avoid
+    every ball."""
+    a = positive(a_max, "a_max", " [m/s^2]")
+    obs = obstacles.obstacles if isinstance(obstacles, ObstacleSet) else tuple(obstacles)
+    balls = [o if isinstance(o, BrakingBall)
+             else BrakingBall.from_expanded(o, a, lookahead)  # type: ignore[arg-type]
+             for o in obs]
+    H = evaluate_obstacles(balls, x, t)[0]
+    ok = np.asarray(np.asarray(H >= -nonnegative(tol, "tol", " [m]")).all(axis=-1))
+    return bool(ok) if ok.ndim == 0 else ok
 
 
 @dataclass(frozen=True)
@@ -483,6 +700,26 @@ class ObstacleSet:
              np.array([obs[i].k for i in ix]))  # type: ignore[attr-defined]
             for (pos, spd), ix in groups.items()
         ]
+        # braking barriers sharing position/speed indices: one vectorised evaluation
+        brk: dict[tuple[tuple[int, ...], tuple[int, ...]], list[int]] = {}
+        for i, o in enumerate(obs):
+            if type(o) is BrakingBall:
+                brk.setdefault((o.position, o.speed), []).append(i)
+        self._brake_groups = [
+            (np.array(ix, dtype=int), list(pos), list(spd),
+             np.array([obs[i].center for i in ix]),  # type: ignore[attr-defined]
+             np.array([obs[i].radius + obs[i].alpha for i in ix]),  # type: ignore[attr-defined]
+             np.array([obs[i].a_max for i in ix]),  # type: ignore[attr-defined]
+             np.array([obs[i].lookahead for i in ix]))  # type: ignore[attr-defined]
+            for (pos, spd), ix in brk.items()
+        ]
+        brake = {i for ix in brk.values() for i in ix}
+        #: every obstacle a braking barrier on the same indices: the single state's own path
+        self._one_brake: tuple[Any, ...] | None = None
+        if len(brk) == 1 and len(brake) == len(obs):
+            _, pos_b, spd_b, C_b, m_b, a_b, tau_b = self._brake_groups[0]
+            self._one_brake = (_index(pos_b), _index(spd_b), C_b, m_b, 0.5 / a_b, tau_b,
+                               len(obs), self.dim)
         # rotated ellipsoids and superquadrics with linear motion: one vectorised evaluation
         gen = [
             i for i, o in enumerate(obs)
@@ -510,7 +747,8 @@ class ObstacleSet:
                 np.array([obs[i].normal for i in hs]),  # type: ignore[attr-defined]
                 np.array([obs[i].offset for i in hs]),  # type: ignore[attr-defined]
             )
-        self._slow = sorted(set(range(len(obs))) - set(fast) - set(exp) - set(gen) - set(hs))
+        self._slow = sorted(set(range(len(obs))) - set(fast) - set(exp) - set(gen) - set(hs)
+                            - brake)
         self._moving = False
         self._last: tuple[tuple[bytes, float], tuple[FloatArray, FloatArray, FloatArray]] | None
         self._last = None
@@ -521,7 +759,7 @@ class ObstacleSet:
             self._inv_a = 1.0 / np.array([e.axes for e in el])  # type: ignore[attr-defined]
             self._moving = bool(np.any(self._V != 0.0))
             self._two_inv_a = 2.0 * self._inv_a
-        self._all_fast = len(self._slow) == 0 and not exp and not gen and not hs
+        self._all_fast = len(self._slow) == 0 and not exp and not gen and not hs and not brake
         #: every obstacle is a HalfSpace (then ``_half[0]`` is ``0, 1, ..., N - 1``)
         self._all_half = bool(hs) and len(hs) == len(obs)
         #: some obstacle may have ∂h/∂t != 0 (moving quadrics or balls, or any other kind)
@@ -599,6 +837,14 @@ class ObstacleSet:
         for grp in self._exp_groups:
             ix = grp[0]
             H[:, ix], Gr[:, ix], Ht[:, ix] = _eval_expanded(X, t, *grp[1:])
+        for ix, pos, spd, C, margin, a, tau in self._brake_groups:
+            H[:, ix], gp, gv = braking_barrier(X[:, None, pos] - C, X[:, None, spd], margin, a,
+                                               tau)
+            g = np.zeros((K, ix.size, n))
+            g[:, :, pos] = gp
+            g[:, :, spd] = gv
+            Gr[:, ix] = g
+            Ht[:, ix] = 0.0
         for i in self._slow:
             h1, g1, ht1 = self.obstacles[i]._evaluate(X, t)
             H[:, i] = h1
@@ -623,6 +869,8 @@ class ObstacleSet:
         return out
 
     def _evaluate_one(self, x: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        if self._one_brake is not None:
+            return _braking_one(x, *self._one_brake)
         if self._all_fast:
             C = self._C0 + self._V * t if self._moving else self._C0
             S = (x - C) * self._inv_a

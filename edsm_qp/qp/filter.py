@@ -76,7 +76,14 @@ from edsm_qp.qp.rescue import (
     daqp_rescue,
 )
 from edsm_qp.qp.result import FilterBatchResult, FilterResult
-from edsm_qp.qp.rows import batch_rows, load_native_obstacles, row_bounds, unit_rows
+from edsm_qp.qp.rows import (
+    batch_rows,
+    input_rows,
+    input_rows_batch,
+    load_native_obstacles,
+    row_bounds,
+    unit_rows,
+)
 
 # the QP's data and the rescue's limits are defined in edsm_qp.qp.problem and .rescue; their
 # names stay importable from here
@@ -172,6 +179,18 @@ class SafetyFilter:
         limit keeps the call in Python (no compiled rows).  Default None (no limit).  Not
         measured by an external clock: a call can exceed it by the row assembly and one
         solver iteration.
+    limit_aware : bool
+        Keep barriers the limited input can keep **[our choice: full-braking barriers]**:
+        every obstacle must be a static :class:`~edsm_qp.ExpandedObstacle` (or a
+        :class:`~edsm_qp.BrakingBall`) with its positions in ``upper`` and its velocities in
+        the lower part, and ``input_limits`` finite there; each ball's row is then its
+        braking barrier ``dist(c, [p, p + v|v|/(2 a_max)]) − R − α`` with ``a_max`` the
+        smallest bound of the box over the velocity components (the ball's ``k`` has no part
+        in it).  Theorem (:class:`~edsm_qp.BrakingBall`, MATH "Input limits"): at a state
+        where every braking barrier is ``>= 0`` the rows are met together inside the box, so
+        the closed loop (``ṗ = v`` exact, static balls) never enters a ball;
+        :attr:`FilterResult.viable` says per call whether the state is in that set.  Default
+        False (the obstacles' own barriers, ``viable`` None).
     **solver_settings
         For OSQP: overrides of :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS` (``eps_abs``,
         ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``...); a bad name or
@@ -236,6 +255,7 @@ class SafetyFilter:
         feasible_shortcut: bool = False,
         rescue: bool = True,
         time_limit: float | None = None,
+        limit_aware: bool = False,
         **solver_settings: Any,
     ) -> None:
         self.feasible_shortcut = bool(feasible_shortcut)
@@ -255,6 +275,7 @@ class SafetyFilter:
         slack_weight = positive(slack_weight, "slack_weight", " [-]")
         slack_linear = nonnegative(slack_linear, "slack_linear", " [-]")
         lb, ub = self._set_limits(input_limits, rate_limit, dt)
+        self._set_braking(limit_aware)
         w = np.ones(n) if weights is None else check_vector("weights", weights, n)
         self._set_reference(reference, scaling)
         self.spec = ProjectionSpec(
@@ -299,6 +320,19 @@ class SafetyFilter:
         self._rate, self.dt = rate_bounds(rate_limit, dt, len(self.lower))
         self.rate_limit = None if self._rate is None else self._rate / self.dt  # type: ignore[operator]
         return lb, ub
+
+    def _set_braking(self, limit_aware: bool) -> None:
+        """``limit_aware``: the obstacles' braking barriers (:mod:`edsm_qp.qp.braking`)."""
+        self.limit_aware = bool(limit_aware)
+        self.braking_accel: float | None = None
+        self._brake: Any = None
+        if self.limit_aware:
+            from edsm_qp.qp.braking import braking_set
+
+            self._brake = braking_set(self._oset, self.upper, self.lower, self.input_limits)
+            self._oset = self._brake.oset
+            self.obstacles = self._oset.obstacles
+            self.braking_accel = self._brake.a_max
 
     def _set_reference(self, reference: Any, scaling: Any) -> None:
         """Check and store the reference and the scale factors ``ξ`` of the "edsm" rows."""
@@ -451,11 +485,13 @@ class SafetyFilter:
         """Rows and box of one call, written into preallocated buffers (valid until the next
         call; :meth:`problem_data` copies them)."""
         H, Gr, Ht = self._oset.evaluate_one(x, t)
+        target = row_bounds(H, Gr, Ht, f, self._neg_gamma, self._xi_fn, self._xi)
+        if self._brake is not None:  # limit-aware rows: on the input (rows.input_rows)
+            Gr, target = input_rows(Gr, target, f, self._up)
         # far from an obstacle (|x|, |f| ~ 1e200) a product may overflow to ±inf; the row
         # bound is a minimum, so only a bound of +inf or NaN is an error (checked below)
         with np.errstate(over="ignore", invalid="ignore"):
             norm = np.sqrt((Gr * Gr).sum(axis=1))
-        target = row_bounds(H, Gr, Ht, f, self._neg_gamma, self._xi_fn, self._xi)
         if not (all(v < math.inf for v in target.tolist())  # +inf or NaN; -inf: inactive
                 and all(v < math.inf for v in norm.tolist())):
             raise NonFiniteError(
@@ -540,12 +576,16 @@ class SafetyFilter:
             if isinstance(out, FilterResult):
                 if self._rate is not None:
                     self._z_prev = out.value
+                if self._brake is not None:
+                    self._brake.mark(out, self._oset.evaluate_one(xa, tf)[0], xa, fa)
                 return out
             failed = out
         d = self._data(xa, fa, tf, r, zp)
         res = self._solve(d, t0, t1, t2, failed)
         if self._rate is not None:
             self._z_prev = res.value
+        if self._brake is not None:
+            self._brake.mark(res, self._oset.evaluate_one(xa, tf)[0], xa, fa)
         return res
 
     def _filter_native(
@@ -577,8 +617,10 @@ class SafetyFilter:
             rows: tuple[Any, ...] = (x, f, t)
         else:
             H, Gr, Ht = self._oset.evaluate_one(x, t)
-            rows = (np.ascontiguousarray(Gr),
-                    row_bounds(H, Gr, Ht, f, self._neg_gamma, self._xi_fn, self._xi))
+            target = row_bounds(H, Gr, Ht, f, self._neg_gamma, self._xi_fn, self._xi)
+            if self._brake is not None:  # limit-aware rows: on the input (rows.input_rows)
+                Gr, target = input_rows(Gr, target, f, self._up)
+            rows = (np.ascontiguousarray(Gr), target)
         if not self._native_osqp:  # solver="exact": the whole call in C
             call = ws.call if self._fused else ws.call_rows
             code, iters, scale = call(*rows, r, zl, zu, out, outb)
@@ -714,6 +756,8 @@ class SafetyFilter:
                 raise NonFiniteError("reference returned non-finite values")
         Gr, target, norm = batch_rows(self._oset, Xa, Fa, tf, self._neg_gamma, self._xi_fn,
                                       self._xi)
+        if self._brake is not None:  # limit-aware rows: on the input (rows.input_rows)
+            Gr, target, norm = input_rows_batch(Gr, target, Fa, self._up)
         lb, ub = self.input_limits
         zl = np.empty((K, n))
         zu = np.empty((K, n))
@@ -728,8 +772,11 @@ class SafetyFilter:
             out = solve_states_compiled(ws, R, Fa, Gr, target, norm, zl, zu,
                                         self._batch_numpy)
         value, status, slack, active, violated, solver, scale, iters = out
+        viable = None
+        if self._brake is not None:
+            viable = self._brake.viable_batch(self._oset.evaluate_batch(Xa, tf)[0], Xa, Fa)
         return FilterBatchResult(value, R, status, slack, active, violated, solver, scale, iters,
-                                 time.perf_counter() - t0)
+                                 time.perf_counter() - t0, viable)
 
     def _new_workspace(self) -> Any:
         """A compiled workspace for this filter's QP, or None without the extension."""

@@ -62,6 +62,11 @@ class FilterResult:
         The call's scale ``σ`` [units of ``value``]: the filter solved the problem divided by
         ``σ``, and the tolerances of :attr:`violated` and :attr:`active` are relative to it
         (1.0 where no normalisation was made).
+    viable : bool or None
+        With ``SafetyFilter(limit_aware=True)``: True if the state lies in the set the limited
+        input can keep (every braking barrier ``>= −1e-9`` [m] and ``f_U(x) = v``, the
+        theorem of :class:`~edsm_qp.BrakingBall`), so no ball is entered from it; False
+        outside it (the rows may then need slack).  None for any other filter.
     """
 
     value: np.ndarray
@@ -77,6 +82,7 @@ class FilterResult:
     total_time: float = 0.0
     solver: str = ""
     scale: float = 1.0
+    viable: bool | None = None
 
     @property
     def velocity(self) -> np.ndarray:
@@ -125,6 +131,8 @@ class FilterBatchResult:
         ``(K,)`` int, working-set iterations (plus DAQP's where it answered).
     total_time : float
         [s] wall time of the whole batch call.
+    viable : numpy.ndarray or None
+        ``(K,)`` bool, :attr:`FilterResult.viable` per state (None unless ``limit_aware``).
     """
 
     value: np.ndarray
@@ -137,6 +145,7 @@ class FilterBatchResult:
     scale: np.ndarray
     iterations: np.ndarray
     total_time: float
+    viable: np.ndarray | None = None
 
     @property
     def velocity(self) -> np.ndarray:

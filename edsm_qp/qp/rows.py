@@ -39,6 +39,8 @@ __all__ = [
     "PATHS",
     "RowSpec",
     "batch_rows",
+    "input_rows",
+    "input_rows_batch",
     "load_native_obstacles",
     "row_bounds",
     "row_bounds_batch",
@@ -133,6 +135,30 @@ def batch_rows(
         raise NonFiniteError(f"the obstacle rows of state {k} (x={X[k].tolist()}, "
                              f"f_x={F[k].tolist()}) overflow float64")
     return Gr, target, norm
+
+
+def input_rows(Gr: np.ndarray, target: np.ndarray, f: np.ndarray,
+               upper: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The rows written on the input: the fixed upper part ``z_U = f_U`` moved to the bound,
+    ``(Gr with the upper columns 0 (N, n), target − Gr_U f_U (N,))`` — the same constraint,
+    whose unit normal (:func:`unit_rows`) is then the input's, so the slack's exact penalty
+    and the call scale are in input units (``SafetyFilter(limit_aware=True)``,
+    **[our choice]**: rows whose input part is small, such as a braking barrier with a short
+    stopping segment, are otherwise left slack by the penalty although the limits allow them
+    to be met).  A row with no input part is then inactive (it cannot be moved)."""
+    Gi = Gr.copy()
+    Gi[:, upper] = 0.0
+    return Gi, target - Gr[:, upper] @ f[upper]
+
+
+def input_rows_batch(Gr: np.ndarray, target: np.ndarray, F: np.ndarray,
+                     upper: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`input_rows` for ``K`` states (``Gr (K, N, n)``, ``target (K, N)``,
+    ``F (K, n)``); returns ``(Gr, target, norm (K, N))``."""
+    Gi = Gr.copy()
+    Gi[:, :, upper] = 0.0
+    t = target - np.einsum("kiu,ku->ki", Gr[:, :, upper], F[:, upper])
+    return Gi, t, np.sqrt((Gi * Gi).sum(axis=2))
 
 
 def unit_rows(target: np.ndarray, Gr: np.ndarray, norm: np.ndarray, G: np.ndarray,
