@@ -69,6 +69,12 @@ _GRAD_LOG_CAP = 340.0
 _FD_STEP = 1e-6
 
 
+def _ball(center: ArrayLike, radius: float, alpha: float) -> tuple[FloatArray, float, float]:
+    """The checked ``(centre (d,) read-only, R > 0, α >= 0)`` of a ball [m]."""
+    return (readonly(as_vector(center, "center")), positive(radius, "radius", " [m]"),
+            nonnegative(alpha, "alpha", " [m]"))
+
+
 def _state_indices(d: int, position: Sequence[int] | None, speed: Sequence[int] | None,
                    dim: int | None) -> tuple[tuple[int, ...], tuple[int, ...], int]:
     """The checked ``(position, speed, dim)`` of a ball in a ``[p; v]`` state (``d``
@@ -377,12 +383,9 @@ class ExpandedObstacle(Obstacle):
         speed: Sequence[int] | None = None,
         dim: int | None = None,
     ) -> None:
-        c = as_vector(center, "center")
-        d = c.shape[0]
-        self.center = readonly(c)
-        self.radius = positive(radius, "radius", " [m]")
+        self.center, self.radius, self.alpha = _ball(center, radius, alpha)
+        d = self.center.shape[0]
         self.k = positive(k, "k", " [1/s]")
-        self.alpha = nonnegative(alpha, "alpha", " [m]")
         self.velocity = readonly(
             np.zeros(d) if velocity is None else as_vector(velocity, "velocity", d)
         )
@@ -483,10 +486,9 @@ class BrakingBall(Obstacle):
         Margin ``α >= 0`` [m]. Default 0.
     lookahead
         ``τ >= 0`` [s]. Default 0.1.
-    position, speed
-        State indices of ``p`` and ``v`` (``d`` each). Default ``0..d-1`` and ``d..2d-1``.
-    dim
-        State dimension ``n``. Default: one more than the largest index used.
+    position, speed, dim
+        The state's indices of ``p`` and ``v`` and its dimension, as for
+        :class:`ExpandedObstacle`.
     """
 
     def __init__(
@@ -496,18 +498,16 @@ class BrakingBall(Obstacle):
         a_max: float,
         alpha: float = 0.0,
         lookahead: float = 0.1,
+        *,
         position: Sequence[int] | None = None,
         speed: Sequence[int] | None = None,
         dim: int | None = None,
     ) -> None:
-        c = as_vector(center, "center")
-        d = c.shape[0]
-        self.center = readonly(c)
-        self.radius = positive(radius, "radius", " [m]")
+        self.center, self.radius, self.alpha = _ball(center, radius, alpha)
         self.a_max = positive(a_max, "a_max", " [m/s^2]")
-        self.alpha = nonnegative(alpha, "alpha", " [m]")
         self.lookahead = nonnegative(lookahead, "lookahead", " [s]")
-        self.position, self.speed, self.dim = _state_indices(d, position, speed, dim)
+        self.position, self.speed, self.dim = _state_indices(self.center.shape[0], position,
+                                                             speed, dim)
 
     @classmethod
     def from_expanded(cls, obstacle: ExpandedObstacle, a_max: float,
@@ -520,12 +520,9 @@ class BrakingBall(Obstacle):
             raise InputError(f"a braking barrier needs a static ball, {obstacle!r} moves with "
                              f"velocity {obstacle.velocity.tolist()}")
         return cls(obstacle.center, obstacle.radius, a_max, obstacle.alpha, lookahead,
-                   obstacle.position, obstacle.speed, obstacle.dim)
+                   position=obstacle.position, speed=obstacle.speed, dim=obstacle.dim)
 
-    def fallback_normal(self) -> FloatArray:
-        e = np.zeros(self.dim)
-        e[self.speed[0]] = 1.0
-        return e
+    fallback_normal = ExpandedObstacle.fallback_normal
 
     def _evaluate(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         h, gp, gv = braking_barrier(X[:, None, self.position] - self.center,
