@@ -57,7 +57,7 @@ def test_barrier_is_the_distance_to_the_stopping_segment(vals, a, tau, R, alpha)
     assert h <= np.linalg.norm(x[:2] - c) - R - alpha + 1e-12  # p is on the segment
 
 
-@settings(max_examples=150, deadline=None, derandomize=True)
+@settings(max_examples=300, deadline=None, derandomize=True)
 @given(st.lists(fin, min_size=6, max_size=6), st.floats(0.5, 3.0), st.floats(0.0, 0.5))
 def test_gradient_matches_finite_differences(vals, a, tau) -> None:
     c, x = np.array(vals[:2]), np.array(vals[2:])
@@ -65,11 +65,11 @@ def test_gradient_matches_finite_differences(vals, a, tau) -> None:
     h, g, ht = o.evaluate(x)
     if np.linalg.norm(x[2:]) < 1e-3 or h < -0.55:  # the kink at rest; the centre on it
         return
-    eps = 1e-6
+    # a small step: the second derivative jumps where the closest point leaves p (C¹ only)
+    eps = 1e-7
     fd = np.array([(o.h(x + eps * e) - o.h(x - eps * e)) / (2 * eps) for e in np.eye(4)])
-    # the closest point may switch between the interior and an end within ±eps
-    assert np.allclose(g, fd, atol=1e-5) or np.allclose(
-        g, fd, atol=1e-2 * (1 + np.abs(fd).max()))
+    # C¹ away from rest: also where the closest point passes from the interior to an end
+    assert np.allclose(g, fd, rtol=1e-5, atol=1e-5), (g, fd)
     assert ht == 0.0
 
 

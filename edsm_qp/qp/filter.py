@@ -487,7 +487,7 @@ class SafetyFilter:
         H, Gr, Ht = self._oset.evaluate_one(x, t)
         target = row_bounds(H, Gr, Ht, f, self._neg_gamma, self._xi_fn, self._xi)
         if self._brake is not None:  # limit-aware rows: on the input (rows.input_rows)
-            Gr, target = input_rows(Gr, target, f, self._up)
+            Gr, target = input_rows(Gr, target, f, self._up_sl)
         # far from an obstacle (|x|, |f| ~ 1e200) a product may overflow to ±inf; the row
         # bound is a minimum, so only a bound of +inf or NaN is an error (checked below)
         with np.errstate(over="ignore", invalid="ignore"):
@@ -619,7 +619,7 @@ class SafetyFilter:
             H, Gr, Ht = self._oset.evaluate_one(x, t)
             target = row_bounds(H, Gr, Ht, f, self._neg_gamma, self._xi_fn, self._xi)
             if self._brake is not None:  # limit-aware rows: on the input (rows.input_rows)
-                Gr, target = input_rows(Gr, target, f, self._up)
+                Gr, target = input_rows(Gr, target, f, self._up_sl)
             rows = (np.ascontiguousarray(Gr), target)
         if not self._native_osqp:  # solver="exact": the whole call in C
             call = ws.call if self._fused else ws.call_rows
