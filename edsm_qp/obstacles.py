@@ -554,16 +554,16 @@ def braking_barrier(
     (``h = −R − α``) the gradient is the unit vector of the first axis (never NaN).
     """
     with np.errstate(invalid="ignore", divide="ignore"):
-        sp = np.sqrt((V * V).sum(axis=-1))[..., None]
+        sp = np.sqrt(np.einsum("...j,...j->...", V, V))[..., None]
         inv_2a = 0.5 / np.asarray(a_max, dtype=float)[..., None]
         cv = sp * inv_2a + np.asarray(lookahead, dtype=float)[..., None]
         W = V * cv  # e − p
-        ww = (W * W).sum(axis=-1)
-        rw = (P * W).sum(axis=-1)
+        ww = np.einsum("...j,...j->...", W, W)
+        rw = np.einsum("...j,...j->...", P, W)
         s = np.where(ww > 0.0, np.clip(-rw / np.where(ww > 0.0, ww, 1.0), 0.0, 1.0), 1.0)
         Q = P + s[..., None] * W
         rho, U, _ = _radial(Q, 1e-300)
-        vu = (V * U).sum(axis=-1)[..., None]
+        vu = np.einsum("...j,...j->...", V, U)[..., None]
         gv = s[..., None] * (cv * U + V * vu * inv_2a / np.where(sp > 0.0, sp, 1.0))
     return rho - np.asarray(margin, dtype=float), U, gv
 

@@ -160,14 +160,15 @@ class _Loop:
         target = np.where(S["edsm"][:, None], np.minimum(xi * rate, target), target)
         return H, Gr, target, np.sqrt((Gr * Gr).sum(axis=2))
 
-    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(z (K, 4), violated (K, N), braking barriers (K, N))`` at ``X``."""
         F = _nominal(self.S, X)
         H, Gr, target, norm = self.rows(X, F)
         Gr, target, norm = input_rows_batch(Gr, target, F, [0, 1])
         self.zl[:, :2] = self.zu[:, :2] = F[:, :2]
         out = solve_states_compiled(self.ws, F, F, Gr, target, norm, self.zl, self.zu,
                                     _no_rest)
-        return out[0], out[4]
+        return out[0], out[4], H
 
 
 def _no_rest(*args: object) -> tuple[object, ...]:
@@ -199,9 +200,14 @@ def _run(S: dict[str, np.ndarray], dt: float, t_final: float,
     min_h = np.full(K, np.inf)
     min_d = np.full(K, np.inf)
     checked = 0
-    H = loop.rows(X, _nominal(S, X))[0]
-    for step in range(int(round(t_final / dt))):
-        k1, viol = loop(X)
+    n_steps = int(round(t_final / dt))
+    for step in range(n_steps + 1):
+        k1, viol, H = loop(X)
+        np.minimum(min_h, H.min(axis=1), out=min_h)
+        d = np.linalg.norm(X[:, None, :2] - S["C"], axis=2) - S["R"]
+        np.minimum(min_d, d.min(axis=1), out=min_d)
+        if step == n_steps:
+            break
         # in the set (every braking barrier >= 0) the rows are met without slack
         bad = viol.any(axis=1) & (H.min(axis=1) >= 0.0)
         assert not bad.any(), np.flatnonzero(bad)[:5]
@@ -214,10 +220,6 @@ def _run(S: dict[str, np.ndarray], dt: float, t_final: float,
         k3 = loop(X + 0.5 * dt * k2)[0]
         k4 = loop(X + dt * k3)[0]
         X = X + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        H = loop.rows(X, _nominal(S, X))[0]
-        np.minimum(min_h, H.min(axis=1), out=min_h)
-        d = np.linalg.norm(X[:, None, :2] - S["C"], axis=2) - S["R"]
-        np.minimum(min_d, d.min(axis=1), out=min_d)
     return X, min_h, min_d, checked
 
 
