@@ -134,26 +134,27 @@ def test_the_brake_keeps_every_barrier_and_meets_every_row(seed: int) -> None:
     assert (np.diff(Ht, axis=0) >= -1e-12).all()
 
 
-def _scene_filter(seed: int, rows: str, solver: str = "osqp"):
+def _scene_filter(seed: int, rows: str, solver: str = "osqp", d: int = 2):
     rng = np.random.default_rng(seed)
-    N = int(rng.integers(2, 7))
+    N = int(rng.integers(2, 7)) if d == 2 else 12
     a = float(rng.uniform(0.5, 3.0))
-    obs = [ExpandedObstacle(rng.uniform(-4, 4, 2), rng.uniform(0.3, 1.0),
-                            k=rng.uniform(0.5, 2), alpha=rng.uniform(0, 0.3), dim=4)
+    obs = [ExpandedObstacle(rng.uniform(-4, 4, d), rng.uniform(0.3, 1.0),
+                            k=rng.uniform(0.5, 2), alpha=rng.uniform(0, 0.3), dim=2 * d)
            for _ in range(N)]
-    flt = SafetyFilter(obs, upper=[0, 1], input_limits=(-a, a), rows=rows,
+    flt = SafetyFilter(obs, upper=range(d), input_limits=(-a, a), rows=rows,
                        gamma=float(rng.uniform(0.5, 3.0)), limit_aware=True, solver=solver)
     return rng, obs, a, flt
 
 
 def _viable_state(rng, obs, flt, a):
     """A state of the set near a ball, heading at it (so that rows bind)."""
+    d = obs[0].center.shape[0]
     for _ in range(1000):
         o = obs[int(rng.integers(len(obs)))]
-        w = rng.normal(size=2)
+        w = rng.normal(size=d)
         w /= np.linalg.norm(w)
         p = o.center + w * (o.radius + o.alpha + rng.uniform(0.02, 1.0))
-        x = np.concatenate([p, -w * rng.uniform(0.0, 2.0) + rng.normal(size=2) * 0.3])
+        x = np.concatenate([p, -w * rng.uniform(0.0, 2.0) + rng.normal(size=d) * 0.3])
         H = flt._oset.evaluate_one(x, 0.0)[0]
         if H.min() >= 0.0:
             return x, H, -w
@@ -165,10 +166,11 @@ def test_known_answer_against_cvxpy() -> None:
     checked = 0
     for j in range(40):
         rows = "edsm" if j % 2 else "cbf"
+        d = 2 if j % 4 else 3  # 3-D: 12 balls
         rng, obs, a, flt = _scene_filter(SEED + 100 + j, rows, solver="exact" if j % 3 else
-                                         "osqp")
+                                         "osqp", d=d)
         x, H, u = _viable_state(rng, obs, flt, a)
-        f = np.concatenate([x[2:], (u * 2 + rng.normal(size=2)) * a])  # ṗ = v, pushing in
+        f = np.concatenate([x[d:], (u * 2 + rng.normal(size=d)) * a])  # ṗ = v, pushing in
         res = flt.filter(x, f)
         assert res.viable is True and res.status == "solved", res
         # the same QP, written independently: min |z − f|² s.t. z_p = v, |a| <= a_max,
@@ -177,9 +179,9 @@ def test_known_answer_against_cvxpy() -> None:
         beta = -flt.gamma * H
         if rows == "edsm":
             beta = np.minimum(flt.scaling.xi(np.maximum(H, 0.0)) * (Gr @ f), beta)
-        z = cp.Variable(4)
+        z = cp.Variable(2 * d)
         prob = cp.Problem(cp.Minimize(cp.sum_squares(z - f)),
-                          [z[:2] == x[2:], z[2:] <= a, z[2:] >= -a, Gr @ z >= beta])
+                          [z[:d] == x[d:], z[d:] <= a, z[d:] >= -a, Gr @ z >= beta])
         prob.solve(solver="CLARABEL")
         assert prob.status == "optimal"  # feasible, as the theorem says
         assert np.allclose(res.value, z.value, atol=2e-5 * max(1.0, a)), (res.value, z.value)
