@@ -184,13 +184,18 @@ class SafetyFilter:
         every obstacle must be a static :class:`~edsm_qp.ExpandedObstacle` (or a
         :class:`~edsm_qp.BrakingBall`) with its positions in ``upper`` and its velocities in
         the lower part, and ``input_limits`` finite there; each ball's row is then its
-        braking barrier ``dist(c, [p, p + v|v|/(2 a_max)]) − R − α`` with ``a_max`` the
-        smallest bound of the box over the velocity components (the ball's ``k`` has no part
-        in it).  Theorem (:class:`~edsm_qp.BrakingBall`, MATH "Input limits"): at a state
-        where every braking barrier is ``>= 0`` the rows are met together inside the box, so
-        the closed loop (``ṗ = v`` exact, static balls) never enters a ball;
-        :attr:`FilterResult.viable` says per call whether the state is in that set.  Default
-        False (the obstacles' own barriers, ``viable`` None).
+        braking barrier ``dist(c, [p, p + v (|v|/(2 a_max) + τ)]) − R − α`` with ``a_max``
+        the smallest bound of the box over the velocity components and the look-ahead
+        ``τ`` = 0.1 s (:data:`edsm_qp.qp.braking.DEFAULT_LOOKAHEAD`; the ball's ``k`` has no
+        part in it; pass :class:`~edsm_qp.BrakingBall` obstacles for your own ``a_max`` and
+        ``τ``).  Theorem (:class:`~edsm_qp.BrakingBall`, MATH §6b): at a state where every
+        braking barrier is ``>= 0`` the rows are met together inside the box, so the
+        continuous-time closed loop (``ṗ = v`` exact, static balls) never enters a ball;
+        :attr:`FilterResult.viable` says per call whether the state is in that set.  The
+        rows are written on the input (:func:`edsm_qp.qp.rows.input_rows`: the exact
+        penalty in input units); a row with no input part (moving away, or at rest facing
+        away) is then inactive.  Default False (the obstacles' own barriers, ``viable``
+        None).
     **solver_settings
         For OSQP: overrides of :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS` (``eps_abs``,
         ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``...); a bad name or
