@@ -194,8 +194,8 @@ class SafetyFilter:
         :attr:`FilterResult.viable` says per call whether the state is in that set.  The
         rows are written on the input (:func:`edsm_qp.qp.rows.input_rows`: the exact
         penalty in input units); a row with no input part (moving away from its ball: its
-        rate ``n̂ᵀv >= 0`` needs no input) is then inactive.  Default False (the obstacles' own barriers, ``viable``
-        None).
+        rate ``n̂ᵀv >= 0`` needs no input) is then inactive.  Default False (the obstacles'
+        own barriers, ``viable`` None).
     **solver_settings
         For OSQP: overrides of :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS` (``eps_abs``,
         ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``...); a bad name or
