@@ -281,3 +281,4 @@ def test_issue_reproducer_enters_no_ball(a: float) -> None:
             k4 = F(x + dt * k3)
             x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             assert (np.linalg.norm(x[:2] - c, axis=1) >= R).all(), (seed, x)
+

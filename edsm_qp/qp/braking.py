@@ -21,8 +21,8 @@ every ``h_i`` non-decreasing at once, so wherever all ``h_i >= 0`` the filter's 
 
 Compared with the per-obstacle braking-distance barrier ``d − R − α − max(0, −ḋ)²/(2 a_max)``
 **[our choice]**: that barrier is kept by braking *along the line to one centre*; with two
-balls the two brakes differ and need not be jointly admissible, so it gives no
-multi-obstacle theorem.  The straight-line brake is one input for all balls.
+balls the two brakes differ and need not be jointly admissible, so its argument covers one
+obstacle only.  The straight-line brake is one input for all balls.
 """
 
 from __future__ import annotations
