@@ -1,8 +1,8 @@
 """The scenario-kind registry: one record per kind of scenario the comparison runs.
 
-A kind (``"ds"``, ``"uav"``, ``"multirotor"``) says which methods apply, where its built-in
-scenarios come from and how a scenario file of that kind is loaded, which function runs one
-task, which metrics its summary shows (from the metric table
+A kind (``"ds"``, ``"uav"``, ``"multirotor"``, ``"fixedwing"``) says which methods apply, where
+its built-in scenarios come from and how a scenario file of that kind is loaded, which function
+runs one task, which metrics its summary shows (from the metric table
 :data:`~edsm_qp.compare.metrics.METRICS`), what its success rate is, how a sweep of it is
 plotted, and which function draws its figures.  The runner, the CLI and the report only read
 :data:`KINDS`; a new kind is one more record (:func:`register`).
@@ -224,4 +224,29 @@ register(ScenarioKind(
     separate_seeds=True,
     sweep_method="edsm",
     sweep_metrics=_DS_SWEEP,
+))
+register(ScenarioKind(
+    name="fixedwing",
+    heading="Fixed-wing scenarios (JSBSim)",
+    family="uav",
+    builtins="edsm_qp.compare.fixedwing:builtin_fixedwing_scenarios",
+    defaults="edsm_qp.compare.fixedwing:default_fixedwing_scenarios",
+    load="edsm_qp.compare.fixedwing:load_fixedwing_scenario",
+    ready="edsm_qp.compare.fixedwing:require_jsbsim",
+    run="edsm_qp.compare.fixedwing:run_fixedwing",
+    figures="edsm_qp.report.figures_fixedwing:fixedwing_figures",
+    listing="edsm_qp.compare.fixedwing:fixedwing_listing",
+    files="edsm_qp.compare.fixedwing:fixedwing_files",
+    summary=("collisions", ("min_clearance", "min clearance [m]"), "intercepted",
+             "intercept_time", "miss_distance", "peak_load_factor", "peak_bank",
+             ("accel_error", "accel. tracking err. rms [m/s²]"), *_COMMON_TAIL, "max_slack"),
+    success=("intercepted", "intercepted"),
+    clearance_unit="m",
+    separate_seeds=True,
+    sweep_method="pn+edsm",
+    sweep_metrics=("min_clearance", "effort", "intercept_time", "peak_load_factor"),
+    sweep_labels={"min_clearance": "min clearance [m]", "effort": "effort ∫a² dt [m²/s³]",
+                  "intercept_time": "intercept time [s]",
+                  "peak_load_factor": "peak load factor [g]"},
+    param_units={"tau": "-", "alpha": "m", "k": "1/s", "N": "-"},
 ))

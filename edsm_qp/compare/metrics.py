@@ -30,6 +30,9 @@ Columns (``None`` where a metric does not apply):
 ``accel_error``        multirotor: RMS of flown minus commanded acceleration (the lag) [m/s²]
 ``peak_thrust``        multirotor: largest collective rotor thrust [× weight]
 ``peak_tilt``          multirotor: largest tilt of the body z axis [deg]
+``peak_load_factor``   fixed-wing: largest load factor ``n_z`` of the aircraft [g]
+                       (``accel_error``: RMS of achieved minus commanded normal acceleration)
+``peak_bank``          fixed-wing: largest bank angle [deg]
 ``t_median_us`` ...    compute time of one step call (median, p95, p99, max) [µs]
 ``solver_failures``    QP calls not solved (status other than solved) or fallen back [count]
 ``max_slack``          largest QP slack [rate units]; ``violated_steps`` calls with slack > tol
@@ -144,6 +147,8 @@ METRICS: tuple[Metric, ...] = (
     Metric("accel_error", "accel. err. rms [m/s²]", "m/s²", "max", "lower"),
     Metric("peak_thrust", "peak thrust [×weight]", "× weight", "max", "lower"),
     Metric("peak_tilt", "peak tilt [deg]", "deg", "max", "lower"),
+    Metric("peak_load_factor", "peak load factor [g]", "g", "max", "lower", short="n [g]"),
+    Metric("peak_bank", "peak bank [deg]", "deg", "max", "lower"),
     Metric("calls", "calls", "count", "sum"),
     Metric("t_median_us", f"t median [{_US}]", _US, "median", "lower", short=f"med [{_US}]",
            timing=True),
