@@ -105,8 +105,13 @@ def test_fixedwing_lag_matches_the_flown_step() -> None:
 
 
 @needs_jsbsim
-def test_interception_of_a_close_target_and_clearance_record() -> None:
+def test_interception_of_a_close_target_and_clearance_record(tmp_path: object,
+                                                              monkeypatch: object) -> None:
+    import os
+
     from edsm_qp.guidance import make_law
+
+    monkeypatch.chdir(tmp_path)  # type: ignore[attr-defined]
 
     tg = KinematicTarget((300.0, 40.0, 0.0), 5.0, math.pi / 2)
     obs = (MovingSphere((150.0, 80.0, 0.0), 10.0),)
@@ -116,6 +121,7 @@ def test_interception_of_a_close_target_and_clearance_record() -> None:
     d = np.linalg.norm(fl.p - np.array([150.0, 80.0, 0.0]), axis=1) - 10.0
     assert fl.min_clearance[0] <= d.min() + 1e-9  # every JSBSim step is checked
     assert fl.a_cmd.shape == fl.a_flown.shape == (len(fl.t) - 1, 2)
+    assert os.listdir(".") == []  # JSBSim's own output file is redirected
 
 
 @needs_jsbsim

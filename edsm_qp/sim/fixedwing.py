@@ -39,6 +39,7 @@ of an engagement: the curvature drop over 2 km is 0.3 m).
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -300,6 +301,12 @@ class _Plant:
         fdm.set_debug_level(0)
         if not fdm.load_model(frame.model):
             raise InputError(f"JSBSim could not load aircraft model {frame.model!r}")
+        # the model's <output> directive would write JSBout*.csv into the working directory
+        try:
+            fdm.set_output_filename(0, os.devnull)
+        except Exception:  # a model without an <output> directive: nothing to redirect
+            pass
+        fdm.disable_output()
         fdm.set_dt(dt)
         fdm["ic/h-sl-ft"] = altitude / _FT
         fdm["ic/vt-kts"] = speed / _KT
