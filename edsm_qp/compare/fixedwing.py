@@ -20,12 +20,15 @@ then ``ḋ >= -k (d - R - α) - δv`` gives
 
 The margin that keeps the true ``d >= R`` is ``α = δv / k``.  The deficit is measured:
 :func:`edsm_qp.sim.fixedwing_lag` returns ``τ`` with ``δv ≈ τ Δa`` for a step ``Δa`` of the
-command (``τ ≈ 0.7`` s for the ``c172x`` at 45 m/s, both axes under
-:data:`~edsm_qp.sim.autopilot.STATED_LAG` = 0.8 s).  ``margin = "auto"`` in ``[barrier]`` sets
-``α = τ · a_brake / k`` with ``τ = lag`` (default :data:`~edsm_qp.sim.autopilot.STATED_LAG`) and
-``a_brake`` (default the law's cap ``n_max g``) the acceleration change of an avoidance
-manoeuvre; a number sets ``α`` [m].  ``a_brake`` is an assumption, checked by the seeded study,
-not a bound (a command that flips sign asks for ``2 n_max g``).
+command: 0.78 s for a lateral step (bank), 0.35 s for a vertical one (load factor) on the
+``c172x`` at 45 m/s, both under :data:`~edsm_qp.sim.autopilot.STATED_LAG` = 0.9 s.
+``margin = "auto"`` in ``[barrier]`` sets ``α = τ · a_brake / k`` with ``τ = lag`` (default
+:data:`~edsm_qp.sim.autopilot.STATED_LAG`) and ``a_brake`` (default the law's cap ``n_max g``)
+the acceleration change of an avoidance manoeuvre; a number sets ``α`` [m].  The built-ins:
+``k = 1`` 1/s, ``τ = 0.8`` s, ``a_brake = 1 g``: ``α = 7.85`` m.  ``a_brake`` is an
+assumption, checked by the seeded study, not a bound (a command that flips sign asks for
+``2 n_max g``), so this is a margin, not a guarantee: the invariance argument of the laws holds
+for the point-mass model only.
 
 Schema (lengths in m, times in s, angles in degrees)::
 
@@ -65,7 +68,7 @@ Schema (lengths in m, times in s, angles in degrees)::
 
     [barrier]
     margin = "auto"                # or a number >= 0 [m]: the laws' alpha
-    lag = 0.8                      # tau [s] used by "auto"
+    lag = 0.8                      # tau [s] used by "auto" (default STATED_LAG = 0.9)
     brake = 9.81                   # a_brake [m/s^2] used by "auto" (default n_max g)
 
     [random]                       # seeded perturbations (seed 0 is the nominal flight)
@@ -110,20 +113,35 @@ class FixedWingScenario:
 
     name: str
     description: str
+    #: ``[target]``: position [m], speed [m/s], heading / climb / weave amplitude [deg], period [s]
     target: dict[str, Any] = field(hash=False)
+    #: ``[[obstacles]]``: position [m], radius [m], velocity [m/s]
     obstacles: tuple[dict[str, Any], ...] = field(default=(), hash=False)
+    #: a name of :data:`edsm_qp.sim.AIRCRAFT`
     aircraft: str = "c172x"
+    #: trim and commanded airspeed [m/s]
     speed: float = 45.0
+    #: start altitude above sea level [m]
     altitude: float = 1000.0
+    #: start track from east [deg]
     heading_deg: float = 0.0
+    #: autopilot load-factor cap [g]
     n_cap: float = 2.5
+    #: turbulence severity of the seeded flights (seed 0: calm) [-]
     turbulence: float = 0.0
+    #: longest flight [s]
     t_final: float = 60.0
+    #: guidance period [s]
     dt: float = 0.01
+    #: JSBSim steps per guidance period
     substeps: int = 1
+    #: interception radius [m]
     hit_radius: float = 2.0
+    #: the laws' parameters (``[guidance]``)
     guidance: dict[str, Any] = field(default_factory=dict, hash=False)
+    #: ``[barrier]``: margin, lag, brake
     barrier: dict[str, Any] = field(default_factory=dict, hash=False)
+    #: ``[random]``: the seeded perturbations
     random: dict[str, Any] | None = field(default=None, hash=False)
     source: str = "built-in"
     kind: str = "fixedwing"
@@ -311,11 +329,9 @@ def load_fixedwing_scenario(path: str | Path) -> FixedWingScenario:
 @cache
 def builtin_fixedwing_scenarios() -> dict[str, FixedWingScenario]:
     """The built-in fixed-wing scenarios by name (``edsm_qp/scenarios/fixedwing``)."""
-    out: dict[str, FixedWingScenario] = {}
-    for fname, data in builtin_tomls("fixedwing"):
-        scen = fixedwing_scenario_from_dict(data, source=f"built-in:{fname}")
-        out[scen.name] = scen
-    return out
+    scens = [fixedwing_scenario_from_dict(d, source=f"built-in:{f}")
+             for f, d in builtin_tomls("fixedwing")]
+    return {s.name: s for s in scens}
 
 
 def default_fixedwing_scenarios() -> list[FixedWingScenario]:
@@ -326,19 +342,14 @@ def default_fixedwing_scenarios() -> list[FixedWingScenario]:
 
 
 def require_jsbsim(scen: FixedWingScenario) -> FixedWingScenario:
-    """``scen`` when jsbsim is installed.
-
-    Raises
-    ------
-    ScenarioError
-        With the install hint when jsbsim is missing.
-    """
+    """``scen`` when jsbsim is installed; else :class:`~edsm_qp.errors.ScenarioError` with
+    the install hint."""
     from ..sim import jsbsim_available
 
-    if not jsbsim_available():
-        raise ScenarioError(
-            f"scenario {scen.name!r} flies a JSBSim aircraft: pip install \"edsm_qp[sim]\"")
-    return scen
+    if jsbsim_available():
+        return scen
+    raise ScenarioError(f"scenario {scen.name!r} flies a JSBSim aircraft: "
+                        'pip install "edsm_qp[sim]"')
 
 
 def fixedwing_listing() -> list[tuple[str, str]]:

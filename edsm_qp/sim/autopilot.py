@@ -60,7 +60,7 @@ G = 9.80665
 #: The lag [s] of the achieved normal acceleration behind a step command that the cascade is
 #: designed to meet on the ``c172x`` (first-order equivalent: bandwidth ``1 / STATED_LAG``
 #: rad/s); checked by ``tests/test_fixedwing.py``.
-STATED_LAG = 0.8
+STATED_LAG = 0.9
 
 
 @dataclass(frozen=True)

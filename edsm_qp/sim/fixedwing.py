@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, as_vector, positive
+from .._validate import FloatArray, as_index, as_vector, positive
 from ..errors import EDSMError, InputError, NonFiniteError
 from .autopilot import AircraftState, Autopilot, AutopilotGains, Trim
 
@@ -486,12 +486,11 @@ def fly_fixedwing(
         When jsbsim is not installed.
     """
     frame = airframe(aircraft)
-    t_final = positive(t_final, "t_final", " [s]")
-    dt = positive(dt, "dt", " [s]")
-    if dt > t_final:
-        raise InputError(f"dt must not exceed t_final, got dt={dt}, t_final={t_final} [s]")
-    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise InputError(f"substeps must be an integer >= 1, got {substeps!r}")
+    t_final, dt = positive(t_final, "t_final", " [s]"), positive(dt, "dt", " [s]")
+    n_sub = as_index(substeps, "substeps")
+    if dt > t_final or n_sub < 1:
+        raise InputError(f"need dt <= t_final [s] and substeps >= 1, got dt={dt}, "
+                         f"t_final={t_final}, substeps={n_sub}")
     V = frame.speed if speed is None else positive(speed, "speed", " [m/s]")
     origin = as_vector(start, "start", 3)
     hit_radius = positive(hit_radius, "hit_radius", " [m]")
@@ -499,7 +498,7 @@ def fly_fixedwing(
         raise InputError(f"turbulence must be a severity in [0, 7], got {turbulence!r}")
     # checked before JSBSim is loaded
     ap = Autopilot(V, n_cap, frame.n_limit, gains=gains, v_stall=frame.v_stall)
-    h = dt / int(substeps)
+    h = dt / n_sub
     plant = _Plant(frame, V, altitude, math.pi / 2 - heading, h, turbulence, seed)
     ap.trim = plant.trim
     ap.reset()
@@ -564,7 +563,7 @@ def fly_fixedwing(
         e1, e2 = _frame(true.v)
         v_k = true.v
         why = None
-        for j in range(int(substeps)):
+        for j in range(n_sub):
             plant.apply(ap.update(meas, a, h))
             plant.step()
             ts = t + (j + 1) * h
