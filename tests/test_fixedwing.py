@@ -189,17 +189,23 @@ def test_scenario_bad_input() -> None:
         fixedwing_scenario_from_dict({**base, "target": {"position": [1.0, "a", 2.0]}})
 
 
-def test_cli_bad_scenario_exits_without_traceback(tmp_path: object) -> None:
+@pytest.mark.parametrize("extra,message", [
+    ("n_cap = 9.0", "limit load factor"),
+    ('aircraft = "b52"', "unknown aircraft 'b52'"),
+    pytest.param("speed = 150.0", "could not trim", marks=needs_jsbsim),
+])
+def test_cli_bad_scenario_exits_without_traceback(tmp_path: object, extra: str,
+                                                  message: str) -> None:
     from pathlib import Path
 
     p = Path(str(tmp_path)) / "bad.toml"
-    p.write_text('kind = "fixedwing"\nname = "bad"\nn_cap = 9.0\n'
+    p.write_text(f'kind = "fixedwing"\nname = "bad"\n{extra}\n'
                  '[target]\nposition = [1.0, 2.0, 3.0]\n', encoding="utf-8")
     cmd = [sys.executable, "-c", "from edsm_qp.cli import main; raise SystemExit(main())",
            "compare", "--scenario", str(p), "--out", str(Path(str(tmp_path)) / "o")]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert r.returncode != 0
-    assert "Traceback" not in r.stderr and "limit load factor" in r.stderr
+    assert "Traceback" not in r.stderr and message in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
 
 

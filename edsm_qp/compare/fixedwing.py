@@ -40,7 +40,7 @@ Schema (lengths in m, times in s, angles in degrees)::
     altitude = 1000.0              # start altitude above sea level [m] (local up = 0 there)
     heading_deg = 0.0              # start track from east, counter-clockwise [deg]
     n_cap = 2.5                    # autopilot load-factor cap [g] (<= the airframe's limit)
-    turbulence = 3                 # MIL-F-8785C severity (0 off) of the seeded flights
+    turbulence = 3                 # MIL-F-8785C severity (0 off), every seed (with [random])
     t_final = 60.0
     dt = 0.01                      # guidance period [s] (100 Hz)
     substeps = 1                   # JSBSim steps per period
@@ -71,7 +71,7 @@ Schema (lengths in m, times in s, angles in degrees)::
     lag = 0.8                      # tau [s] used by "auto" (default STATED_LAG = 0.9)
     brake = 9.81                   # a_brake [m/s^2] used by "auto" (default n_max g)
 
-    [random]                       # seeded perturbations (seed 0 is the nominal flight)
+    [random]                       # seeded perturbations (seed 0: the nominal start)
     position = 10.0                # start offset across the track and in height, uniform +- [m]
     heading_deg = 2.0              # start track, uniform +- [deg]
     speed = 1.5                    # start / commanded airspeed, uniform +- [m/s]
@@ -127,7 +127,7 @@ class FixedWingScenario:
     heading_deg: float = 0.0
     #: autopilot load-factor cap [g]
     n_cap: float = 2.5
-    #: turbulence severity of the seeded flights (seed 0: calm) [-]
+    #: turbulence severity (every seed of a scenario with [random]; 0 off) [-]
     turbulence: float = 0.0
     #: longest flight [s]
     t_final: float = 60.0
@@ -342,14 +342,32 @@ def default_fixedwing_scenarios() -> list[FixedWingScenario]:
 
 
 def require_jsbsim(scen: FixedWingScenario) -> FixedWingScenario:
-    """``scen`` when jsbsim is installed; else :class:`~edsm_qp.errors.ScenarioError` with
-    the install hint."""
+    """``scen`` when jsbsim is installed and trims the scenario's aircraft at its speed and
+    altitude (checked once per combination, before anything runs).
+
+    Raises
+    ------
+    ScenarioError
+        With the install hint when jsbsim is missing; with JSBSim's answer when the trim
+        fails.
+    """
     from ..sim import jsbsim_available
 
-    if jsbsim_available():
-        return scen
-    raise ScenarioError(f"scenario {scen.name!r} flies a JSBSim aircraft: "
-                        'pip install "edsm_qp[sim]"')
+    if not jsbsim_available():
+        raise ScenarioError(f"scenario {scen.name!r} flies a JSBSim aircraft: "
+                            'pip install "edsm_qp[sim]"')
+    _check_trim(scen.name, scen.aircraft, scen.speed, scen.altitude)
+    return scen
+
+
+@cache
+def _check_trim(name: str, aircraft: str, speed: float, altitude: float) -> None:
+    from ..sim import TrimError, trim
+
+    try:
+        trim(aircraft, speed, altitude)
+    except TrimError as exc:
+        raise ScenarioError(f"scenario {name!r}: {exc}") from None
 
 
 def fixedwing_listing() -> list[tuple[str, str]]:

@@ -25,6 +25,7 @@ from .fixedwing import (
     fixedwing_lag,
     fly_fixedwing,
     jsbsim_available,
+    trim,
 )
 from .rotorpy_loop import VEHICLES, Flight, acceleration_lag, fly, rotorpy_available, vehicle_params
 
@@ -48,5 +49,6 @@ __all__ = [
     "fly_fixedwing",
     "jsbsim_available",
     "rotorpy_available",
+    "trim",
     "vehicle_params",
 ]

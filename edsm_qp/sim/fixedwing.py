@@ -63,6 +63,7 @@ __all__ = [
     "fixedwing_lag",
     "fly_fixedwing",
     "jsbsim_available",
+    "trim",
 ]
 
 _HINT = 'the fixed-wing simulator needs jsbsim: pip install "edsm_qp[sim]"'
@@ -615,6 +616,24 @@ def fly_fixedwing(
         solver_failures=int(getattr(law, "solver_failures", 0)),
         max_slack=float(getattr(law, "max_slack", 0.0)), infos=infos,
     )
+
+
+def trim(aircraft: str = "c172x", speed: float | None = None, altitude: float = 1000.0
+         ) -> Trim:
+    """Trim ``aircraft`` in wings-level flight at ``speed`` [m/s] (default the airframe's) and
+    ``altitude`` [m]; return the surface positions (the autopilot's offsets).
+
+    Raises
+    ------
+    InputError
+        Unknown aircraft or a non-positive speed / altitude.
+    TrimError
+        When JSBSim cannot trim it there.
+    """
+    frame = airframe(aircraft)
+    V = frame.speed if speed is None else positive(speed, "speed", " [m/s]")
+    altitude = positive(altitude, "altitude", " [m]")
+    return _Plant(frame, V, altitude, 0.0, 0.01, 0.0, 0).trim
 
 
 def fixedwing_lag(accel: float = 5.0, duration: float = 3.0, aircraft: str = "c172x",
