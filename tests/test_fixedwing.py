@@ -187,6 +187,13 @@ def test_scenario_bad_input() -> None:
         fixedwing_scenario_from_dict({**base, "n_cap": 4.5})
     with pytest.raises(ScenarioError, match="target.position"):
         fixedwing_scenario_from_dict({**base, "target": {"position": [1.0, "a", 2.0]}})
+    # a sweep's value is checked by building the law (no flight)
+    case1 = builtin_fixedwing_scenarios()["fixedwing-case1"]
+    assert case1.margin == pytest.approx(0.8 * 9.80665 / 1.0)
+    assert case1.law_params("pn+edsm")["alpha"] == pytest.approx(case1.margin)
+    case1.check_law("pn+edsm", {"alpha": 3.0})
+    with pytest.raises(InputError, match="alpha"):
+        case1.check_law("pn+edsm", {"alpha": -1.0})
 
 
 @pytest.mark.parametrize("extra,message", [

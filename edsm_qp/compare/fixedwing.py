@@ -211,6 +211,20 @@ class FixedWingScenario:
         p = {**self.guidance, "alpha": self.margin, **dict(overrides or {})}
         return {k: v for k, v in p.items() if k in accepted}
 
+    def check_law(self, method: str, overrides: Mapping[str, Any] | None = None) -> None:
+        """Build law ``method`` with ``overrides`` once (a sweep's values checked before
+        anything flies).
+
+        Raises
+        ------
+        InputError
+            For a parameter the law rejects.
+        """
+        from ..guidance import make_law
+
+        make_law(method, radii=[float(o["radius"]) for o in self.obstacles],
+                 **self.law_params(method, overrides))
+
 
 def _xyz(v: Any) -> tuple[float, float, float]:
     return float(v[0]), float(v[1]), float(v[2])

@@ -299,6 +299,8 @@ def _check_values(
                 if kind == "ds":
                     real = scenario.realize(0)
                     build_ds_step(method, scenario, real, {name: float(v)})
+                elif hasattr(scenario, "check_law"):  # a kind that builds its own laws
+                    scenario.check_law(method, {name: float(v)})
                 else:
                     from ..guidance import load_scenario, make_law
 
