@@ -196,23 +196,38 @@ def test_scenario_bad_input() -> None:
         case1.check_law("pn+edsm", {"alpha": -1.0})
 
 
-@pytest.mark.parametrize("extra,message", [
-    ("n_cap = 9.0", "limit load factor"),
-    ('aircraft = "b52"', "unknown aircraft 'b52'"),
-    pytest.param("speed = 150.0", "could not trim", marks=needs_jsbsim),
-])
-def test_cli_bad_scenario_exits_without_traceback(tmp_path: object, extra: str,
-                                                  message: str) -> None:
+def _bad_file(tmp_path: object, extra: str) -> str:
     from pathlib import Path
 
     p = Path(str(tmp_path)) / "bad.toml"
     p.write_text(f'kind = "fixedwing"\nname = "bad"\n{extra}\n'
                  '[target]\nposition = [1.0, 2.0, 3.0]\n', encoding="utf-8")
+    return str(p)
+
+
+@pytest.mark.parametrize("extra,message", [
+    ("n_cap = 9.0", "limit load factor"),
+    ('aircraft = "b52"', "unknown aircraft 'b52'"),
+    pytest.param("speed = 150.0", "could not trim", marks=needs_jsbsim),
+])
+def test_cli_bad_scenario_is_one_line_and_exit_2(tmp_path: object, capsys: object,
+                                                 extra: str, message: str) -> None:
+    from edsm_qp.cli import main
+
+    code = main(["compare", "--scenario", _bad_file(tmp_path, extra), "--out",
+                 str(tmp_path) + "/o"])
+    err = capsys.readouterr().err  # type: ignore[attr-defined]
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
+
+
+@needs_jsbsim
+def test_cli_failed_trim_exits_without_traceback(tmp_path: object) -> None:
     cmd = [sys.executable, "-c", "from edsm_qp.cli import main; raise SystemExit(main())",
-           "compare", "--scenario", str(p), "--out", str(Path(str(tmp_path)) / "o")]
+           "compare", "--scenario", _bad_file(tmp_path, "speed = 150.0"), "--out",
+           str(tmp_path) + "/o"]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert r.returncode != 0
-    assert "Traceback" not in r.stderr and message in r.stderr
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr and "could not trim" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
 
 
