@@ -229,6 +229,7 @@ def test_cli_failed_trim_exits_without_traceback(tmp_path: object) -> None:
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and "could not trim" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+    assert "trimmable" not in r.stdout  # JSBSim's own trim report is silenced
 
 
 @needs_jsbsim

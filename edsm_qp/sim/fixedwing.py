@@ -38,10 +38,12 @@ of an engagement: the curvature drop over 2 km is 0.3 m).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -133,6 +135,25 @@ def airframe(name: str) -> Airframe:
     if not isinstance(name, str) or name not in AIRCRAFT:
         raise InputError(f"unknown aircraft {name!r}; expected one of {', '.join(AIRCRAFT)}")
     return AIRCRAFT[name]
+
+
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """Send file descriptor 1 (JSBSim's C++ ``cout``: trim reports) to ``os.devnull``."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError, AttributeError):  # no real stdout (e.g. captured): leave it
+        yield
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(null)
 
 
 def _jsbsim() -> Any:
@@ -320,7 +341,8 @@ class _Plant:
         fdm["propulsion/set-running"] = -1
         fdm.run_ic()
         try:
-            fdm["simulation/do_simple_trim"] = 1
+            with _quiet():
+                fdm["simulation/do_simple_trim"] = 1
         except Exception as exc:  # JSBSim raises its own TrimFailureException
             raise TrimError(f"JSBSim could not trim {frame.model!r} at {speed:g} m/s, "
                             f"{altitude:g} m: {str(exc).strip() or type(exc).__name__}") from None
