@@ -64,9 +64,10 @@ def test_compare_tables_have_a_row_for_every_method(compared: tuple[Path, str]) 
     assert "compare" in data["meta"]["command"]
     md = (out / "report.md").read_text(encoding="utf-8")
     html = (out / "report.html").read_text(encoding="utf-8")
-    for scen, method in runs:
-        assert f"| {scen} | {method} |" in md
-        assert f"<td>{scen}</td><td>{method}</td>" in html
+    for scen, method in runs:  # one table per scenario, method first
+        table = md.split(f"### {scen}\n", 1)[1].split("\n### ", 1)[0]
+        assert f"\n| {method} |" in table
+        assert f"<tr><td>{method}</td>" in html or f'<tr class="bad"><td>{method}</td>' in html
     assert html.count("data:image/png;base64,") == 4  # self-contained
     assert "How this was run" in md and "numpy" in md
     assert "figures/tiny_trajectories.png" in md
@@ -264,17 +265,20 @@ def test_report_opens_with_a_verdict(compared: tuple[Path, str]) -> None:
     html = (out / "report.html").read_text(encoding="utf-8")
     assert md.index("## Summary") < md.index("## Dynamical-system scenarios: per scenario")
     summary = md.split("## Summary", 1)[1].split("\n## ", 1)[0]
-    assert "collision-free [95 % CI]" in summary and "Recommendation" in summary
+    assert "collision-free [%, 95 % CI]" in summary and "Recommendation" in summary
     rec = [line for line in summary.splitlines() if line[:2] in ("1.", "2.", "3.", "4.")]
     # nominal collides twice in 'tiny' (of 2 trajectories): ranked last, not trusted
     ds_rec = rec[:3]
     assert ds_rec[-1].startswith("3. nominal") and "do not trust" in ds_rec[-1]
-    assert "collides in 100 % of 2 trajectories" in ds_rec[-1]
-    assert "**trust**" in ds_rec[0]
+    assert "collides in 2 of 2 trajectories (100 %)" in ds_rec[-1]
+    # 'tiny' stops at t = 2 s before any trajectory reaches the goal: collision-free, but not
+    # trusted (trust needs the task done in every run)
+    assert ds_rec[0].startswith("1. edsm") and "**trust**" not in ds_rec[0]
+    assert "does not finish the task**: converged in 0 of 2 trajectories (0 %)" in ds_rec[0]
     # a collision is red, and a colliding method never gets the "best" mark
-    assert '<td class="bad">2</td>' in html
-    nominal_row = next(line for line in html.splitlines()
-                       if "<td>tiny</td><td>nominal</td>" in line)
+    assert '<td class="bad">2 ✗</td>' in html
+    tiny = html.split('<h3 id="tiny">', 1)[1]
+    nominal_row = next(line for line in tiny.splitlines() if "<td>nominal</td>" in line)
     assert 'class="best"' not in nominal_row and nominal_row.startswith('<tr class="bad">')
     assert "**-0.35**" not in md and "-0.35 ✗" in md
     # timing: median and p99 only (max stays in the CSV)

@@ -65,10 +65,11 @@ def test_html_of_each_block():
     page = render_html("t & u", BLOCKS)
     assert page.startswith("<!DOCTYPE html>") and page.endswith("</body></html>")
     assert "<title>t &amp; u</title>" in page
-    assert "<h2>Tables &amp; more</h2>" in page
+    assert '<h2 id="tables--more">Tables &amp; more</h2>' in page
     assert '<table class="verdict">' in page
     assert '<td class="best">0.5</td>' in page
-    assert '<tr class="bad"><td class="bad">dsm</td><td>2</td></tr>' in page
+    # a bad cell carries a glyph beside its colour
+    assert '<tr class="bad"><td class="bad">dsm ✗</td><td>2</td></tr>' in page
     assert "<p>plain <strong>bold</strong> &lt;tag&gt;</p>" in page
     assert "<p class='note'>small print</p>" in page
     assert "<p><em>careful</em></p>" in page
@@ -85,10 +86,15 @@ def test_write_documents_links_and_embeds_the_same_figure(tmp_path: Path):
         tmp_path, "title", "intro", [("Section", [Paragraph("body")])], {"group": [png]},
         {"command": "edsm-qp x", "versions": {"numpy": "2"}}, "doc", "a note")
     md = md_path.read_text(encoding="utf-8")
-    assert md == ("# title\n\nintro\n\n> a note\n\n## Section\n\nbody\n\n## Figures\n\n"
-                  "### group\n\n![a](figures/a.png)\n\n## How this was run\n\n```text\n"
-                  "command: edsm-qp x\nversions: numpy 2\n```\n")
+    assert md == ("# title\n\nintro\n\n> a note\n\n"
+                  "* [Section](#section)\n* [Figures](#figures)\n  * [group](#group)\n"
+                  "* [How this was run](#how-this-was-run)\n\n## Section\n\nbody\n\n"
+                  "## Figures\n\n### group\n\n![a](figures/a.png)\n\n*group: a*\n\n"
+                  "## How this was run\n\n```text\ncommand: edsm-qp x\nversions: numpy 2\n"
+                  "```\n")
     page = html_path.read_text(encoding="utf-8")
-    assert '<img alt="a" src="data:image/png;base64,' in page
-    assert "<h3>group</h3>" in page and "<pre>command: edsm-qp x\nversions: numpy 2</pre>" in page
+    assert '<figure><img alt="a" src="data:image/png;base64,' in page
+    assert "<figcaption>group: a</figcaption></figure>" in page
+    assert '<nav class="toc"><strong>Contents</strong><ul><li><a href="#section">' in page
+    assert '<h3 id="group">group</h3>' in page and "<pre>command: edsm-qp x\nversions: numpy 2</pre>" in page
     assert Image(png, "figures/a.png").rel == "figures/a.png"

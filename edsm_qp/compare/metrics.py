@@ -97,6 +97,9 @@ class Metric:
         the column out of the terminal table (it stays in the reports and the files).
     timing
         The column differs between two runs with the same seeds (a compute or wall time).
+    display
+        How the report prints it: ``""`` a number (3 significant figures, exact zeros as 0),
+        ``"percent"`` a rate in [0, 1] (or a bool) as a percentage.
     """
 
     key: str
@@ -109,6 +112,7 @@ class Metric:
     short: str = ""
     terminal: bool = True
     timing: bool = False
+    display: str = ""
 
 
 _US = "µs"
@@ -122,41 +126,45 @@ METRICS: tuple[Metric, ...] = (
     Metric("status"),
     Metric("n_traj", unit="count"),
     Metric("collisions", "collisions", "count", "sum", "lower", short="coll."),
-    Metric("collision_free", "collision-free [-]", "-", "mean", "higher", terminal=False),
+    Metric("collision_free", "collision-free [%]", "-", "mean", "higher", terminal=False,
+           display="percent"),
     Metric("min_clearance", "min clearance", "state units, m or h", "min", "higher",
-           short="min clear."),
+           short="clear."),
     Metric("clearance_measure"),
-    Metric("upper_violation", "upper viol. [1/s]", "state units/s", "max", "lower", tie=1e-9,
-           violation=1e-6, short="upper viol."),
+    Metric("upper_violation", "upper viol. [state units/s]", "state units/s", "max", "lower",
+           tie=1e-9, violation=1e-6, short="ẋU err"),
     Metric("upper_violation_int", "upper viol. ∫", "state units", "max", terminal=False),
     Metric("limit_violation", "limit use [-]", "-", "max", "lower", tie=1e-9,
            violation=1.0 + 1e-6, short="limit use"),
-    Metric("converged", "converged [-]", "-", "mean", "higher", short="conv."),
+    Metric("converged", "converged [%]", "-", "mean", "higher", short="conv.",
+           display="percent"),
     Metric("final_error", "final error", "state units", "max", "lower"),
-    Metric("intercepted", "intercepted", "bool", "mean", "higher", short="hit"),
+    Metric("intercepted", "intercepted [%]", "bool", "mean", "higher", short="hit",
+           display="percent"),
     Metric("intercept_time", "intercept time [s]", "s", "mean", "lower", terminal=False),
     Metric("miss_distance", "miss [m]", "m", "max", "lower", terminal=False),
     Metric("peak_overload_g", "peak overload [g]", "g", "max", "lower", short="peak [g]"),
     Metric("effort", "effort", "units²/s³ or units²/s", "mean", "lower", terminal=False),
     Metric("path_length", "path length", "state units", "mean", "lower", terminal=False),
-    Metric("time_to_goal", "time to goal [s]", "s", "mean", "lower"),
-    Metric("tracking_error", "tracking err. [m]", "m", "max", "lower"),
-    Metric("accel_error", "accel. err. rms [m/s²]", "m/s²", "max", "lower"),
-    Metric("peak_thrust", "peak thrust [×weight]", "× weight", "max", "lower"),
-    Metric("peak_tilt", "peak tilt [deg]", "deg", "max", "lower"),
+    Metric("time_to_goal", "time to goal [s]", "s", "mean", "lower", short="t goal"),
+    Metric("tracking_error", "tracking err. [m]", "m", "max", "lower", short="track"),
+    Metric("accel_error", "accel. err. rms [m/s²]", "m/s²", "max", "lower", short="acc rms"),
+    Metric("peak_thrust", "peak thrust [×weight]", "× weight", "max", "lower", short="thrust"),
+    Metric("peak_tilt", "peak tilt [deg]", "deg", "max", "lower", short="tilt"),
     Metric("calls", "calls", "count", "sum"),
     Metric("t_median_us", f"t median [{_US}]", _US, "median", "lower", short=f"med [{_US}]",
            timing=True),
     Metric("t_p95_us", f"t p95 [{_US}]", _US, "median", "lower", timing=True),
-    Metric("t_p99_us", f"t p99 [{_US}]", _US, "median", "lower", short=f"p99 [{_US}]",
+    # over seeds the largest per-run p99: an upper bound on the p99 of the pooled calls
+    Metric("t_p99_us", f"t p99 [{_US}]", _US, "max", "lower", short=f"p99 [{_US}]",
            timing=True),
     Metric("t_max_us", f"t max [{_US}]", _US, "max", "lower", timing=True),
     Metric("solver_failures", "QP failures", "count", "sum", "lower", violation=0.0,
            terminal=False),
-    Metric("max_slack", "max slack", "rate units", "max", "lower", tie=1e-6, violation=1e-6,
+    Metric("max_slack", "max slack", "constraint units", "max", "lower", tie=1e-6, violation=1e-6,
            terminal=False),
-    Metric("violated_steps", "violated steps", "count", "sum", "lower", violation=0.0,
-           short="viol."),
+    Metric("violated_steps", "QP violated calls", "count", "sum", "lower", violation=0.0,
+           short="QP viol"),
     Metric("wall_s", "wall time [s]", "s", "sum", timing=True),
 )
 #: The metric table by key.

@@ -1,8 +1,10 @@
 """The report of a comparison: ``report.md``, ``report.html`` and ``figures/``.
 
-A ``## Summary`` first (:func:`~edsm_qp.report.verdict.verdict_sections`), then one table per
-scenario kind (per scenario and method, over every seed), the compute time per call, the
-errors, the figures of seed 0 and the "how this was run" block.
+A table of contents, a ``## Summary`` first (:func:`~edsm_qp.report.verdict.verdict_sections`:
+the rules, then per kind the verdict table and the recommendation), then per scenario kind
+and scenario: a description (dynamics, obstacles, limits, tolerances, horizon), its table
+(methods × metrics with units, over every seed) and its figures of seed 0 with captions; the
+methods, the compute time per call, the errors and the "how this was run" block.
 """
 
 from __future__ import annotations
@@ -11,10 +13,19 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .documents import Block, ItemList, Paragraph, Table, write_documents
+from .descriptions import method_description, scenario_description
+from .documents import Block, Heading, Image, ItemList, Paragraph, Table, write_documents
 from .figures import make_figures
-from .style import PLOT_HINT, plotting_available
-from .tables import TIMING, kind_report, kinds_in, row_kind, summarize, table_marks
+from .style import PLOT_HINT, fmt, plotting_available
+from .tables import (
+    aggregate,
+    kind_report,
+    kinds_in,
+    row_kind,
+    summarize,
+    table_columns,
+    table_marks,
+)
 from .verdict import verdict_blocks
 
 __all__ = ["write_report"]
@@ -26,31 +37,100 @@ _MEASURE_WORDS = {"distance": "distance to the surface [state units]",
 _INTRO = (
     "Every method on every scenario with the same integrator and step; one row per "
     "method × scenario × seed in results.csv / results.json. The summary comes first: "
-    "which method to trust, with rates and 95 % intervals over every seed. In the tables, "
-    "bold (green) marks the best value of a metric among the collision-free methods of "
-    "its scenario; ✗ (red) marks a collision, a violation (dynamics, input limit, QP "
-    "constraint) or an error. Tables aggregate every seed; the figures show seed 0 (it "
-    "says so in their titles). DS scenarios named after the paper's figures are set up in "
-    "their spirit (the paper's tables are lost)."
+    "which method to trust, by the rules stated there, with rates and 95 % intervals over "
+    "every seed. In the tables, bold (green) marks the best value of a metric among the "
+    "collision-free methods of its scenario; ✗ (red) marks the column of a broken rule "
+    "(collision, task missed, dynamics, input limit, QP constraint) or an error. Tables "
+    "aggregate every seed; the figures show seed 0 (their captions say so). DS scenarios "
+    "named after the paper's figures are set up in their spirit (the paper's tables are lost)."
 )
+
+#: Captions of the two figures of a scenario, per kind (``{scenario}`` is filled in); a kind
+#: without an entry gets :data:`_CAPTION_DEFAULT`.
+_CAPTIONS: dict[str, tuple[str, str]] = {
+    "ds": ("Trajectories of {scenario}, seed 0: one panel per method, every start; obstacles "
+           "grey, start dots, goal star.",
+           "Clearance to the nearest obstacle (below 0: inside it) and input against time, "
+           "{scenario}, seed 0, every method (line styles tell overlapping lines apart); "
+           "dashed: the input limit."),
+    "uav": ("Paths of {scenario}: the UAV of each method and the target and obstacles of "
+            "that run (obstacles at the start and the end); the scenario is deterministic.",
+            "Clearance to the nearest obstacle [m] (below 0: inside it) and overload [g] "
+            "against time, {scenario}; dashed: the overload limit."),
+    "multirotor": ("Flown paths of {scenario} (rotorpy), 3-D and from above: true "
+                   "obstacles grey, × a collision, start dot, goal star.",
+                   "True clearance of the vehicle ball [m] and tilt [deg] against time, "
+                   "{scenario}."),
+}
+_CAPTION_DEFAULT = ("Paths of every method on {scenario} (seed 0).",
+                    "Clearance and input against time, {scenario} (seed 0).")
 
 
 def _table(summary: Sequence[Mapping[str, Any]], cols: Sequence[tuple[str, str, str]]) -> Table:
     return Table(*table_marks(summary, cols))
 
 
-def _kind_section(rows: Sequence[Mapping[str, Any]], kind: str) -> tuple[str, list[Block]]:
-    """The per-scenario table of one kind and its legend (seeds, what clearance measures)."""
+def _method_table(summary: Sequence[Mapping[str, Any]],
+                  cols: Sequence[tuple[str, str, str]]) -> Table:
+    """One scenario's table, method first (sticky in HTML), without the columns that have no
+    value in it."""
+    header, cells = table_marks(summary, cols)
+    keep = [0] + [j for j in range(1, len(header) - 1)
+                  if any(row[j + 1][0] != "–" for row in cells)]
+    return Table([header[1:][j] for j in keep], [[row[1:][j] for j in keep] for row in cells])
+
+
+def _figures(kind: str, scenario: str, paths: Sequence[Path], out: Path) -> list[Block]:
+    caps = _CAPTIONS.get(kind, _CAPTION_DEFAULT)
+    return [Image(p, p.relative_to(out).as_posix(),
+                  caps[min(i, len(caps) - 1)].format(scenario=scenario))
+            for i, p in enumerate(paths)]
+
+
+def _kind_section(rows: Sequence[Mapping[str, Any]], kind: str,
+                  figs: Mapping[str, Sequence[Path]], out: Path) -> tuple[str, list[Block]]:
+    """One kind: per scenario its description, its table (methods × metrics, with units) and
+    its figures."""
     spec = kind_report(kind)
-    summary = summarize([r for r in rows if row_kind(r) == kind], spec.columns)
-    measures = {str(s["scenario"]): s.get("clearance_measure") for s in summary}
-    seeds = {str(s["scenario"]): s["seeds"] for s in summary}
-    legend = "; ".join(
-        f"{sc}: {seeds[sc]} seed{'s' if seeds[sc] != 1 else ''}"
-        + (f", clearance = {_MEASURE_WORDS.get(str(m), m)}" if m else "")
-        for sc, m in measures.items())
-    return (f"{spec.heading}: per scenario",
-            [_table(summary, spec.columns), Paragraph(f"Per scenario: {legend}.")])
+    mine = [r for r in rows if row_kind(r) == kind]
+    cols = table_columns(kind, summarize(mine, spec.columns))
+    summary = summarize(mine, cols)
+    blocks: list[Block] = []
+    for scen in dict.fromkeys(str(s["scenario"]) for s in summary):
+        sub = [s for s in summary if str(s["scenario"]) == scen]
+        seeds = sub[0]["seeds"]
+        m = sub[0].get("clearance_measure")
+        extra = f" {seeds} seed{'s' if seeds != 1 else ''}" + (
+            f"; clearance = {_MEASURE_WORDS.get(str(m), m)}" if m else "")
+        blocks += [Heading(3, scen),
+                   Paragraph(f"{scenario_description(kind, scen)} Tables:{extra}.", "note"),
+                   _method_table(sub, cols)]
+        blocks += _figures(kind, scen, figs.get(scen, ()), out)
+    return f"{spec.heading}: per scenario", blocks
+
+
+def _methods_section(rows: Sequence[Mapping[str, Any]]) -> list[Block]:
+    names = list(dict.fromkeys(str(r["method"]) for r in rows))
+    return [ItemList([f"**{n}** — {method_description(n) or 'a user method'}"
+                      for n in names], bold=True)]
+
+
+def _timing_section(rows: Sequence[Mapping[str, Any]]) -> list[Block]:
+    """Per kind and method over every scenario and seed: calls, median, p99 bound."""
+    header = ["method", "scenarios", "calls [count]", "median [µs]", "p99 [µs] (bound)"]
+    cells = []
+    for k in kinds_in(rows):
+        mine = [r for r in rows if row_kind(r) == k and str(r.get("status", "ok")) == "ok"]
+        for meth in dict.fromkeys(str(r["method"]) for r in mine):
+            rs = [r for r in mine if str(r["method"]) == meth]
+            cells.append([(meth, ""), (kind_report(k).heading.split(" scenarios")[0], ""),
+                          (fmt(aggregate([r.get("calls") for r in rs], "sum")), ""),
+                          (fmt(aggregate([r.get("t_median_us") for r in rs], "median")), ""),
+                          (fmt(aggregate([r.get("t_p99_us") for r in rs], "max")), "")])
+    note = ("Median: over runs of each run's median call. p99: the largest per-run 99th "
+            "percentile — an upper bound on the p99 of the pooled calls (no run has more "
+            "than 1 % of its calls above it). Per-scenario values are in the tables above.")
+    return [Table(header, cells), Paragraph(note, "note")]
 
 
 def write_report(
@@ -91,15 +171,16 @@ def write_report(
         else:
             note = PLOT_HINT
     sections: list[tuple[str, Sequence[Block]]] = [("Summary", verdict_blocks(rows)[0])]
-    sections += [_kind_section(rows, kind) for kind in kinds_in(rows)]
+    sections += [_kind_section(rows, kind, figs, out) for kind in kinds_in(rows)]
     if rows:
-        sections.append(("Compute time per call", [_table(summarize(rows, TIMING), TIMING)]))
+        sections.append(("Methods", _methods_section(rows)))
+        sections.append(("Compute time per call", _timing_section(rows)))
     errors = [r for r in rows if str(r.get("status", "ok")) != "ok"]
     if errors:
         sections.append(("Errors", [ItemList(
             [f"{r['scenario']} / {r['method']} / seed {r['seed']}: {r['status']}"
              for r in errors])]))
     md_path, html_path = write_documents(
-        out, "edsm_qp comparison", _INTRO, sections, figs, meta, "report", note
+        out, "edsm_qp comparison", _INTRO, sections, {}, meta, "report", note
     )
     return {"markdown": md_path, "html": html_path, "figures": figs, "note": note}

@@ -25,6 +25,7 @@ __all__ = [
     "ItemList",
     "Paragraph",
     "Table",
+    "anchor",
     "how_run",
     "inline_html",
     "render_html",
@@ -84,29 +85,53 @@ class Code:
 
 @dataclass(frozen=True)
 class Image:
-    """A PNG figure at ``path``, linked as ``rel`` from the Markdown file."""
+    """A PNG figure at ``path``, linked as ``rel`` from the Markdown file, with a caption
+    under it saying what it shows (``""``: none)."""
 
     path: Path
     rel: str
+    caption: str = ""
 
 
-Block = Heading | Paragraph | Table | ItemList | Code | Image
+@dataclass(frozen=True)
+class Toc:
+    """A table of contents: ``(level, heading text)`` entries (levels 2 and 3), linked to the
+    headings' anchors (:func:`anchor`)."""
+
+    entries: Sequence[tuple[int, str]]
+
+
+Block = Heading | Paragraph | Table | ItemList | Code | Image | Toc
 
 _CSS = """
 body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}
 .scroll{max-width:100%;overflow-x:auto}
-table{border-collapse:collapse;margin:1em 0;font-size:12.5px}
-th,td{border:1px solid #ccc;padding:3px 6px;text-align:right;white-space:nowrap}
+table{border-collapse:separate;border-spacing:0;margin:1em 0;font-size:12.5px}
+table.verdict{font-size:12px}
+th,td{border:1px solid #ccc;padding:3px 6px;text-align:right;white-space:nowrap;background:#fff}
+table.verdict th,table.verdict td{padding:3px 4px}
 th{background:#f0f0f0;white-space:normal;vertical-align:bottom}
 td:first-child,td:nth-child(2){text-align:left}
-table.verdict td:nth-child(2){text-align:right}
+table.verdict td:nth-child(2){text-align:left}
+th:first-child,td:first-child{position:sticky;left:0;z-index:1;box-shadow:2px 0 2px #ddd}
 td.best{background:#d8f5d0;font-weight:bold}
 tr.bad td{background:#fdecec}
 tr.bad td.bad,td.bad{background:#f6b8b8;color:#8b0000;font-weight:bold}
 p.note{font-size:13px;color:#444}
+nav.toc{font-size:14px;border:1px solid #ddd;padding:0.4em 1em;display:inline-block}
+nav.toc ul{margin:0.2em 0;padding-left:1.2em}
+figure{margin:1em 0}
+figcaption{font-size:13px;color:#333;margin-top:0.3em}
 pre{background:#f6f6f6;padding:0.8em;overflow-x:auto;white-space:pre-wrap}
 img{max-width:100%;height:auto;border:1px solid #eee}
 """
+
+
+def anchor(text: str) -> str:
+    """The id of a heading, as GitHub makes it for Markdown: lower case, punctuation left out,
+    spaces as ``-``."""
+    keep = "".join(ch for ch in text.lower() if ch.isalnum() or ch in " -_")
+    return keep.replace(" ", "-")
 
 
 def inline_html(text: str) -> str:
@@ -129,11 +154,14 @@ def _md_block(b: Block) -> str:
         lines = ["| " + " | ".join(b.header) + " |", "|" + "---|" * len(b.header)]
         lines += ["| " + " | ".join(_md_cell(c, m) for c, m in row) + " |" for row in b.rows]
         return "\n".join(lines)
+    if isinstance(b, Toc):
+        return "\n".join(f"{'  ' * (lv - 2)}* [{t}](#{anchor(t)})" for lv, t in b.entries)
     if isinstance(b, ItemList):
         return "\n".join(f"{i}. {t}" if b.ordered else f"* {t}" for i, t in enumerate(b.items, 1))
     if isinstance(b, Code):
         return f"```text\n{b.text}\n```" if b.text else "```text\n```"
-    return f"![{b.path.stem}]({b.rel})"
+    img = f"![{b.path.stem}]({b.rel})"
+    return f"{img}\n\n*{b.caption}*" if b.caption else img
 
 
 def render_markdown(blocks: Sequence[Block]) -> str:
@@ -143,13 +171,30 @@ def render_markdown(blocks: Sequence[Block]) -> str:
 
 # -- HTML -------------------------------------------------------------------------------------
 def _html_cell(text: str, mark: str) -> str:
+    """A cell; a bad one carries ✗ beside its colour (readable without colour)."""
+    if mark == "bad":
+        return f'<td class="bad">{html.escape(text)} ✗</td>'
     return f'<td class="{mark}">{html.escape(text)}</td>' if mark else \
         f"<td>{html.escape(text)}</td>"
 
 
 def _html_block(b: Block) -> str:
     if isinstance(b, Heading):
-        return f"<h{b.level}>{html.escape(b.text)}</h{b.level}>"
+        return f'<h{b.level} id="{anchor(b.text)}">{html.escape(b.text)}</h{b.level}>'
+    if isinstance(b, Toc):
+        def link(t: str) -> str:
+            return f'<a href="#{anchor(t)}">{html.escape(t)}</a>'
+
+        items: list[tuple[str, list[str]]] = []
+        for lv, t in b.entries:
+            if lv <= 2 or not items:
+                items.append((t, []))
+            else:
+                items[-1][1].append(t)
+        lis = "".join(f"<li>{link(t)}" + (f"<ul>{''.join(f'<li>{link(c)}</li>' for c in sub)}"
+                                           "</ul>" if sub else "") + "</li>"
+                      for t, sub in items)
+        return f'<nav class="toc"><strong>Contents</strong><ul>{lis}</ul></nav>'
     if isinstance(b, Paragraph):
         if b.style == "quote":
             return f"<p><em>{inline_html(b.text)}</em></p>"
@@ -171,7 +216,9 @@ def _html_block(b: Block) -> str:
     if isinstance(b, Code):
         return f"<pre>{html.escape(b.text)}</pre>"
     data = base64.b64encode(b.path.read_bytes()).decode("ascii")
-    return f'<img alt="{html.escape(b.path.stem)}" src="data:image/png;base64,{data}">'
+    img = f'<img alt="{html.escape(b.path.stem)}" src="data:image/png;base64,{data}">'
+    cap = f"<figcaption>{inline_html(b.caption)}</figcaption>" if b.caption else ""
+    return f"<figure>{img}{cap}</figure>"
 
 
 def render_html_body(blocks: Sequence[Block]) -> str:
@@ -204,7 +251,7 @@ def write_documents(
     title: str,
     intro: str,
     sections: Sequence[tuple[str, Sequence[Block]]],
-    figures: Mapping[str, Sequence[Path]],
+    figures: Mapping[str, Sequence[Path | Image]],
     meta: Mapping[str, Any],
     stem: str,
     note: str | None,
@@ -220,7 +267,8 @@ def write_documents(
     sections
         ``(heading, blocks)`` per section, in order.
     figures
-        ``{group: [png paths]}``: a "Figures" section with a sub-heading per group.
+        ``{group: [png paths or captioned images]}``: a "Figures" section with a sub-heading
+        per group (a comparison puts its figures inside its sections instead).
     meta
         The "how this was run" entries (last section).
     stem
@@ -228,17 +276,22 @@ def write_documents(
     note
         A quoted note under the intro (e.g. that matplotlib is missing), or ``None``.
     """
+    body: list[Block] = []
+    for heading, blocks_ in sections:
+        body += [Heading(2, heading), *blocks_]
+    if figures:
+        body.append(Heading(2, "Figures"))
+        for group, paths in figures.items():
+            body.append(Heading(3, group))
+            body += [p if isinstance(p, Image) else
+                     Image(p, p.relative_to(out).as_posix(), f"{group}: {p.stem}")
+                     for p in paths]
+    body += [Heading(2, "How this was run"), how_run(meta)]
+    toc = Toc([(b.level, b.text) for b in body if isinstance(b, Heading) and b.level in (2, 3)])
     blocks: list[Block] = [Heading(1, title), Paragraph(intro)]
     if note:
         blocks.append(Paragraph(note, "quote"))
-    for heading, body in sections:
-        blocks += [Heading(2, heading), *body]
-    if figures:
-        blocks.append(Heading(2, "Figures"))
-        for group, paths in figures.items():
-            blocks.append(Heading(3, group))
-            blocks += [Image(p, p.relative_to(out).as_posix()) for p in paths]
-    blocks += [Heading(2, "How this was run"), how_run(meta)]
+    blocks += [toc, *body]
     md_path = out / f"{stem}.md"
     html_path = out / f"{stem}.html"
     md_path.write_text(render_markdown(blocks) + "\n", encoding="utf-8")

@@ -58,7 +58,9 @@ def load_pyplot() -> Any:
 
 
 def fmt(v: Any) -> str:
-    """A table cell: ``–`` for ``None``, yes / no, integers as such, else 3 significant digits."""
+    """A table cell: ``–`` for ``None``, yes / no, integers as such, exact zeros as ``0``, else
+    3 significant figures (``134``, ``0.0123``, ``3880``; ``1.2e-05`` / ``1.2e+06`` outside
+    ``[1e-3, 1e5)``)."""
     if v is None:
         return "–"
     if isinstance(v, bool):
@@ -68,18 +70,30 @@ def fmt(v: Any) -> str:
     x = float(v)
     if x == 0:
         return "0"
-    if x.is_integer() and abs(x) < 1e9:
+    if x.is_integer() and abs(x) < 1e5:
         return str(int(x))
-    if abs(x) >= 1e4 or abs(x) < 1e-3:
+    if abs(x) >= 1e5 or abs(x) < 1e-3:
         return f"{x:.1e}"
-    return f"{x:.3g}" if abs(x) < 100 else f"{x:.1f}"
+    r = float(f"{x:.3g}")
+    return str(int(r)) if abs(r) >= 100 else f"{r:.3g}"
 
 
-def percent(x: float | None) -> str:
-    """A rate in [0, 1] as a percentage (one decimal just below 100 %)."""
+def percent(x: float | None, unit: bool = True) -> str:
+    """A rate in [0, 1] as a percentage: whole percent, one decimal just below 100 %, two
+    significant figures under 1 % (``0.56 %``); exact 0 and 1 as ``0 %`` and ``100 %``.
+    ``unit=False`` leaves out the `` %``."""
     if x is None:
         return "–"
-    return f"{100 * x:.0f} %" if x < 0.995 or x == 1.0 else f"{100 * x:.1f} %"
+    p = 100 * float(x)
+    if p == 0 or p == 100:
+        text = f"{p:.0f}"
+    elif p < 1:
+        text = f"{p:.2g}"
+    elif p < 99.5:
+        text = f"{p:.0f}"
+    else:
+        text = f"{min(p, 99.9):.1f}"
+    return text + (" %" if unit else "")
 
 
 def slug(name: str) -> str:

@@ -17,8 +17,15 @@ from typing import Any
 import numpy as np
 
 from ..compare.kinds import KINDS as SCENARIO_KINDS
-from ..compare.metrics import HIGHER_IS_BETTER, LOWER_IS_BETTER, METRICS, summary_column
-from .style import fmt
+from ..compare.metrics import (
+    HIGHER_IS_BETTER,
+    LOWER_IS_BETTER,
+    METRIC,
+    METRICS,
+    summary_column,
+)
+from .rules import failed_rules
+from .style import fmt, percent
 
 __all__ = [
     "DS_SUMMARY",
@@ -32,11 +39,14 @@ __all__ = [
     "KindReport",
     "aggregate",
     "bad_keys",
+    "fit_grid",
     "format_table",
+    "header_with_unit",
     "kind_report",
     "register_kind",
     "summarize",
     "table_marks",
+    "table_columns",
     "text_grid",
 ]
 
@@ -52,10 +62,22 @@ TERMINAL_HEADERS: dict[str, str] = {m.key: m.short for m in METRICS if m.short}
 #: Widest terminal table line [characters].
 TERMINAL_WIDTH = 100
 TIMING: tuple[tuple[str, str, str], ...] = (
-    summary_column("calls"),
+    summary_column("calls", "calls [count]"),
     summary_column("t_median_us", "median [µs]"),
-    summary_column("t_p99_us", "p99 [µs]"),
+    summary_column("t_p99_us", "p99 [µs] (bound)"),
 )
+#: Row keys every summary row aggregates (the verdict rules need them), shown or not.
+RULE_KEYS: tuple[tuple[str, str], ...] = (
+    ("calls", "sum"), ("violated_steps", "sum"), ("max_slack", "max"),
+    ("solver_failures", "sum"), ("upper_violation", "max"), ("limit_violation", "max"),
+    ("peak_overload_g", "max"), ("final_error", "max"),
+)
+#: The columns that show each rule's evidence (a table flagging the rule shows them).
+EVIDENCE: dict[str, tuple[str, ...]] = {
+    "dynamics": ("upper_violation",),
+    "limit": ("limit_violation",),
+    "qp": ("violated_steps", "max_slack", "solver_failures"),
+}
 
 
 @dataclass(frozen=True)
@@ -184,6 +206,8 @@ def summarize(
             "clearance_measure": measures.pop() if len(measures) == 1 else
             ("mixed" if measures else None),
         }
+        for key, how in RULE_KEYS:
+            s[key] = aggregate([r.get(key) for r in ok], how)
         for key, _, how in cols:
             s[key] = aggregate([r.get(key) for r in ok], how)
         out.append(s)
@@ -199,17 +223,73 @@ VIOLATION_TOL: dict[str, float] = {m.key: m.violation for m in METRICS
                                    if m.violation is not None}
 
 
-def bad_keys(s: Mapping[str, Any], collision_key: str = "collisions") -> set[str]:
-    """Keys of a summary (or result) row whose value is a collision or a violation."""
+def bad_keys(s: Mapping[str, Any], collision_key: str = "collisions",
+             success: str | None = None) -> set[str]:
+    """Keys of a summary (or result) row whose column shows a broken verdict rule
+    (:data:`~edsm_qp.report.rules.RULES`): a collision, the task missed (``success``: the
+    kind's success key), the dynamics, the input limit or the QP constraints broken."""
     bad: set[str] = set()
-    c = s.get(collision_key)
-    if c is not None and float(c) > 0:
-        bad |= {collision_key, "collision_free", "min_clearance"}
-    for key, tol in VIOLATION_TOL.items():
-        v = s.get(key)
-        if v is not None and float(v) > tol:
-            bad.add(key)
+    for rule in failed_rules(s, success, collision_key):
+        if rule == "collision":
+            bad |= {collision_key, "collision_free", "min_clearance"}
+        elif rule == "task" and success:
+            bad.add(success)
+        elif rule == "qp":
+            counted = s.get("violated_steps") is not None
+            bad |= {k for k in EVIDENCE["qp"] if s.get(k) is not None
+                    and (k != "max_slack" or not counted)
+                    and (k == "max_slack" or float(s[k]) > 0)}
+        else:
+            bad |= set(EVIDENCE.get(rule, ()))
     return bad
+
+
+def header_with_unit(key: str, header: str, clearance_unit: str = "") -> str:
+    """``header`` with its unit in brackets (from the metric table) when it has none; a
+    percentage column says ``[%]``."""
+    m = METRIC.get(key)
+    if m is not None and m.display == "percent":
+        return header.replace("[-]", "[%]") if "[" in header else f"{header} [%]"
+    if "[" in header or m is None or not m.unit:
+        return header
+    unit = m.unit
+    if key == "min_clearance":
+        unit = {"distance or h": "state units | h"}.get(clearance_unit, clearance_unit or unit)
+    return f"{header} [{unit}]"
+
+
+def cell_text(key: str, value: Any) -> str:
+    """A summary value as its table cell (percentages for rates, else :func:`fmt`)."""
+    m = METRIC.get(key)
+    if value is not None and m is not None and m.display == "percent" \
+            and not isinstance(value, str):
+        return percent(float(value))
+    return fmt(value)
+
+
+def table_columns(kind: str, summary: Sequence[Mapping[str, Any]] | None = None,
+                  terminal: bool = False) -> tuple[tuple[str, str, str], ...]:
+    """The columns of a kind's per-scenario table: the kind's summary columns (without
+    :data:`TERMINAL_SKIP` for the terminal) plus the evidence column of every verdict rule a
+    row of ``summary`` breaks (so each flag points at a column of the same table)."""
+    spec = kind_report(kind)
+    cols = [c for c in spec.columns if not terminal or c[0] not in TERMINAL_SKIP]
+    have = {c[0] for c in cols}
+    success = spec.success[0] if spec.success else None
+    need: list[str] = []
+    for s in summary or ():
+        for rule in failed_rules(s, success, spec.collision_key):
+            keys = EVIDENCE.get(rule, ())
+            if rule == "qp":
+                keys = tuple(k for k in keys if s.get(k) is not None and
+                             (k != "max_slack" or s.get("violated_steps") is None) and
+                             (k != "solver_failures" or float(s[k]) > 0))
+            need += [k for k in keys if k not in have and k not in need]
+    order = list(METRIC)
+    for key in sorted(need, key=lambda k: order.index(k) if k in order else len(order)):
+        if key in METRIC:
+            cols.append(summary_column(key))
+    return tuple(cols)
 
 
 def _best(summary: Sequence[Mapping[str, Any]], key: str) -> set[int]:
@@ -231,13 +311,14 @@ def _best(summary: Sequence[Mapping[str, Any]], key: str) -> set[int]:
 def table_marks(
     summary: Sequence[Mapping[str, Any]], cols: Sequence[tuple[str, str, str]]
 ) -> tuple[list[str], list[list[tuple[str, str]]]]:
-    """Header and cells ``(text, mark)`` with mark ``""``, ``"best"`` or ``"bad"``.
+    """Header (with units) and cells ``(text, mark)`` with mark ``""``, ``"best"`` or ``"bad"``.
 
     "Best" is decided within each scenario and only among the methods that are collision-free
-    and ran without errors (a colliding method's short path is no merit); "bad" marks a
-    collision, a violation (:data:`VIOLATION_TOL`) or an error.
+    and ran without errors (a colliding method's short path is no merit); "bad" marks the
+    column of a broken verdict rule (:func:`bad_keys`) or an error.
     """
-    header = ["scenario", "method"] + [h for _, h, _ in cols]
+    unit = kind_report(row_kind(summary[0])).clearance_unit if summary else ""
+    header = ["scenario", "method"] + [header_with_unit(k, h, unit) for k, h, _ in cols]
     best: dict[tuple[int, str], bool] = {}
     by_scen: dict[str, list[int]] = {}
     for i, s in enumerate(summary):
@@ -255,10 +336,11 @@ def table_marks(
                 best[(safe[j], key)] = True
     cells = []
     for i, s in enumerate(summary):
-        bad = bad_keys(s, kind_report(row_kind(s)).collision_key)
+        spec = kind_report(row_kind(s))
+        bad = bad_keys(s, spec.collision_key, spec.success[0] if spec.success else None)
         method = str(s["method"]) + (f" ({s['errors']} errors)" if s.get("errors") else "")
         row = [(str(s["scenario"]), ""), (method, "bad" if s.get("errors") else "")]
-        row += [(fmt(s.get(key)), "bad" if key in bad else
+        row += [(cell_text(key, s.get(key)), "bad" if key in bad else
                  "best" if best.get((i, key), False) else "") for key, _, _ in cols]
         cells.append(row)
     return header, cells
@@ -269,21 +351,78 @@ TEXT_MARK = {"": "", "best": "*", "bad": "!"}
 
 
 def text_grid(header: Sequence[str], rows: Sequence[Sequence[str]], left: int = 1) -> list[str]:
-    """Aligned plain-text columns (the first ``left`` columns left-aligned)."""
-    w = [max(len(h), *(len(r[j]) for r in rows)) if rows else len(h)
-         for j, h in enumerate(header)]
+    """Aligned plain-text columns (the first ``left`` columns left-aligned).
+
+    A header with a line break (``"min clear.\\n[m]"``) takes two lines (name, then unit).
+    """
+    heads = [h.split("\n") for h in header]
+    depth = max((len(h) for h in heads), default=1)
+    heads = [h + [""] * (depth - len(h)) for h in heads]
+    w = [max(max(len(x) for x in h), *(len(r[j]) for r in rows)) if rows else
+         max(len(x) for x in h) for j, h in enumerate(heads)]
 
     def line(cells: Sequence[str]) -> str:
         return "  ".join(c.ljust(w[j]) if j < left else c.rjust(w[j])
                          for j, c in enumerate(cells)).rstrip()
 
-    return [line(header), "  ".join("-" * x for x in w), *(line(r) for r in rows)]
+    return [*(line([h[d] for h in heads]) for d in range(depth)),
+            "  ".join("-" * x for x in w), *(line(r) for r in rows)]
+
+
+def fit_grid(header: Sequence[str], rows: Sequence[Sequence[str]], width: int = TERMINAL_WIDTH,
+             keep: int = 1, left: int = 1, groups: Sequence[str | None] | None = None
+             ) -> list[str]:
+    """:func:`text_grid` split into parts of at most ``width`` characters a line.
+
+    The first ``keep`` columns are repeated in every part; ``groups``: a line printed before
+    row ``i`` when ``groups[i]`` is not ``None`` (e.g. the scenario of a block of rows).
+    """
+    ncol = len(header)
+    hw = [max(len(x) for x in h.split("\n")) for h in header]
+    w = [max(hw[j], *(len(r[j]) for r in rows)) if rows else hw[j] for j in range(ncol)]
+    depth = 1 + max((h.count("\n") for h in header), default=0)
+    parts: list[list[int]] = []
+    cur = list(range(min(keep, ncol)))
+    base = sum(w[j] + 2 for j in cur)
+    used = base
+    for j in range(len(cur), ncol):
+        if used + w[j] > width and len(cur) > keep:
+            parts.append(cur)
+            cur, used = list(range(keep)), base
+        cur.append(j)
+        used += w[j] + 2
+    parts.append(cur)
+    out: list[str] = []
+    for p, cols in enumerate(parts):
+        if p:
+            out.append("")
+        grid = text_grid([header[j] for j in cols], [[r[j] for j in cols] for r in rows], left)
+        out += grid[:depth + 1]
+        for i, line in enumerate(grid[depth + 1:]):
+            if groups is not None and groups[i] is not None:
+                out.append(str(groups[i]))
+            out.append(line)
+    return out
+
+
+#: Shorter units of the terminal tables.
+_SHORT_UNITS = {"state units": "s.u.", "state units/s": "s.u./s", "state units | h": "s.u.|h",
+                "×weight": "×wt", "constraint units": "constr.", "count": "#"}
+
+
+def _two_lines(short: str, full: str) -> str:
+    """A terminal header: the short name over its unit (from the full header)."""
+    name = short.split(" [")[0]
+    unit = full.rsplit(" [", 1)[1].rstrip("]") if " [" in full else ""
+    unit = _SHORT_UNITS.get(unit, unit)
+    return f"{name}\n[{unit}]" if unit else name
 
 
 def format_table(
     rows: Sequence[Mapping[str, Any]], kind: str | None = None, full: bool = False
 ) -> str:
-    """Plain-text tables for the terminal: the verdict, then one block per scenario.
+    """Plain-text tables for the terminal: one block per scenario kind, at most
+    :data:`TERMINAL_WIDTH` columns a line (a wide table is split into parts).
 
     Parameters
     ----------
@@ -292,8 +431,8 @@ def format_table(
     kind
         A scenario kind (``"ds"``, ``"uav"``) to restrict to; ``None`` prints every kind.
     full
-        Every summary column; default leaves out :data:`TERMINAL_SKIP` and fits
-        :data:`TERMINAL_WIDTH` columns.
+        Every summary column; default leaves out :data:`TERMINAL_SKIP` (but keeps the
+        evidence column of every broken verdict rule).
     """
     parts = []
     kinds = list(dict.fromkeys(row_kind(r) for r in rows))
@@ -302,28 +441,36 @@ def format_table(
         if kind not in (None, k):
             continue
         spec = kind_report(k)
-        cols = spec.columns if full else tuple(c for c in spec.columns
-                                                if c[0] not in TERMINAL_SKIP)
         sub = [r for r in rows if r.get("kind", "ds") == k]
+        cols = table_columns(k, summarize(sub, spec.columns), terminal=not full)
         summary = summarize(sub, cols)
         header, cells = table_marks(summary, cols)
-        short = [TERMINAL_HEADERS.get(key, h) if not full else h for (key, h, _) in cols]
+        short = [header[2 + j] if full else _two_lines(
+            TERMINAL_HEADERS.get(key, h), header[2 + j]) for j, (key, h, _) in enumerate(cols)]
         text = [[c + TEXT_MARK[m] for c, m in row] for row in cells]
-        lines = [f"{spec.heading}: per scenario (clearance: {spec.clearance_unit})"]
-        grid = text_grid(["method", *short], [r[1:] for r in text])
-        lines += grid[:2]
+        if not full:
+            pct = [j for j, (key, _, _) in enumerate(cols, 2) if key in METRIC
+                   and METRIC[key].display == "percent"]
+            text = [[c.replace(" %", "") if j in pct else c for j, c in enumerate(r)]
+                    for r in text]
+        groups: list[str | None] = []
         prev = None
-        for r, s, g in zip(text, summary, grid[2:], strict=True):
+        for r, s in zip(text, summary, strict=True):
             if r[0] != prev:
                 seeds = f"{s['seeds']} seed{'s' if s['seeds'] != 1 else ''}"
                 measure = s.get("clearance_measure")
                 named = measure and k in SCENARIO_KINDS and SCENARIO_KINDS[k].names_measure
-                lines.append(f"{r[0]}  ({seeds}" + (f"; clearance = {measure}" if named
-                                                    else "") + ")")
+                groups.append(f"{r[0]}  ({seeds}" + (f"; clearance = {measure}" if named
+                                                     else "") + ")")
                 prev = r[0]
-            lines.append(g)
+            else:
+                groups.append(None)
+        lines = [f"{spec.heading}: per scenario (clearance: {spec.clearance_unit})"]
+        lines += fit_grid(["method", *short], [r[1:] for r in text], groups=groups)
         parts.append("\n".join(lines))
     if parts:
-        parts.append("(* = best among the collision-free methods of its scenario; "
-                     "! = collision, violation or error)")
+        parts.append("(* = best among the collision-free methods of its scenario;\n"
+                     " ! = the column of a broken verdict rule, or an error;\n"
+                     " s.u. = state units, h = barrier value [-], # = count, "
+                     "ẋU err = max |ẋ_U − f_U|)")
     return "\n\n".join(parts)

@@ -1,10 +1,18 @@
-"""The verdict of a comparison: which method to trust, with rates and 95 % intervals.
+"""The verdict of a comparison: which method to trust, by rules stated in the report.
 
 Per scenario kind and method, over every scenario and seed (:func:`method_verdicts`): the
-collision-free and success rates with Wilson 95 % intervals (:func:`wilson`), worst
-clearance, limit use, violated runs, median / p99 time per call; :func:`rank_methods` orders
-them for trust and :func:`recommendation` says, one sentence per method, what each is good
-for.  :func:`verdict_sections` is the ``## Summary`` of the report.
+collision-free and success rates with Wilson 95 % intervals (:func:`wilson`) over
+trajectories, the worst clearance per clearance measure (distances and barrier values ``h``
+are never pooled), the evidence of every rule of :mod:`edsm_qp.report.rules` (dynamics error,
+limit use, QP violations), the median time per call and a bound on the p99 of the pooled calls.
+
+**Trust** needs every rule to hold in every run (:data:`~edsm_qp.report.rules.RULES`).
+:func:`rank_methods` orders the methods by the rule (:data:`RANKING`): fewer and less severe
+broken rules first, then the higher collision-free and success rates, then the wider
+worst-case margin (equal to 3 significant figures is a tie), then the faster median call —
+but only when the difference exceeds the run's own timing noise (:func:`timing_noise`) —
+and last the order of the method registry.  :func:`recommendation` says, one sentence per
+method, what each is good for; :func:`verdict_sections` is the ``## Summary`` of the report.
 """
 
 from __future__ import annotations
@@ -14,6 +22,9 @@ import textwrap
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
+from ..compare.methods import METHODS
 from .documents import (
     Block,
     Heading,
@@ -23,27 +34,43 @@ from .documents import (
     render_html_body,
     render_markdown,
 )
+from .rules import RULE, RULES, failed_rules, qp_excess, rules_text
 from .style import fmt, percent
 from .tables import (
     TERMINAL_WIDTH,
     TEXT_MARK,
-    VIOLATION_TOL,
     aggregate,
-    bad_keys,
+    fit_grid,
     kind_report,
     kinds_in,
     row_kind,
-    text_grid,
 )
 
 __all__ = [
+    "NOISE_FLOOR",
+    "RANKING",
     "method_verdicts",
     "rank_methods",
     "recommendation",
+    "timing_noise",
     "verdict_cells",
     "verdict_sections",
     "wilson",
 ]
+
+#: Smallest relative timing noise assumed for a run [-]: two median call times closer than
+#: this (relative to the smaller) are a tie.
+NOISE_FLOOR = 0.10
+
+#: The ranking rule, stated in the report.
+RANKING = ("Ranking: (1) the first broken rule, the later the better (trusted methods "
+           "first); (2) higher collision-free rate, then higher task rate, then fewer broken "
+           "rules; (3) wider worst-case "
+           "margin (values equal to 3 significant figures tie); (4) faster median call, "
+           "when the difference exceeds the run's timing noise; (5) the order of the method "
+           "registry.")
+
+_MEASURES = ("distance", "mixed", "h")
 
 
 def wilson(successes: float, n: float, z: float = 1.959964) -> tuple[float, float]:
@@ -63,17 +90,43 @@ def wilson(successes: float, n: float, z: float = 1.959964) -> tuple[float, floa
     return max(0.0, c - h), min(1.0, c + h)
 
 
+def timing_noise(rows: Sequence[Mapping[str, Any]]) -> float:
+    """The run's relative timing noise [-]: the median, over (scenario, method) pairs run with
+    several seeds, of the relative spread ``max / min − 1`` of their per-run median call times
+    (the same work timed again), at least :data:`NOISE_FLOOR`."""
+    groups: dict[tuple[str, str], list[float]] = {}
+    for r in rows:
+        t = r.get("t_median_us")
+        if t is not None and str(r.get("status", "ok")) == "ok" and float(t) > 0:
+            groups.setdefault((str(r["scenario"]), str(r["method"])), []).append(float(t))
+    spreads = [max(v) / min(v) - 1.0 for v in groups.values() if len(v) > 1]
+    return max(NOISE_FLOOR, float(np.median(spreads)) if spreads else 0.0)
+
+
+def _measure(r: Mapping[str, Any]) -> str:
+    m = r.get("clearance_measure")
+    return str(m) if m in _MEASURES else "distance"
+
+
 def method_verdicts(rows: Sequence[Mapping[str, Any]], kind: str) -> list[dict[str, Any]]:
     """Per method, over every scenario of ``kind`` and every seed: the numbers of the verdict.
 
     Returns one dictionary per method (first-seen order) with ``method``, ``runs``,
-    ``trajectories``, ``collision_free`` (rate) and ``collision_free_ci`` (Wilson 95 % over
-    trajectories), ``success`` / ``success_ci`` (the kind's success rate, ``None`` if it has
-    none), ``worst_clearance``, ``limit_use`` (max), ``violations`` (runs with a violation,
-    see :data:`~edsm_qp.report.tables.VIOLATION_TOL`), ``violation_what``, ``errors``,
-    ``t_median_us`` (median over runs) and ``t_p99_us`` (median over runs of each run's p99).
+    ``errors``, ``trajectories`` (of the runs without an error), ``collided`` and
+    ``collision_free`` (rate over trajectories) with ``collision_free_ci`` (Wilson 95 %),
+    ``success`` / ``success_ci`` / ``success_hits`` / ``success_n`` (the kind's task, ``None``
+    if it has none), ``worst`` (``{measure: least clearance}``, measure ``"distance"``,
+    ``"h"`` or ``"mixed"``), ``worst_clearance`` (least over every measure), ``final_error``
+    (largest, of the runs that missed the task), ``upper_violation`` / ``limit_use`` (max),
+    ``qp_excess`` (violated calls / calls, or the largest relative slack; see
+    :func:`~edsm_qp.report.rules.qp_excess`) and ``qp_counted`` (it is a count),
+    ``solver_failures`` (sum), ``failed`` (``{rule: runs breaking it}``, priority order),
+    ``t_median_us`` (median over runs of each run's median) and ``t_p99_us`` (the largest
+    per-run p99: an upper bound on the p99 of the pooled calls, since no run has more than
+    1 % of its calls above it).
     """
     spec = kind_report(kind)
+    success_key = spec.success[0] if spec.success else None
     out = []
     by_m: dict[str, list[Mapping[str, Any]]] = {}
     for r in rows:
@@ -84,196 +137,381 @@ def method_verdicts(rows: Sequence[Mapping[str, Any]], kind: str) -> list[dict[s
         n = sum(int(r.get("n_traj") or 1) for r in ok)
         coll = sum(float(r.get(spec.collision_key) or 0) for r in ok)
         v: dict[str, Any] = {"method": meth, "runs": len(rs), "errors": len(rs) - len(ok),
-                             "trajectories": n}
+                             "trajectories": n, "collided": int(round(coll))}
         v["collision_free"] = (n - coll) / n if n else None
         v["collision_free_ci"] = wilson(n - coll, n) if n else None
-        v["success"] = v["success_ci"] = None
-        if spec.success is not None:
-            key = spec.success[0]
-            vals = [(float(r[key]), int(r.get("n_traj") or 1)) for r in ok
-                    if r.get(key) is not None]
+        v["success"] = v["success_ci"] = v["success_hits"] = v["success_n"] = None
+        if success_key is not None:
+            vals = [(float(r[success_key]), int(r.get("n_traj") or 1)) for r in ok
+                    if r.get(success_key) is not None]
             m = sum(k for _, k in vals)
             if m:
                 hits = sum(x * k for x, k in vals)
                 v["success"] = hits / m
                 v["success_ci"] = wilson(hits, m)
-        v["worst_clearance"] = aggregate([r.get("min_clearance") for r in ok], "min")
-        v["limit_use"] = aggregate([r.get("limit_violation") for r in ok], "max")
-        what: set[str] = set()
-        nviol = 0
+                v["success_hits"] = int(round(hits))
+                v["success_n"] = m
+        worst: dict[str, float] = {}
         for r in ok:
-            bad = bad_keys(r, spec.collision_key) - {spec.collision_key, "collision_free",
-                                                     "min_clearance"}
-            nviol += bool(bad)
-            what |= bad
-        v["violations"] = nviol
-        v["violation_what"] = sorted(what)
+            c = aggregate([r.get("min_clearance")], "min")
+            if c is not None:
+                key = _measure(r)
+                worst[key] = min(worst.get(key, math.inf), c)
+        v["worst"] = worst
+        v["worst_clearance"] = min(worst.values()) if worst else None
+        missed = [r for r in ok if success_key and r.get(success_key) is not None
+                  and float(r[success_key]) < 1.0]
+        v["final_error"] = aggregate([r.get("final_error") for r in missed], "max")
         v["upper_violation"] = aggregate([r.get("upper_violation") for r in ok], "max")
-        v["violated_steps"] = aggregate([r.get("violated_steps") for r in ok], "sum")
+        v["limit_use"] = aggregate([r.get("limit_violation") for r in ok], "max")
+        counted = [r for r in ok if r.get("violated_steps") is not None]
+        if counted:
+            calls = sum(float(r.get("calls") or 0) for r in counted)
+            steps = sum(float(r["violated_steps"]) for r in counted)
+            v["qp_excess"] = steps / calls if calls else float(steps > 0)
+            v["qp_counted"] = True
+        else:
+            v["qp_excess"] = aggregate([qp_excess(r) for r in ok], "max")
+            v["qp_counted"] = False
+        v["solver_failures"] = aggregate([r.get("solver_failures") for r in ok], "sum")
+        failed: dict[str, int] = {}
+        if v["errors"]:
+            failed["errors"] = v["errors"]
+        for r in ok:
+            for key in failed_rules(r, success_key, spec.collision_key):
+                failed[key] = failed.get(key, 0) + 1
+        v["failed"] = {r.key: failed[r.key] for r in RULES if r.key in failed}
         v["t_median_us"] = aggregate([r.get("t_median_us") for r in ok], "median")
-        v["t_p99_us"] = aggregate([r.get("t_p99_us") for r in ok], "median")
+        v["t_p99_us"] = aggregate([r.get("t_p99_us") for r in ok], "max")
         out.append(v)
     return out
 
 
-def _rate(v: Mapping[str, Any], key: str) -> str:
-    if v.get(key) is None:
-        return "–"
-    lo, hi = v[f"{key}_ci"]
-    return f"{percent(v[key])} [{100 * lo:.0f}–{100 * hi:.0f}]"
+def _sig3(x: float | None) -> float:
+    if x is None or not math.isfinite(x):
+        return -math.inf
+    return float(f"{x:.3g}")
 
 
-def _is_safe(v: Mapping[str, Any]) -> bool:
-    return v["collision_free"] == 1.0 and not v["violations"] and not v["errors"]
+def _margin_key(v: Mapping[str, Any]) -> tuple[float, ...]:
+    w = v.get("worst") or {}
+    return tuple(-_sig3(w.get(m)) for m in _MEASURES)
 
 
-def rank_methods(verdicts: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    """Methods ranked for trust: collision-free rate, then no violations, then success rate,
-    then median compute time."""
-    def key(v: Mapping[str, Any]) -> tuple[float, ...]:
+def _order(method: str) -> int:
+    names = list(METHODS)
+    return names.index(method) if method in names else len(names)
+
+
+def rank_methods(verdicts: Sequence[Mapping[str, Any]],
+                 noise: float = NOISE_FLOOR) -> list[Mapping[str, Any]]:
+    """The methods ranked by :data:`RANKING` (``noise``: the relative timing noise under which
+    two median call times tie, see :func:`timing_noise`)."""
+    def key(v: Mapping[str, Any]) -> tuple[Any, ...]:
+        failed = list(v.get("failed") or {})
+        first = -len(RULES) if not failed else -[r.key for r in RULES].index(failed[0])
         return (
+            first,
             -(v["collision_free"] if v["collision_free"] is not None else -1.0),
-            float(v["violations"] > 0) + float(v["errors"] > 0),
             -(v["success"] if v["success"] is not None else 0.0),
-            v["t_median_us"] if v["t_median_us"] is not None else math.inf,
+            len(failed),
+            _margin_key(v),
         )
 
-    return sorted(verdicts, key=key)
+    ordered = sorted(verdicts, key=key)
+    out: list[Mapping[str, Any]] = []
+    i = 0
+    while i < len(ordered):  # groups tied on every key above: by speed classes, then registry
+        j = i
+        while j < len(ordered) and key(ordered[j]) == key(ordered[i]):
+            j += 1
+        out += _by_speed(ordered[i:j], noise)
+        i = j
+    return out
 
 
-_VIOLATION_WORDS = {
-    "upper_violation": "the dynamics (ẋ_U ≠ f_U)",
-    "limit_violation": "the input limit",
-    "max_slack": "the QP constraints (slack > 0)",
-    "violated_steps": "the QP constraints (slack > 0)",
-    "solver_failures": "the QP solver (failures)",
-}
+def _speed_classes(group: Sequence[Mapping[str, Any]], noise: float) -> list[int]:
+    """Class of each method of ``group``: methods whose median times lie within ``noise`` of
+    the fastest of their class share it (0 = fastest)."""
+    times = [float(v["t_median_us"]) if v.get("t_median_us") else math.inf for v in group]
+    order = sorted(range(len(group)), key=lambda k: times[k])
+    cls = [0] * len(group)
+    c, base = 0, None
+    for k in order:
+        if base is None:
+            base = times[k]
+        elif times[k] > base * (1.0 + noise):
+            c, base = c + 1, times[k]
+        cls[k] = c
+    return cls
 
 
-#: What a method that breaks one kind of constraint is still good for.
+def _by_speed(group: Sequence[Mapping[str, Any]], noise: float) -> list[Mapping[str, Any]]:
+    cls = _speed_classes(group, noise)
+    idx = sorted(range(len(group)), key=lambda k: (cls[k], _order(str(group[k]["method"]))))
+    return [group[k] for k in idx]
+
+
+def _plural(n: int, what: str) -> str:
+    if n == 1:
+        return what
+    return what[:-1] + "ies" if what.endswith("y") else what + "s"
+
+
+def _count(k: int, n: int, what: str) -> str:
+    """``"1 of 39 trajectories (3 %)"``."""
+    return f"{k} of {n} {_plural(n, what)} ({percent(k / n if n else 0.0)})"
+
+
+def _every(n: int, what: str) -> str:
+    """``"its 1 trajectory"``, ``"both runs"``, ``"each of the 39 trajectories"``."""
+    if n == 1:
+        return f"its 1 {what}"
+    if n == 2:
+        return f"both {_plural(2, what)}"
+    return f"each of the {n} {_plural(n, what)}"
+
+
+def _unit(clearance_unit: str) -> str:
+    """The unit of a distance clearance (a kind whose clearance is "distance or h" measures
+    distances in state units)."""
+    return clearance_unit if clearance_unit not in ("", "distance or h") else "state units"
+
+
+def _clearance_words(v: Mapping[str, Any], unit: str) -> str:
+    w = v.get("worst") or {}
+    parts = []
+    for m in _MEASURES:
+        if m in w:
+            if m == "distance":
+                parts.append(f"{fmt(w[m])} {_unit(unit)}")
+            elif m == "h":
+                parts.append(f"h = {fmt(w[m])}")
+            else:
+                parts.append(f"{fmt(w[m])} (distance or h)")
+    return "worst clearance " + ", ".join(parts) if parts else ""
+
+
 _USE_ONLY = {
-    "the dynamics (ẋ_U ≠ f_U)": "for first-order systems (it does not keep ẋ_U = f_U)",
-    "the input limit": "where no input limit applies",
-    "the QP constraints (slack > 0)": "where a relaxed (slack) safety constraint is acceptable",
+    "dynamics": "for first-order systems (it does not keep ẋ_U = f_U)",
+    "limit": "where no input limit applies",
+    "qp": "where a relaxed (slack) safety constraint is acceptable",
+    "task": "where finishing the task matters less than safety",
 }
 
 
-def recommendation(verdicts: Sequence[Mapping[str, Any]], success_label: str | None) -> list[str]:
+def recommendation(verdicts: Sequence[Mapping[str, Any]], success_label: str | None,
+                   noise: float = NOISE_FLOOR, clearance_unit: str = "") -> list[str]:
     """The ranked recommendation: one sentence per method, most trustworthy first."""
-    ranked = rank_methods(verdicts)
-    safe = [v for v in ranked if _is_safe(v)]
+    ranked = rank_methods(verdicts, noise)
+    trusted = [v for v in ranked if not v.get("failed")]
     roles: dict[str, list[str]] = {str(v["method"]): [] for v in ranked}
-
-    def unique_best(cands: list[Mapping[str, Any]], key: str, high: bool) -> None | str:
-        vals = [v for v in cands if v.get(key) is not None]
-        if len(vals) < 2:
-            return None
-        target = (max if high else min)(float(v[key]) for v in vals)
-        best = [v for v in vals if abs(float(v[key]) - target) <= 1e-9 * max(1.0, abs(target))]
-        return str(best[0]["method"]) if len(best) == 1 else None
-
-    for key, high, role in (("success", True, f"the highest {success_label} rate"),
-                            ("t_median_us", False, "the fastest safe call"),
-                            ("worst_clearance", True, "the widest worst-case margin")):
-        if key == "success" and not success_label:
-            continue
-        winner = unique_best(safe, key, high)
-        if winner is not None:
-            roles[winner].append(role)
+    if len(trusted) > 1:
+        margins = [_margin_key(v) for v in trusted]
+        best = min(margins)
+        if margins.count(best) == 1:
+            roles[str(trusted[margins.index(best)]["method"])].append(
+                "the widest worst-case margin")
+        cls = _speed_classes(trusted, noise)
+        fastest = [k for k, c in enumerate(cls) if c == 0]
+        if len(fastest) == 1:
+            roles[str(trusted[fastest[0]]["method"])].append(
+                f"the fastest trusted call (by more than the {percent(noise)} timing noise)")
+        elif all(trusted[k].get("t_median_us") for k in fastest):
+            names = " and ".join(str(trusted[k]["method"]) for k in fastest)
+            for k in fastest:
+                roles[str(trusted[k]["method"])].append(
+                    f"as fast as any ({names} tie within the {percent(noise)} timing noise)")
     lines = []
     for i, v in enumerate(ranked, 1):
         m = str(v["method"])
-        n = v["trajectories"]
-        succ = (f", {success_label} {percent(v['success'])}"
-                if v["success"] is not None and success_label else "")
-        t = f", {fmt(v['t_median_us'])} µs median per call" if v["t_median_us"] else ""
-        every = "the 1 trajectory" if n == 1 else f"all {n} trajectories"
-        if v["errors"]:
-            why = f"**avoid**: {v['errors']} of {v['runs']} runs ended in an error"
-        elif v["collision_free"] is not None and v["collision_free"] < 1.0:
+        n = int(v["trajectories"])
+        failed = v.get("failed") or {}
+        clear = _clearance_words(v, clearance_unit)
+        t = f"{fmt(v['t_median_us'])} µs median per call" if v.get("t_median_us") else ""
+        if not failed:
+            why = (f"**trust** — every rule holds in {_every(n, 'trajectory')}; {clear}"
+                   + (f"; {'; '.join(roles[m])}" if roles[m] else ""))
+        elif "errors" in failed:
+            why = f"**avoid**: {_count(v['errors'], v['runs'], 'run')} ended in an error"
+        elif "collision" in failed:
+            more = [RULE[k].broken for k in failed if k not in ("collision", "task")]
             why = (f"**do not trust for safety**: collides in "
-                   f"{percent(1 - v['collision_free'])} of {n} trajectories "
-                   f"(worst clearance {fmt(v['worst_clearance'])})")
-        elif v["violations"]:
-            what = ", ".join(dict.fromkeys(_VIOLATION_WORDS.get(w, w)
-                                           for w in v["violation_what"]))
-            use = [_USE_ONLY[w] for w in dict.fromkeys(
-                _VIOLATION_WORDS.get(w, w) for w in v["violation_what"]) if w in _USE_ONLY]
-            why = (f"collision-free in {every}, **but breaks {what}** in "
-                   f"{v['violations']} of {v['runs']} runs"
-                   + (f" — use it only {' and '.join(use)}" if use else ""))
+                   f"{_count(v['collided'], n, 'trajectory')}"
+                   + (f"; it also {', '.join(more)}" if more else "") + f"; {clear}")
         else:
-            r = roles[m]
-            why = (f"**trust** — collision-free in {every}, no violations"
-                   + (f"; {', '.join(r)}" if r else ""))
-        lines.append(f"{i}. {m}: {why}{succ}{t}.")
+            first = next(iter(failed))
+            if first == "task":
+                label = success_label or "task done"
+                what = (f"**but does not finish the task**: {label} in "
+                        f"{_count(v['success_hits'], v['success_n'], 'trajectory')}")
+                if v.get("final_error") is not None:
+                    what += (f", ending up to {fmt(v['final_error'])} {_unit(clearance_unit)} "
+                             "from the goal")
+            else:
+                what = (f"**but {RULE[first].broken}** in "
+                        f"{_count(failed[first], v['runs'] - v['errors'], 'run')}")
+            more = [RULE[k].broken for k in failed if k != first]
+            use = [_USE_ONLY[k] for k in failed if k in _USE_ONLY]
+            why = (f"not trusted: collision-free in {_every(n, 'trajectory')}, {what}"
+                   + (f"; it also {', '.join(more)}" if more else "")
+                   + (f" — use it only {' and '.join(use)}" if use else "") + f"; {clear}")
+        lines.append(f"{i}. {m}: {why}" + (f"; {t}" if t else "") + ".")
     return lines
 
 
-def verdict_cells(verdicts: Sequence[Mapping[str, Any]],
-                  success: str | None) -> tuple[list[str], list[list[tuple[str, str]]]]:
-    """Header and cells ``(text, mark)`` of the verdict table, methods in ranked order."""
-    header = ["method", "runs", "collision-free [95 % CI]"]
+def _evidence_columns(verdicts: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The rule-evidence columns a kind's verdict table needs (the ones with any value)."""
+    cols = []
+    if any(v.get("upper_violation") is not None for v in verdicts):
+        cols.append("upper_violation")
+    if any(v.get("limit_use") is not None for v in verdicts):
+        cols.append("limit_use")
+    if any(v.get("qp_excess") is not None for v in verdicts):
+        cols.append("qp_excess")
+    return cols
+
+
+def _measures(verdicts: Sequence[Mapping[str, Any]]) -> list[str]:
+    present = {m for v in verdicts for m in (v.get("worst") or {})}
+    return [m for m in _MEASURES if m in present]
+
+
+def _headers(verdicts: Sequence[Mapping[str, Any]], success: str | None,
+             unit: str) -> list[tuple[str, str, str]]:
+    """``(key, header, terminal header)`` of the verdict table's columns."""
+    cols = [("method", "method", "method"), ("verdict", "verdict", "verdict")]
+    counts = {(v["trajectories"], v["runs"]) for v in verdicts}
+    if len(counts) > 1 or any(v["errors"] for v in verdicts):
+        cols.append(("trajectories", "trajectories (runs)", "traj."))
+    cols.append(("collision_free", "collision-free [%, 95 % CI]", "safe % [CI]"))
     if success:
-        header.append(f"{success} [95 % CI]")
-    header += ["worst clearance", "limit use", "violated runs", "t median [µs]", "t p99 [µs]"]
+        cols.append(("success", f"{success} [%, 95 % CI]", "task % [CI]"))
+    measures = _measures(verdicts)
+    named = {"distance": (f"worst distance [{_unit(unit)}]", "worst d"),
+             "h": ("worst h [-]", "worst h"),
+             "mixed": ("worst distance or h [state units | -]", "worst d|h")}
+    if measures == ["distance"]:
+        named["distance"] = (f"worst clearance [{_unit(unit)}]", "worst cl.")
+    cols += [(f"worst:{m}", *named[m]) for m in measures]
+    for key in _evidence_columns(verdicts):
+        if key == "upper_violation":
+            cols.append((key, "dynamics error max |ẋ_U − f_U| [state units/s]", "dyn."))
+        elif key == "limit_use":
+            cols.append((key, "limit use max [-]", "limit"))
+        elif any(v.get("qp_counted") for v in verdicts):
+            cols.append((key, "QP violated calls [%]", "QP %"))
+        else:
+            cols.append((key, "QP max slack / scale [-]", "slack/sc"))
+    cols.append(("t_median_us", "t median [µs]", "med µs"))
+    return cols
+
+
+def _rate(v: Mapping[str, Any], key: str, terminal: bool = False) -> str:
+    if v.get(key) is None:
+        return "–"
+    lo, hi = v[f"{key}_ci"]
+    sep = "" if terminal else " %"
+    return f"{percent(v[key]).replace(' %', sep)} [{100 * lo:.0f}–{100 * hi:.0f}]"
+
+
+_SHORT_VERDICT = {"errors": "error", "collision": "collides", "task": "task",
+                  "dynamics": "dynamics", "limit": "limit", "qp": "QP"}
+
+
+def verdict_cells(verdicts: Sequence[Mapping[str, Any]], success: str | None,
+                  noise: float = NOISE_FLOOR, clearance_unit: str = "",
+                  terminal: bool = False) -> tuple[list[str], list[list[tuple[str, str]]]]:
+    """Header and cells ``(text, mark)`` of the verdict table, methods in ranked order.
+
+    Every broken rule marks the cell that shows it ``"bad"`` (the rule's evidence column);
+    ``terminal``: short headers and rates without ``%``.
+    """
+    cols = _headers(verdicts, success, clearance_unit)
+    header = [c[2] if terminal else c[1] for c in cols]
     cells = []
-    for v in rank_methods(verdicts):
-        coll = v["collision_free"] is not None and v["collision_free"] < 1.0
-        row = [(str(v["method"]), "bad" if v["errors"] else ""), (str(v["runs"]), ""),
-               (_rate(v, "collision_free"), "bad" if coll else "")]
-        if success:
-            row.append((_rate(v, "success"), ""))
-        lu = v["limit_use"]
-        row += [(fmt(v["worst_clearance"]), "bad" if coll else ""),
-                (fmt(lu), "bad" if lu is not None and lu > VIOLATION_TOL["limit_violation"]
-                 else ""),
-                (str(v["violations"]), "bad" if v["violations"] else ""),
-                (fmt(v["t_median_us"]), ""), (fmt(v["t_p99_us"]), "")]
+    for v in rank_methods(verdicts, noise):
+        failed = v.get("failed") or {}
+        bad_for = {"trajectories": "errors", "collision_free": "collision",
+                   "success": "task", "upper_violation": "dynamics", "limit_use": "limit",
+                   "qp_excess": "qp"}
+        row = []
+        for key, _, _ in cols:
+            mark = "bad" if bad_for.get(key) in failed else ""
+            if key == "method":
+                text = str(v["method"])
+            elif key == "verdict":
+                text = "trust" if not failed else _SHORT_VERDICT.get(next(iter(failed)), "?")
+                mark = "best" if not failed else "bad"
+            elif key == "trajectories":
+                text = f"{v['trajectories']} ({v['runs']})"
+            elif key in ("collision_free", "success"):
+                text = _rate(v, key, True)
+            elif key.startswith("worst:"):
+                text = fmt((v.get("worst") or {}).get(key[6:]))
+                mark = "bad" if "collision" in failed and text != "–" and \
+                    float((v.get("worst") or {}).get(key[6:], 0.0)) < 0 else ""
+            elif key == "qp_excess":
+                x = v.get("qp_excess")
+                text = "–" if x is None else (percent(x, False) if v.get("qp_counted")
+                                             else fmt(x))
+                if v.get("solver_failures"):
+                    text += f" ({fmt(v['solver_failures'])} failed)"
+            else:
+                text = fmt(v.get(key))
+            row.append((text, mark))
         cells.append(row)
     return header, cells
 
 
-_NOTE = ("Rates are over trajectories (every start of every seed); the brackets are Wilson "
-         "95 % intervals. Worst clearance: the least over every run (distance to the "
-         "surface for spheres/circles, the barrier value h for other shapes; see the "
-         "per-scenario tables). Limit use: peak |u| / limit (> 1 exceeds it). Violated "
-         "runs: runs that broke the dynamics (upper part), the input limit or a QP "
-         "constraint. Times: median over runs of each run's median / 99th percentile per "
-         "call (maxima are in results.csv).")
+_NOTE = ("Rates are over trajectories (every start of every seed), the count beside them; the "
+         "brackets are Wilson 95 % intervals. Worst clearance: the least over every run, "
+         "per measure (distance to the surface for spheres/circles, the barrier value h for "
+         "other shapes, never pooled; 'distance or h' where a scenario has both). Dynamics "
+         "error, limit use (peak |u| / limit), QP violated calls (% of the QP calls whose "
+         "shortfall exceeded slack_tol · σ) or max slack / scale: the evidence of rules 4–6. "
+         "Times: median over runs of each run's median call (the p99 is in the compute-time "
+         "table). Two median times closer than the timing noise tie.")
 
 
-def _title(heading: str, scenarios: int, seeds: list[int]) -> str:
+def _title(heading: str, scenarios: int, seeds: list[int],
+           verdicts: Sequence[Mapping[str, Any]] = ()) -> str:
     count = f"{scenarios} scenario{'s' if scenarios != 1 else ''}"
-    if len(seeds) > 1:
-        return f"{heading} ({count}, seeds {seeds[0]}–{seeds[-1]})"
-    return f"{heading} ({count}, seed {seeds[0]})"
+    seed = (f"seeds {seeds[0]}–{seeds[-1]}" if len(seeds) > 1 else f"seed {seeds[0]}")
+    counts = {(v["trajectories"], v["runs"]) for v in verdicts}
+    if len(counts) == 1:
+        n, runs = counts.pop()
+        seed += (f"; {n} {_plural(n, 'trajectory')} in {runs} {_plural(runs, 'run')} "
+                 "per method")
+    return f"{heading} ({count}, {seed})"
 
 
-def _text_block(title: str, label: str | None, header: list[str],
-                cells: list[list[tuple[str, str]]], rec: list[str]) -> list[str]:
+def _text_block(title: str, header: list[str], cells: list[list[tuple[str, str]]],
+                rec: list[str]) -> list[str]:
     """The terminal form of one kind's verdict (short headers, wrapped recommendation)."""
-    short = {"collision-free [95 % CI]": "coll.-free % [CI]",
-             f"{label} [95 % CI]": {"converged": "conv. % [CI]",
-                                    "intercepted": "hit % [CI]"}.get(str(label),
-                                                                     f"{label} % [CI]"),
-             "worst clearance": "worst cl.", "violated runs": "viol.",
-             "limit use": "limit", "t median [µs]": "med [µs]", "t p99 [µs]": "p99 [µs]"}
     txt = [f"Summary, {title}"]
-    txt += text_grid([short.get(h, h) for h in header],
-                     [[c.replace(" % [", " [") + TEXT_MARK[m] for c, m in row] for row in cells])
+    txt += fit_grid(header, [[c + TEXT_MARK[m] if m == "bad" else c for c, m in row]
+                             for row in cells])
     for line in rec:
         txt += textwrap.wrap(line.replace("**", ""), TERMINAL_WIDTH, subsequent_indent="   ")
     txt.append("")
     return txt
 
 
+def _legend(noise: float) -> str:
+    return (f"Timing noise of this run: {percent(noise)} (median times closer than this "
+            "tie). " + RANKING)
+
+
 def verdict_blocks(rows: Sequence[Mapping[str, Any]]) -> tuple[list[Block], list[str],
                                                                 dict[str, Any]]:
     """The summary as document blocks, terminal lines and JSON-ready data (per kind)."""
-    blocks: list[Block] = []
+    noise = timing_noise(rows)
+    blocks: list[Block] = [Paragraph(rules_text()), Paragraph(_legend(noise), "note")]
     txt: list[str] = []
-    data: dict[str, Any] = {}
+    data: dict[str, Any] = {"timing_noise": noise,
+                            "rules": [{"key": r.key, "statement": r.statement}
+                                      for r in RULES]}
     for k in kinds_in(rows):
         spec = kind_report(k)
         verdicts = method_verdicts(rows, k)
@@ -283,16 +521,21 @@ def verdict_blocks(rows: Sequence[Mapping[str, Any]]) -> tuple[list[Block], list
         mine = [r for r in rows if row_kind(r) == k]
         scen = list(dict.fromkeys(str(r["scenario"]) for r in mine))
         seeds = sorted({int(r.get("seed") or 0) for r in mine})
-        title = _title(spec.heading, len(scen), seeds)
-        header, cells = verdict_cells(verdicts, label)
-        rec = recommendation(verdicts, label)
+        title = _title(spec.heading, len(scen), seeds, verdicts)
+        header, cells = verdict_cells(verdicts, label, noise, spec.clearance_unit)
+        theader, tcells = verdict_cells(verdicts, label, noise, spec.clearance_unit,
+                                        terminal=True)
+        rec = recommendation(verdicts, label, noise, spec.clearance_unit)
         blocks += [Heading(3, title), Table(header, cells, css="verdict"),
                    Paragraph("Recommendation, most trustworthy first:"),
                    ItemList([line.split(". ", 1)[1] for line in rec], ordered=True, bold=True)]
-        txt += _text_block(title, label, header, cells, rec)
+        txt += _text_block(title, theader, tcells, rec)
         data[k] = {"title": title, "methods": verdicts, "recommendation":
                    [line.replace("**", "") for line in rec]}
     blocks.append(Paragraph(_NOTE, "note"))
+    txt += textwrap.wrap("(" + rules_text().replace("**", "").replace("✗ (! in the "
+                         "terminal)", "!") + " " + _legend(noise) + ")", TERMINAL_WIDTH)
+    txt.append("")
     return blocks, txt, data
 
 
