@@ -20,18 +20,38 @@ pytestmark = pytest.mark.skipif(BROWSER is None, reason="no chromium / google-ch
 PROBE = """<script>
 window.addEventListener('load', () => {
   const W = window.innerWidth, doc = document.documentElement.scrollWidth;
-  let cut = 0, wrapped = 0, verdictTooWide = 0;
+  let cut = 0, wrapped = 0, verdictTooWide = 0, wide = 0, unstuck = 0, noglyph = 0;
   for (const t of document.querySelectorAll('table')) {
     const box = t.parentElement, r = t.getBoundingClientRect();
     const scrolls = getComputedStyle(box).overflowX === 'auto';
     if (r.right > W + 1 && !scrolls) cut++;
+    if (box.getBoundingClientRect().right > W + 1) wide++;
+    if (r.width > box.clientWidth + 1) {  // it scrolls: its first column must stay in view
+      const first = t.querySelector('td');
+      if (!first || getComputedStyle(first).position !== 'sticky') unstuck++;
+    }
     if (t.classList.contains('verdict') && r.width > box.clientWidth + 1) verdictTooWide++;
+    for (const td of t.querySelectorAll('td.bad')) if (!td.textContent.includes('✗')) noglyph++;
     for (const td of t.querySelectorAll('td')) {
       const lh = parseFloat(getComputedStyle(td).lineHeight) || 16;
       if (td.getBoundingClientRect().height > 2.2 * lh) wrapped++;
     }
   }
-  document.title = `W=${W} doc=${doc} cut=${cut} wrapped=${wrapped} verdict=${verdictTooWide}`;
+  const h2 = document.querySelectorAll('h2').length;
+  let toc = 0, dead = 0;
+  for (const a of document.querySelectorAll('nav.toc a')) {
+    toc++;
+    if (!document.getElementById(a.getAttribute('href').slice(1))) dead++;
+  }
+  let figs = 0, uncaptioned = 0;
+  for (const img of document.querySelectorAll('img')) {
+    figs++;
+    const cap = img.closest('figure') && img.closest('figure').querySelector('figcaption');
+    if (!cap || cap.textContent.trim().length < 20) uncaptioned++;
+  }
+  document.title = `W=${W} doc=${doc} cut=${cut} wrapped=${wrapped} verdict=${verdictTooWide}` +
+    ` wide=${wide} unstuck=${unstuck} noglyph=${noglyph} h2=${h2} toc=${toc} dead=${dead}` +
+    ` figs=${figs} uncaptioned=${uncaptioned}`;
 });
 </script>"""
 
@@ -65,10 +85,26 @@ def _rows() -> list[dict]:
     return rows
 
 
-def test_report_html_at_800px(tmp_path: Path) -> None:
-    from edsm_qp.report import run_info, write_report
+def _fake_figures(traces: list, fig_dir: Path) -> dict[str, list[Path]]:
+    """Two small PNGs per scenario instead of the real figures (the page is under test)."""
+    from matplotlib.image import imsave
 
-    rep = write_report(_rows(), [], tmp_path, run_info(["edsm-qp", "compare"]), figures=False)
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    out = {}
+    for scen in ("fig6-double-integrator", "random-2d", "paper-case1"):
+        out[scen] = []
+        for what in ("trajectories", "histories"):
+            p = fig_dir / f"{scen}_{what}.png"
+            imsave(p, np.linspace(0, 1, 600 * 200).reshape(200, 600))
+            out[scen].append(p)
+    return out
+
+
+def test_report_html_at_800px(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from edsm_qp.report import comparison, run_info, write_report
+
+    monkeypatch.setattr(comparison, "make_figures", _fake_figures)
+    rep = write_report(_rows(), [{"kind": "ds"}], tmp_path, run_info(["edsm-qp", "compare"]))
     page = Path(rep["html"]).read_text(encoding="utf-8").replace("</body>", PROBE + "</body>")
     probe = tmp_path / "probe.html"
     probe.write_text(page, encoding="utf-8")
@@ -78,10 +114,17 @@ def test_report_html_at_800px(tmp_path: Path) -> None:
              "--hide-scrollbars"]
     dom = subprocess.run([*flags, "--dump-dom", probe.as_uri()], capture_output=True,
                          text=True, timeout=90)
-    m = re.search(r"<title>W=(\d+) doc=(\d+) cut=(\d+) wrapped=(\d+) verdict=(\d+)</title>",
-                  dom.stdout)
+    m = re.search(r"<title>W=(\d+) doc=(\d+) cut=(\d+) wrapped=(\d+) verdict=(\d+) wide=(\d+) "
+                  r"unstuck=(\d+) noglyph=(\d+) h2=(\d+) toc=(\d+) dead=(\d+) figs=(\d+) "
+                  r"uncaptioned=(\d+)</title>", dom.stdout)
     assert m, dom.stderr[-2000:]
-    width, doc, cut, wrapped, verdict = (int(g) for g in m.groups())
+    (width, doc, cut, wrapped, verdict, wide, unstuck, noglyph, h2, toc, dead, figs,
+     uncaptioned) = (int(g) for g in m.groups())
+    assert wide == 0, "a table (its scroll box) is wider than the page"
+    assert unstuck == 0, "a table scrolls sideways but its first column does not stay"
+    assert noglyph == 0, "a red cell without the ✗ glyph (colour alone)"
+    assert toc >= h2 >= 5 and dead == 0, "no table of contents, or a link to nowhere"
+    assert figs == 6 and uncaptioned == 0, "a figure without a caption"
     assert width == 800
     assert doc <= width, "the page scrolls sideways"
     assert cut == 0, "a table is cut off on the right"

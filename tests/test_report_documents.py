@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 import edsm_qp.report as report
 from edsm_qp.report.documents import (
     Code,
@@ -96,5 +98,31 @@ def test_write_documents_links_and_embeds_the_same_figure(tmp_path: Path):
     assert '<figure><img alt="a" src="data:image/png;base64,' in page
     assert "<figcaption>group: a</figcaption></figure>" in page
     assert '<nav class="toc"><strong>Contents</strong><ul><li><a href="#section">' in page
-    assert '<h3 id="group">group</h3>' in page and "<pre>command: edsm-qp x\nversions: numpy 2</pre>" in page
+    assert '<h3 id="group">group</h3>' in page
+    assert "<pre>command: edsm-qp x\nversions: numpy 2</pre>" in page
     assert Image(png, "figures/a.png").rel == "figures/a.png"
+
+
+def test_each_figure_sits_under_its_scenario_table_with_a_caption(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from test_report_browser import _fake_figures, _rows
+
+    from edsm_qp.report import comparison, run_info, write_report
+
+    monkeypatch.setattr(comparison, "make_figures", _fake_figures)
+    rep = write_report(_rows(), [{"kind": "ds"}], tmp_path, run_info(["edsm-qp", "compare"]))
+    md = Path(rep["markdown"]).read_text(encoding="utf-8")
+    assert md.index("* [Summary](#summary)") < md.index("## Summary")  # a table of contents
+    for scen in ("fig6-double-integrator", "random-2d", "paper-case1"):
+        part = md.split(f"\n### {scen}\n", 1)[1].split("\n## ", 1)[0].split("\n### ", 1)[0]
+        table = part.index("\n| method |")
+        for what in ("trajectories", "histories"):
+            img = part.index(f"](figures/{scen}_{what}.png)")
+            assert table < img, f"{scen} {what}: the figure is not under its table"
+            caption = part[img:].split("\n\n", 2)[1]
+            assert caption.startswith("*") and scen in caption
+    # scenario descriptions state horizon and tolerances; methods are described
+    fig6 = md.split("\n### fig6-double-integrator\n", 1)[1]
+    assert "horizon" in fig6.split("\n", 2)[1] and "input limit" in fig6.split("\n", 2)[1]
+    assert "## Methods" in md and "**cbf-qp** — nominal reference + standard CBF-QP" in md
