@@ -1,5 +1,11 @@
 """Figures of the dynamical-system (DS) scenarios: trajectories with the obstacles drawn, and
-the clearance and input histories, all of seed 0 (the titles say so)."""
+the clearance and input histories of every start, all of seed 0 (the titles say so).
+
+2-D: one panel per method, equal aspect, the same frame.  3-D: one panel per method with equal
+axis scales (spheres look round) in the same frame, then a top view (x-y) and a side view
+(x-z) of every method together.  A collision (clearance below ``-COLLISION_TOL``) is marked ×
+where it starts.
+"""
 
 from __future__ import annotations
 
@@ -10,25 +16,59 @@ from typing import Any
 
 import numpy as np
 
+from ..compare.metrics import COLLISION_TOL
 from ..compare.scenarios import build_obstacle
 from .figures_common import History, history_figure
-from .style import COLORS, load_pyplot
+from .style import COLORS, DPI, line_style, load_pyplot
 
 __all__ = ["ds_figures", "ds_trajectory_figure"]
 
 
-def _draw_obstacles_2d(ax: Any, specs: Sequence[Mapping[str, Any]], lims: np.ndarray) -> None:
-    if not specs:
-        return
-    obstacles = [build_obstacle(s, 2, "plot") for s in specs]
-    gx = np.linspace(lims[0, 0], lims[0, 1], 300)
-    gy = np.linspace(lims[1, 0], lims[1, 1], 300)
+def _obstacle_grid(specs: Sequence[Mapping[str, Any]], lims: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """The barrier values of every 2-D obstacle on a 200 × 200 grid (computed once a
+    figure)."""
+    gx = np.linspace(lims[0, 0], lims[0, 1], 200)
+    gy = np.linspace(lims[1, 0], lims[1, 1], 200)
     XX, YY = np.meshgrid(gx, gy)
     P = np.column_stack([XX.ravel(), YY.ravel()])
-    for obs in obstacles:
-        h = np.asarray(obs.evaluate(P, 0.0)[0]).reshape(XX.shape)
+    hs = [np.asarray(build_obstacle(s, 2, "plot").evaluate(P, 0.0)[0]).reshape(XX.shape)
+          for s in specs]
+    return XX, YY, hs
+
+
+def _draw_obstacles_2d(ax: Any, grid: tuple[np.ndarray, np.ndarray, list[np.ndarray]]) -> None:
+    XX, YY, hs = grid
+    for h in hs:
         ax.contourf(XX, YY, h, levels=[-np.inf, 0.0], colors=["#bbbbbb"], alpha=0.8)
         ax.contour(XX, YY, h, levels=[0.0], colors=["k"], linewidths=0.8)
+
+
+def _draw_obstacles_projected(ax: Any, specs: Sequence[Mapping[str, Any]],
+                              axes: tuple[int, int]) -> None:
+    """Spheres and ellipsoids of a 3-D scene seen along the third axis (outlines)."""
+    u, v = np.mgrid[0 : 2 * np.pi : 24j, 0 : np.pi : 12j]
+    for s in specs:
+        c = np.asarray(s["center"], dtype=float) if "center" in s else None
+        if c is None:
+            continue
+        if s["type"] == "sphere":
+            ax.add_patch(_circle((c[axes[0]], c[axes[1]]), float(s["radius"])))
+            continue
+        if s["type"] != "ellipsoid":
+            continue
+        ax_len = np.broadcast_to(np.asarray(s.get("axes", 1.0), dtype=float), (3,))
+        pts = np.stack([np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], -1) * ax_len
+        if s.get("rotation") is not None:
+            pts = pts @ np.asarray(s["rotation"], dtype=float).T
+        pts = pts.reshape(-1, 3) + c
+        ax.scatter(pts[:, axes[0]], pts[:, axes[1]], s=1, color="0.6", linewidths=0)
+
+
+def _circle(center: tuple[float, float], r: float) -> Any:
+    from matplotlib.patches import Circle
+
+    return Circle(center, r, color="0.75", alpha=0.8, ec="k", lw=0.6)
 
 
 def _draw_obstacles_3d(ax: Any, specs: Sequence[Mapping[str, Any]]) -> None:
@@ -50,13 +90,13 @@ def _draw_obstacles_3d(ax: Any, specs: Sequence[Mapping[str, Any]]) -> None:
         )
 
 
-def _limits_2d(allx: np.ndarray, specs: Sequence[Mapping[str, Any]]) -> np.ndarray:
-    """Axis limits ``(2, 2)`` holding the paths and the obstacles, with 8 % padding."""
-    pts = [allx[:, :2]]
+def _limits(allx: np.ndarray, specs: Sequence[Mapping[str, Any]], dim: int) -> np.ndarray:
+    """Axis limits ``(dim, 2)`` holding the paths and the obstacles, with 8 % padding."""
+    pts = [allx[:, :dim]]
     for s in specs:
         if "center" in s:
             r = float(s.get("radius", np.max(np.asarray(s.get("axes", 1.0), dtype=float))))
-            c = np.asarray(s["center"], dtype=float)
+            c = np.asarray(s["center"], dtype=float)[:dim]
             pts.append(np.array([c - r, c + r]))
     P = np.vstack(pts)
     lo, hi = P.min(axis=0), P.max(axis=0)
@@ -64,40 +104,55 @@ def _limits_2d(allx: np.ndarray, specs: Sequence[Mapping[str, Any]]) -> np.ndarr
     return np.column_stack([lo - pad, hi + pad])
 
 
+def _collision_at(traj: Mapping[str, Any]) -> int | None:
+    """Index of the first sample of a trajectory inside an obstacle, or ``None``."""
+    c = np.asarray(traj.get("clearance", ()), dtype=float)
+    hit = np.flatnonzero(c < -COLLISION_TOL)
+    return int(hit[0]) if hit.size else None
+
+
 def ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> None:
-    """One panel per method: the trajectories of seed 0, obstacles in grey, start dots, goal."""
+    """One panel per method (the trajectories of seed 0, obstacles in grey, start dots, goal
+    star, × a collision); 3-D scenes get equal axis scales and a top and a side view."""
     plt = load_pyplot()
     dim = int(traces[0]["dim"])
-    n = len(traces)
-    ncol = min(3, n)
+    n = len(traces) + (2 if dim == 3 else 0)
+    ncol = min(3, n) if dim != 3 else min(3, n)
     nrow = int(math.ceil(n / ncol))
-    proj = {"projection": "3d"} if dim == 3 else {}
-    size = (4.2, 4.0) if dim != 3 else (5.0, 4.8)
+    size = (4.2, 4.0) if dim != 3 else (4.6, 4.4)
     fig = plt.figure(figsize=(size[0] * ncol, size[1] * nrow))
     allx = np.vstack([tr["x"] for t in traces for tr in t["trajectories"]])
     specs = traces[0]["obstacles"]
-    lims = _limits_2d(allx, specs) if dim == 2 else np.zeros((2, 2))
+    lims = _limits(allx, specs, 3 if dim == 3 else 2)
+    grid = _obstacle_grid(specs, lims) if dim == 2 and specs else None
     upper = list(traces[0].get("upper") or [])
     unit = "[state units]"
     labels = ("x1 " + unit, "x2 " + unit, "x3 " + unit)
     if dim == 2 and upper == [0] and traces[0]["trajectories"] and \
             np.asarray(traces[0]["trajectories"][0]["x"]).shape[1] == 2:
         labels = ("x1 (position) [state units]", "x2 = x1' (velocity) [state units/s]", "")
+    collided = False
     for k, tr in enumerate(traces):
-        ax = fig.add_subplot(nrow, ncol, k + 1, **proj)
+        ax = fig.add_subplot(nrow, ncol, k + 1, **({"projection": "3d"} if dim == 3 else {}))
         color = COLORS.get(str(tr["method"]), "C0")
-        if dim == 2:
-            _draw_obstacles_2d(ax, specs, lims)
+        if grid is not None:
+            _draw_obstacles_2d(ax, grid)
         elif dim == 3:
             _draw_obstacles_3d(ax, specs)
         for traj in tr["trajectories"]:
             x = np.asarray(traj["x"])
+            hit = _collision_at(traj)
             if dim == 3:
                 ax.plot(x[:, 0], x[:, 1], x[:, 2], color=color, lw=1.2)
                 ax.scatter(*x[0, :3], color="k", s=8)
+                if hit is not None:
+                    ax.scatter(*x[hit, :3], color="r", marker="x", s=60, linewidths=2)
             else:
                 ax.plot(x[:, 0], x[:, 1], color=color, lw=1.2)
                 ax.plot(x[0, 0], x[0, 1], "k.", ms=5)
+                if hit is not None:
+                    ax.plot(x[hit, 0], x[hit, 1], "rx", ms=9, mew=2)
+            collided |= hit is not None
         goal = tr.get("goal")
         if goal is not None and dim in (2, 3):
             if dim == 3:
@@ -111,25 +166,50 @@ def ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> Non
         ax.set_xlabel(labels[0], fontsize=8)
         ax.set_ylabel(labels[1], fontsize=8)
         if dim == 3:
+            ax.set_xlim(*lims[0])
+            ax.set_ylim(*lims[1])
+            ax.set_zlim(*lims[2])
+            ax.set_box_aspect(tuple(lims[:, 1] - lims[:, 0]))  # equal scales: round spheres
             ax.set_zlabel(labels[2], fontsize=8)
             ax.locator_params(nbins=4)
             ax.tick_params(labelsize=7, pad=0)
-        ax.set_title(str(tr["method"]))
-    fig.suptitle(f"{traces[0]['scenario']}: trajectories of seed 0 (obstacles in grey, "
-                 "start dots, goal star)")
+        ax.set_title(str(tr["method"]) + (" (× collision)" if any(
+            _collision_at(t) is not None for t in tr["trajectories"]) else ""), fontsize=10)
+    if dim == 3:
+        for j, (axes, title) in enumerate((((0, 1), "top view (x1-x2), every method"),
+                                           ((0, 2), "side view (x1-x3), every method"))):
+            ax = fig.add_subplot(nrow, ncol, len(traces) + 1 + j)
+            _draw_obstacles_projected(ax, specs, axes)
+            for i, tr in enumerate(traces):
+                style = line_style(i)
+                for m, traj in enumerate(tr["trajectories"]):
+                    x = np.asarray(traj["x"])
+                    ax.plot(x[:, axes[0]], x[:, axes[1]], color=COLORS.get(str(tr["method"])),
+                            lw=1.0, label=str(tr["method"]) if m == 0 else None, **style)
+                    hit = _collision_at(traj)
+                    if hit is not None:
+                        ax.plot(x[hit, axes[0]], x[hit, axes[1]], "rx", ms=9, mew=2)
+            ax.set_xlim(*lims[axes[0]])
+            ax.set_ylim(*lims[axes[1]])
+            ax.set_aspect("equal")
+            ax.set_xlabel(labels[axes[0]], fontsize=8)
+            ax.set_ylabel(labels[axes[1]], fontsize=8)
+            ax.set_title(title, fontsize=10)
+            if j == 0:
+                ax.legend(fontsize=6, loc="best")
+    fig.suptitle(f"{traces[0]['scenario']}: trajectories of seed 0 (obstacles grey, start "
+                 "dots, goal star" + (", × collision" if collided else "") + ")")
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.45 / fig.get_figheight()))
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
 def _ds_history(tr: Mapping[str, Any]) -> History:
-    """The worst start's clearance and the largest input over the trajectories of seed 0."""
-    trajs = tr["trajectories"]
-    t = np.asarray(trajs[0]["t"])
-    c = np.min(np.vstack([np.asarray(x["clearance"])[: len(t)] for x in trajs]), axis=0)
-    tu = np.asarray(trajs[0]["t_u"])
-    u = np.max(np.vstack([np.asarray(x["u"])[: len(tu)] for x in trajs]), axis=0)
-    return History(str(tr["method"]), t, c, tu, u)
+    """Every start's clearance and input of seed 0 (one curve each, never an envelope)."""
+    curves = [(np.asarray(x["t"]), np.asarray(x["clearance"]), np.asarray(x["t_u"]),
+               np.asarray(x["u"])) for x in tr["trajectories"]]
+    t, c, tu, u = curves[0]
+    return History(str(tr["method"]), t, c, tu, u, tuple(curves[1:]))
 
 
 def ds_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -> None:
@@ -143,5 +223,5 @@ def ds_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -> None:
         clearance_label="clearance [state units, or h]",
         input_label="input |u| = |ẍ| [state units/s²]" if second
         else "speed |ẋ| [state units/s]",
-        input_title="input" if second else "commanded velocity", seed=", seed 0, worst start",
+        input_title="input" if second else "commanded velocity", seed=", seed 0, every start",
         limit=None if limits is None else max(abs(float(limits[0])), abs(float(limits[1]))))

@@ -1,5 +1,6 @@
-"""Figures of the multirotor (rotorpy) scenarios: the flown paths in 3-D and from above with
-the true obstacles, and the true clearance and tilt histories."""
+"""Figures of the multirotor (rotorpy) scenarios: the flown paths in 3-D (equal scales), from
+above and from the side with the true obstacles — × a collision, ★ the goal reached, ○ a
+flight stopped short (timeout) — and the true clearance and tilt histories."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .style import COLORS, load_pyplot
+from .style import COLORS, DPI, line_style, load_pyplot
 
 __all__ = ["multirotor_figures"]
 
@@ -41,9 +42,10 @@ def multirotor_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) 
     plt = load_pyplot()
     first = traces[0]
     t_end = max(float(np.asarray(tr["t"])[-1]) for tr in traces)
-    fig = plt.figure(figsize=(11, 5.2))
-    ax = fig.add_subplot(1, 2, 1, projection="3d")
-    top = fig.add_subplot(1, 2, 2)
+    fig = plt.figure(figsize=(15, 5.6))
+    ax = fig.add_subplot(1, 3, 1, projection="3d")
+    top = fig.add_subplot(1, 3, 2)
+    side = fig.add_subplot(1, 3, 3)
     _draw_true_obstacles(ax, first["obstacles"], t_end)
     for s in first["obstacles"]:
         c = np.asarray(s["center"], dtype=float)
@@ -52,15 +54,29 @@ def multirotor_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) 
         if np.any(vel):
             top.plot([c[0], c[0] + vel[0] * t_end], [c[1], c[1] + vel[1] * t_end], color="0.6",
                      ls="--", lw=0.8)
-    for tr in traces:
+    for s in first["obstacles"]:
+        c = np.asarray(s["center"], dtype=float)
+        if s["type"] == "column":
+            side.add_patch(plt.Rectangle((c[0] - float(s["radius"]), 0.0),
+                                         2 * float(s["radius"]), float(s.get("height", 3.0)),
+                                         color="0.6", alpha=0.4))
+        else:
+            side.add_patch(plt.Circle((c[0], c[2]), float(s["radius"]), color="0.6", alpha=0.5))
+    for i, tr in enumerate(traces):
         P = np.asarray(tr["p"])
         color = COLORS.get(str(tr["method"]), None)
-        label = str(tr["method"]) + ("" if tr["status"] == "reached" else f" ({tr['status']})")
+        status = str(tr["status"])
+        label = str(tr["method"]) + ("" if status == "reached" else f" ({status})")
+        style = line_style(i)
         ax.plot(P[:, 0], P[:, 1], P[:, 2], color=color, lw=1.4, label=label)
-        top.plot(P[:, 0], P[:, 1], color=color, lw=1.4, label=label)
-        if str(tr["status"]).endswith("collision"):
-            ax.scatter(*P[-1], color=color, marker="x", s=40)
-            top.plot(P[-1, 0], P[-1, 1], "x", color=color, ms=8)
+        top.plot(P[:, 0], P[:, 1], color=color, lw=1.4, label=label, **style)
+        side.plot(P[:, 0], P[:, 2], color=color, lw=1.4, **style)
+        end = ("x", "r", 10) if status.endswith("collision") else \
+            ("*", color, 12) if status == "reached" else ("o", color, 8)
+        ax.scatter(*P[-1], color=end[1], marker=end[0], s=end[2] * 5)
+        for a, (j, k) in ((top, (0, 1)), (side, (0, 2))):
+            a.plot(P[-1, j], P[-1, k], end[0], color=end[1], ms=end[2],
+                   mec=end[1] if end[0] == "x" else "k", mew=2 if end[0] == "x" else 0.6)
     ax.scatter(*first["start"], color="k", s=15)
     ax.scatter(*first["goal"], color="k", marker="*", s=80)
     ax.set_xlabel("x [m]")
@@ -86,18 +102,30 @@ def multirotor_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) 
     top.set_xlabel("x [m]")
     top.set_ylabel("y [m]")
     top.set_title("top view (moving spheres at t = 0, dashed: their paths)", fontsize=9)
-    top.legend(fontsize=7, loc="best")
-    ax.set_title("flown paths (rotorpy)", fontsize=9)
+    side.set_xlim(lo[0], hi[0])
+    side.set_ylim(lo[2], hi[2])
+    side.set_aspect("equal")
+    side.set_xlabel("x [m]")
+    side.set_ylabel("z [m]")
+    side.set_title("side view (x-z)", fontsize=9)
+    top.plot([], [], "rx", ms=8, mew=2, ls="", label="collision")
+    top.plot([], [], "k*", ms=9, ls="", label="goal reached")
+    top.plot([], [], "ko", ms=6, ls="", label="stopped short")
+    handles, labels = top.get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, loc="lower center", ncol=min(len(labels), 5))
+    ax.set_title("flown paths (rotorpy), equal scales", fontsize=9)
     fig.suptitle(f"{first['scenario']}: flown paths, vehicle radius {first['radius']} m")
-    fig.tight_layout()
-    fig.savefig(p1, dpi=90)
+    fig.tight_layout(rect=(0.0, 0.1, 1.0, 1.0))
+    fig.savefig(p1, dpi=DPI)
     plt.close(fig)
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.8))
-    for tr in traces:
+    for i, tr in enumerate(traces):
         color = COLORS.get(str(tr["method"]), None)
-        a1.plot(tr["t"], tr["clearance"], color=color, lw=1.2, label=str(tr["method"]))
-        a2.plot(tr["t"], tr["tilt_deg"], color=color, lw=1.2, label=str(tr["method"]))
+        a1.plot(tr["t"], tr["clearance"], color=color, lw=1.2, label=str(tr["method"]),
+                **line_style(i))
+        a2.plot(tr["t"], tr["tilt_deg"], color=color, lw=1.2, label=str(tr["method"]),
+                **line_style(i))
     a1.axhline(0.0, color="k", lw=0.8)
     a1.set_xlabel("t [s]")
     a2.set_xlabel("t [s]")
@@ -109,5 +137,5 @@ def multirotor_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) 
     a1.set_ylim(lo, min(hi, 1.5))
     a1.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(p2, dpi=90)
+    fig.savefig(p2, dpi=DPI)
     plt.close(fig)

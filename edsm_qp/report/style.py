@@ -10,7 +10,22 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["COLORS", "PLOT_HINT", "fmt", "load_pyplot", "percent", "plotting_available", "slug"]
+__all__ = ["COLORS", "DPI", "PLOT_HINT", "fmt", "line_style", "load_pyplot", "percent",
+           "plotting_available", "slug"]
+
+#: Resolution of every figure [dots per inch].
+DPI = 150
+#: Line styles and markers cycled over the methods of a figure, so that lines drawn on top of
+#: each other stay distinguishable (and colour-blind readers can tell them apart).
+_STYLES = (("-", ""), ("--", "o"), ("-.", "s"), (":", "^"), ((0, (5, 1)), "v"),
+           ((0, (3, 1, 1, 1, 1, 1)), "D"), ((0, (1, 1)), "x"))
+
+
+def line_style(i: int) -> dict[str, object]:
+    """Matplotlib keywords (line style, a marker every few points) of the ``i``-th method."""
+    ls, marker = _STYLES[i % len(_STYLES)]
+    return {"ls": ls, "marker": marker or None, "markevery": 0.12 + 0.013 * i, "ms": 4,
+            "fillstyle": "none"}
 
 PLOT_HINT = 'figures need matplotlib: pip install "edsm_qp[plot]"'
 

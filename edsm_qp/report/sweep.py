@@ -12,7 +12,7 @@ import numpy as np
 
 from ..compare.kinds import KINDS
 from .documents import Table, write_documents
-from .style import PLOT_HINT, fmt, load_pyplot, plotting_available
+from .style import DPI, PLOT_HINT, fmt, load_pyplot, plotting_available
 from .tables import aggregate
 
 __all__ = ["PARAM_UNITS", "SWEEP_LABELS", "sweep_points", "write_sweep_report"]
@@ -125,7 +125,7 @@ def _sweep_figure(
     sc = rows[0]["scenario"] if rows else "?"
     fig.suptitle(f"sweep of {', '.join(params)} for {m} on {sc}", fontsize=11)
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.35 / fig.get_figheight()))
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
