@@ -226,10 +226,15 @@ def build_parser() -> argparse.ArgumentParser:
         "filter call, guidance law, and the cost vs number of obstacles (1-100) and state "
         "dimension (2-10). Times in microseconds per call [µs]. Writes DIR/bench_<area>.json.",
     )
-    b.add_argument("--quick", action="store_true", help="fewer repetitions and sizes (seconds)")
+    b.add_argument("--quick", action="store_true",
+                   help="fewer repetitions and sizes: every area in about 30 s [s] (rough "
+                   "numbers, for a smoke test)")
+    b.add_argument("--list", action="store_true",
+                   help="list the benchmark areas (what each times, whether it is available) "
+                   "and exit")
     b.add_argument("--area", action="append", default=None, metavar="NAME",
-                   help="benchmark area to run (see the list in the error for an unknown "
-                   "name); repeatable; default: all available")
+                   help="benchmark area to run (see --list); repeatable; default: all "
+                   "available")
     b.add_argument("--out", default="edsm_qp_bench", metavar="DIR",
                    help="output directory for the JSON files [path]; default edsm_qp_bench")
     b.add_argument("--json", action="store_true",
@@ -579,13 +584,28 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .bench import available_areas, format_results, run_area, write_bench_report
+    from .bench import (
+        available_areas,
+        bench_info,
+        format_results,
+        list_areas,
+        run_area,
+        write_bench_report,
+    )
 
+    if args.list:
+        import textwrap
+
+        for name, what, here in list_areas():
+            print(textwrap.fill(f"{name:<11} {what}" + ("" if here else
+                                " (not available here)"), 100, subsequent_indent=" " * 12))
+        return 0
     areas = available_areas()
     chosen = args.area or areas
     for a in chosen:
         if a not in areas:
-            raise _Fail(f"unknown benchmark area {a!r}; expected one of {', '.join(areas)}")
+            raise _Fail(f"unknown benchmark area {a!r}; expected one of {', '.join(areas)} "
+                        "(see edsm-qp bench --list)")
     out = _out_dir(args.out)
     out.mkdir(parents=True, exist_ok=True)
     failed = []
@@ -608,7 +628,9 @@ def cmd_bench(args: argparse.Namespace, argv: Sequence[str]) -> int:
         say(f"== {a} ({time.perf_counter() - t0:.1f} s) -> {path}")
         say(format_results(result))
         say()
-    rep = write_bench_report(results, out, figures=not args.no_figures) if results else None
+    meta = bench_info([PROG, *argv], quick=args.quick)
+    rep = (write_bench_report(results, out, figures=not args.no_figures, meta=meta)
+           if results else None)
     if args.json:
         _print_json(results)
     elif rep is not None:

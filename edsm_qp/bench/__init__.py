@@ -25,10 +25,26 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-__all__ = ["AREAS", "available_areas", "format_results", "run_area", "write_bench_report"]
+__all__ = ["AREAS", "AREA_INFO", "available_areas", "bench_info", "format_results",
+           "list_areas", "run_area", "timed_cases", "write_bench_report"]
 
 #: Known benchmark areas, in the order ``edsm-qp bench`` runs them.
 AREAS: tuple[str, ...] = ("modulation", "qp", "guidance", "scaling")
+#: What each area times (``edsm-qp bench --list``).
+AREA_INFO: dict[str, str] = {
+    "modulation": "closed-form DSM / EDSM: one call and a batch, 1-5 obstacles, dimension 2-6",
+    "qp": "the QP safety filter call, its solvers side by side, a seeded fuzz and the "
+          "comparison with other CBF-QP implementations",
+    "guidance": "the UAV guidance laws per call and a whole engagement (2-D and 3-D)",
+    "scaling": "one modulation / filter call against the number of obstacles (1-100) and "
+               "the state dimension (2-10)",
+}
+
+
+def list_areas() -> list[tuple[str, str, bool]]:
+    """``(area, what it times, available here)`` of every known area."""
+    have = set(available_areas())
+    return [(a, AREA_INFO.get(a, ""), a in have) for a in AREAS]
 
 
 def available_areas() -> list[str]:
@@ -85,9 +101,13 @@ def _silenced() -> Iterator[None]:
 
 #: Keys that name a list item in the table (left out of its value listing).
 _LABEL_KEYS = ("name", "case", "method", "label", "n_obstacles", "dim", "solver", "law")
+#: Path parts that carry no meaning for a reader.
+_SILENT = ("timing", "results", "rows")
 
 
 def _label(item: Mapping[str, Any], i: int) -> str:
+    """A readable name of a list item: its name / case / method / label with its size keys,
+    else its scalar settings (``n_obstacles=1 states=3000``), else ``#i``."""
     for key in _LABEL_KEYS[:4]:
         if key in item:
             parts = [str(item[key])]
@@ -95,29 +115,71 @@ def _label(item: Mapping[str, Any], i: int) -> str:
                 if extra in item:
                     parts.append(f"{extra}={item[extra]}")
             return " ".join(parts)
-    return str(i)
+    scal = [f"{k}={v}" for k, v in item.items()
+            if isinstance(v, (int, str, bool)) and not isinstance(v, float)][:3]
+    settings = item.get("settings")
+    if isinstance(settings, Mapping):
+        scal += [f"{k}={v}" for k, v in settings.items()][:5]
+    return " ".join(scal) if scal else f"#{i}"
 
 
 def _timed(result: Mapping[str, Any]) -> list[tuple[str, Any, Any, Any]]:
-    """``(label, median, p95, max)`` of every nested dictionary holding ``median_us``."""
+    """``(label, median, p95, max)`` of every nested dictionary holding ``median_us``; the
+    label is the readable path (``2d-5obs n_obstacles=5 dim=2 / qpsolvers / daqp``)."""
     timed: list[tuple[str, Any, Any, Any]] = []
+
+    def join(prefix: str, part: str) -> str:
+        if part in _SILENT:
+            return prefix
+        return f"{prefix} / {part}" if prefix else part
 
     def walk(prefix: str, obj: Any, skip: tuple[str, ...] = ()) -> None:
         if isinstance(obj, Mapping):
             if "median_us" in obj:
-                timed.append((prefix, obj.get("median_us"), obj.get("p95_us"), obj.get("max_us")))
+                timed.append((prefix or "call", obj.get("median_us"), obj.get("p95_us"),
+                              obj.get("max_us")))
                 return
             for k, v in obj.items():
                 if k in ("machine", "platform", "environment") or k in skip:
                     continue
-                walk(f"{prefix}.{k}" if prefix else str(k), v)
+                walk(join(prefix, str(k)), v)
         elif isinstance(obj, (list, tuple)) and obj and all(isinstance(x, Mapping) for x in obj):
             for i, x in enumerate(obj):
-                label = _label(x, i)
-                walk(f"{prefix}[{label}]" if prefix != "results" else label, x, _LABEL_KEYS)
+                walk(join(prefix, _label(x, i)), x, _LABEL_KEYS)
 
     walk("", result)
     return timed
+
+
+def timed_cases(result: Mapping[str, Any]) -> list[tuple[str, Any, Any, Any]]:
+    """Every timed case of a benchmark result: ``(readable name, median, p95, max)`` [µs]."""
+    return _timed(result)
+
+
+def _values(result: Mapping[str, Any]) -> list[tuple[str, Any]]:
+    """The other scalar values of a result (not the timed cases, not the machine), with
+    their readable paths."""
+    out: list[tuple[str, Any]] = []
+
+    def walk(prefix: str, obj: Any) -> None:
+        if isinstance(obj, Mapping):
+            if "median_us" in obj:
+                return
+            for k, v in obj.items():
+                if k in ("machine", "platform", "environment", "fuzz_summary"):
+                    continue
+                walk(f"{prefix} / {k}" if prefix else str(k), v)
+        elif isinstance(obj, (list, tuple)):
+            if obj and all(isinstance(x, Mapping) for x in obj):
+                for i, x in enumerate(obj):
+                    walk(f"{prefix} / {_label(x, i)}", x)
+            elif obj:
+                out.append((prefix, ", ".join(str(x) for x in obj)))
+        else:
+            out.append((prefix, obj))
+
+    walk("", result)
+    return out
 
 
 def _scalars(result: Mapping[str, Any]) -> int:
@@ -160,7 +222,7 @@ def format_results(result: Mapping[str, Any], max_rows: int = 40, width: int = 1
         lines.append(f"{'case'.ljust(w)}  {'median [µs]':>12}  {'p95 [µs]':>10}  {'max [µs]':>10}")
         lines.append("-" * (w + 38))
         for name, med, p95, mx in timed[:max_rows]:
-            name = name if len(name) <= w else name[: w - 1] + "…"
+            name = _short(name, w)
             lines.append(f"{name.ljust(w)}  {fmt(med):>12}  {fmt(p95):>10}  {fmt(mx):>10}")
         if len(timed) > max_rows:
             lines.append(f"... {len(timed) - max_rows} more timed cases in the JSON file")
@@ -183,13 +245,72 @@ def format_results(result: Mapping[str, Any], max_rows: int = 40, width: int = 1
     return "\n".join(lines)
 
 
-def write_bench_report(results: Mapping[str, Mapping[str, Any]], out: str | Path,
-                       figures: bool = True) -> dict[str, Any]:
-    """Write ``bench.md`` / ``bench.html`` with the figures of the benchmark results.
+def bench_info(command: list[str] | None = None, quick: bool = False) -> dict[str, Any]:
+    """The "how this was run" block of a benchmark report: command, versions, platform, CPU
+    (model and count), the git commit of the checkout (when it is one) and the mode."""
+    import subprocess
 
-    Figures (matplotlib; skipped with a note without it): cost per call against the number of
-    obstacles and against the state dimension (``scaling`` area), and the per-case latency
-    (median, p95 and max per call [µs]) of every area.
+    from ..report.files import run_info
+
+    cpu = ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            cpu = next((line.split(":", 1)[1].strip() for line in fh
+                        if line.startswith("model name")), "")
+    except OSError:
+        pass
+    import platform
+
+    cpu = cpu or platform.processor() or "unknown"
+    commit = "not a git checkout"
+    try:
+        res = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], capture_output=True,
+                             text=True, timeout=5, cwd=Path(__file__).resolve().parent)
+        if res.returncode == 0 and res.stdout.strip():
+            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                                   capture_output=True, text=True, timeout=5,
+                                   cwd=Path(__file__).resolve().parent).stdout.strip()
+            commit = res.stdout.strip() + (" (with local changes)" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return run_info(command, cpu=f"{cpu} × {os.cpu_count()}", commit=commit,
+                    mode="quick (fewer repetitions: rough numbers)" if quick else "full")
+
+
+def _area_blocks(res: Mapping[str, Any]) -> list[Any]:
+    """Every timed case as a table row (all of them), the fuzz summary, the other values."""
+    from ..report.documents import ItemList, Paragraph, Table
+    from ..report.style import fmt
+
+    blocks: list[Any] = []
+    timed = _timed(res)
+    if timed:
+        blocks.append(Table(["case", "median [µs]", "p95 [µs]", "max [µs]"],
+                            [[(name, ""), (fmt(med), ""), (fmt(p95), ""), (fmt(mx), "")]
+                             for name, med, p95, mx in timed]))
+    summary = res.get("fuzz_summary")
+    if summary:
+        blocks.append(Paragraph("Fuzz (latency [µs] per call, min_of_3 = each call's minimum "
+                                "over three passes):"))
+        blocks.append(ItemList([f"{k}: {v}" for k, v in summary.items()]))
+    values = _values(res)
+    if values:
+        blocks.append(Paragraph("Other values of this area:", "note"))
+        blocks.append(Table(["value", ""], [[(k, ""), (fmt(v) if isinstance(v, (int, float))
+                                                      and not isinstance(v, bool) else str(v),
+                                                      "")] for k, v in values]))
+    return blocks
+
+
+def write_bench_report(results: Mapping[str, Mapping[str, Any]], out: str | Path,
+                       figures: bool = True, meta: Mapping[str, Any] | None = None
+                       ) -> dict[str, Any]:
+    """Write ``bench.md`` / ``bench.html`` with every result and the figures.
+
+    Every timed case is a row of its area's table (nothing is left to the JSON file), then
+    the area's other values; figures (matplotlib; skipped with a note without it): cost per
+    call against the number of obstacles and against the state dimension (``scaling``), and
+    the per-case latency (median, p95 and max per call [µs]) of every area.
 
     Parameters
     ----------
@@ -199,42 +320,52 @@ def write_bench_report(results: Mapping[str, Mapping[str, Any]], out: str | Path
         Output directory.
     figures
         Draw the figures.
+    meta
+        The "how this was run" block (default :func:`bench_info`).
 
     Returns
     -------
     dict
         ``{"markdown": path, "html": path, "figures": [paths], "note": str | None}``.
     """
-    from ..report.documents import Code, write_documents
+    from ..report.documents import Image, Paragraph, write_documents
     from ..report.style import PLOT_HINT, plotting_available
 
     out = Path(out)
-    figs: list[Path] = []
+    figs: dict[str, list[Path]] = {}
     note = None
     if not figures:
         pass
     elif plotting_available():
         (out / "figures").mkdir(parents=True, exist_ok=True)
-        if "scaling" in results:
-            p = out / "figures" / "bench_scaling.png"
-            _scaling_figure(results["scaling"], p)
-            figs.append(p)
         for area, res in results.items():
+            figs[area] = []
+            if area == "scaling":
+                p = out / "figures" / "bench_scaling.png"
+                _scaling_figure(res, p)
+                figs[area].append(p)
             if _timed(res):
                 p = out / "figures" / f"bench_{area}_latency.png"
                 _latency_figure(area, res, p)
-                figs.append(p)
+                figs[area].append(p)
     else:
         note = PLOT_HINT
     sections = []
     for area, res in results.items():
-        text = format_results(res)
-        sections.append((area, [Code(text)]))
+        blocks = [Paragraph(AREA_INFO.get(area, ""), "note"), *_area_blocks(res)]
+        for p in figs.get(area, []):
+            cap = ("Cost per call against the number of obstacles and the state dimension "
+                   "(median; band to p95)." if p.stem == "bench_scaling" else
+                   f"{area}: latency per case (tick: median, bar: to p95, line: to max), the "
+                   "first 30 cases of the table.")
+            blocks.append(Image(p, p.relative_to(out).as_posix(), cap))
+        sections.append((area, blocks))
     md, hp = write_documents(out, "edsm_qp benchmarks", "Per-call compute times [µs] on this "
-                        "machine (they depend on the machine and its load).", sections,
-                        {"figures": figs} if figs else {}, {"areas": ", ".join(results)},
-                        "bench", note)
-    return {"markdown": md, "html": hp, "figures": figs, "note": note}
+                             "machine (they depend on the machine and its load).", sections,
+                             {}, dict(meta) if meta is not None else bench_info(),
+                             "bench", note)
+    return {"markdown": md, "html": hp, "figures": [p for v in figs.values() for p in v],
+            "note": note}
 
 
 def _scaling_figure(result: Mapping[str, Any], path: Path) -> None:
@@ -262,8 +393,13 @@ def _scaling_figure(result: Mapping[str, Any], path: Path) -> None:
     a1.set_title("cost against number of obstacles", fontsize=10)
     a2.set_title("cost against state dimension", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=150)
     plt.close(fig)
+
+
+def _short(name: str, n: int = 48) -> str:
+    """``name`` in at most ``n`` characters, keeping its end (the solver / case)."""
+    return name if len(name) <= n else "…" + name[-(n - 1):]
 
 
 def _latency_figure(area: str, result: Mapping[str, Any], path: Path) -> None:
@@ -271,7 +407,7 @@ def _latency_figure(area: str, result: Mapping[str, Any], path: Path) -> None:
 
     plt = load_pyplot()
     timed = _timed(result)[:30]
-    fig, ax = plt.subplots(figsize=(9, 0.3 * len(timed) + 1.4))
+    fig, ax = plt.subplots(figsize=(10, 0.3 * len(timed) + 1.4))
     ys = range(len(timed))
     for y, (_, med, p95, mx) in zip(ys, timed, strict=True):
         hi = mx if mx is not None else p95 if p95 is not None else med
@@ -280,11 +416,11 @@ def _latency_figure(area: str, result: Mapping[str, Any], path: Path) -> None:
             ax.plot([med, p95], [y, y], color="C0", lw=4, solid_capstyle="butt")
         ax.plot([med], [y], "k|", ms=10)
     ax.set_yticks(list(ys))
-    ax.set_yticklabels([t[0][:45] for t in timed], fontsize=7)
+    ax.set_yticklabels([_short(t[0]) for t in timed], fontsize=7)
     ax.invert_yaxis()
     ax.set_xscale("log")
     ax.set_xlabel("time per call [µs] (tick: median, bar: to p95, line: to max)")
     ax.set_title(f"{area}: latency per case", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=150, bbox_inches="tight")
     plt.close(fig)
