@@ -2,16 +2,18 @@
 
 :func:`write_report` turns the tidy rows (and the traces of seed 0) of a comparison into
 
-* ``report.md`` — a ``## Summary`` first (:func:`verdict_sections`: per scenario kind and
-  method the collision-free and success rates with Wilson 95 % intervals over every seed, worst
-  clearance, limit use, violated runs, median / p99 time, and a ranked recommendation), then
-  the per-scenario tables ("best" in bold only among the collision-free methods; collisions,
-  violations and errors marked ✗), a timing table, figures linked from ``figures/``, and a
-  "how this was run" block (versions, command, seeds);
+* ``report.md`` — a table of contents, then a ``## Summary`` (:func:`verdict_sections`: the
+  verdict rules and thresholds of :mod:`~edsm_qp.report.rules`, then per scenario kind and
+  method the verdict, the collision-free and task rates with Wilson 95 % intervals over every
+  seed, the worst clearance per measure, the evidence of every rule, the median time, and a
+  ranked recommendation), then per scenario a description, its table (units in every header,
+  "best" in bold only among the collision-free methods, the column of a broken rule marked ✗)
+  and its figures with captions, the methods, a timing table and a "how this was run" block
+  (versions, command, seeds);
 * ``report.html`` — the same, self-contained: figures embedded as base64 PNGs, best values
-  green, collisions and violations red; tables scroll instead of being cut off;
-* ``figures/*.png`` — per scenario: trajectories with the obstacles drawn, and clearance and
-  input (DS) / overload (UAV) histories, all of seed 0 (the titles say so).
+  green, broken rules red with ✗; tables scroll with their first column kept in view;
+* ``figures/*.png`` (150 dpi) — per scenario: trajectories with the obstacles drawn, and
+  clearance and input (DS) / overload (UAV) histories of every start, all of seed 0.
 
 A scenario kind (``"ds"``, ``"uav"``, or a new one) plugs into the summary and the tables with
 :func:`register_kind`.  :func:`load_results` / :func:`load_traces` read a run directory back
@@ -24,7 +26,9 @@ backend.
 
 Modules (one concept each): :mod:`~edsm_qp.report.style` (colours, matplotlib, number format),
 :mod:`~edsm_qp.report.tables` (scenario kinds' columns, aggregation, best / bad marks, terminal
-tables), :mod:`~edsm_qp.report.verdict` (rates, ranking, recommendation),
+tables), :mod:`~edsm_qp.report.rules` (the verdict rules and thresholds),
+:mod:`~edsm_qp.report.verdict` (rates, ranking, recommendation),
+:mod:`~edsm_qp.report.descriptions` (a line per scenario and method),
 :mod:`~edsm_qp.report.files` (result files, traces, run info),
 :mod:`~edsm_qp.report.figures` and ``figures_ds`` / ``figures_uav`` / ``figures_multirotor``
 (figures per scenario kind), :mod:`~edsm_qp.report.documents` (one document model rendered as
