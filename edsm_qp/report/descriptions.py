@@ -90,12 +90,12 @@ def scenario_description(kind: str, name: str) -> str:
     obstacles = getattr(rec, "obstacles", ())
     random = getattr(rec, "random", None)
     if obstacles:
-        facts.append(f"{len(obstacles)} obstacles")
+        facts.append(f"{len(obstacles)} obstacle{'s' if len(obstacles) != 1 else ''}")
     elif random:
         facts.append("obstacles drawn per seed")
     x0 = getattr(rec, "x0", ())
     if x0:
-        facts.append(f"{len(x0)} starts")
+        facts.append(f"{len(x0)} start{'s' if len(x0) != 1 else ''}")
     elif isinstance(random, Mapping) and random.get("n_starts"):
         facts.append(f"{random['n_starts']} start{'s' if random['n_starts'] != 1 else ''} "
                      "per seed")

@@ -142,6 +142,7 @@ def inline_html(text: str) -> str:
 
 # -- Markdown ---------------------------------------------------------------------------------
 def _md_cell(text: str, mark: str) -> str:
+    text = text.replace("|", "\\|")  # a pipe in a cell would end it
     return f"**{text}**" if mark == "best" else f"{text} ✗" if mark == "bad" else text
 
 
@@ -151,7 +152,8 @@ def _md_block(b: Block) -> str:
     if isinstance(b, Paragraph):
         return f"> {b.text}" if b.style == "quote" else b.text
     if isinstance(b, Table):
-        lines = ["| " + " | ".join(b.header) + " |", "|" + "---|" * len(b.header)]
+        lines = ["| " + " | ".join(_md_cell(h, "") for h in b.header) + " |",
+                 "|" + "---|" * len(b.header)]
         lines += ["| " + " | ".join(_md_cell(c, m) for c, m in row) + " |" for row in b.rows]
         return "\n".join(lines)
     if isinstance(b, Toc):
