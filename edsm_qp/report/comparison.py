@@ -100,8 +100,11 @@ def _kind_section(rows: Sequence[Mapping[str, Any]], kind: str,
         sub = [s for s in summary if str(s["scenario"]) == scen]
         seeds = sub[0]["seeds"]
         m = sub[0].get("clearance_measure")
+        words = _MEASURE_WORDS.get(str(m), str(m))
+        if spec.clearance_unit not in ("", "distance or h"):
+            words = words.replace("[state units]", f"[{spec.clearance_unit}]")
         extra = f" {seeds} seed{'s' if seeds != 1 else ''}" + (
-            f"; clearance = {_MEASURE_WORDS.get(str(m), m)}" if m else "")
+            f"; clearance = {words}" if m else "")
         blocks += [Heading(3, scen),
                    Paragraph(f"{scenario_description(kind, scen)} Tables:{extra}.", "note"),
                    _method_table(sub, cols)]

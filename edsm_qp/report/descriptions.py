@@ -79,7 +79,7 @@ def scenario_description(kind: str, name: str) -> str:
         return (desc or "a scenario file of the user") + "."
     desc = desc or str(getattr(rec, "description", ""))
     dim = getattr(rec, "dim", None)
-    if dim:
+    if dim and not getattr(rec, "vehicle", None):
         facts.append(f"{dim}-D")
     system = _system(getattr(rec, "system", None)) if kind != "multirotor" else ""
     if system:
