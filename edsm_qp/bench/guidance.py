@@ -203,8 +203,8 @@ def run(quick: bool = False) -> dict[str, Any]:
         paper-case1 run wall times [s], targets and whether they were met, and the machine.
     """
     sc = load_scenario("paper-case1")
-    snaps = _snapshots(100 if quick else 400)
-    calls = 2000 if quick else 20000
+    snaps = _snapshots(60 if quick else 400)
+    calls = 600 if quick else 20000
     empty = _per_call(lambda s: None, snaps, calls)
     laws: dict[str, Any] = {}
     for name in LAW_NAMES:

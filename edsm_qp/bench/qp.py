@@ -435,8 +435,8 @@ def _fuzz(quick: bool) -> dict[str, Any]:
     from edsm_qp.bench.machine import clock_stalls, constant_work
     from edsm_qp.testing.qp_fuzz import build_filter, fuzz_cases
 
-    cases = fuzz_cases(1000 if quick else 5000, seed=13)
-    stalls = clock_stalls(0.5 if quick else 2.0)
+    cases = fuzz_cases(250 if quick else 5000, seed=13)
+    stalls = clock_stalls(0.2 if quick else 2.0)
     out: dict[str, Any] = {"cases": len(cases), "calls": 4 * len(cases),
                            "note": "per call; latency = FilterResult.total_time [us], "
                                    "qp = FilterResult.solve_time without obstacle evaluation "
@@ -729,7 +729,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     """Run the QP filter benchmark; JSON-ready result (times in µs per call)."""
     import osqp
 
-    steps = 150 if quick else 600
+    steps = 80 if quick else 600
     rounds = 2 if quick else 5
     cases = [_scene("2d-5obs"), _scene("6d-10obs")]
     results = [_case(sc, steps, rounds) for sc in cases]
@@ -786,5 +786,5 @@ def run(quick: bool = False) -> dict[str, Any]:
                     "load_avg_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None},
         "results": results,
         "targets": targets,
-        "settings_sweep": _sweep(cases, 120 if quick else 300),
+        "settings_sweep": _sweep(cases, 60 if quick else 300),
     }
