@@ -191,7 +191,7 @@ def test_missing_matplotlib_names_the_extra(tiny: Path, tmp_path: Path) -> None:
     assert res.returncode == 0, res.stderr
     assert 'pip install "edsm_qp[plot]"' in res.stdout
     md = (tmp_path / "o" / "report.md").read_text(encoding="utf-8")
-    assert "| tiny | edsm |" in md and 'pip install "edsm_qp[plot]"' in md
+    assert "### tiny\n" in md and "\n| edsm |" in md and 'pip install "edsm_qp[plot]"' in md
     assert not (tmp_path / "o" / "figures").exists()
 
 
@@ -374,7 +374,7 @@ def test_report_rebuilds_and_resume_skips_finished_rows(
     assert res.stdout.strip().splitlines() == [
         f"5 rows; wrote {out / 'report.md'}, {out / 'report.html'}"]
     md = (out / "report.md").read_text(encoding="utf-8")
-    assert "## Summary" in md and "| tiny | edsm+qp |" in md
+    assert "## Summary" in md and "### tiny\n" in md and "\n| edsm+qp |" in md
     assert "figures/tiny_trajectories.png" in md  # redrawn from DIR/traces
     # the same run with --resume runs nothing and keeps every row
     res = run_cli(

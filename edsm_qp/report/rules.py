@@ -78,9 +78,10 @@ def slack_scale(row: Mapping[str, Any]) -> float | None:
 def qp_excess(row: Mapping[str, Any]) -> float | None:
     """How far a row is from keeping its QP constraints, as a fraction [-] (``None``: no QP).
 
-    With the filter's per-call count: violated calls / calls.  Otherwise the largest slack over
-    its scale (:func:`slack_scale`; ``1e6`` × the slack when no scale is known, i.e. an absolute
-    tolerance of ``SLACK_REL · 1e-6``) minus nothing: compare with :data:`SLACK_REL`.
+    With the filter's per-call count (``violated_steps``): violated calls / calls (the rule
+    needs 0).  Otherwise the largest slack over its scale (:func:`slack_scale`; with no known
+    scale over ``1e-6``, i.e. an absolute tolerance of ``SLACK_REL · 1e-6``), which the rule
+    compares with :data:`SLACK_REL`.
     """
     steps = _num(row, "violated_steps")
     if steps is not None:
