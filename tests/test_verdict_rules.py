@@ -220,3 +220,13 @@ def test_terminal_tables_of_every_kind_fit_100_columns(kind: str) -> None:
     too_wide = [line for line in text.splitlines() if len(line) > TERMINAL_WIDTH]
     assert not too_wide, too_wide[:3]
     assert "!" in text  # the flags are there
+
+
+def test_per_scenario_times_within_the_noise_share_the_best_mark() -> None:
+    rows = [ds_row("edsm", t_median_us=100.0), ds_row("dsm", t_median_us=105.0),
+            ds_row("cbf-qp", t_median_us=200.0)]
+    cols = table_columns("ds", summarize(rows))
+    summary = summarize(rows, cols)
+    _, cells = table_marks(summary, cols)
+    j = 2 + [c[0] for c in cols].index("t_median_us")
+    assert [row[j][1] for row in cells] == ["best", "best", ""]

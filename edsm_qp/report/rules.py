@@ -28,6 +28,7 @@ from typing import Any
 __all__ = [
     "DYNAMICS_TOL",
     "LIMIT_TOL",
+    "NOISE_FLOOR",
     "RULES",
     "SLACK_REL",
     "Rule",
@@ -44,6 +45,9 @@ LIMIT_TOL = 1e-6
 #: Largest slack, relative to the constraint's scale, that still keeps a QP constraint [-]
 #: (rows without the filter's own per-call count).
 SLACK_REL = 1e-3
+#: Smallest relative timing noise assumed for a run [-]: two median call times closer than
+#: this (relative to the smaller) are a tie.
+NOISE_FLOOR = 0.10
 #: Standard gravity [m/s²] (UAV overloads are in g).
 _G0 = 9.80665
 

@@ -24,7 +24,7 @@ from ..compare.metrics import (
     METRICS,
     summary_column,
 )
-from .rules import failed_rules
+from .rules import NOISE_FLOOR, failed_rules
 from .style import fmt, percent
 
 __all__ = [
@@ -304,6 +304,8 @@ def _best(summary: Sequence[Mapping[str, Any]], key: str) -> set[int]:
     else:
         return set()
     tol = _TIE_TOL.get(key, 0.0) + 1e-9 * abs(target)
+    if key in METRIC and METRIC[key].timing:  # times closer than the timing noise tie
+        tol += NOISE_FLOOR * abs(target)
     best = {i for i, v in vals if abs(v - target) <= tol}
     return set() if len(best) == len(vals) else best
 

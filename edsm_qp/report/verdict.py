@@ -34,7 +34,7 @@ from .documents import (
     render_html_body,
     render_markdown,
 )
-from .rules import RULE, RULES, failed_rules, qp_excess, rules_text
+from .rules import NOISE_FLOOR, RULE, RULES, failed_rules, qp_excess, rules_text
 from .style import fmt, percent
 from .tables import (
     TERMINAL_WIDTH,
@@ -58,9 +58,6 @@ __all__ = [
     "wilson",
 ]
 
-#: Smallest relative timing noise assumed for a run [-]: two median call times closer than
-#: this (relative to the smaller) are a tie.
-NOISE_FLOOR = 0.10
 
 #: The ranking rule, stated in the report.
 RANKING = ("Ranking: (1) the first broken rule, the later the better (trusted methods "
