@@ -47,7 +47,7 @@ def test_compare_writes_every_file(compared: tuple[Path, str]) -> None:
     for name in ("report.md", "report.html", "results.csv", "results.json"):
         assert (out / name).is_file(), name
     figs = sorted(p.name for p in (out / "figures").glob("*.png"))
-    assert figs == ["paper-case1_histories.png", "paper-case1_trajectories.png",
+    assert figs == ["latency.png", "paper-case1_histories.png", "paper-case1_trajectories.png",
                     "tiny_histories.png", "tiny_trajectories.png"]
 
 
@@ -68,7 +68,7 @@ def test_compare_tables_have_a_row_for_every_method(compared: tuple[Path, str]) 
         table = md.split(f"### {scen}\n", 1)[1].split("\n### ", 1)[0]
         assert f"\n| {method} |" in table
         assert f"<tr><td>{method}</td>" in html or f'<tr class="bad"><td>{method}</td>' in html
-    assert html.count("data:image/png;base64,") == 4  # self-contained
+    assert html.count("data:image/png;base64,") == 5  # self-contained
     assert "How this was run" in md and "numpy" in md
     assert "figures/tiny_trajectories.png" in md
     # the printed summary table names every method; nominal collides in 'tiny'

@@ -124,7 +124,7 @@ def test_report_html_at_800px(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -
     assert unstuck == 0, "a table scrolls sideways but its first column does not stay"
     assert noglyph == 0, "a red cell without the ✗ glyph (colour alone)"
     assert toc >= h2 >= 5 and dead == 0, "no table of contents, or a link to nowhere"
-    assert figs == 6 and uncaptioned == 0, "a figure without a caption"
+    assert figs == 7 and uncaptioned == 0, "a figure without a caption"  # 3 × 2 + latency
     assert width == 800
     assert doc <= width, "the page scrolls sideways"
     assert cut == 0, "a table is cut off on the right"

@@ -118,7 +118,8 @@ def _methods_section(rows: Sequence[Mapping[str, Any]]) -> list[Block]:
                       for n in names], bold=True)]
 
 
-def _timing_section(rows: Sequence[Mapping[str, Any]]) -> list[Block]:
+def _timing_section(rows: Sequence[Mapping[str, Any]], fig: Path | None = None,
+                    out: Path | None = None) -> list[Block]:
     """Per kind and method over every scenario and seed: calls, median, p99 bound."""
     header = ["method", "scenarios", "calls [count]", "median [µs]", "p99 [µs] (bound)"]
     cells = []
@@ -133,7 +134,13 @@ def _timing_section(rows: Sequence[Mapping[str, Any]]) -> list[Block]:
     note = ("Median: over runs of each run's median call. p99: the largest per-run 99th "
             "percentile — an upper bound on the p99 of the pooled calls (no run has more "
             "than 1 % of its calls above it). Per-scenario values are in the tables above.")
-    return [Table(header, cells), Paragraph(note, "note")]
+    blocks: list[Block] = [Table(header, cells), Paragraph(note, "note")]
+    if fig is not None and out is not None:
+        blocks.append(Image(fig, fig.relative_to(out).as_posix(),
+                            "Time per call of every run, per kind and method: each line joins "
+                            "a run's median, p95, p99 and maximum (the fraction of its calls "
+                            "at or below each), on a log scale."))
+    return blocks
 
 
 def write_report(
@@ -177,7 +184,15 @@ def write_report(
     sections += [_kind_section(rows, kind, figs, out) for kind in kinds_in(rows)]
     if rows:
         sections.append(("Methods", _methods_section(rows)))
-        sections.append(("Compute time per call", _timing_section(rows)))
+        lat = None
+        if figures and plotting_available():
+            from .figures_timing import latency_figure
+
+            lat = out / "figures" / "latency.png"
+            lat.parent.mkdir(parents=True, exist_ok=True)
+            if not latency_figure(rows, lat):
+                lat = None
+        sections.append(("Compute time per call", _timing_section(rows, lat, out)))
     errors = [r for r in rows if str(r.get("status", "ok")) != "ok"]
     if errors:
         sections.append(("Errors", [ItemList(

@@ -118,7 +118,8 @@ def uav_3d_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) ->
     ax3.set_box_aspect(tuple(np.maximum(hi - lo, 1e-3 * float(np.max(hi - lo)))))
     ax3.set_xlabel("x [m]")
     ax3.set_ylabel("y [m]")
-    ax3.set_zlabel("z [m]")
+    ax3.set_zlabel("z [m]", labelpad=-4)
+    ax3.tick_params(axis="z", pad=0, labelsize=7)
     ax3.set_title("3-D (equal scales)")
     for ax, ylab, title in ((top, "y [m]", "top view (x-y)"), (side, "z [m]", "side view (x-z)")):
         ax.set_aspect("equal")
