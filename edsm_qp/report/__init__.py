@@ -31,9 +31,10 @@ tables), :mod:`~edsm_qp.report.rules` (the verdict rules and thresholds),
 :mod:`~edsm_qp.report.descriptions` (a line per scenario and method),
 :mod:`~edsm_qp.report.files` (result files, traces, run info),
 :mod:`~edsm_qp.report.figures` and ``figures_ds`` / ``figures_uav`` / ``figures_multirotor``
-(figures per scenario kind), ``figures_timing`` (the per-run latency distribution), :mod:`~edsm_qp.report.documents` (one document model rendered as
-Markdown and as HTML), :mod:`~edsm_qp.report.comparison` (:func:`write_report`) and
-:mod:`~edsm_qp.report.sweep` (:func:`write_sweep_report`).
+(figures per scenario kind), ``figures_timing`` (the per-run latency distribution),
+:mod:`~edsm_qp.report.documents` (one document model rendered as Markdown and as HTML),
+:mod:`~edsm_qp.report.comparison` (:func:`write_report`) and :mod:`~edsm_qp.report.sweep`
+(:func:`write_sweep_report`).
 """
 
 from __future__ import annotations
