@@ -230,3 +230,19 @@ def test_per_scenario_times_within_the_noise_share_the_best_mark() -> None:
     _, cells = table_marks(summary, cols)
     j = 2 + [c[0] for c in cols].index("t_median_us")
     assert [row[j][1] for row in cells] == ["best", "best", ""]
+
+
+def test_a_metric_with_a_threshold_of_its_own_is_a_rule(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A metric another module adds with ``violation=`` flags without special code."""
+    from edsm_qp.compare.metrics import Metric
+    from edsm_qp.report import rules
+
+    m = Metric("zoh_unsafe_steps", "ZOH unsafe steps", "count", "sum", "lower", violation=0.0)
+    rule = rules.metric_rule(m)
+    assert rule.key == "zoh_unsafe_steps" and rule.evidence == ("zoh_unsafe_steps",)
+    assert "ZOH unsafe steps ≤ 0" in rule.statement
+    monkeypatch.setattr(rules, "RULES", (*rules.RULES, rule))
+    monkeypatch.setitem(rules.RULE, rule.key, rule)
+    assert failed_rules(ds_row(zoh_unsafe_steps=0), "converged") == []
+    assert failed_rules(ds_row(zoh_unsafe_steps=3), "converged") == ["zoh_unsafe_steps"]
+    assert "zoh_unsafe_steps" in bad_keys(ds_row(zoh_unsafe_steps=3), "collisions", "converged")

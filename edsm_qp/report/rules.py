@@ -33,6 +33,7 @@ __all__ = [
     "SLACK_REL",
     "Rule",
     "failed_rules",
+    "metric_rule",
     "qp_excess",
     "rules_text",
     "slack_scale",
@@ -169,7 +170,8 @@ def _qp(row: Mapping[str, Any], success: str | None, coll: str) -> bool:
     return _qp_ok(row)
 
 
-#: The rules, in priority order (the first broken one names the verdict).
+#: The rules, in priority order (the first broken one names the verdict); a metric with a
+#: violation threshold that none of them tests adds a rule of its own (:func:`metric_rule`).
 RULES: tuple[Rule, ...] = (
     Rule("errors", "every run finished without an error", "ends in an error", ("errors",),
          _no_error),
@@ -185,6 +187,34 @@ RULES: tuple[Rule, ...] = (
          f"(slack_tol = 1e-5, σ the row's scale; UAV: max slack ≤ {SLACK_REL:g} a_max) and no "
          "solver failure", "breaks the QP constraints", ("qp_excess", "solver_failures"), _qp),
 )
+#: Metric keys whose thresholds the rules above already test.
+_COVERED = frozenset({"collisions", "collision_free", "min_clearance", "upper_violation",
+                      "limit_violation", "max_slack", "violated_steps", "solver_failures"})
+
+
+def metric_rule(metric: Any) -> Rule:
+    """The rule of a metric with a violation threshold that no built-in rule tests (a metric
+    another module adds to :data:`~edsm_qp.compare.metrics.METRICS` with ``violation=``):
+    its value must not exceed the threshold."""
+    key, tol = str(metric.key), float(metric.violation)
+    name = (metric.header or key).split(" [")[0]
+
+    def holds(row: Mapping[str, Any], success: str | None, coll: str) -> bool:
+        v = _num(row, key)
+        return v is None or v <= tol
+
+    unit = f" {metric.unit}" if metric.unit and metric.unit not in ("-", "count") else ""
+    return Rule(key, f"{name} ≤ {tol:g}{unit}", f"exceeds its {name} threshold", (key,), holds)
+
+
+def _metric_rules() -> tuple[Rule, ...]:
+    from ..compare.metrics import METRICS
+
+    return tuple(metric_rule(m) for m in METRICS
+                 if m.violation is not None and m.key not in _COVERED)
+
+
+RULES = RULES + _metric_rules()
 #: The rules by key.
 RULE: dict[str, Rule] = {r.key: r for r in RULES}
 

@@ -24,7 +24,7 @@ from ..compare.metrics import (
     METRICS,
     summary_column,
 )
-from .rules import NOISE_FLOOR, failed_rules
+from .rules import NOISE_FLOOR, RULE, failed_rules
 from .style import fmt, percent
 
 __all__ = [
@@ -72,6 +72,9 @@ RULE_KEYS: tuple[tuple[str, str], ...] = (
     ("solver_failures", "sum"), ("upper_violation", "max"), ("limit_violation", "max"),
     ("peak_overload_g", "max"), ("final_error", "max"),
 )
+#: ``(key, aggregation)`` of the metrics with a rule of their own (a violation threshold).
+_METRIC_RULE_KEYS: tuple[tuple[str, str], ...] = tuple(
+    (r.key, METRIC[r.key].how or "max") for r in RULE.values() if r.key in METRIC)
 #: The columns that show each rule's evidence (a table flagging the rule shows them).
 EVIDENCE: dict[str, tuple[str, ...]] = {
     "dynamics": ("upper_violation",),
@@ -206,7 +209,7 @@ def summarize(
             "clearance_measure": measures.pop() if len(measures) == 1 else
             ("mixed" if measures else None),
         }
-        for key, how in RULE_KEYS:
+        for key, how in RULE_KEYS + _METRIC_RULE_KEYS:
             s[key] = aggregate([r.get(key) for r in ok], how)
         for key, _, how in cols:
             s[key] = aggregate([r.get(key) for r in ok], how)
@@ -240,7 +243,7 @@ def bad_keys(s: Mapping[str, Any], collision_key: str = "collisions",
                     and (k != "max_slack" or not counted)
                     and (k == "max_slack" or float(s[k]) > 0)}
         else:
-            bad |= set(EVIDENCE.get(rule, ()))
+            bad |= set(EVIDENCE.get(rule, RULE[rule].evidence if rule in RULE else ()))
     return bad
 
 
@@ -279,7 +282,8 @@ def table_columns(kind: str, summary: Sequence[Mapping[str, Any]] | None = None,
     need: list[str] = []
     for s in summary or ():
         for rule in failed_rules(s, success, spec.collision_key):
-            keys = EVIDENCE.get(rule, ())
+            keys = EVIDENCE.get(rule, RULE[rule].evidence if rule in RULE and rule not in
+                                ("collision", "task", "errors") else ())
             if rule == "qp":
                 keys = tuple(k for k in keys if s.get(k) is not None and
                              (k != "max_slack" or s.get("violated_steps") is None) and

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..compare.methods import METHODS
+from ..compare.metrics import METRIC
 from .documents import (
     Block,
     Heading,
@@ -41,6 +42,7 @@ from .tables import (
     TEXT_MARK,
     aggregate,
     fit_grid,
+    header_with_unit,
     kind_report,
     kinds_in,
     row_kind,
@@ -68,6 +70,8 @@ RANKING = ("Ranking: (1) the first broken rule, the later the better (trusted me
            "registry.")
 
 _MEASURES = ("distance", "mixed", "h")
+#: The built-in rules (the ones after them are metrics' own thresholds).
+_BUILTIN = ("errors", "collision", "task", "dynamics", "limit", "qp")
 
 
 def wilson(successes: float, n: float, z: float = 1.959964) -> tuple[float, float]:
@@ -178,6 +182,8 @@ def method_verdicts(rows: Sequence[Mapping[str, Any]], kind: str) -> list[dict[s
             for key in failed_rules(r, success_key, spec.collision_key):
                 failed[key] = failed.get(key, 0) + 1
         v["failed"] = {r.key: failed[r.key] for r in RULES if r.key in failed}
+        for rule in RULES[len(_BUILTIN):]:  # metrics with a threshold of their own
+            v[rule.key] = aggregate([r.get(rule.key) for r in ok], "max")
         v["t_median_us"] = aggregate([r.get("t_median_us") for r in ok], "median")
         v["t_p99_us"] = aggregate([r.get("t_p99_us") for r in ok], "max")
         out.append(v)
@@ -366,6 +372,8 @@ def _evidence_columns(verdicts: Sequence[Mapping[str, Any]]) -> list[str]:
         cols.append("limit_use")
     if any(v.get("qp_excess") is not None for v in verdicts):
         cols.append("qp_excess")
+    cols += [r.key for r in RULES[len(_BUILTIN):]
+             if any(v.get(r.key) is not None for v in verdicts)]
     return cols
 
 
@@ -396,10 +404,14 @@ def _headers(verdicts: Sequence[Mapping[str, Any]], success: str | None,
             cols.append((key, "dynamics error max |ẋ_U − f_U| [state units/s]", "dyn."))
         elif key == "limit_use":
             cols.append((key, "limit use max [-]", "limit"))
-        elif any(v.get("qp_counted") for v in verdicts):
+        elif key == "qp_excess" and any(v.get("qp_counted") for v in verdicts):
             cols.append((key, "QP violated calls [%]", "QP %"))
-        else:
+        elif key == "qp_excess":
             cols.append((key, "QP max slack / scale [-]", "slack/sc"))
+        else:  # a metric's own rule: its header
+            m = METRIC.get(key)
+            head = header_with_unit(key, m.header if m else key)
+            cols.append((key, head, (m.short if m and m.short else head.split(" [")[0])[:9]))
     cols.append(("t_median_us", "t median [µs]", "med µs"))
     return cols
 
@@ -414,6 +426,7 @@ def _rate(v: Mapping[str, Any], key: str, terminal: bool = False) -> str:
 
 _SHORT_VERDICT = {"errors": "error", "collision": "collides", "task": "task",
                   "dynamics": "dynamics", "limit": "limit", "qp": "QP"}
+#: (a metric's own rule is called by its key, at most 9 characters)
 
 
 def verdict_cells(verdicts: Sequence[Mapping[str, Any]], success: str | None,
@@ -431,14 +444,15 @@ def verdict_cells(verdicts: Sequence[Mapping[str, Any]], success: str | None,
         failed = v.get("failed") or {}
         bad_for = {"trajectories": "errors", "collision_free": "collision",
                    "success": "task", "upper_violation": "dynamics", "limit_use": "limit",
-                   "qp_excess": "qp"}
+                   "qp_excess": "qp", **{r.key: r.key for r in RULES[len(_BUILTIN):]}}
         row = []
         for key, _, _ in cols:
             mark = "bad" if bad_for.get(key) in failed else ""
             if key == "method":
                 text = str(v["method"])
             elif key == "verdict":
-                text = "trust" if not failed else _SHORT_VERDICT.get(next(iter(failed)), "?")
+                first = next(iter(failed), "")
+                text = "trust" if not failed else _SHORT_VERDICT.get(first, first[:9])
                 mark = "best" if not failed else "bad"
             elif key == "trajectories":
                 text = f"{v['trajectories']} ({v['runs']})"
