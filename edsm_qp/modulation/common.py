@@ -19,6 +19,7 @@ from ..constants import GRAD_EPS
 from ..errors import InputError, ShapeError
 from ..obstacles import Obstacle, ObstacleSet
 from ..scaling import ScaleFactors
+from .hold import Hold
 
 __all__ = [
     "Modulator",
@@ -127,6 +128,9 @@ class Settings:
         The free rows need the obstacles' velocities (moving, or not all quadrics).
     rates
         Some obstacle may have ``∂h/∂t != 0``.
+    hold
+        The zero-order hold of ``sample_time`` (:mod:`edsm_qp.modulation.hold`); ``None``:
+        continuous time.
     """
 
     oset: ObstacleSet
@@ -145,6 +149,7 @@ class Settings:
     lean: bool
     free_term: bool
     rates: bool
+    hold: Hold | None = None
 
 
 def orthogonal_residual(Q: FloatArray, v: FloatArray) -> FloatArray:

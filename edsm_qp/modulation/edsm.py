@@ -48,7 +48,7 @@ from .._validate import (
 from ..errors import InputError
 from ..obstacles import Obstacle, ObstacleSet
 from ..scaling import ScaleFactors, power
-from . import paper
+from . import hold, paper
 from .common import Modulator, Settings, make_set, prepare, side_sign
 from .safe import fast_batch, fast_one
 from .safe import reference as safe_reference
@@ -150,6 +150,12 @@ class EDSM(Modulator):
     indep_tol
         A candidate normal is accepted when its component orthogonal to the rows already
         chosen has norm > ``indep_tol`` [-] (bounds ``cond(H)``). Default 1e-6.
+    sample_time
+        ``T`` [s] of a zero-order hold: the answer, held for ``T`` (``x⁺ = x + T ẋ``; with an
+        upper part the exact double-integrator hold of the lower part), keeps every barrier
+        non-negative at the next sample (:mod:`edsm_qp.modulation.hold`; the obstacles it
+        covers are checked here). Default ``None``: continuous time (``selection="safe"``
+        only).
     """
 
     def __init__(
@@ -163,6 +169,7 @@ class EDSM(Modulator):
         selection: str = "safe",
         influence_eps: float = 1e-6,
         indep_tol: float = 1e-6,
+        sample_time: float | None = None,
     ) -> None:
         self._set = make_set(obstacles)
         n = self._set.dim
@@ -238,6 +245,10 @@ class EDSM(Modulator):
                     f"got {side!r}")
             s_vec = unit_vector(s_vec, "side (free=('biased', beta, side))")[0]
         oset = self._set
+        self.sample_time = hold.sample_time(sample_time)
+        if self.sample_time is not None and selection != "safe":
+            raise InputError(f"sample_time needs selection='safe', got selection={selection!r}")
+        hd = hold.make_hold(oset, self.upper, self.sample_time)
         # what the paths of both rules read (edsm_qp.modulation.paper, .safe), fixed here
         self._cfg = Settings(
             oset=oset, dim=n, upper=self.upper, lower=self.lower, m=self.m, beta=self.beta,
@@ -248,13 +259,15 @@ class EDSM(Modulator):
             lean=bool(l == 0 and self.beta is None and scaling.eta_is_two_minus_xi),
             free_term=bool(oset.moving or not oset.all_fast),
             rates=bool(oset.has_rates),
+            hold=hd,
         )
 
     def __repr__(self) -> str:
         return (
             f"EDSM({len(self.obstacles)} obstacles, n={self.dim}, upper={list(self.upper)}, "
             f"m={self.m}, free={self.free!r}, scaling={self.scaling!r}, "
-            f"selection={self.selection!r})"
+            f"selection={self.selection!r}"
+            + (f", sample_time={self.sample_time:g})" if self.sample_time is not None else ")")
         )
 
     # -- public API ---------------------------------------------------------------------------

@@ -71,6 +71,7 @@ from numpy.typing import NDArray
 from .._validate import FloatArray
 from ..constants import GRAD_EPS
 from ..scaling import ScaleFactors
+from . import hold
 from .common import Settings, bias_direction_lower, unit_normals
 from .ldp import PATHS as LDP_PATHS
 from .ldp import ldp_batch
@@ -279,7 +280,7 @@ def _reference(
     eta_all = st.scaling.eta(hp)
     N = h.shape[0]
     infl = xi < 1.0 - st.influence_eps
-    if not infl.any():
+    if not infl.any() and st.hold is None:
         return f.copy(), SafeInfo(
             h=h.copy(), xi=xi, influence=infl, approaching=nhat @ f + rt < 0.0,
             weights=np.zeros(N), terms=(), unreachable=(), zero_grad=zero_grad, eta=1.0,
@@ -287,13 +288,13 @@ def _reference(
     rate_f = nhat @ f + rt
     approaching = rate_f < 0.0
     phi = activeness(st, xi)
-    w = inverse_distance(hp, phi, infl)
+    w = inverse_distance(hp, phi, infl) if infl.any() else np.zeros(N)
     EU = np.eye(n)[list(st.upper)]
     lowmask = np.ones(n)
     lowmask[list(st.upper)] = 0.0
     moving = st.rates
     terms, unreachable, conds = [], [], [1.0]
-    y_b = np.zeros(n)
+    y_b = np.zeros(n) if infl.any() else f.copy()
     for k in range(N):
         if not infl[k]:
             continue
@@ -327,16 +328,22 @@ def _reference(
     # safety completion
     scale = np.linalg.norm(f) + np.abs(rt)
     beta = bound(xi, np.where(infl, phi, 1.0), rate_f, scale)
+    act, uncertified = infl, False
+    if st.hold is not None:  # the zero-order hold's floors (edsm_qp.modulation.hold)
+        fl, unc = hold.floor(st.hold, x[None], f[None], h[None], nhat[None], gn[None],
+                             rt[None], t, np.array([inv]), BOUND_RTOL)
+        beta = np.where(infl, np.maximum(beta, fl[0]), fl[0])
+        act, uncertified = infl | (fl[0] > -np.inf), bool(unc.any())
     r_y = nhat @ y_b + rt
     tol = BOUND_RTOL * scale
-    viol = infl & (r_y < beta - tol)
-    completed = infeasible = False
+    viol = act & (r_y < beta - tol)
+    completed, infeasible = False, uncertified
     y = y_b
     if viol.any():
-        G = (nhat * lowmask)[infl]
-        delta, feasible = complete(G[None], (beta - r_y)[infl][None], n - l, exact=True)
+        G = (nhat * lowmask)[act]
+        delta, feasible = complete(G[None], (beta - r_y)[act][None], n - l, exact=True)
         y = y_b + delta[0] * lowmask
-        completed, infeasible = True, not feasible[0]
+        completed, infeasible = True, not feasible[0] or uncertified
     i0 = int(np.argmin(np.where(infl, h, np.inf))) if infl.any() else -1
     info = SafeInfo(
         h=h.copy(), xi=xi, influence=infl, approaching=approaching, weights=w,
@@ -344,7 +351,7 @@ def _reference(
         eta=float(eta_all[i0]) if i0 >= 0 and n - l - 1 >= 1 else 1.0,
         completed=completed, infeasible=infeasible, cond_H=max(conds),
     )
-    return y, info, (nhat[infl], beta[infl] - tol[infl], rt[infl])
+    return y, info, (nhat[act], beta[act] - tol[act], rt[act])
 
 
 # -- fast paths ------------------------------------------------------------------------------
@@ -378,8 +385,17 @@ def fast_one(
     if h.min() < 0.0:
         xi = xi - sc.xi_fn(np.maximum(-h, 0.0))
     infl = xi < 1.0 - st.influence_eps
+    hd = st.hold
+    if hd is not None:  # the zero-order hold's floors on every obstacle (.hold)
+        gn_a = np.sqrt(gn2)
+        nh_a = G / gn_a[:, None]
+        rt_a = ht / gn_a * inv if st.rates else np.zeros(h.size)
+        fl_a = hold.floor(hd, x[None], f[None], h[None], nh_a[None], gn_a[None], rt_a[None],
+                          t, np.array([inv]), BOUND_RTOL)[0][0]
     if not infl.any():
-        return f.copy()
+        if hd is None:
+            return f.copy()
+        return _hold_finish(st, f.copy(), f, nh_a, rt_a, fl_a)
     idx = np.flatnonzero(infl)
     if idx.size < h.size:
         hp, xi, G, gn2 = hp[idx], xi[idx], G[idx], gn2[idx]
@@ -434,9 +450,24 @@ def fast_one(
             B = st.beta * (eta * aj + (1.0 - eta) * nco - (xs * aj + cj))
             y += (ws * B) @ d
     scale = math.sqrt(float(f @ f)) + np.abs(rt)
-    r_y = nh @ y + rt
     beta = bound(xi, phi, rate, scale)
+    if hd is not None:
+        fl_a = fl_a.copy()
+        fl_a[idx] = np.maximum(beta, fl_a[idx])
+        return _hold_finish(st, y, f, nh_a, rt_a, fl_a)
+    r_y = nh @ y + rt
     if np.any(r_y < beta - BOUND_RTOL * scale):
+        y = _complete(st, y, nh, beta - r_y)
+    return y
+
+
+def _hold_finish(
+    st: Settings, y: FloatArray, f: FloatArray, nh: FloatArray, rt: FloatArray, beta: FloatArray
+) -> FloatArray:
+    """:func:`fast_one`'s bound check and completion over every obstacle (``sample_time``:
+    ``beta`` holds ``max(β_i, φ^T_i)`` within influence and the floor ``φ^T_i`` elsewhere)."""
+    r_y = nh @ y + rt
+    if np.any(r_y < beta - BOUND_RTOL * (math.sqrt(float(f @ f)) + np.abs(rt))):
         y = _complete(st, y, nh, beta - r_y)
     return y
 
@@ -466,6 +497,8 @@ def lean_one(
     gn = np.sqrt(gn2)
     lhs = G @ y
     rhs = np.minimum(0.0, xi * a) - ((1.0 - phi) / phi * fn + BOUND_RTOL * fn) * gn
+    if st.hold is not None:  # the first-order hold's floor, times |n_k| (.hold.lean_floor)
+        rhs = np.maximum(rhs, hold.lean_floor(st.hold, h))
     if (lhs < rhs).any():
         return None
     return y
@@ -501,12 +534,16 @@ def lean_batch(
         Y = cf[:, None] * F - np.einsum("ki,kin->kn", wa, G)
         fn = np.sqrt(np.einsum("kn,kn->k", F, F))[:, None]
         slack = np.einsum("kin,kn->ki", G, Y)
+        if st.hold is not None:  # the first-order hold's floor, times |n_k|
+            hslack = slack - hold.lean_floor(st.hold, Hh)
         slack -= np.minimum(xi * a, 0.0)
         loose = xi / d
         loose *= fn
         loose += BOUND_RTOL * fn
         loose *= np.sqrt(gn2)
         slack += loose  # n_kᵀ y - β_k |n_k| (>= 0: the bound holds)
+        if st.hold is not None:
+            np.minimum(slack, hslack, out=slack)
         ok &= _rowmin(slack) >= 0.0
     return Y, ok
 
@@ -558,7 +595,8 @@ def fast_batch(
     xi = xi_odd(sc, Hh)
     infl = xi < 1.0 - st.influence_eps
     Y = F.copy()
-    rows = np.flatnonzero(infl.any(axis=1))
+    # sample_time: every state keeps its floors (.hold), whether or not within influence
+    rows = np.flatnonzero(infl.any(axis=1)) if st.hold is None else np.arange(K)
     if rows.size == 0:
         return Y
     if rows.size < K:
@@ -605,11 +643,16 @@ def fast_batch(
     scale = np.linalg.norm(F, axis=1)[:, None] + np.abs(rt)
     r_y = np.einsum("kin,kn->ki", nh, Yb) + rt
     beta = bound(xi, phi, rate, scale)
-    viol = infl & (r_y < beta - BOUND_RTOL * scale)
+    act = infl
+    if st.hold is not None:  # the zero-order hold's floors (.hold); no row was dropped
+        fl, _ = hold.floor(st.hold, X, F, Hh, nh, gn, rt, t, inv, BOUND_RTOL)
+        beta = np.where(infl, np.maximum(beta, fl), fl)
+        act = infl | (fl > -np.inf)
+    viol = act & (r_y < beta - BOUND_RTOL * scale)
     ks = np.flatnonzero(viol.any(axis=1))
     if ks.size:
         Gk = nh[ks] * st.lowmask if l else nh[ks]
-        ck = np.where(infl[ks], beta[ks] - r_y[ks], -np.inf)
+        ck = np.where(act[ks], beta[ks] - r_y[ks], -np.inf)
         delta, _ = complete(Gk, ck, n - l)
         Yb[ks] += delta * st.lowmask if l else delta
     Y[rows] = Yb

@@ -47,6 +47,7 @@ from edsm_qp._validate import (
 )
 from edsm_qp.constants import SOLVER_INF, TINY
 from edsm_qp.errors import InputError, NonFiniteError, ShapeError
+from edsm_qp.modulation import hold
 from edsm_qp.qp import exact as _exact
 from edsm_qp.qp.backends import make_backend, solver_choice
 from edsm_qp.qp.batch_states import BATCH_MAX_ROWS, solve_states, solve_states_compiled
@@ -172,6 +173,13 @@ class SafetyFilter:
         limit keeps the call in Python (no compiled rows).  Default None (no limit).  Not
         measured by an external clock: a call can exceed it by the row assembly and one
         solver iteration.
+    sample_time : float or None
+        ``T`` [s] of a zero-order hold: each row's bound is raised to the floor of
+        :mod:`edsm_qp.modulation.hold` (first order ``∇h·z + ∂_t h >= -h/(2T)``; the double
+        integrator with expanded balls, the exact hold), so a solution met without slack,
+        held for ``T``, keeps every barrier non-negative at the next sample; the call then
+        runs in Python (no compiled rows).  ``<= 0``, NaN, inf or not a number raises
+        :class:`~edsm_qp.errors.InputError`.  Default None (continuous time).
     **solver_settings
         For OSQP: overrides of :data:`edsm_qp.qp.core.DEFAULT_OSQP_SETTINGS` (``eps_abs``,
         ``eps_rel``, ``polishing``, ``adaptive_rho_interval``, ``max_iter``...); a bad name or
@@ -236,12 +244,16 @@ class SafetyFilter:
         feasible_shortcut: bool = False,
         rescue: bool = True,
         time_limit: float | None = None,
+        sample_time: float | None = None,
         **solver_settings: Any,
     ) -> None:
         self.feasible_shortcut = bool(feasible_shortcut)
         self._set_obstacles(obstacles, reference)
         n, N = self.dim, self.n_obstacles
         self.upper = index_tuple(upper, "upper", n)
+        # the zero-order hold's row floors (edsm_qp.modulation.hold): the Python rows only
+        self.sample_time = hold.sample_time(sample_time)
+        self._hold = hold.make_hold(self._oset, self.upper, self.sample_time)
         self.lower = tuple(j for j in range(n) if j not in set(self.upper))
         if not self.lower:
             raise InputError(f"upper lists all {n} states: at least one lower-part state needed")
@@ -270,7 +282,7 @@ class SafetyFilter:
         self._set_buffers(lb, ub)
         self._native: Any = None
         self._fused = False
-        if self._compiled == "call" or self._native_osqp:
+        if self._hold is None and (self._compiled == "call" or self._native_osqp):
             self._setup_native()
 
     def _set_obstacles(self, obstacles: Any, reference: Any) -> None:
@@ -456,6 +468,9 @@ class SafetyFilter:
         with np.errstate(over="ignore", invalid="ignore"):
             norm = np.sqrt((Gr * Gr).sum(axis=1))
         target = row_bounds(H, Gr, Ht, f, self._neg_gamma, self._xi_fn, self._xi)
+        if self._hold is not None:
+            target = np.maximum(target, hold.row_floor(
+                self._hold, x[None], f[None], H[None], Gr[None], Ht[None], t)[0])
         if not (all(v < math.inf for v in target.tolist())  # +inf or NaN; -inf: inactive
                 and all(v < math.inf for v in norm.tolist())):
             raise NonFiniteError(
@@ -714,6 +729,9 @@ class SafetyFilter:
                 raise NonFiniteError("reference returned non-finite values")
         Gr, target, norm = batch_rows(self._oset, Xa, Fa, tf, self._neg_gamma, self._xi_fn,
                                       self._xi)
+        if self._hold is not None:
+            Hh, _, Ht = self._oset.evaluate_batch(Xa, tf)
+            target = np.maximum(target, hold.row_floor(self._hold, Xa, Fa, Hh, Gr, Ht, tf))
         lb, ub = self.input_limits
         zl = np.empty((K, n))
         zu = np.empty((K, n))
