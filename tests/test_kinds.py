@@ -117,7 +117,8 @@ def test_metric_table_derives_the_old_sets():
     assert len(set(COLUMNS)) == len(COLUMNS)
     assert not HIGHER_IS_BETTER & LOWER_IS_BETTER
     assert TIMING_COLUMNS == {"t_median_us", "t_p95_us", "t_p99_us", "t_max_us", "wall_s"}
-    assert HIGHER_IS_BETTER == {"min_clearance", "converged", "intercepted", "collision_free"}
+    assert HIGHER_IS_BETTER == {"min_clearance", "converged", "intercepted", "collision_free",
+                                "hold_certified"}
     for m in METRICS:
         assert m.better in ("", "higher", "lower")
         assert m.how in ("", "sum", "min", "max", "mean", "median")

@@ -237,3 +237,27 @@ def test_closed_loop_zoh_scenes(order):
     assert entered == 0
     assert first >= 0.95 * scenes
     assert converged + certified == scenes
+
+
+def test_compare_passes_the_control_period():
+    """The clutter-zoh scenarios hold the answer at 20 Hz; the sample-aware methods are
+    flagged hold-safe and have no sample inside; the paper's rule is not flagged; a period
+    that is not a multiple of dt is refused."""
+    from dataclasses import replace
+
+    from edsm_qp.compare.runner import Task, run_task
+    from edsm_qp.compare.scenarios import builtin_ds_scenarios, ds_scenario_from_dict
+    from edsm_qp.errors import ScenarioError
+
+    scen = builtin_ds_scenarios()["clutter-zoh"]
+    assert scen.control_period == 0.05
+    assert builtin_ds_scenarios()["clutter-zoh-2nd-order"].control_period == 0.05
+    short = replace(scen, t_final=2.0)
+    rows = {m: run_task(Task(0, m, short, 0, (), False))[0] for m in ("edsm", "edsm-nearest")}
+    assert rows["edsm"]["status"] == "ok" and rows["edsm"]["hold_certified"] == 1.0
+    assert rows["edsm"]["hold_entries"] == 0
+    assert rows["edsm-nearest"]["hold_certified"] == 0.0
+    bad = {"name": "x", "kind": "ds", "dim": 2, "t_final": 1.0, "dt": 0.01,
+           "control_period": 0.015, "x0": [[1.0, 0.0]], "system": {"type": "linear"}}
+    with pytest.raises(ScenarioError, match="control_period"):
+        ds_scenario_from_dict(bad)

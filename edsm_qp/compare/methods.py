@@ -38,6 +38,7 @@ from .scenarios import DSScenario, Realization
 
 __all__ = [
     "DS_METHODS",
+    "HOLD_METHODS",
     "METHODS",
     "Method",
     "UAV_METHODS",
@@ -155,7 +156,14 @@ def _scaling(mod: Mapping[str, Any]) -> Any:
     return power(float(mod.get("rho", 1.0)))
 
 
-def _modulator(kind: str, real: Realization, mod: Mapping[str, Any]) -> Any:
+#: The DS methods whose output carries the zero-order hold's theorem when the scenario has a
+#: ``control_period`` (built with ``sample_time``; the filters where they need no slack).
+HOLD_METHODS: tuple[str, ...] = ("edsm", "dsm+qp", "edsm+qp", "cbf-qp")
+
+
+def _modulator(
+    kind: str, real: Realization, mod: Mapping[str, Any], sample_time: float | None = None
+) -> Any:
     if kind == "dsm":
         return DSM(
             real.obstacles,
@@ -173,6 +181,7 @@ def _modulator(kind: str, real: Realization, mod: Mapping[str, Any]) -> Any:
         free=free,
         scaling=_scaling(mod),
         selection="nearest" if kind == "edsm-nearest" else "safe",
+        sample_time=sample_time if kind == "edsm" else None,
     )
 
 
@@ -208,8 +217,9 @@ def build_ds_step(
 
         return step
 
+    hold = scenario.control_period
     if name in ("dsm", "edsm", "edsm-nearest"):
-        modulator = _modulator(name, real, mod)
+        modulator = _modulator(name, real, mod, hold)
 
         def step_mod(x: np.ndarray, t: float) -> tuple[np.ndarray, Any]:
             return modulator.modulate(x, f(x, t), t), None
@@ -218,7 +228,7 @@ def build_ds_step(
 
     from ..qp import SafetyFilter
 
-    reference = None if name == "cbf-qp" else _modulator(name.split("+")[0], real, mod)
+    reference = None if name == "cbf-qp" else _modulator(name.split("+")[0], real, mod, hold)
     limits = flt.get("input_limits")
     filt = SafetyFilter(
         real.obstacles,
@@ -229,6 +239,7 @@ def build_ds_step(
         reference=reference,
         rows="cbf" if name == "cbf-qp" else "edsm",
         gamma=float(flt.get("gamma", 1.0)),
+        sample_time=hold,
     )
 
     def step_qp(x: np.ndarray, t: float) -> tuple[np.ndarray, Any]:

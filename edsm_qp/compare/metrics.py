@@ -14,6 +14,10 @@ Columns (``None`` where a metric does not apply):
 ``upper_violation``    :math:`\max |\dot x_U - f_U(x)|` over every call [state units/s]
 ``upper_violation_int`` :math:`\int |\dot x_U - f_U(x)|\,dt` (worst trajectory) [state units]
 ``limit_violation``    :math:`\max |u| / u_{max}` (>1 means the limit was exceeded) [-]
+``hold_entries``       scenarios with a ``control_period`` (zero-order hold): trajectories with
+                       a barrier ``h_i < -1e-9`` at a control sample [count]
+``hold_certified``     the method's output carries the hold's theorem (built with
+                       ``sample_time``; a QP filter: no call needed slack) [1 or 0]
 ``converged``          fraction of trajectories ending within ``goal_tol`` of the goal [-]
 ``final_error``        largest final distance to the goal [state units]
 ``intercepted``        UAV reached the target [bool]
@@ -55,6 +59,7 @@ from ..obstacles import ExpandedObstacle, Sphere
 
 __all__ = [
     "COLUMNS",
+    "HOLD_TOL",
     "HIGHER_IS_BETTER",
     "LOWER_IS_BETTER",
     "METRIC",
@@ -131,6 +136,9 @@ METRICS: tuple[Metric, ...] = (
     Metric("upper_violation_int", "upper viol. ∫", "state units", "max", terminal=False),
     Metric("limit_violation", "limit use [-]", "-", "max", "lower", tie=1e-9,
            violation=1.0 + 1e-6, short="limit use"),
+    Metric("hold_entries", "hold entries", "count", "sum", "lower", violation=0.0,
+           terminal=False),
+    Metric("hold_certified", "hold-safe [-]", "-", "min", "higher", short="ZOH"),
     Metric("converged", "converged [-]", "-", "mean", "higher", short="conv."),
     Metric("final_error", "final error", "state units", "max", "lower"),
     Metric("intercepted", "intercepted", "bool", "mean", "higher", short="hit"),
@@ -184,6 +192,10 @@ def summary_column(key: str, header: str = "") -> tuple[str, str, str]:
 #: in 500; it shrinks like dt², see tests/test_clutter_safety.py), which is integration error,
 #: not an entry (a real entry goes to -1e-2 ... -1).
 COLLISION_TOL = 1e-3
+
+#: A trajectory entered under the zero-order hold when some barrier is below ``-HOLD_TOL`` at a
+#: control sample (the samples are what the hold's theorem certifies; round-off only).
+HOLD_TOL = 1e-9
 
 
 #: Largest number of samples kept per trajectory in a trace (plots only).

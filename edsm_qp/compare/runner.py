@@ -28,10 +28,11 @@ import numpy as np
 from ..errors import InputError, ScenarioError
 from ..obstacles import ExpandedObstacle, Sphere
 from .kinds import KINDS, get_kind, resolve
-from .methods import DS_METHOD_PARAMS, build_ds_step, get_method, methods_for
+from .methods import DS_METHOD_PARAMS, HOLD_METHODS, build_ds_step, get_method, methods_for
 from .metrics import (
     COLLISION_TOL,
     COLUMNS,
+    HOLD_TOL,
     TRACE_POINTS,
     clearance_history,
     timing_stats,
@@ -415,7 +416,7 @@ def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
     for x0 in real.x0:
         step = build_ds_step(task.method, scen, real, params)
         rec = _Recorder(step, real.system)
-        traj = simulate_rk4(rec, x0, scen.t_final, scen.dt)
+        traj = simulate_rk4(rec, x0, scen.t_final, scen.dt, control_dt=scen.control_period)
         t = np.asarray(traj.t, dtype=float)
         X = np.asarray(traj.x, dtype=float)
         Z = np.array(rec.z)
@@ -428,6 +429,9 @@ def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         if real.obstacles:
             H, C = clearance_history(real.obstacles, t, X)
             p["collided"] = bool(np.min(C) < -COLLISION_TOL)
+            if scen.control_period is not None:  # the samples of the zero-order hold
+                every = max(int(round(scen.control_period / scen.dt)), 1)
+                p["hold_entered"] = bool(np.min(H[::every]) < -HOLD_TOL)
             p["min_clearance"] = float(np.min(C))
             cmin = C.min(axis=1)
         else:
@@ -487,6 +491,10 @@ def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
     row["collision_free"] = 1.0 - row["collisions"] / max(len(per), 1)
     row["min_clearance"] = min(p["min_clearance"] for p in per)
     row["clearance_measure"] = _clearance_measure(real.obstacles)
+    if scen.control_period is not None:
+        row["hold_entries"] = sum(int(p.get("hold_entered", False)) for p in per)
+        # the output carries the hold's theorem: built with sample_time (a filter: no slack)
+        row["hold_certified"] = float(task.method in HOLD_METHODS and violated == 0)
     if upper:
         row["upper_violation"] = max(p["upper_violation"] for p in per)
         row["upper_violation_int"] = max(p["upper_violation_int"] for p in per)

@@ -14,6 +14,9 @@ Schema (every number in the units given; ``[state units]`` are the units of ``x`
     dim = 2                          # state dimension n
     t_final = 10.0                   # horizon [s]
     dt = 0.01                        # integration and control step [s]
+    control_period = 0.05            # optional: the answer is held for this period [s] (a
+                                     # multiple of dt; zero-order hold), and the sample-aware
+                                     # methods get it as sample_time (default: every step)
     goal_tol = 0.05                  # "converged" radius around the goal [state units]
     x0 = [[-10.0, 1.0], [-10.0, -1.0]]   # initial states, (K, n)
 
@@ -95,7 +98,7 @@ _OBSTACLE_TYPES = ("sphere", "ellipsoid", "halfspace", "expanded")
 #: Every key a DS scenario file may hold, per table (anything else is a ScenarioError).
 ALLOWED_KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "kind", "dim", "t_final", "dt", "goal_tol", "x0", "paper",
-         "system", "obstacles", "modulation", "filter", "random"),
+         "system", "obstacles", "modulation", "filter", "random", "control_period"),
     "system.linear": ("type", "A", "x_star"),
     "system.second-order": ("type", "dim_p", "kp", "kd", "goal"),
     "system.uniform": ("type", "velocity"),
@@ -225,6 +228,7 @@ class DSScenario:
     paper: str = ""
     source: str = "built-in"
     kind: str = "ds"
+    control_period: float | None = None
 
     @property
     def is_random(self) -> bool:
@@ -328,6 +332,13 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     dt = _float(data, "dt", 0.01, where)
     if t_final <= 0 or dt <= 0 or dt > t_final:
         raise ScenarioError(f"{where}: need 0 < dt <= t_final [s], got dt={dt}, t_final={t_final}")
+    control_period = None
+    if "control_period" in data:
+        control_period = _float(data, "control_period", None, where)
+        steps = control_period / dt
+        if not (dt <= control_period <= t_final and abs(steps - round(steps)) <= 1e-9 * steps):
+            raise ScenarioError(f"{where}: control_period must be a multiple of dt = {dt} in "
+                                f"[dt, t_final] [s], got {data['control_period']!r}")
     system = dict(data.get("system", {}))
     stype = system.get("type")
     if stype not in _SYSTEM_TYPES:
@@ -410,6 +421,7 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
         goal_tol=_float(data, "goal_tol", 0.05, where),
         paper=str(data.get("paper", "")),
         source=source,
+        control_period=control_period,
     )
     # build once for seed 0 so that every mistake shows up at load time
     try:

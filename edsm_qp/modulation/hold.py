@@ -55,14 +55,15 @@ As a rate floor: ``φ^T_i = (n_{p,i}ᵀ f_U + θ_i)/|n_i| + ∂_t h_i/|n_i|`` (`
 block of the gradient, ``ẋ_U = f_U = v`` kept exactly).  The term ``|b_⊥|²/(4c₂) ≈ 9 T |w_⊥|²/8``
 is the price of the tangential motion during the hold (``O(T)``).  ``b_u <= 0`` — one step of
 the coast passes the ball's centre, ``T|ḋ| ≳ ρ`` — leaves the expanded barrier uncertified:
-the ball keeps the floor ``θ_p`` below only and the diagnostics say ``infeasible``.  *Feasibility*: each
-floor alone is met by a large enough outward ``uᵀa``, but balls on opposite sides can ask
-for incompatible accelerations (a start too fast for the period); the completion then
-returns the least violation and ``infeasible`` is set.  A second floor on the same row keeps
-the ball of radius ``R + α`` itself out at the samples: ``ρ⁺ >= uᵀP⁺ = ρ + T ḋ + T² uᵀa/2``
-(Cauchy–Schwarz, ``ḋ = uᵀw``), so ``uᵀa >= θ_p = (2/T²)(-c(ρ - R - α) - T ḋ)`` gives ``ρ_{k+1}
-- R - α >= (1 - c)(ρ_k - R - α)``; the floor is ``max(θ, θ_p)`` (``θ_p`` alone where ``θ`` is
-uncertified).  Between samples the parabola ``p(t)`` is not checked.  Assumption: ``ṗ = v`` (the
+the ball keeps the floor ``θ_p`` below only and the diagnostics say ``infeasible``.
+*Feasibility*: each floor alone is met by a large enough outward ``uᵀa``, but balls on
+opposite sides can ask for incompatible accelerations (a start too fast for the period); the
+completion then returns the least violation and ``infeasible`` is set.  A second floor on the
+same row keeps the ball of radius ``R + α`` itself out at the samples: ``ρ⁺ >= uᵀP⁺ = ρ + T ḋ
++ T² uᵀa/2`` (Cauchy–Schwarz, ``ḋ = uᵀw``), so ``uᵀa >= θ_p = (2/T²)(-c(ρ - R - α) - T ḋ)``
+gives ``ρ_{k+1} - R - α >= (1 - c)(ρ_k - R - α)``; the floor is ``max(θ, θ_p)`` (``θ_p``
+alone where ``θ`` is uncertified).  Between samples the parabola ``p(t)`` is not checked.
+Assumption: ``ṗ = v`` (the
 :class:`~edsm_qp.SecondOrderSystem`); any other ``f_U`` breaks the hold model.
 """
 
