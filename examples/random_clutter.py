@@ -6,7 +6,8 @@ The avoiding methods on seeded fields of circles (``random-2d``).
 
 *Scenario family:* ``random-2d``, ``random-3d`` (seeded random clutter); ``clutter-2d``,
 ``clutter-3d``, ``clutter-2nd-order`` (the seeded tight clutter of the safety tests, run by
-``edsm-qp compare``).
+``edsm-qp compare``); ``clutter-zoh``, ``clutter-zoh-2nd-order`` (the same scenes with the answer
+held at 20 Hz, a zero-order hold).
 
 Not a figure of the paper: a Monte Carlo check of the multi-obstacle rule. Each panel is one
 seed of the built-in ``random-2d`` scenario (six circles of radius 0.5–1.2 around a 2-D linear

@@ -21,7 +21,9 @@ half-space), so ``g(z + d) >= g(z) + ∇g(z)ᵀ d``.  With ``Δc = c(t + T) - c(
 
 The floor ``r_i(u) >= φ^T_i = -c h_i/(T |n_i|) + n̂_iᵀ(Δc_i/T - ċ_i(t))`` therefore gives
 ``h_i(x_{k+1}) >= (1 - c) h_i(x_k)``: positive at every sample if positive at the first
-(``c =`` :data:`HOLD_RATE` ``= 1/2``, **[our choice]**).  The correction term vanishes for a
+(``c =`` :data:`HOLD_RATE` ``= 1/2``, **[our choice]**).  The same linear bound holds at every
+``s ∈ [0, T]`` of the hold (for a centre in constant velocity), so the whole held segment
+stays out: ``h_i >= (1 - c s/T) h_i(x_k)``.  The correction term vanishes for a
 constant-velocity centre (the bound is then on the relative rate) and is evaluated exactly
 for a callable centre ``c(t)`` (its ``Δc`` is computed, not extrapolated).  *Feasibility*: for
 static obstacles ``u = 0`` meets every floor (``φ^T_i = -c h_i/(T|n_i|) <= 0`` outside) and
@@ -102,6 +104,12 @@ class Hold:
     speed: tuple[int, ...] = ()
     C0: FloatArray | None = None
     V: FloatArray | None = None
+    moving: bool = False
+    Ra: FloatArray | None = None
+    kRa2: FloatArray | None = None
+    tiny: FloatArray | None = None
+    position_ix: slice | list[int] | None = None
+    speed_ix: slice | list[int] | None = None
     R: FloatArray | None = None
     alpha: FloatArray | None = None
     k: FloatArray | None = None
@@ -152,11 +160,22 @@ def make_hold(oset: ObstacleSet, upper: tuple[int, ...], T: float | None) -> Hol
         raise InputError(
             f"sample_time={T:g}: the double-integrator hold needs upper = the positions {pos} "
             f"and the state = positions + speeds (n = {n}), got upper = {upper}")
+    R, al, k = (np.array([getattr(b, a) for b in balls]) for a in ("radius", "alpha", "k"))
     return Hold(
         T=T, order=2, oset=oset, position=pos, speed=spd,
+        Ra=R + al, kRa2=0.5 * k * (R + al), tiny=1e-12 * np.maximum(R, 1.0),
+        position_ix=_index(pos), speed_ix=_index(spd),
         C0=np.array([b.center for b in balls]), V=np.array([b.velocity for b in balls]),
+        moving=any(bool(np.any(b.velocity != 0.0)) for b in balls),
         R=np.array([b.radius for b in balls]), alpha=np.array([b.alpha for b in balls]),
         k=np.array([b.k for b in balls]))
+
+
+def _index(ix: tuple[int, ...]) -> slice | list[int]:
+    """A slice for contiguous increasing indices (a view, no copy), else the list."""
+    if ix == tuple(range(ix[0], ix[0] + len(ix))):
+        return slice(ix[0], ix[0] + len(ix))
+    return list(ix)
 
 
 def floor(
@@ -164,8 +183,8 @@ def floor(
     rt: FloatArray, t: float, inv: FloatArray, pad: float = 0.0,
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
     """The floors ``φ^T`` on the normalised rates of ``K`` states ``(K, N)`` and the obstacles
-    left uncertified ``(K, N)`` (second order, ``b_u <= 0``: the floor is ``θ_p``'s alone;
-    ``-inf`` at a ball's centre).
+    left uncertified ``(K, N)`` (second order, ``b_u <= 0`` or at a ball's centre: the floor
+    is ``θ_p``'s alone).
 
     ``X (K, n)`` the states, ``F (K, n)`` the nominal field and ``rt (K, N)`` the rates
     ``∂_t h/|n|`` both already multiplied by ``inv (K,)`` (the power of two of
@@ -187,34 +206,44 @@ def floor(
                 dv = (o.center_at(t + T) - o.center_at(t)) / T - o.velocity_at(t)
                 fl[:, i] += (nhat[:, i] @ dv) * inv
         return fl, np.zeros(fl.shape, dtype=bool)
-    C0, V, R, al, k = hd.C0, hd.V, hd.R, hd.alpha, hd.k
-    if C0 is None or V is None or R is None or al is None or k is None:  # order 2 sets them
+    V, k, Ra, kRa2, tiny = hd.V, hd.k, hd.Ra, hd.kRa2, hd.tiny
+    if V is None or k is None or Ra is None or kRa2 is None or tiny is None:  # order 2 sets them
         raise InputError("internal: second-order hold without its balls")
-    pos, spd = list(hd.position), list(hd.speed)
-    P = X[:, None, pos] - (C0 + V * t)  # (K, N, d)
-    W = X[:, None, spd] - V
-    rho = np.sqrt(np.einsum("kij,kij->ki", P, P))
-    ok = rho > 1e-12 * np.maximum(R, 1.0)
-    U = P / np.where(ok, rho, 1.0)[..., None]
-    P0 = P + T * W
-    r0 = np.sqrt(np.einsum("kij,kij->ki", P0, P0))
-    Ra = R + al
-    s = np.maximum(r0, 0.5 * Ra)
-    kap = k * (1.0 - Ra / (2.0 * s))
-    c2 = kap * T**4 / 4.0 + T**3 / 2.0
-    A = kap * r0 * r0 - k * Ra * s / 2.0 + np.einsum("kij,kij->ki", P0, W)
-    b = (kap * T * T + T)[..., None] * P0 + (T * T / 2.0) * W
-    bu = np.einsum("kij,kij->ki", U, b)
-    bp2 = np.maximum(np.einsum("kij,kij->ki", b, b) - bu * bu, 0.0)
-    cert = ok & (bu > 1e-6 * T * rho)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        theta = -(A - bp2 / (4.0 * c2)) / np.where(cert, bu, 1.0)
+    # u = the speed block of the gradient (exactly P/ρ); w = v - ċ split along and across u:
+    # ḋ = uᵀw, |w_⊥|² = |w|² - ḋ², ρ - R - α = (h - ḋ)/k (the barrier itself)
+    pix, six = hd.position_ix, hd.speed_ix
+    if pix is None or six is None:
+        raise InputError("internal: second-order hold without its indices")
+    U = nhat[:, :, six] * gn[..., None]
+    xv = X[:, six]
+    if hd.moving:
+        Wr = xv[:, None, :] - V
+        dd = np.einsum("kij,kij->ki", U, Wr)
+        w2 = np.einsum("kij,kij->ki", Wr, Wr)
+    else:
+        dd = np.matmul(U, xv[:, :, None])[..., 0]
+        w2 = np.einsum("kj,kj->k", xv, xv)[:, None]
+    gap = (Hh - dd) / k
+    rho = gap + Ra
+    wp2 = np.maximum(w2 - dd * dd, 0.0)
+    m = rho + T * dd  # uᵀP₀; P₀ = m u + T w_⊥
+    r0 = np.sqrt(m * m + (T * T) * wp2)
+    sh = np.maximum(r0, 0.5 * Ra)
+    kap = k - kRa2 / sh
+    g = kap * (T * T) + T
+    bu = g * m + (0.5 * T * T) * dd
+    gp = g * T + 0.5 * T * T
+    cert = (rho > tiny) & (bu > (1e-6 * T) * rho)
+    # θ = (|b_⊥|²/(4 c₂) - A)/b_u, c₂ = κT⁴/4 + T³/2 > 0
+    theta = (gp * gp * wp2 / (kap * T**4 + 2.0 * T**3)
+             - (kap * r0 * r0 - kRa2 * sh + m * dd + T * wp2)) / np.where(cert, bu, 1.0)
     # the ball itself: d⁺ >= uᵀP⁺ = d + T ḋ + T² uᵀa/2 >= (1 - c)(d - R - α) + R + α
-    dd = np.einsum("kij,kij->ki", U, W)
-    theta_p = (2.0 / (T * T)) * (-HOLD_RATE * (rho - Ra) - T * dd)
+    theta_p = (-2.0 * HOLD_RATE / (T * T)) * gap - (2.0 / T) * dd
     theta = np.where(cert, np.maximum(theta, theta_p), theta_p)
-    npf = np.einsum("kin,kn->ki", nhat[:, :, pos], F[:, pos])
-    fl = np.where(ok, npf + theta * iv / gn + rt, -np.inf)
+    npf = np.matmul(nhat[:, :, pix], F[:, pix, None])[..., 0]
+    fl = npf + theta * iv / gn
+    if hd.oset.has_rates:
+        fl += rt
     return fl, ~cert
 
 

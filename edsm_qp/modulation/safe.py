@@ -390,18 +390,22 @@ def fast_one(
         gn_a = np.sqrt(gn2)
         nh_a = G / gn_a[:, None]
         rt_a = ht / gn_a * inv if st.rates else np.zeros(h.size)
+        tol_a = BOUND_RTOL * (math.sqrt(float(f @ f)) + np.abs(rt_a))
         fl_a = hold.floor(hd, x[None], f[None], h[None], nh_a[None], gn_a[None], rt_a[None],
-                          t, np.array([inv]), BOUND_RTOL)[0][0]
+                          t, np.array([inv]))[0][0] + tol_a  # padded (hold.floor's pad)
     if not infl.any():
         if hd is None:
             return f.copy()
-        return _hold_finish(st, f.copy(), f, nh_a, rt_a, fl_a)
+        return _hold_finish(st, f.copy(), nh_a, rt_a, fl_a, tol_a)
     idx = np.flatnonzero(infl)
     if idx.size < h.size:
         hp, xi, G, gn2 = hp[idx], xi[idx], G[idx], gn2[idx]
         ht = ht[idx]
-    gn = np.sqrt(gn2)
-    nh = G / gn[:, None]
+    if hd is not None and idx.size == h.size:
+        gn, nh = gn_a, nh_a
+    else:
+        gn = np.sqrt(gn2)
+        nh = G / gn[:, None]
     moving = st.rates
     rt = ht / gn * inv if moving else np.zeros(idx.size)
     a = nh @ f
@@ -452,9 +456,11 @@ def fast_one(
     scale = math.sqrt(float(f @ f)) + np.abs(rt)
     beta = bound(xi, phi, rate, scale)
     if hd is not None:
-        fl_a = fl_a.copy()
-        fl_a[idx] = np.maximum(beta, fl_a[idx])
-        return _hold_finish(st, y, f, nh_a, rt_a, fl_a)
+        if idx.size == h.size:
+            fl_a = np.maximum(beta, fl_a)
+        else:
+            fl_a[idx] = np.maximum(beta, fl_a[idx])
+        return _hold_finish(st, y, nh_a, rt_a, fl_a, tol_a)
     r_y = nh @ y + rt
     if np.any(r_y < beta - BOUND_RTOL * scale):
         y = _complete(st, y, nh, beta - r_y)
@@ -462,12 +468,14 @@ def fast_one(
 
 
 def _hold_finish(
-    st: Settings, y: FloatArray, f: FloatArray, nh: FloatArray, rt: FloatArray, beta: FloatArray
+    st: Settings, y: FloatArray, nh: FloatArray, rt: FloatArray, beta: FloatArray,
+    tol: FloatArray,
 ) -> FloatArray:
     """:func:`fast_one`'s bound check and completion over every obstacle (``sample_time``:
-    ``beta`` holds ``max(β_i, φ^T_i)`` within influence and the floor ``φ^T_i`` elsewhere)."""
+    ``beta`` holds ``max(β_i, φ^T_i)`` within influence and the padded floor ``φ^T_i``
+    elsewhere; ``tol`` the check's tolerance)."""
     r_y = nh @ y + rt
-    if np.any(r_y < beta - BOUND_RTOL * (math.sqrt(float(f @ f)) + np.abs(rt))):
+    if np.any(r_y < beta - tol):
         y = _complete(st, y, nh, beta - r_y)
     return y
 
