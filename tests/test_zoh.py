@@ -261,3 +261,31 @@ def test_compare_passes_the_control_period():
            "control_period": 0.015, "x0": [[1.0, 0.0]], "system": {"type": "linear"}}
     with pytest.raises(ScenarioError, match="control_period"):
         ds_scenario_from_dict(bad)
+
+
+def test_filter_second_order_hold_one_step():
+    """SafetyFilter(sample_time=T) on the double integrator with expanded balls (k, α per
+    ball, some moving): where the call is "solved" (rows met to slack_tol σ), the held
+    acceleration keeps every expanded barrier >= 0 at the next sample (to that tolerance)."""
+    rng = np.random.default_rng(SEED + 31)
+    checked = 0
+    for L in range(6):
+        T = float(rng.choice([0.01, 0.05, 0.1]))
+        lay = second_order(SEED + 300 + L, 2, 4, T, 5.0)
+        e = EDSM(lay.obstacles, upper=(0, 1), scaling=lay.scaling, sample_time=T)
+        flt = SafetyFilter(lay.obstacles, upper=(0, 1), reference=e, sample_time=T)
+        X, F = _states(rng, lay, 25)
+        F[:, :2] = X[:, 2:]
+        for x, f in zip(X, F):
+            h0 = evaluate_obstacles(lay.obstacles, x)[0]
+            if h0.min() <= 0.0:
+                continue
+            res = flt.filter(x, f)
+            if res.status != "solved":
+                continue
+            a = res.velocity[2:]
+            xn = np.concatenate([x[:2] + T * x[2:] + 0.5 * T * T * a, x[2:] + T * a])
+            h1 = evaluate_obstacles(lay.obstacles, xn, T)[0]
+            assert h1.min() >= -1e-4 * (1.0 + res.scale) * T, (h1.min(), res.scale)
+            checked += 1
+    assert checked > 60

@@ -7,15 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from edsm_qp import (
-    EDSM,
-    Ellipsoid,
-    ExpandedObstacle,
-    HalfSpace,
-    Sphere,
-    exponential,
-    power,
-)
+from edsm_qp import EDSM, evaluate_obstacles
+from edsm_qp.obstacles import Ellipsoid, ExpandedObstacle, HalfSpace, Sphere
+from edsm_qp.scaling import exponential, power
 
 #: Seed base of this branch's tests (``int.from_bytes(b"zoh", "big")``): distinct from others.
 SEED = 8_023_912
@@ -160,8 +154,6 @@ def run(lay: Layout, T: float | None, steps: int, dt: float, starts=None, x0=Non
     S = X.shape[0]
     hmin = np.full(S, np.inf)
     ball = np.full(S, np.inf)
-    from edsm_qp import evaluate_obstacles
-
     for k in range(steps):
         t = t0 + k * dt
         if lay.order == 1:
