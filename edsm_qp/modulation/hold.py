@@ -99,6 +99,7 @@ class Hold:
     T: float
     order: int
     oset: ObstacleSet
+    neg_rate: float = 0.0  # -c/T: the lean paths' floor is neg_rate · h
     curved: tuple[int, ...] = ()
     position: tuple[int, ...] = ()
     speed: tuple[int, ...] = ()
@@ -143,7 +144,7 @@ def make_hold(oset: ObstacleSet, upper: tuple[int, ...], T: float | None) -> Hol
                     "an ExpandedObstacle needs upper = its positions (the double integrator)")
         curved = tuple(i for i, o in enumerate(obs)
                        if isinstance(o, Ellipsoid) and not o.is_linear_motion)
-        return Hold(T=T, order=1, oset=oset, curved=curved)
+        return Hold(T=T, order=1, oset=oset, neg_rate=-HOLD_RATE / T, curved=curved)
     if not all(type(o) is ExpandedObstacle for o in obs):
         bad = next(i for i, o in enumerate(obs) if type(o) is not ExpandedObstacle)
         raise InputError(
@@ -253,7 +254,7 @@ def lean_floor(hd: Hold | None, Hh: FloatArray) -> FloatArray | float:
     ``-inf`` without a hold."""
     if hd is None:
         return -np.inf
-    return (-HOLD_RATE / hd.T) * Hh
+    return hd.neg_rate * Hh
 
 
 def row_floor(

@@ -506,7 +506,7 @@ def lean_one(
     lhs = G @ y
     rhs = np.minimum(0.0, xi * a) - ((1.0 - phi) / phi * fn + BOUND_RTOL * fn) * gn
     if st.hold is not None:  # the first-order hold's floor, times |n_k| (.hold.lean_floor)
-        rhs = np.maximum(rhs, hold.lean_floor(st.hold, h))
+        rhs = np.maximum(rhs, st.hold.neg_rate * h)  # = hold.lean_floor(st.hold, h)
     if (lhs < rhs).any():
         return None
     return y
