@@ -217,7 +217,7 @@ def build_ds_step(
 
         return step
 
-    hold = scenario.control_period
+    hold = getattr(scenario, "control_period", None)  # DS scenarios only (multirotor: none)
     if name in ("dsm", "edsm", "edsm-nearest"):
         modulator = _modulator(name, real, mod, hold)
 
