@@ -147,6 +147,7 @@ _VIOLATION_WORDS = {
     "max_slack": "the QP constraints (slack > 0)",
     "violated_steps": "the QP constraints (slack > 0)",
     "solver_failures": "the QP solver (failures)",
+    "hold_entries": "the zero-order hold (a barrier < 0 at a control sample)",
 }
 
 
@@ -155,6 +156,8 @@ _USE_ONLY = {
     "the dynamics (ẋ_U ≠ f_U)": "for first-order systems (it does not keep ẋ_U = f_U)",
     "the input limit": "where no input limit applies",
     "the QP constraints (slack > 0)": "where a relaxed (slack) safety constraint is acceptable",
+    "the zero-order hold (a barrier < 0 at a control sample)":
+        "where its output is not held between samples",
 }
 
 
