@@ -19,6 +19,7 @@ from ..constants import GRAD_EPS
 from ..errors import InputError, ShapeError
 from ..obstacles import ExpandedObstacle, Obstacle, ObstacleSet
 from ..scaling import ScaleFactors
+from .hold import Hold
 
 __all__ = [
     "Brake",
@@ -190,6 +191,9 @@ class Settings:
     brake
         The certified fallback of expanded balls with unequal gains (:class:`Brake`), or
         ``None``.
+    hold
+        The zero-order hold of ``sample_time`` (:mod:`edsm_qp.modulation.hold`); ``None``:
+        continuous time.
     """
 
     oset: ObstacleSet
@@ -209,6 +213,7 @@ class Settings:
     free_term: bool
     rates: bool
     brake: Brake | None = None
+    hold: Hold | None = None
 
 
 def orthogonal_residual(Q: FloatArray, v: FloatArray) -> FloatArray:

@@ -83,6 +83,7 @@ from numpy.typing import NDArray
 from .._validate import FloatArray
 from ..constants import GRAD_EPS
 from ..scaling import ScaleFactors
+from . import hold
 from .common import Brake, Settings, bias_direction_lower, unit_normals
 from .ldp import PATHS as LDP_PATHS
 from .ldp import ldp_batch
@@ -355,7 +356,7 @@ def _reference(
     eta_all = st.scaling.eta(hp)
     N = h.shape[0]
     infl = xi < 1.0 - st.influence_eps
-    if not infl.any():
+    if not infl.any() and st.hold is None:
         return f.copy(), SafeInfo(
             h=h.copy(), xi=xi, influence=infl, approaching=nhat @ f + rt < 0.0,
             weights=np.zeros(N), terms=(), unreachable=(), zero_grad=zero_grad, eta=1.0,
@@ -363,7 +364,7 @@ def _reference(
     rate_f = nhat @ f + rt
     approaching = rate_f < 0.0
     phi = activeness(st, xi)
-    w = inverse_distance(hp, phi, infl)
+    w = inverse_distance(hp, phi, infl) if infl.any() else np.zeros(N)
     EU = np.eye(n)[list(st.upper)]
     lowmask = np.ones(n)
     lowmask[list(st.upper)] = 0.0
@@ -371,7 +372,7 @@ def _reference(
     scale = np.linalg.norm(f) + np.abs(rt)
     sigma = tail_weight(rate_f, scale)
     terms, unreachable, conds = [], [], [1.0]
-    y_b = np.zeros(n)
+    y_b = np.zeros(n) if infl.any() else f.copy()
     for k in range(N):
         if not infl[k]:
             continue
@@ -415,16 +416,22 @@ def _reference(
         beta0 = beta
         beta = relax(st.brake, beta, st.brake.group, hp, nhat, gn, rt, x, f, inv)
         relaxed = tuple(int(i) for i in np.flatnonzero(infl & (beta < beta0)))
+    act, uncertified = infl, False
+    if st.hold is not None:  # the zero-order hold's floors (edsm_qp.modulation.hold)
+        fl, unc = hold.floor(st.hold, x[None], f[None], h[None], nhat[None], gn[None],
+                             rt[None], t, np.array([inv]), BOUND_RTOL)
+        beta = np.where(infl, np.maximum(beta, fl[0]), fl[0])
+        act, uncertified = infl | (fl[0] > -np.inf), bool(unc.any())
     r_y = nhat @ y_b + rt
     tol = BOUND_RTOL * scale
-    viol = infl & (r_y < beta - tol)
-    completed = infeasible = False
+    viol = act & (r_y < beta - tol)
+    completed, infeasible = False, uncertified
     y = y_b
     if viol.any():
-        G = (nhat * lowmask)[infl]
-        delta, feasible = complete(G[None], (beta - r_y)[infl][None], n - l, exact=True)
+        G = (nhat * lowmask)[act]
+        delta, feasible = complete(G[None], (beta - r_y)[act][None], n - l, exact=True)
         y = y_b + delta[0] * lowmask
-        completed, infeasible = True, not feasible[0]
+        completed, infeasible = True, not feasible[0] or uncertified
     i0 = int(np.argmin(np.where(infl, h, np.inf))) if infl.any() else -1
     info = SafeInfo(
         h=h.copy(), xi=xi, influence=infl, approaching=approaching, weights=w,
@@ -432,7 +439,7 @@ def _reference(
         eta=float(eta_all[i0]) if i0 >= 0 and n - l - 1 >= 1 else 1.0,
         completed=completed, infeasible=infeasible, cond_H=max(conds), relaxed=relaxed,
     )
-    return y, info, (nhat[infl], beta[infl] - tol[infl], rt[infl])
+    return y, info, (nhat[act], beta[act] - tol[act], rt[act])
 
 
 # -- fast paths ------------------------------------------------------------------------------
@@ -466,14 +473,27 @@ def fast_one(
     if h.min() < 0.0:
         xi = xi - sc.xi_fn(np.maximum(-h, 0.0))
     infl = xi < 1.0 - st.influence_eps
+    hd = st.hold
+    if hd is not None:  # the zero-order hold's floors on every obstacle (.hold)
+        gn_a = np.sqrt(gn2)
+        nh_a = G / gn_a[:, None]
+        rt_a = ht / gn_a * inv if st.rates else np.zeros(h.size)
+        tol_a = BOUND_RTOL * (math.sqrt(float(f @ f)) + np.abs(rt_a))
+        fl_a = hold.floor(hd, x[None], f[None], h[None], nh_a[None], gn_a[None], rt_a[None],
+                          t, np.array([inv]))[0][0] + tol_a  # padded (hold.floor's pad)
     if not infl.any():
-        return f.copy()
+        if hd is None:
+            return f.copy()
+        return _hold_finish(st, f.copy(), nh_a, rt_a, fl_a, tol_a)
     idx = np.flatnonzero(infl)
     if idx.size < h.size:
         hp, xi, G, gn2 = hp[idx], xi[idx], G[idx], gn2[idx]
         ht = ht[idx]
-    gn = np.sqrt(gn2)
-    nh = G / gn[:, None]
+    if hd is not None and idx.size == h.size:
+        gn, nh = gn_a, nh_a
+    else:
+        gn = np.sqrt(gn2)
+        nh = G / gn[:, None]
     moving = st.rates
     rt = ht / gn * inv if moving else np.zeros(idx.size)
     a = nh @ f
@@ -524,7 +544,6 @@ def fast_one(
             d = bias_direction_lower(st, q)
             B = st.beta * (eta * aj + (1.0 - eta) * nco - (xs * aj + cj))
             y += (wt * B) @ d
-    r_y = nh @ y + rt
     beta = bound(xi, phi, rate, scale)
     bk = st.brake
     if bk is not None:  # expanded balls with unequal gains: the certified fallback
@@ -535,7 +554,27 @@ def fast_one(
         ys[list(bk.speed)] = -bk.mu * (fu - bk.cdot * inv)
         if np.any(bk.group[idx] & (nh @ ys + rt < beta)):
             beta = relax(bk, beta, bk.group[idx], hp, nh, gn, rt, x, f, inv)
+    if hd is not None:
+        if idx.size == h.size:
+            fl_a = np.maximum(beta, fl_a)
+        else:
+            fl_a[idx] = np.maximum(beta, fl_a[idx])
+        return _hold_finish(st, y, nh_a, rt_a, fl_a, tol_a)
+    r_y = nh @ y + rt
     if np.any(r_y < beta - BOUND_RTOL * scale):
+        y = _complete(st, y, nh, beta - r_y)
+    return y
+
+
+def _hold_finish(
+    st: Settings, y: FloatArray, nh: FloatArray, rt: FloatArray, beta: FloatArray,
+    tol: FloatArray,
+) -> FloatArray:
+    """:func:`fast_one`'s bound check and completion over every obstacle (``sample_time``:
+    ``beta`` holds ``max(β_i, φ^T_i)`` within influence and the padded floor ``φ^T_i``
+    elsewhere; ``tol`` the check's tolerance)."""
+    r_y = nh @ y + rt
+    if np.any(r_y < beta - tol):
         y = _complete(st, y, nh, beta - r_y)
     return y
 
@@ -575,6 +614,8 @@ def lean_one(
     # bounds, multiplied by |n_k|: n_kᵀ y >= min(0, ξ a) - (1 - φ)/φ |f| |n_k|
     lhs = G @ y
     rhs = np.minimum(0.0, xi * a) - ((1.0 - phi) / phi * fn + BOUND_RTOL * fn) * gn
+    if st.hold is not None:  # the first-order hold's floor, times |n_k| (.hold.lean_floor)
+        rhs = np.maximum(rhs, st.hold.neg_rate * h)  # = hold.lean_floor(st.hold, h)
     if (lhs < rhs).any():
         return None
     return y
@@ -613,12 +654,16 @@ def lean_batch(
         wa *= ws[:, None]
         Y = cf[:, None] * F - np.einsum("ki,kin->kn", wa, G)
         slack = np.einsum("kin,kn->ki", G, Y)
+        if st.hold is not None:  # the first-order hold's floor, times |n_k|
+            hslack = slack - hold.lean_floor(st.hold, Hh)
         slack -= np.minimum(xi * a, 0.0)
         loose = xi / d
         loose *= fn
         loose += BOUND_RTOL * fn
         loose *= gn
         slack += loose  # n_kᵀ y - β_k |n_k| (>= 0: the bound holds)
+        if st.hold is not None:
+            np.minimum(slack, hslack, out=slack)
         ok &= _rowmin(slack) >= 0.0
     return Y, ok
 
@@ -670,7 +715,8 @@ def fast_batch(
     xi = xi_odd(sc, Hh)
     infl = xi < 1.0 - st.influence_eps
     Y = F.copy()
-    rows = np.flatnonzero(infl.any(axis=1))
+    # sample_time: every state keeps its floors (.hold), whether or not within influence
+    rows = np.flatnonzero(infl.any(axis=1)) if st.hold is None else np.arange(K)
     if rows.size == 0:
         return Y
     if rows.size < K:
@@ -720,11 +766,16 @@ def fast_batch(
     beta = bound(xi, phi, rate, scale)
     if st.brake is not None:  # expanded balls with unequal gains: the certified fallback
         beta = relax(st.brake, beta, st.brake.group[None, :], hp, nh, gn, rt, X, F, inv)
-    viol = infl & (r_y < beta - BOUND_RTOL * scale)
+    act = infl
+    if st.hold is not None:  # the zero-order hold's floors (.hold); no row was dropped
+        fl, _ = hold.floor(st.hold, X, F, Hh, nh, gn, rt, t, inv, BOUND_RTOL)
+        beta = np.where(infl, np.maximum(beta, fl), fl)
+        act = infl | (fl > -np.inf)
+    viol = act & (r_y < beta - BOUND_RTOL * scale)
     ks = np.flatnonzero(viol.any(axis=1))
     if ks.size:
         Gk = nh[ks] * st.lowmask if l else nh[ks]
-        ck = np.where(infl[ks], beta[ks] - r_y[ks], -np.inf)
+        ck = np.where(act[ks], beta[ks] - r_y[ks], -np.inf)
         delta, _ = complete(Gk, ck, n - l)
         Yb[ks] += delta * st.lowmask if l else delta
     Y[rows] = Yb

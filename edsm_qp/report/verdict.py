@@ -300,6 +300,7 @@ _USE_ONLY = {
     "limit": "where no input limit applies",
     "qp": "where a relaxed (slack) safety constraint is acceptable",
     "task": "where finishing the task matters less than safety",
+    "hold_entries": "where its output is not held between samples",
 }
 
 
