@@ -232,3 +232,17 @@ def test_the_python_api_writes_a_directory_the_cli_resumes(
     assert main([*argv, "--resume"]) == 0
     assert "1 rows resumed" in capsys.readouterr().out
     assert json.loads((out / "results.json").read_text(encoding="utf-8"))["rows"] == rows
+
+
+def test_the_csv_holds_floats_to_12_significant_figures(tmp_path):
+    """results.csv writes a float with 12 significant figures (no 7.5600000000000005), and
+    the JSON keeps the exact value."""
+    from edsm_qp.compare.results import ResultWriter
+
+    w = ResultWriter(tmp_path, extra_columns=["x"])
+    w.add(0, {"scenario": "s", "x": 7.5600000000000005})
+    w.finalize()
+    with (tmp_path / "results.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows[0]["x"] == "7.56"
+    assert json.loads((tmp_path / "results.json").read_text())["rows"][0]["x"] == 7.5600000000000005

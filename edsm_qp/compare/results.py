@@ -492,8 +492,8 @@ class ResultWriter:
                 vals.append("")
             elif isinstance(v, dict):
                 vals.append(json.dumps(v, sort_keys=True))
-            elif isinstance(v, float):
-                vals.append(repr(v))
+            elif isinstance(v, float):  # 12 significant figures (7.5600000000000005 -> 7.56)
+                vals.append(f"{v:.12g}")
             else:
                 vals.append(str(v))
         return vals
