@@ -31,10 +31,14 @@ __all__ = [
     "Dimension",
     "Row",
     "Snapshot",
+    "dimension_of",
     "nominal_nd",
     "reference_pn",
     "reference_rows",
 ]
+
+#: |value| at or above which a row is treated as non-finite (inf, or NaN, fails ``-BIG < x < BIG``)
+_BIG = math.inf
 
 #: An obstacle row of the kernel: ``(Gamma, c, g_1, g_2, u_1, u_2, g_eff, index, Gamma_dot0)``
 #: (:func:`reference_rows`); an acting row has ``1 - xi`` appended
@@ -129,8 +133,40 @@ def _out_3d(law: GuidanceLaw, a1: float, a2: float) -> np.ndarray:
 
 
 # -- the n-D kernel's rows (the reference) and the planar fast path --------------------------
-def _dimension(s: Snapshot) -> Dimension:
-    return SPATIAL if len(s.uav_pos) == 3 else PLANAR
+def dimension_of(s: Snapshot) -> Dimension:
+    """The :class:`Dimension` of a snapshot, read from ``uav_pos`` (2 or 3 components).
+
+    Raises
+    ------
+    ShapeError
+        ``uav_pos`` has neither 2 nor 3 components, or the target's position or velocity has
+        a different count (the message names both).
+    """
+    n = len(s.uav_pos)
+    if n != 2 and n != 3:
+        raise ShapeError(f"snapshot uav_pos must have 2 or 3 components [m], got shape "
+                         f"{np.shape(s.uav_pos)}")
+    if len(s.target_pos) != n or len(s.target_vel) != n:
+        raise ShapeError(f"snapshot target_pos / target_vel must have {n} components like "
+                         f"uav_pos {np.shape(s.uav_pos)}, got {np.shape(s.target_pos)}, "
+                         f"{np.shape(s.target_vel)}")
+    return SPATIAL if n == 3 else PLANAR
+
+
+def _non_finite(law: Any, dm: Dimension, s: Snapshot) -> NonFiniteError:
+    """The error for obstacle data that are not all finite (names the first bad obstacle)."""
+    for name in ("obstacle_pos", "obstacle_vel", "obstacle_acc"):
+        arr = np.asarray(getattr(s, name), dtype=float)
+        bad = ~np.isfinite(arr).all(axis=-1) if arr.ndim == 2 else np.zeros(0, bool)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            return NonFiniteError(f"the {law.name} law needs finite obstacle data: {dm.label}"
+                                  f"snapshot {name}[{i}] is {arr[i].tolist()!r}")
+    return NonFiniteError(f"the {law.name} law needs a finite snapshot: the obstacle terms "
+                          "are not finite (UAV state or speed non-finite?)")
+
+
+_dimension = dimension_of
 
 
 def nominal_nd(law: ProportionalNavigation, dm: Dimension, p: list[float],
@@ -194,6 +230,8 @@ def reference_rows(law: EDSMGuidance, s: Snapshot) -> tuple[tuple[float, float],
             gam = ki * d - rki + dd
             c = ki * dd + b
             gd0 = c + g1 * a01 + g2 * a02
+            if not (-_BIG < gam < _BIG and -_BIG < gd0 < _BIG):
+                raise _non_finite(law, dm, s)
             gn = hypot(g1, g2)
             if gn >= g_min:
                 rows.append((gam, c, g1, g2, g1 / gn, g2 / gn, gn, i, gd0))
@@ -201,6 +239,8 @@ def reference_rows(law: EDSMGuidance, s: Snapshot) -> tuple[tuple[float, float],
                 u1, u2 = law.weak_gain_direction(g1, g2, gn, dm.head_on, p, f, tp, op)
                 rows.append((gam, c, g1, g2, u1, u2, g_min, i, gd0))
     except (ValueError, TypeError, IndexError) as exc:
+        if isinstance(exc, NonFiniteError):
+            raise
         raise ShapeError(
             f"{dm.label}snapshot obstacle arrays must have shape ({law.n_obstacles}, "
             f"{dm.d}), got {np.shape(s.obstacle_pos)}, {np.shape(s.obstacle_vel)}, "
@@ -248,6 +288,8 @@ def _rows_2d(law: EDSMGuidance, s: Snapshot) -> tuple[tuple[float, float], list[
             d, dd, _, b, g = body_terms(px, py, cs, sn, v, ox, oy, vx, vy, ax, ay)
             gam = ki * d - rki + dd
             c = ki * dd + b
+            if not (-_BIG < gam < _BIG and -_BIG < c < _BIG):
+                raise _non_finite(law, PLANAR, s)
             if g >= g_min:
                 rows.append((gam, c, g, 0.0, 1.0, 0.0, g, i, c + g * a0))
             elif g <= -g_min:
@@ -257,6 +299,8 @@ def _rows_2d(law: EDSMGuidance, s: Snapshot) -> tuple[tuple[float, float], list[
                                                  tp, [ox, oy])
                 rows.append((gam, c, g, 0.0, u1, u2, g_min, i, c + g * a0))
     except (ValueError, TypeError) as exc:
+        if isinstance(exc, NonFiniteError):
+            raise
         raise ShapeError(
             f"snapshot obstacle arrays must have shape ({law.n_obstacles}, 2), got "
             f"{np.shape(s.obstacle_pos)}, {np.shape(s.obstacle_vel)}, "

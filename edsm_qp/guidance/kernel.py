@@ -90,7 +90,7 @@ import numpy as np
 
 from .._validate import as_real_array, real_number
 from ..errors import InputError
-from .dimensions import PLANAR, SPATIAL, Dimension, Row, Snapshot, nominal_nd
+from .dimensions import PLANAR, SPATIAL, Dimension, Row, Snapshot, dimension_of, nominal_nd
 from .engagement import body_terms
 from .parameters import (
     G0,
@@ -195,7 +195,7 @@ class ProportionalNavigation(GuidanceLaw):
 
     def __call__(self, s: Snapshot) -> Any:
         """Return the PN command clipped to the overload cap [m/s^2] (``(2,)`` in 3-D)."""
-        dm = SPATIAL if len(s.uav_pos) == 3 else PLANAR
+        dm = dimension_of(s)
         a1, a2 = dm.pn(self, s)
         return dm.out(self, a1, a2)
 
@@ -303,7 +303,7 @@ class EDSMGuidance(ProportionalNavigation):
         if side not in SIDES:
             raise InputError(f"side must be one of {SIDES}, got {side!r}")
         self.side = side
-        self.name = "pn+edsm" if variant == "pure" else "tpn+edsm"
+        self.name = "pn+edsm-sum" if variant == "pure" else "tpn+edsm-sum"
         self._rk = tuple(ki * (ri + ai)
                          for ki, ri, ai in zip(self.k, self.radii, self.alpha, strict=True))
 
@@ -344,7 +344,7 @@ class EDSMGuidance(ProportionalNavigation):
         ShapeError
             The obstacle arrays are not ``(n_obstacles, d)``.
         """
-        dm = SPATIAL if len(s.uav_pos) == 3 else PLANAR
+        dm = dimension_of(s)
         a0, rows = dm.rows(self, s)
         return dm, a0, rows
 
@@ -391,7 +391,7 @@ class EDSMGuidance(ProportionalNavigation):
     def __call__(self, s: Snapshot) -> Any:
         """Return the EDSM avoidance command clipped to the overload cap [m/s^2] (``(2,)`` in
         3-D)."""
-        dm = SPATIAL if len(s.uav_pos) == 3 else PLANAR
+        dm = dimension_of(s)
         a0, rows = dm.rows(self, s)
         a1, a2 = self.avoid(a0, self.active(rows, s.speed))
         return dm.out(self, a1, a2)

@@ -4,8 +4,9 @@ Every law is a callable object ``law(snapshot) -> a`` returning the UAV normal a
 [m/s^2] (positive turns left) from a :class:`Snapshot` of the engagement; given a 3-D snapshot
 it returns the two components ``(a_1, a_2)`` along ``e_1`` (left) and ``e_2`` (up) of
 :func:`~edsm_qp.guidance.normal_basis`.  Build them by name with :func:`make_law` (``"pn"``,
-``"tpn"``, ``"pn+edsm"``, ``"tpn+edsm"``, ``"pn+edsm+qp"``, ``"pn+cbf-qp"``) or directly from
-the classes.
+``"tpn"``, ``"pn+edsm"`` -- the safe multi-obstacle law, :mod:`edsm_qp.guidance.safe_law` --,
+``"tpn+edsm"``, ``"pn+edsm-sum"`` / ``"tpn+edsm-sum"`` -- the paper's summed law, exact for one
+acting obstacle only --, ``"pn+edsm+qp"``, ``"pn+cbf-qp"``) or directly from the classes.
 
 Where things are: the laws' mathematics (the EDSM avoidance law, the scale factor ``xi``, the
 invariance argument, the one kernel for d = 2 and 3) in :mod:`edsm_qp.guidance.kernel`, what
@@ -34,6 +35,7 @@ from .kernel import (
 )
 from .parameters import G0, LAW_NAMES, XI_FORMS
 from .qp_guidance import QPGuidance
+from .safe_law import GuidanceDiagnostics, SafeEDSMGuidance
 
 if TYPE_CHECKING:
     from .scenarios import GuidanceScenario
@@ -46,10 +48,12 @@ __all__ = [
     "XI_FORMS",
     "Dimension",
     "EDSMGuidance",
+    "GuidanceDiagnostics",
     "GuidanceLaw",
     "ProportionalNavigation",
     "QPGuidance",
     "Row",
+    "SafeEDSMGuidance",
     "Snapshot",
     "law_parameters",
     "make_law",
@@ -58,8 +62,10 @@ __all__ = [
 _LAWS: dict[str, tuple[type[GuidanceLaw], dict[str, Any]]] = {
     "pn": (ProportionalNavigation, {"variant": "pure"}),
     "tpn": (ProportionalNavigation, {"variant": "true"}),
-    "pn+edsm": (EDSMGuidance, {"variant": "pure"}),
-    "tpn+edsm": (EDSMGuidance, {"variant": "true"}),
+    "pn+edsm": (SafeEDSMGuidance, {"variant": "pure"}),
+    "tpn+edsm": (SafeEDSMGuidance, {"variant": "true"}),
+    "pn+edsm-sum": (EDSMGuidance, {"variant": "pure"}),
+    "tpn+edsm-sum": (EDSMGuidance, {"variant": "true"}),
     "pn+edsm+qp": (QPGuidance, {"variant": "pure", "rows": "edsm"}),
     "pn+cbf-qp": (QPGuidance, {"variant": "pure", "rows": "cbf"}),
 }

@@ -49,7 +49,8 @@ __all__ = [
 G0 = 9.80665
 
 #: names accepted by :func:`~edsm_qp.guidance.make_law`
-LAW_NAMES = ("pn", "tpn", "pn+edsm", "tpn+edsm", "pn+edsm+qp", "pn+cbf-qp")
+LAW_NAMES = ("pn", "tpn", "pn+edsm", "tpn+edsm", "pn+edsm-sum", "tpn+edsm-sum", "pn+edsm+qp",
+             "pn+cbf-qp")
 
 #: forms of the scale factor ``xi(Gamma)`` (``xi_form``): the default first
 XI_FORMS = ("power", "exp-speed", "exp")
