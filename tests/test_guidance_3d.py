@@ -196,11 +196,19 @@ def test_3d_pn_is_n_v_omega_cross_vhat_and_the_planar_law_in_a_plane(name: str) 
 # -- EDSM ------------------------------------------------------------------------------------
 def test_3d_edsm_in_a_plane_is_the_planar_law() -> None:
     rng = np.random.default_rng(5)
-    for kw in ({}, {"m": 2}, {"side": "right"}, {"n_max": math.inf, "alpha": 3.0}):
-        law = make_law("pn+edsm", radii=[10.0] * 5, **kw)
+    cases = [("pn+edsm-sum", kw) for kw in ({}, {"m": 2}, {"side": "right"},
+                                             {"n_max": math.inf, "alpha": 3.0})]
+    cases += [("pn+edsm", kw) for kw in ({}, {"side": "right"}, {"n_max": math.inf})]
+    for name, kw in cases:
+        # the safe law keeps links and sides: one law object per dimension
+        law = make_law(name, radii=[10.0] * 5, **kw)
+        law3 = make_law(name, radii=[10.0] * 5, **kw)
         acted = 0
         for s2, s3 in _planar_snaps(rng, 40):
-            a2, a3 = law(s2), law(s3)
+            a2, a3 = law(s2), law3(s3)
+            if getattr(law, "diagnostics", None) is not None and not (
+                    law.diagnostics.feasible and law3.diagnostics.feasible):
+                continue  # the safe law's infeasible fallbacks differ: interval middle / disc
             pn = make_law("pn", n_max=law.n_max)(s2)
             acted += a2 != pn
             assert float(a3[0]) == pytest.approx(a2, rel=1e-12, abs=1e-12)

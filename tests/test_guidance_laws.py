@@ -259,7 +259,7 @@ def test_edsm_qp_keeps_the_closed_form_when_its_rows_hold() -> None:
     sc = load_scenario("paper-case1")
     s = _snap(tp=(500.0, 30.0), op=[(150.0, 6.0)] * 5)
     law = make_law("pn+edsm+qp", sc)
-    closed = make_law("pn+edsm", sc)(s)
+    closed = make_law("pn+edsm-sum", sc)(s)  # the QP law's reference is the summed law
     assert law(s) == pytest.approx(closed, abs=1e-3)
     assert isinstance(law, QPGuidance)
     assert law.last_result is not None and law.last_result.solved

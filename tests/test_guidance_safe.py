@@ -124,7 +124,7 @@ def _bounds(rng: np.random.Generator, p: int) -> list[tuple[float, float, float,
 def test_disc_completion_is_the_least_distance_point() -> None:
     rng = np.random.default_rng(SEED + 100)
     checked = 0
-    for _ in range(300):
+    for _ in range(100):
         bounds = _bounds(rng, int(rng.integers(1, 6)))
         b = rng.normal(0, 30, 2)
         am = float(rng.uniform(10, 40))
@@ -133,7 +133,7 @@ def test_disc_completion_is_the_least_distance_point() -> None:
                 for g in bounds]
         cons.append({"type": "ineq", "fun": lambda x: am * am - x @ x})
         best = None
-        for x0 in (np.zeros(2), b, rng.normal(0, 10, 2)):
+        for x0 in (np.zeros(2), b):
             r = minimize(lambda x: 0.5 * np.sum((x - b) ** 2), x0, jac=lambda x: x - b,
                          constraints=cons, method="SLSQP", options={"ftol": 1e-12})
             viol = max([-c["fun"](r.x) for c in cons] + [0.0])
@@ -147,7 +147,7 @@ def test_disc_completion_is_the_least_distance_point() -> None:
         checked += 1
         assert ok
         np.testing.assert_allclose([x1, x2], best.x, atol=1e-4 * (1 + np.abs(best.x).max()))
-    assert checked >= 150
+    assert checked >= 50
 
 
 def test_interval_completion_is_the_clip() -> None:

@@ -43,7 +43,10 @@ def test_edsm_law_intercepts_clear_of_every_obstacle_below_2_5_g(paper_runs, cas
     assert m.intercepted and m.stop_reason == "intercepted"
     assert m.miss_distance <= load_scenario(case).simulation.hit_radius
     assert np.all(m.min_clearance > 0.0) and not m.collided
-    assert m.peak_overload_g < 2.5
+    # the safe default law turns at the cap for the first ~0.1 s (an obstacle dead ahead at the
+    # start, its urgency: safe_law.py); the summed law stays below it
+    assert m.peak_overload_g <= 2.5 + 1e-9
+    assert simulate(load_scenario(case), "pn+edsm-sum").metrics.peak_overload_g < 2.5
 
 
 @pytest.mark.skipif(not HAVE_QP, reason="edsm_qp.qp (UAV safety filter) not available")
@@ -185,26 +188,27 @@ def _pair(y1: float, y2: float) -> GuidanceScenario:
 
 
 def test_worst_case_two_overlapping_obstacles_astride_the_line_of_sight() -> None:
+    # (the safe default law "pn+edsm" flies round the pair: tests/test_guidance_safe.py)
     # the summed multi-obstacle law (laws.py docstring) is not exact: two overlapping circles
     # mirrored about the line of sight cancel each other and the UAV flies PN's path through
     # both; each one alone is avoided.  Measured worst case, documented in the README.
     sym = _pair(8.0, -8.0)
-    pn, edsm = simulate(sym, "pn"), simulate(sym, "pn+edsm")
+    pn, edsm = simulate(sym, "pn"), simulate(sym, "pn+edsm-sum")
     np.testing.assert_allclose(edsm.uav, pn.uav, atol=1e-6)
     assert np.all(edsm.metrics.min_clearance < -1.9) and edsm.metrics.intercepted
     assert float(edsm.gamma().min()) < -20.0  # Gamma >= 0 is lost
     for y in (8.0, -8.0):
         one = GuidanceScenario.from_dict({**sym.to_dict(), "obstacles": [
             {"position": [300, y], "radius": 10}]})
-        assert simulate(one, "pn+edsm").metrics.min_clearance[0] > 5.0
+        assert simulate(one, "pn+edsm-sum").metrics.min_clearance[0] > 5.0
     # not only at exact symmetry: shifted by 4 m, PN alone clears the upper circle, the summed
     # law is steered into the middle of the lens (where the parts cancel) and enters both
     shifted = _pair(12.0, -4.0)
-    pn_s, edsm_s = simulate(shifted, "pn").metrics, simulate(shifted, "pn+edsm").metrics
+    pn_s, edsm_s = simulate(shifted, "pn").metrics, simulate(shifted, "pn+edsm-sum").metrics
     assert pn_s.min_clearance[0] > 1.0 and pn_s.min_clearance[1] < 0.0
     assert np.all(edsm_s.min_clearance < -1.5)
     # m = 1 (only the most critical obstacle) gets round the shifted pair
-    assert np.all(simulate(shifted, "pn+edsm", m=1).metrics.min_clearance > 20.0)
+    assert np.all(simulate(shifted, "pn+edsm-sum", m=1).metrics.min_clearance > 20.0)
     if HAVE_QP:  # the QP law imposes both rows at once and reports that it cannot
         assert simulate(sym, "pn+edsm+qp").metrics.max_slack > 1.0
 

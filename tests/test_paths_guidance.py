@@ -127,7 +127,8 @@ def _embed(s: Snapshot) -> Snapshot:
                     z(s.obstacle_pos), z(s.obstacle_vel), z(s.obstacle_acc), 0.0)
 
 
-@pytest.mark.parametrize("name", ["pn", "tpn", "pn+edsm", "tpn+edsm"])
+@pytest.mark.parametrize("name", ["pn", "tpn", "pn+edsm", "tpn+edsm", "pn+edsm-sum",
+                                  "tpn+edsm-sum"])
 @pytest.mark.parametrize("kw", [{}, {"m": 1}, {"side": "left"}, {"side": "right"},
                                 {"xi_form": "exp", "tau": 0.3}, {"g_min": 0.5},
                                 {"n_max": math.inf, "alpha": 3.0}])
@@ -136,10 +137,13 @@ def test_planar_law_is_the_3d_law_on_a_planar_engagement(name: str, kw: dict[str
     # round-off of hypot against sqrt in the distance) and a_2 is exactly 0; that includes an
     # obstacle dead ahead (g = 0: the head-on rules agree there)
     rng = np.random.default_rng(12)
+    if name in ("pn+edsm", "tpn+edsm") and "m" in kw:
+        pytest.skip("the safe law has no m")
     if name in ("pn", "tpn"):
-        law = make_law(name, **{k: v for k, v in kw.items() if k == "n_max"})
-    else:
+        law = law3 = make_law(name, **{k: v for k, v in kw.items() if k == "n_max"})
+    else:  # the safe law keeps links and sides: one law object per dimension
         law = make_law(name, radii=[10.0, 5.0, 20.0, 8.0, 12.0], **kw)
+        law3 = make_law(name, radii=[10.0, 5.0, 20.0, 8.0, 12.0], **kw)
     for j in range(40):
         p = rng.uniform(-50, 50, 2)
         h = float(rng.uniform(-math.pi, math.pi))
@@ -149,7 +153,10 @@ def test_planar_law_is_the_3d_law_on_a_planar_engagement(name: str, kw: dict[str
         s2 = Snapshot(0.0, p, h, float(rng.uniform(15, 40)), rng.uniform(100, 500, 2),
                       rng.uniform(-8, 8, 2), op, rng.uniform(-6, 6, (5, 2)),
                       rng.uniform(-1, 1, (5, 2)))
-        a2, a3 = law(s2), law(_embed(s2))
+        a2, a3 = law(s2), law3(_embed(s2))
+        if getattr(law, "diagnostics", None) is not None and not (
+                law.diagnostics.feasible and law3.diagnostics.feasible):
+            continue  # the safe law's infeasible fallbacks differ: interval middle / disc
         assert float(a3[0]) == pytest.approx(a2, rel=1e-12, abs=1e-12)
         assert float(a3[1]) == 0.0
 
@@ -157,7 +164,7 @@ def test_planar_law_is_the_3d_law_on_a_planar_engagement(name: str, kw: dict[str
 def test_head_on_rules_agree_ahead_and_differ_behind() -> None:
     # g = 0 exactly, side = "auto": the planar rule turns to the target's side of the obstacle
     # LOS, the 3-D rule along the target LOS projected on the normal plane (kernel docstring)
-    law = make_law("pn+edsm", radii=[10.0], n_max=math.inf)
+    law = make_law("pn+edsm-sum", radii=[10.0], n_max=math.inf)
     tp = np.array([400.0, 60.0])
 
     def snap(ox: float, vx: float) -> Snapshot:

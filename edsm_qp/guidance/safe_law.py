@@ -126,19 +126,24 @@ def _interval(ab: float, bounds: list[tuple[float, float, float, float]],
     of the conflicting bounds clipped to the cap, with ``False``."""
     lo = -math.inf
     hi = math.inf
+    slack = 0.0  # the check's tolerance on lo <= hi, in acceleration units
     ok = True
     for g1, _, low, tol in bounds:
         if g1 > 0.0:
-            x = (low - tol) / g1
+            x = low / g1
             if x > lo:
                 lo = x
+            slack = max(slack, tol / g1)
         elif g1 < 0.0:
-            x = (low - tol) / g1
+            x = low / g1
             if x < hi:
                 hi = x
+            slack = max(slack, -tol / g1)
         elif low > tol:
             ok = False
-    if ok and lo <= hi and lo <= am and hi >= -am:
+    if ok and lo <= hi + 2.0 * slack and lo <= am and hi >= -am:
+        if lo > hi:  # equal to round-off
+            lo = hi = 0.5 * (lo + hi)
         lo = max(lo, -am)
         hi = min(hi, am)
         return (lo if ab < lo else (hi if ab > hi else ab)), True
@@ -486,9 +491,6 @@ class SafeEDSMGuidance(EDSMGuidance):
                     kept = sides[key] = (u1, u2)
                 m1 = kept[0] / g_min
                 m2 = kept[1] / g_min
-            elif kept is not None and kept[0] * g1 + kept[1] * g2 <= 0.0:
-                m1 = kept[0] / gn  # the obstacle drifted to the other side: keep going round
-                m2 = kept[1] / gn
             else:
                 if kept is not None:
                     del sides[key]

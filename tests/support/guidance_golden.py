@@ -31,6 +31,10 @@ RADII = [10.0, 5.0, 20.0, 8.0, 12.0]
 #: short closed-loop runs: (scenario, law, t_max [s])
 RUNS = (("paper-case1", "pn+edsm", 3.0), ("paper-case2", "tpn+edsm", 3.0),
         ("paper-case1-3d", "pn+edsm", 3.0), ("paper-case2-3d", "pn", 2.0))
+#: the file's keys keep the names the laws had when it was made: the summed law, then
+#: ``"pn+edsm"``, is ``"pn+edsm-sum"`` since the safe law became the default (issue #24); the
+#: numbers are unchanged
+NAMES = {"pn+edsm": "pn+edsm-sum", "tpn+edsm": "tpn+edsm-sum"}
 
 
 def snapshots(dim: int, k: int = 28, n: int = 5) -> list[Snapshot]:
@@ -67,11 +71,11 @@ def compute() -> dict[str, np.ndarray]:
                 if law in ("pn", "tpn"):
                     fn = make_law(law, **{k: v for k, v in kw.items() if k == "n_max"})
                 else:
-                    fn = make_law(law, radii=RADII, **kw)
+                    fn = make_law(NAMES.get(law, law), radii=RADII, **kw)
                 out[f"snap/{dim}/{law}/{ci}"] = np.array(
                     [np.asarray(fn(s), float).reshape(-1) for s in snaps])
     for name, law, t_max in RUNS:
-        res = simulate(load_scenario(name).with_simulation(t_max=t_max), law)
+        res = simulate(load_scenario(name).with_simulation(t_max=t_max), NAMES.get(law, law))
         for field in ("t", "uav", "accel"):
             out[f"run/{name}/{law}/{field}"] = np.asarray(getattr(res, field))
     return out
