@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
-from ..errors import NonFiniteError, ShapeError
+from ..errors import InputError, NonFiniteError, ShapeError
 from .engagement import body_terms, body_terms_2d, body_terms_3d, frame_2d, frame_3d
 
 if TYPE_CHECKING:
@@ -85,6 +85,29 @@ class Snapshot:
     obstacle_vel: np.ndarray
     obstacle_acc: np.ndarray
     flight_path: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Arrays as float ndarrays (lists accepted); ``heading``, ``speed``, ``flight_path``
+        checked finite (``speed > 0``): :class:`~edsm_qp.errors.InputError` /
+        :class:`~edsm_qp.errors.NonFiniteError` otherwise."""
+        for name in ("uav_pos", "target_pos", "target_vel", "obstacle_pos", "obstacle_vel",
+                     "obstacle_acc"):
+            value = getattr(self, name)
+            if type(value) is not np.ndarray or value.dtype != np.float64:
+                try:
+                    arr = np.asarray(value, dtype=float)
+                except (TypeError, ValueError) as exc:
+                    raise InputError(f"snapshot {name} must be real numbers [SI units], got "
+                                     f"{value!r}") from exc
+                object.__setattr__(self, name, arr)
+        for name in ("heading", "speed", "flight_path"):
+            x = getattr(self, name)
+            if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):
+                raise InputError(f"snapshot {name} must be a real number, got {x!r}")
+            if not math.isfinite(x):
+                raise NonFiniteError(f"snapshot {name} must be finite, got {x!r}")
+        if not self.speed > 0.0:
+            raise InputError(f"snapshot speed must be > 0 [m/s], got {self.speed!r}")
 
 
 def _head_on_2d(p: list[float], f: Sequence[float] | None, tp: list[float],

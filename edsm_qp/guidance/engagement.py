@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import ShapeError
+from ..errors import InputError, NonFiniteError, ShapeError
 
 __all__ = [
     "COINCIDENT_DISTANCE",
@@ -190,6 +190,17 @@ def normal_basis(heading: ArrayLike,
     return v_hat, np.stack((e1, e2), axis=-2)
 
 
+def _finite(**arrays: ArrayLike) -> None:
+    """Raise :class:`~edsm_qp.errors.NonFiniteError` naming the first non-finite input."""
+    for name, value in arrays.items():
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{name} must be real numbers, got {value!r}") from exc
+        if not np.all(np.isfinite(arr)):
+            raise NonFiniteError(f"{name} must be finite, got {arr.tolist()!r}")
+
+
 def relative_kinematics(
     uav_pos: ArrayLike,
     heading: ArrayLike,
@@ -226,8 +237,13 @@ def relative_kinematics(
     ------
     ShapeError
         ``uav_pos`` does not end in 2 or 3 components, or ``flight_path`` given in 2-D.
+    NonFiniteError
+        NaN or inf in any input (named).
     """
     p = np.asarray(uav_pos, dtype=float)
+    _finite(uav_pos=p, heading=heading, speed=speed, body_pos=body_pos, body_vel=body_vel,
+            body_acc=0.0 if body_acc is None else body_acc,
+            flight_path=0.0 if flight_path is None else flight_path)
     dim = p.shape[-1] if p.ndim else 0
     if dim not in (2, 3):
         raise ShapeError(f"uav_pos must end in 2 or 3 components [m], got shape {p.shape}")
@@ -302,6 +318,9 @@ def engagement(
         In 3-D ``q`` is the LOS azimuth, ``q_dot`` / ``theta_dot`` the LOS-rate vectors
         ``(..., 3)`` / ``(..., N, 3)`` and ``g`` has shape ``(..., N, 2)``.
     """
+    _finite(target_pos=target_pos, target_vel=target_vel, obstacle_pos=obstacle_pos,
+            obstacle_vel=obstacle_vel,
+            obstacle_acc=0.0 if obstacle_acc is None else obstacle_acc)
     tp = np.asarray(target_pos, dtype=float)[..., None, :]
     tv = np.asarray(target_vel, dtype=float)[..., None, :]
     op = np.asarray(obstacle_pos, dtype=float)

@@ -100,6 +100,10 @@ def make_law(name: str, scenario: GuidanceScenario | None = None,
     GuidanceLaw
     """
     accepted = law_parameters(name)
+    if scenario is not None and not (hasattr(scenario, "guidance")
+                                     and hasattr(scenario, "obstacles")):
+        raise InputError(f"scenario must be a GuidanceScenario (e.g. load_scenario(name)), got "
+                         f"{scenario!r}")
     cls, fixed = _LAWS[name]
     unknown = sorted(set(params) - set(accepted) - {"radii"})
     if unknown:

@@ -88,6 +88,9 @@ __all__ = ["GuidanceDiagnostics", "SafeEDSMGuidance"]
 BOUND_RTOL = 1e-9
 #: smallest gain |g| used in the urgency factor of ``Gamma`` (module docstring, step 1) [-]
 URGENCY_FLOOR = 0.5
+#: links are looked for at most once per this much engagement time [s] (the snapshot's ``t``;
+#: every call if time goes backwards: a new engagement should call :meth:`reset`)
+LINK_PERIOD = 0.1
 #: time over which a new bundle's row replaces its members' rows [s]
 FADE_TIME = 1.0
 #: floor of ``Gamma`` in the blend weights ``phi / Gamma`` [m/s] (a row on or inside its
@@ -299,6 +302,7 @@ class SafeEDSMGuidance(EDSMGuidance):
         self._sides: dict[int, tuple[float, float]] = {}
         self._born: dict[tuple[int, ...], float] = {}
         self._group_cache: list[list[int]] | None = None
+        self._next_link = -math.inf
         self._P: list[list[float]] = []
         self._P_t: Snapshot | None = None
         self.diagnostics = _NONE
@@ -313,6 +317,7 @@ class SafeEDSMGuidance(EDSMGuidance):
         self._sides = {}
         self._born = {}
         self._group_cache = None
+        self._next_link = -math.inf
         self.diagnostics = _NONE
         self.infeasible_calls = 0
         self.completed_calls = 0
@@ -323,6 +328,9 @@ class SafeEDSMGuidance(EDSMGuidance):
         """Add the links of this call: candidates closer than the bundle gap, where the merged
         bundle would still lie ahead (``Gamma_B >= 2 k_B v * 1 s``) and leave the target out; a
         pair refused for either reason is not tried again (it only gets closer)."""
+        if s.t < self._next_link:
+            return
+        self._next_link = s.t + LINK_PERIOD
         v = s.speed
         L = v * self.bundle_horizon
         ks = self.k
@@ -393,10 +401,23 @@ class SafeEDSMGuidance(EDSMGuidance):
         A = s.obstacle_acc.tolist()
         d = dm.d
         R = self.radii
-        wsum = sum(R[j] for j in members)
-        C = [sum(R[j] * P[j][q] for j in members) / wsum for q in range(d)]
-        VC = [sum(R[j] * V[j][q] for j in members) / wsum for q in range(d)]
-        AC = [sum(R[j] * A[j][q] for j in members) / wsum for q in range(d)]
+        wsum = 0.0
+        C = [0.0] * d
+        VC = [0.0] * d
+        AC = [0.0] * d
+        for j in members:
+            r = R[j]
+            wsum += r
+            pj, vj, aj = P[j], V[j], A[j]
+            for q in range(d):
+                C[q] += r * pj[q]
+                VC[q] += r * vj[q]
+                AC[q] += r * aj[q]
+        inv = 1.0 / wsum
+        for q in range(d):
+            C[q] *= inv
+            VC[q] *= inv
+            AC[q] *= inv
         rb = -math.inf
         rb_dot = 0.0
         for j in members:

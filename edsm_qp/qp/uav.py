@@ -25,7 +25,13 @@ from edsm_qp.qp.backends import BACKENDS, make_backend
 from edsm_qp.qp.projection import ProjectionSpec, finish
 from edsm_qp.qp.result import FilterResult
 
-__all__ = ["UAVPolygonFilter", "UAVSafetyFilter"]
+__all__ = ["DATA_LIMIT", "MAX_SIDES", "UAVPolygonFilter", "UAVSafetyFilter"]
+
+#: Largest magnitude of the filters' data (``a_ref``, ``G``, a finite ``lower``, ``a_max``):
+#: OSQP's infinity, above which it rejects the problem data (and answered nothing new)
+DATA_LIMIT = 1e30
+#: Most sides of the 3-D filter's overload polygon (one QP row each)
+MAX_SIDES = 4096
 
 
 
@@ -58,7 +64,19 @@ def _filter_inputs(
         raise NonFiniteError("G must be finite, got NaN/inf entries")
     if np.isnan(lo).any() or np.isposinf(lo).any():
         raise NonFiniteError(f"lower must be finite or -inf, got {lo.tolist()}")
+    big = np.abs(np.concatenate((r, Gm.ravel(), lo[np.isfinite(lo) & (lo > -1e20)])))
+    if big.size and float(big.max()) >= DATA_LIMIT:
+        raise InputError(f"a_ref, G and lower must be below {DATA_LIMIT:g} in magnitude (the "
+                         f"solver's infinity) [m/s^2], got {float(big.max())!r}")
     return r, Gm, lo
+
+def _cap(a_max: Any) -> float:
+    """``a_max`` checked: a number in ``(0, DATA_LIMIT)`` [m/s^2]."""
+    a = positive(a_max, "a_max", " [m/s^2]")
+    if not a < DATA_LIMIT:
+        raise InputError(f"a_max must be a number in (0, {DATA_LIMIT:g}) [m/s^2], got {a_max!r}")
+    return a
+
 
 class UAVSafetyFilter:
     """Project a reference normal acceleration onto the overload box and obstacle rows.
@@ -99,7 +117,7 @@ class UAVSafetyFilter:
             raise InputError(f"n_obstacles must be an integer >= 0, got {n_obstacles!r}")
         if nd < 1:
             raise InputError(f"dims must be an integer >= 1, got {dims!r}")
-        a_max = positive(a_max, "a_max", " [m/s^2]")
+        a_max = _cap(a_max)
         self.n_obstacles = n_obs
         self.dims = nd
         self.a_max = a_max
@@ -221,11 +239,16 @@ class UAVPolygonFilter:
         from edsm_qp.qp.core import resolve_settings
         from edsm_qp.qp.projection import ProjectionSpec
 
-        if int(n_obstacles) != n_obstacles or n_obstacles < 0:
+        n_chk = as_index(n_obstacles, "n_obstacles")
+        if n_chk < 0:
             raise InputError(f"n_obstacles must be an integer >= 0, got {n_obstacles!r}")
-        if isinstance(sides, bool) or int(sides) != sides or sides < 4:
-            raise InputError(f"sides must be an integer >= 4, got {sides!r}")
-        a_max = positive(a_max, "a_max", " [m/s^2]")
+        if (isinstance(sides, bool) or not isinstance(sides, (int, float, np.integer, np.floating))
+                or not math.isfinite(sides) or int(sides) != sides
+                or not 4 <= sides <= MAX_SIDES):
+            raise InputError(f"sides must be an integer in [4, {MAX_SIDES}] (polygon sides), "
+                             f"got {sides!r}")
+        n_obstacles = n_chk
+        a_max = _cap(a_max)
         slack_weight = positive(slack_weight, "slack_weight", " [-]")
         slack_tol = positive(slack_tol, "slack_tol", " [m/s^2]")
         N, M = int(n_obstacles), int(sides)

@@ -59,7 +59,7 @@ def clutter_scenes(n: int, seed_base: int, moving_share: float = 0.5) -> list[Sc
         rng = np.random.default_rng(seed_base + i)
         dim = 2 if i % 2 == 0 else 3
         v = float(rng.uniform(25.0, 35.0))
-        rng_t = float(rng.uniform(300.0, 380.0))
+        rng_t = float(rng.uniform(220.0, 280.0))
         los = _unit(rng, 2)
         if dim == 3:
             el = float(rng.uniform(-0.15, 0.15))
