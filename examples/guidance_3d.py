@@ -5,7 +5,9 @@
 PN and EDSM avoidance of moving spheres in three dimensions.
 
 *Scenario family:* ``paper-case1-3d``, ``paper-case2-3d`` (UAV in 3-D, moving spheres;
-constant-velocity and weaving target).
+constant-velocity and weaving target); ``clutter-uav``, ``clutter-uav-3d`` (the same laws in
+clutter: overlapping pairs and closed gaps astride the line of sight, run them with
+``edsm-qp compare --scenario clutter-uav``).
 
 Runs the ``paper-case2-3d`` scenario (the planar ``paper-case2`` scene given altitude offsets
 and vertical velocities, a target weaving in heading *and* climb; our design values) with pure
