@@ -143,17 +143,17 @@ class QPGuidance(EDSMGuidance):
         return dm.out(self, *a_ref)
 
 
-def _forwarding_signature(init: Callable[..., None],
-                          base_init: Callable[..., None]) -> inspect.Signature:
+def _forwarding_signature(init: Callable[..., None], base_init: Callable[..., None],
+                          drop: tuple[str, ...] = ()) -> inspect.Signature:
     """``init``'s signature with the ``**params`` it forwards to ``base_init`` spelt out
-    (keyword-only), for :func:`inspect.signature`, ``help`` and
+    (keyword-only; ``drop`` left out), for :func:`inspect.signature`, ``help`` and
     :func:`~edsm_qp.guidance.law_parameters`."""
     own = inspect.signature(init).parameters
     inherited = inspect.signature(base_init).parameters
     head = [p for n, p in own.items() if p.kind is not p.VAR_KEYWORD
             and p.kind is not p.KEYWORD_ONLY]
     fwd = [p.replace(kind=p.KEYWORD_ONLY) for n, p in inherited.items()
-           if n not in own and n != "self"]
+           if n not in own and n != "self" and n not in drop]
     tail = [p for p in own.values() if p.kind is p.KEYWORD_ONLY]
     return inspect.Signature(head + fwd + tail)
 

@@ -81,6 +81,7 @@ from .._validate import real_number
 from ..errors import InputError
 from .dimensions import Dimension, Row, Snapshot
 from .kernel import EDSMGuidance
+from .qp_guidance import _forwarding_signature
 
 __all__ = ["GuidanceDiagnostics", "SafeEDSMGuidance"]
 
@@ -261,24 +262,17 @@ class SafeEDSMGuidance(EDSMGuidance):
     def __init__(
         self,
         radii: Sequence[float],
-        N: float = 4.0,
-        variant: str = "pure",
-        k: float | Sequence[float] = 1.0,
-        alpha: float | Sequence[float] = 0.0,
-        tau: float = 1.0,
-        g_min: float = 0.05,
-        side: str = "auto",
-        n_max: float = 2.5,
-        xi_form: str = "power",
-        influence_eps: float = 1e-6,
+        *,
         bundle_gap: float | None = None,
         bundle_horizon: float = 5.0,
         urgency: bool = True,
         blend: str = "sum",
+        **params: Any,
     ) -> None:
-        super().__init__(radii, N=N, variant=variant, k=k, alpha=alpha, tau=tau, m=None,
-                         g_min=g_min, side=side, n_max=n_max, xi_form=xi_form,
-                         influence_eps=influence_eps)
+        if "m" in params:
+            raise InputError(f"the safe law has no m (every obstacle within influence has its "
+                             f"own term and bound), got m={params['m']!r}; use 'pn+edsm-sum'")
+        super().__init__(radii, **params)
         if bundle_gap is not None:
             bundle_gap = real_number(bundle_gap, "bundle_gap", " [m]")
             if not (math.isfinite(bundle_gap) and bundle_gap >= 0.0):
@@ -296,7 +290,7 @@ class SafeEDSMGuidance(EDSMGuidance):
         if blend not in ("sum", "mean"):
             raise InputError(f"blend must be 'sum' or 'mean', got {blend!r}")
         self.blend = blend
-        self.name = "pn+edsm" if variant == "pure" else "tpn+edsm"
+        self.name = "pn+edsm" if self.variant == "pure" else "tpn+edsm"
         self._links: set[tuple[int, int]] = set()
         self._refused: set[tuple[int, int]] = set()
         self._sides: dict[int, tuple[float, float]] = {}
@@ -565,3 +559,6 @@ class SafeEDSMGuidance(EDSMGuidance):
         dm, a1, a2 = self.command(s)
         return dm.out(self, a1, a2)
 
+
+SafeEDSMGuidance.__init__.__signature__ = _forwarding_signature(  # type: ignore[attr-defined]
+    SafeEDSMGuidance.__init__, EDSMGuidance.__init__, drop=("m",))
