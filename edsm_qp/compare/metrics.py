@@ -158,6 +158,12 @@ METRICS: tuple[Metric, ...] = (
     Metric("violated_steps", "violated steps", "count", "sum", "lower", violation=0.0,
            short="viol."),
     Metric("wall_s", "wall time [s]", "s", "sum", timing=True),
+    # the disturbances a multirotor flight met (edsm_qp.compare.multirotor)
+    Metric("wind_max", "max wind [m/s]", "m/s", "max", terminal=False),
+    Metric("noise_p", "noise σ_p [m]", "m", "max", terminal=False),
+    Metric("noise_v", "noise σ_v [m/s]", "m/s", "max", terminal=False),
+    Metric("latency", "latency [periods]", "count", "max", terminal=False),
+    Metric("margin", "margin α [m]", "m", "max", terminal=False),
 )
 #: The metric table by key.
 METRIC: dict[str, Metric] = {m.key: m for m in METRICS}

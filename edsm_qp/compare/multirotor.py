@@ -24,19 +24,22 @@ deficit, and then :math:`\dot d \ge -k (d - R - r - \alpha) - \delta v` gives
 
 .. math::  d \;\ge\; R + r + \alpha - \delta v / k .
 
-The margin that keeps the *true* distance ``d >= R + r`` is ``α = δv / k``.  The velocity
-deficit of the tracked acceleration is measured by :func:`edsm_qp.sim.acceleration_lag`:
-``δv ≈ τ Δa`` with ``τ ≈ 0.15 s`` for the Crazyflie for an acceleration change ``Δa``.
-``margin = "auto"`` in a scenario's ``[barrier]`` table sets ``α = τ · a_brake / k`` with
-``a_brake`` (default 1 m/s²) the acceleration change the avoidance makes when it brakes; a
-number sets ``α`` directly [m].  The built-ins use ``auto`` with ``k = 4`` 1/s, ``τ = 0.15`` s
-and ``a_brake = 3`` m/s²: ``α = 0.1125`` m.  ``margin = 0`` is the ideal-model inflation (the
-vehicle's radius only): with it EDSM entered an obstacle in 7 of 40 seeded flights (README).
-``a_brake`` is an assumption, checked by the seeded study, not a bound: with ``a_brake = 2``
-m/s² (``α = 0.075`` m) one of 60 ``quadrotor-moving`` flights (seed 38) entered a crossing
-sphere by 2 mm — EDSM's command flipped by about 12 m/s² when the crossing sphere took over
-from another obstacle, and the vehicle needed 0.25 s to re-tilt.  Drag (``e`` opposite to
-``v``) only helps when approaching; the lag is what hurts.
+The margin that keeps the *true* distance ``d >= R + r`` is ``α = δv / k``.
+``margin = "auto"`` in a scenario's ``[barrier]`` table takes ``α`` from
+:func:`edsm_qp.sim.margin` (MATH §4.1): the identified lag ``τ`` of the vehicle
+(``barrier.lag``, default :data:`edsm_qp.sim.VEHICLE_LAG`), the control period, the latency, a
+bound ``V`` on the approach speed (``barrier.speed``, default: the nominal PD flight's peak
+speed over the start–goal distance plus the fastest obstacle), the sensor noise, the vehicle's
+drag rate and the wind bound (:func:`~edsm_qp.sim.disturbances.wind_speed_bound`) and the
+command's rate limit.  A number sets ``α`` directly [m]; ``margin = 0`` is the ideal-model
+inflation (the vehicle's radius only): with it EDSM entered an obstacle in 7 of 40 seeded
+flights (README).
+
+**Disturbances** (optional tables): ``[wind]`` — rotorpy's own models (``model = "constant"``,
+``"sinusoid"``, ``"dryden"``; :mod:`edsm_qp.sim.disturbances`), the gusts seeded by the task's
+seed; ``[sensor]`` — Gaussian noise on the measured ``[p; v]`` (``sigma_p`` [m], ``sigma_v``
+[m/s], a number or 3 per axis) and ``latency`` [control periods]; ``rate_limit`` [m/s³] bounds
+how fast every method's command may change.
 
 Schema (lengths in m, times in s)::
 
@@ -56,11 +59,26 @@ Schema (lengths in m, times in s)::
     kp = 1.0                       # [1/s^2]
     kd = 2.0                       # [1/s]
 
+    rate_limit = 200.0             # optional bound on the command's rate [m/s^3]
+
     [barrier]                      # the expanded obstacles' k [1/s] and margin alpha [m]
     k = 1.0
-    margin = "auto"                # or a number >= 0 [m]
-    lag = 0.15                     # tau [s] used by "auto" (default 0.15)
-    brake = 3.0                    # a_brake [m/s^2] used by "auto" (default 1)
+    margin = "auto"                # derived (edsm_qp.sim.margin), or a number >= 0 [m]
+    lag = 0.15                     # tau [s] used by "auto" (default: VEHICLE_LAG[vehicle])
+    speed = 3.0                    # approach-speed bound V [m/s] (default: see above)
+    z = 3.0                        # noise standard deviations covered (default 3)
+
+    [wind]                         # optional: rotorpy's wind (edsm_qp.sim.disturbances)
+    model = "dryden"               # "none", "constant", "sinusoid", "dryden"
+    mean = [0.0, 0.0, 0.0]         # [m/s]
+    sigma = [1.0, 1.0, 0.3]        # dryden: turbulence intensity [m/s]
+    altitude = 2.0                 # dryden: sets the length scales [m]
+    # sinusoid: amplitude (3) [m/s], frequency (3) [Hz], phase (3) [s]
+
+    [sensor]                       # optional: what the methods measure
+    sigma_p = 0.02                 # position noise, per axis [m] (a number or 3)
+    sigma_v = 0.05                 # velocity noise, per axis [m/s]
+    latency = 1                    # control periods between measurement and command
 
     [[obstacles]]                  # fixed obstacles (any number)
     type = "sphere"                # center (3), radius, optional velocity (3) [m/s]
@@ -90,12 +108,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ScenarioError
+from ..errors import InputError, ScenarioError
 from ..obstacles import ExpandedObstacle
 from ..systems import SecondOrderSystem
 from .kinds import KINDS
 from .methods import build_ds_step
 from .metrics import timing_stats, trace_indices
+from .scenarios import ALLOWED_KEYS as DS_KEYS
 from .scenarios import DSScenario, Realization, builtin_tomls, check_numbers, read_toml
 
 __all__ = [
@@ -120,6 +139,20 @@ MULTIROTOR_METHODS: tuple[str, ...] = KINDS["multirotor"].only or ()
 MULTIROTOR_SUMMARY: tuple[tuple[str, str, str], ...] = KINDS["multirotor"].summary_columns
 
 _OBSTACLE_TYPES = ("sphere", "column")
+
+#: Every key a multirotor scenario file may hold, per table (anything else is a ScenarioError).
+ALLOWED_KEYS: dict[str, tuple[str, ...]] = {
+    "": ("name", "description", "kind", "vehicle", "radius", "t_final", "dt", "substeps",
+         "goal_tol", "start", "goal", "rate_limit", "system", "barrier", "obstacles", "random",
+         "modulation", "filter", "wind", "sensor"),
+    "system": ("kp", "kd"),
+    "barrier": ("k", "margin", "lag", "speed", "z"),
+    "obstacles.sphere": ("type", "center", "radius", "velocity"),
+    "obstacles.column": ("type", "center", "radius", "height"),
+    "random": ("jitter", "n_spheres", "n_columns", "n_crossing", "on_path", "sphere_radius",
+               "column_radius", "speed", "height", "box", "gap", "keep_out"),
+    "sensor": ("sigma_p", "sigma_v", "latency"),
+}
 
 
 @dataclass(frozen=True)
@@ -146,6 +179,9 @@ class MultirotorScenario:
     random: dict[str, Any] | None = field(default=None, hash=False)
     modulation: dict[str, Any] = field(default_factory=dict, hash=False)
     filter: dict[str, Any] = field(default_factory=dict, hash=False)
+    wind: dict[str, Any] | None = field(default=None, hash=False)
+    sensor: dict[str, Any] = field(default_factory=dict, hash=False)
+    rate_limit: float | None = None
     source: str = "built-in"
     kind: str = "multirotor"
 
@@ -165,13 +201,56 @@ class MultirotorScenario:
         return float(self.barrier.get("k", 1.0))
 
     @property
+    def noise(self) -> tuple[float, float]:
+        """Largest per-axis noise ``(σ_p [m], σ_v [m/s])`` on the measured ``[p; v]``."""
+        return (float(np.max(self.sensor.get("sigma_p", 0.0))),
+                float(np.max(self.sensor.get("sigma_v", 0.0))))
+
+    @property
+    def latency(self) -> int:
+        """Control periods between measurement and command."""
+        return int(self.sensor.get("latency", 0))
+
+    @property
+    def approach_speed(self) -> float:
+        """Bound ``V`` on the approach speed [m/s] used by the derived margin (module docstring)."""
+        if "speed" in self.barrier:
+            return float(self.barrier["speed"])
+        kp = float(self.system.get("kp", 1.0))
+        kd = float(self.system.get("kd", 2.0))
+        dist = float(np.linalg.norm(np.subtract(self.goal, self.start)))
+        fastest = 0.0
+        if self.random is not None:
+            dist += 2.0 * math.sqrt(2.0) * float(self.random.get("jitter", 0.0))
+            if int(self.random.get("n_crossing", 0)):
+                fastest = float(self.random.get("speed", [0.3, 1.0])[1])
+        for o in self.obstacles:
+            fastest = max(fastest, float(np.linalg.norm(o.get("velocity", [0.0, 0.0, 0.0]))))
+        return dist * _pd_peak_speed(kp, kd) + fastest
+
+    @property
+    def margin_parts(self) -> Any:
+        """The derived :class:`~edsm_qp.sim.margin.Margin` of this scenario (``margin = "auto"``)."""
+        from ..sim.disturbances import wind_speed_bound
+        from ..sim.margin import margin
+        from ..sim.rotorpy_loop import VEHICLE_DRAG, VEHICLE_LAG
+
+        sp, sv = self.noise
+        return margin(
+            self.k, self.approach_speed,
+            float(self.barrier.get("lag", VEHICLE_LAG[self.vehicle])), self.dt,
+            latency=self.latency, sigma_p=sp, sigma_v=sv, z=float(self.barrier.get("z", 3.0)),
+            drag=VEHICLE_DRAG[self.vehicle],
+            wind=wind_speed_bound(self.wind, dt=self.dt / self.substeps,
+                                  duration=self.t_final) if self.wind else 0.0,
+            rate_limit=self.rate_limit)
+
+    @property
     def margin(self) -> float:
-        """Tracking margin ``α`` [m] (``"auto"``: lag × brake / k, see the module docstring)."""
+        """Tracking margin ``α`` [m] (``"auto"``: :func:`edsm_qp.sim.margin`, MATH §4.1)."""
         m = self.barrier.get("margin", "auto")
         if m == "auto":
-            lag = float(self.barrier.get("lag", 0.15))
-            brake = float(self.barrier.get("brake", 1.0))
-            return lag * brake / self.k
+            return float(self.margin_parts.total)
         return float(m)
 
     def scene(self, seed: int = 0) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
@@ -234,6 +313,17 @@ def true_clearance(specs: Sequence[Mapping[str, Any]], p: np.ndarray, t: float,
                 dz = max(z - H, -z, 0.0)
                 out[j] = math.hypot(dr, dz) - radius
     return out
+
+
+@cache
+def _pd_peak_speed(kp: float, kd: float) -> float:
+    """Peak speed per metre of the PD attractor ``s'' = -kp (s - 1) - kd s'`` from rest [1/s]."""
+    s, v, peak, dt = 0.0, 0.0, 0.0, 1e-3
+    for _ in range(int(60.0 / dt)):
+        v += (-kp * (s - 1.0) - kd * v) * dt
+        s += v * dt
+        peak = max(peak, abs(v))
+    return peak
 
 
 # -- random scenes -------------------------------------------------------------------------
@@ -366,6 +456,68 @@ def _range(d: Mapping[str, Any], key: str, where: str) -> None:
         raise ScenarioError(f"{where}: random.{key} must be [lo, hi] with 0 < lo <= hi, got {v!r}")
 
 
+def _check_keys(data: Mapping[str, Any], where: str) -> None:
+    """Raise :class:`ScenarioError` naming a key or table the schema does not have."""
+    def check(table: Any, allowed_at: str, label: str) -> None:
+        if not isinstance(table, Mapping):
+            raise ScenarioError(f"{where}: {label or 'the scenario'} must be a table, "
+                                f"got {table!r}")
+        allowed = ALLOWED_KEYS[allowed_at]
+        for key in table:
+            if key not in allowed:
+                import difflib
+
+                close = difflib.get_close_matches(key, allowed, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                place = f"[{label}]" if label else "the top level"
+                raise ScenarioError(f"{where}: unknown key {key!r} in {place}{hint}; "
+                                    f"allowed: {', '.join(allowed)}")
+
+    check(data, "", "")
+    for name in ("system", "barrier", "random", "sensor"):
+        if name in data:
+            check(data[name], name, name)
+    for name in ("modulation", "filter", "wind"):
+        if name in data and not isinstance(data[name], Mapping):
+            raise ScenarioError(f"{where}: {name} must be a table [{name}], got {data[name]!r}")
+    for name in ("modulation", "filter"):
+        if name in data:
+            for key in data[name]:
+                if key not in DS_KEYS[name]:
+                    raise ScenarioError(f"{where}: unknown key {key!r} in [{name}]; allowed: "
+                                        f"{', '.join(DS_KEYS[name])}")
+    obstacles = data.get("obstacles", [])
+    if not isinstance(obstacles, list):
+        raise ScenarioError(f"{where}: obstacles must be an array of tables [[obstacles]]")
+    for i, o in enumerate(obstacles):
+        if isinstance(o, Mapping) and o.get("type") in _OBSTACLE_TYPES:
+            check(o, f"obstacles.{o['type']}", f"obstacles[{i}] ({o['type']})")
+
+
+def _sensor(table: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """The validated ``[sensor]`` table: ``sigma_p`` [m], ``sigma_v`` [m/s], ``latency``."""
+    out: dict[str, Any] = {}
+    for key, unit in (("sigma_p", "m"), ("sigma_v", "m/s")):
+        if key not in table:
+            continue
+        v = table[key]
+        vals = v if isinstance(v, list) else [v]
+        ok = len(vals) in (1, 3) and all(
+            isinstance(a, (int, float)) and not isinstance(a, bool) and math.isfinite(a)
+            and a >= 0 for a in vals)
+        if not ok or (isinstance(v, list) and len(v) != 3):
+            raise ScenarioError(f"{where}: sensor.{key} must be a number >= 0 or a list of 3 "
+                                f"[{unit}], got {v!r}")
+        out[key] = [float(a) for a in vals] if isinstance(v, list) else float(v)
+    if "latency" in table:
+        L = table["latency"]
+        if isinstance(L, bool) or not isinstance(L, int) or L < 0:
+            raise ScenarioError(f"{where}: sensor.latency must be an integer >= 0 [periods], "
+                                f"got {L!r}")
+        out["latency"] = int(L)
+    return out
+
+
 def multirotor_scenario_from_dict(data: Mapping[str, Any],
                                   source: str = "dict") -> MultirotorScenario:
     """Validate a multirotor scenario dictionary (schema in the module docstring).
@@ -381,6 +533,7 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
         raise ScenarioError(f"{where}: missing 'name'")
     if data.get("kind") != "multirotor":
         raise ScenarioError(f"{where}: kind must be 'multirotor', got {data.get('kind')!r}")
+    _check_keys(data, where)
     t_final = _num(data, "t_final", None, where)
     dt = _num(data, "dt", 0.01, where)
     if dt > t_final:
@@ -397,7 +550,9 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
     system = dict(data.get("system", {}))
     check_numbers(system, "system", where, positive=("kp", "kd"), real=())
     barrier = dict(data.get("barrier", {}))
-    check_numbers(barrier, "barrier", where, positive=("k", "lag", "brake"), real=())
+    check_numbers(barrier, "barrier", where, positive=("k", "lag", "speed"), real=())
+    if "z" in barrier:
+        _num(barrier, "z", None, f"{where}: barrier", positive=False)
     margin = barrier.get("margin", "auto")
     if margin != "auto" and (isinstance(margin, bool) or not isinstance(margin, (int, float))
                              or not math.isfinite(margin) or margin < 0):
@@ -432,6 +587,20 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
                        real=("jitter",))
     filt = dict(data.get("filter", {}))
     check_numbers(filt, "filter", where, positive=("gamma",), real=())
+    rate_limit = None
+    if "rate_limit" in data:
+        rate_limit = _num(data, "rate_limit", None, where)
+    wind = None
+    if data.get("wind") is not None:
+        from ..sim.disturbances import check_wind
+
+        try:
+            wind = check_wind(data["wind"])
+        except InputError as exc:
+            raise ScenarioError(f"{where}: {exc}") from None
+        if wind["model"] == "none":
+            wind = None
+    sensor = _sensor(data.get("sensor", {}), where)
     scen = MultirotorScenario(
         name=name,
         description=str(data.get("description", "")),
@@ -449,11 +618,18 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
         random=random,
         modulation=dict(data.get("modulation", {})),
         filter=filt,
+        wind=wind,
+        sensor=sensor,
+        rate_limit=rate_limit,
         source=source,
     )
     start, goal, specs = scen.scene(0)
+    try:
+        alpha = scen.margin
+    except ImportError:  # a Dryden wind bound needs rotorpy: check without the wind part
+        alpha = 0.0
     for p, what in ((start, "start"), (goal, "goal")):
-        c = true_clearance(specs, p, 0.0, scen.radius + scen.margin)
+        c = true_clearance(specs, p, 0.0, scen.radius + alpha)
         if c.size and float(c.min()) <= 0.0:
             j = int(np.argmin(c))
             raise ScenarioError(f"{where}: {what} {p.tolist()} is inside obstacles[{j}] "
@@ -534,8 +710,12 @@ def run_multirotor(task: Any, row: dict[str, Any]) -> dict[str, Any] | None:
         clear.append(c)
         return "collision" if c < 0.0 else None
 
+    sp = scen.sensor.get("sigma_p", 0.0)
+    sv = scen.sensor.get("sigma_v", 0.0)
     fl = fly(step, start, scen.t_final, dt=scen.dt, substeps=scen.substeps,
-             vehicle=scen.vehicle, goal=goal, goal_tol=scen.goal_tol, stop=stop)
+             vehicle=scen.vehicle, goal=goal, goal_tol=scen.goal_tol, stop=stop,
+             wind=scen.wind, noise=(sp, sv), latency=scen.latency, rate_limit=scen.rate_limit,
+             seed=int(task.seed))
     for tk, pk in zip(fl.t[len(clear):], fl.p[len(clear):]):  # a flight stopped as diverged
         clear.append(float(np.min(true_clearance(specs, pk, float(tk), scen.radius)))
                      if specs else math.inf)
@@ -554,8 +734,12 @@ def run_multirotor(task: Any, row: dict[str, Any]) -> dict[str, Any] | None:
     row["accel_error"] = float(np.sqrt(np.mean(ae * ae))) if ae.size else 0.0
     row["peak_thrust"] = float(fl.thrust.max() / fl.weight)
     row["peak_tilt"] = float(np.degrees(fl.tilt.max()))
-    if fl.z_upper.size:
-        row["upper_violation"] = float(np.max(np.abs(fl.z_upper - fl.v[:-1])))
+    if fl.z_upper.size:  # against the velocity the method was given (noisy, late)
+        row["upper_violation"] = float(np.max(np.abs(fl.z_upper - fl.measured[:, 3:])))
+    row["wind_max"] = float(np.max(np.linalg.norm(fl.wind, axis=1))) if fl.wind.size else 0.0
+    row["noise_p"], row["noise_v"] = scen.noise
+    row["latency"] = scen.latency
+    row["margin"] = scen.margin
     a2 = np.sum(fl.a_cmd * fl.a_cmd, axis=1)
     row["effort"] = float(np.sum(a2) * scen.dt)
     row["path_length"] = float(np.sum(np.linalg.norm(np.diff(fl.p, axis=0), axis=1)))

@@ -2,8 +2,9 @@ r"""Closed loop on a simulated multirotor: an avoidance method in front of rotor
 
 The loop (one control period ``dt``, 100 Hz by default)::
 
-    measured  x = [p; v]  (the true rotorpy state: no estimator, no noise)
-    method    z = avoidance(x, t)           z = [ṗ; v̇] commanded, a = z[3:6]  [m/s²]
+    measured  x̂_k = [p; v]_k + n_k          (n_k Gaussian, σ per axis; 0 by default)
+    method    z = avoidance(x̂_{k-L}, t_{k-L})   z = [ṗ; v̇], a = z[3:6] [m/s²] (L periods late)
+    limit     |a - a_prev| <= J dt          (only with a rate limit J)
     reference p_ref = p + v dt + a dt²/2,  v_ref = v + a dt,  a_ref = a
     tracking  SE3Control.update(t, state, {x: p_ref, x_dot: v_ref, x_ddot: a_ref, yaw: 0})
     plant     Multirotor.step(state, control, dt / substeps)  × substeps
@@ -22,8 +23,16 @@ Choices (documented here, tested in ``tests/test_sim_rotorpy.py``):
   ``solve_ivp``, RK45), the control held constant over a period — as rotorpy's ``simulate``
   does.  We step the vehicle ourselves instead of calling ``simulate`` because the reference is
   computed from the state inside the loop.
-* Yaw is held at 0.  Wind, IMU, mocap noise and the estimator are left out (``wind`` accepts a
-  rotorpy wind profile).
+* Yaw is held at 0.  The IMU and the estimator are left out.
+* **Disturbances (our choice of where they act).** ``wind`` is a rotorpy wind profile, or a
+  specification built by :func:`~edsm_qp.sim.disturbances.make_wind` (rotorpy's constant,
+  sinusoid and Dryden models, the gusts seeded by ``seed``); rotorpy turns the airspeed into
+  rotor drag.  ``noise = (σ_p, σ_v)`` adds seeded Gaussian noise to the ``[p; v]`` the *method*
+  sees, and ``latency = L`` hands it the measurement of ``L`` periods earlier (with that
+  measurement's time).  The tracking controller and the reference keep the true current state:
+  they stand for the vehicle's own fast on-board loop, and what the avoidance layer has to
+  cover is the error of *its* inputs (the margin, :func:`~edsm_qp.sim.margin`).  The same
+  ``seed`` flies the same noise and gusts.
 
 What the real vehicle adds over the ideal model is *lag*: the flown acceleration follows the
 command through the attitude loop and the motors (about 0.1–0.2 s for the Crazyflie, see
@@ -34,7 +43,7 @@ is in :mod:`edsm_qp.compare.multirotor`.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -47,6 +56,8 @@ from ..errors import InputError
 __all__ = [
     "Flight",
     "VEHICLES",
+    "VEHICLE_DRAG",
+    "VEHICLE_LAG",
     "acceleration_lag",
     "fly",
     "rotorpy_available",
@@ -58,6 +69,11 @@ VEHICLES: dict[str, str] = {
     "crazyflie": "crazyflie_params",
     "hummingbird": "hummingbird_params",
 }
+#: Identified acceleration lag ``τ`` [s] per vehicle: :func:`acceleration_lag` (3 m/s², 0.3 s),
+#: rounded (held to the measurement by ``tests/test_multirotor_disturbances.py``).
+VEHICLE_LAG: dict[str, float] = {"crazyflie": 0.15, "hummingbird": 0.085}
+#: Rotor-drag rate ``c`` [1/s] per vehicle at hover: :func:`~edsm_qp.sim.margin.drag_rate`.
+VEHICLE_DRAG: dict[str, float] = {"crazyflie": 0.2444, "hummingbird": 0.4467}
 #: Gravity used by rotorpy [m/s²].
 G = 9.81
 #: A flight is stopped as diverged beyond this speed [m/s] (rotorpy's own OVER_SPEED is 100).
@@ -140,6 +156,10 @@ class Flight:
         ``"reached"``, ``"timeout"``, ``"stopped: <reason>"`` (from ``stop``) or ``"diverged"``.
     weight
         Vehicle weight [N].
+    wind
+        Wind at the start of each period [m/s], ``(T - 1, 3)`` (zeros without wind).
+    measured
+        The ``[p; v]`` the method was given at each tick (noisy, late), ``(T - 1, 6)``.
     """
 
     t: FloatArray
@@ -155,6 +175,8 @@ class Flight:
     infos: list[Any] = field(default_factory=list)
     status: str = "timeout"
     weight: float = 0.0
+    wind: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    measured: FloatArray = field(default_factory=lambda: np.zeros((0, 6)))
 
     @property
     def tracking_error(self) -> FloatArray:
@@ -189,6 +211,10 @@ def fly(
     stop: Callable[[float, FloatArray, FloatArray], str | None] | None = None,
     wind: Any = None,
     integrator: dict[str, Any] | None = None,
+    noise: tuple[ArrayLike, ArrayLike] | None = None,
+    latency: int = 0,
+    rate_limit: float | None = None,
+    seed: int = 0,
 ) -> Flight:
     """Fly a rotorpy multirotor with ``avoidance`` as the outer loop (see the module docstring).
 
@@ -214,9 +240,21 @@ def fly(
     stop
         ``stop(t, p, v) -> reason or None``, checked after every period (e.g. a collision test).
     wind
-        A rotorpy wind profile (``.update(t, p) -> (3,)`` [m/s]); default none.
+        A rotorpy wind profile (``.update(t, p) -> (3,)`` [m/s]), or a specification
+        ``{"model": "constant" | "sinusoid" | "dryden", ...}`` for
+        :func:`~edsm_qp.sim.disturbances.make_wind`; default none.
     integrator
         ``solve_ivp`` keyword arguments of ``Multirotor`` (default rotorpy's RK45).
+    noise
+        ``(σ_p, σ_v)``: standard deviation of the Gaussian noise on the measured position [m]
+        and velocity [m/s], each a number or ``(3,)`` per axis; default none.
+    latency
+        ``L``: control periods between a measurement and the command made from it [count].
+    rate_limit
+        ``J``: the commanded acceleration changes by at most ``J dt`` per period [m/s³];
+        default none.
+    seed
+        Seed of the noise and of the gusts [-].
 
     Returns
     -------
@@ -225,7 +263,8 @@ def fly(
     Raises
     ------
     InputError
-        Bad ``start``, ``dt``, ``t_final``, ``substeps``, ``goal`` or ``goal_tol``.
+        Bad ``start``, ``dt``, ``t_final``, ``substeps``, ``goal``, ``goal_tol``, ``noise``,
+        ``latency``, ``rate_limit``, ``seed`` or wind specification.
     ImportError
         When rotorpy is not installed.
     """
@@ -238,6 +277,18 @@ def fly(
         raise InputError(f"substeps must be an integer >= 1, got {substeps!r}")
     g = None if goal is None else as_vector(goal, "goal", 3)
     goal_tol = positive(goal_tol, "goal_tol", " [m]")
+    sig_p, sig_v = _noise(noise)
+    if isinstance(latency, bool) or not isinstance(latency, (int, np.integer)) or latency < 0:
+        raise InputError(f"latency must be an integer >= 0 [periods], got {latency!r}")
+    J = None if rate_limit is None else positive(rate_limit, "rate_limit", " [m/s^3]")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed must be an integer >= 0, got {seed!r}")
+    seeds = np.random.SeedSequence(int(seed)).spawn(2)
+    rng = np.random.default_rng(seeds[0])
+    if isinstance(wind, Mapping):
+        from .disturbances import make_wind
+
+        wind = make_wind(wind, dt / int(substeps), int(seeds[1].generate_state(1)[0]))
     params = vehicle_params(vehicle)
     Multirotor, SE3Control = _rotorpy()
     k_eta = float(params["k_eta"])
@@ -267,6 +318,11 @@ def fly(
     ZU: list[FloatArray] = []
     CT: list[float] = []
     infos: list[Any] = []
+    WIND: list[FloatArray] = []
+    MEAS: list[FloatArray] = []
+    queue: list[tuple[float, FloatArray]] = []
+    a_prev = np.zeros(3)
+    noisy = bool(np.any(sig_p > 0) or np.any(sig_v > 0))
     status = "timeout"
     if g is not None and np.linalg.norm(p0 - g) <= goal_tol:
         status = "reached"
@@ -276,14 +332,28 @@ def fly(
         p = np.array(state["x"], dtype=float)
         v = np.array(state["v"], dtype=float)
         x = np.concatenate([p, v])
+        if noisy:
+            x = x + np.concatenate([rng.normal(0.0, 1.0, 3) * sig_p,
+                                    rng.normal(0.0, 1.0, 3) * sig_v])
+        queue.append((t, x))  # the method gets tick max(k - L, 0): the vehicle hovered before
+        t_m, x_m = queue[0]
+        if len(queue) > latency:
+            queue.pop(0)
+        MEAS.append(x_m)
         c0 = time.perf_counter()
-        out = avoidance(x, t)
+        out = avoidance(x_m, t_m)
         CT.append(time.perf_counter() - c0)
         z, info = out if isinstance(out, tuple) else (out, None)
         z = np.asarray(z, dtype=float).reshape(-1)
         if z.shape != (6,) or not np.all(np.isfinite(z)):
             raise InputError(f"avoidance must return a finite (6,) vector, got {z!r} at t={t}")
         a = z[3:6]
+        if J is not None:
+            step = a - a_prev
+            n = float(np.linalg.norm(step))
+            if n > J * dt:
+                a = a_prev + step * (J * dt / n)
+        a_prev = a
         infos.append(info)
         ZU.append(z[:3].copy())
         ACMD.append(a.copy())
@@ -295,6 +365,8 @@ def fly(
         for j in range(int(substeps)):
             if wind is not None:
                 state["wind"] = np.asarray(wind.update(t + j * h, state["x"]), dtype=float)
+                if j == 0:
+                    WIND.append(state["wind"].copy())
             state = plant.step(state, control, h)
         tk = (k + 1) * dt
         T.append(tk)
@@ -329,7 +401,29 @@ def fly(
         infos=infos,
         status=status,
         weight=weight,
+        wind=np.array(WIND).reshape(-1, 3) if WIND else np.zeros((len(ACMD), 3)),
+        measured=np.array(MEAS).reshape(-1, 6),
     )
+
+
+def _noise(noise: Any) -> tuple[FloatArray, FloatArray]:
+    """``(σ_p, σ_v)`` as two ``(3,)`` arrays >= 0 (zeros for ``None``)."""
+    if noise is None:
+        return np.zeros(3), np.zeros(3)
+    try:
+        sp, sv = noise
+    except (TypeError, ValueError):
+        raise InputError(f"noise must be (sigma_p, sigma_v), got {noise!r}") from None
+    out = []
+    for val, name, unit in ((sp, "sigma_p", "m"), (sv, "sigma_v", "m/s")):
+        try:
+            arr = np.broadcast_to(np.asarray(val, dtype=float), (3,)).copy()
+        except (TypeError, ValueError):
+            arr = np.full(3, np.nan)
+        if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            raise InputError(f"{name} must be a number >= 0 or 3 of them [{unit}], got {val!r}")
+        out.append(arr)
+    return out[0], out[1]
 
 
 def acceleration_lag(
