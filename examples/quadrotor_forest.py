@@ -26,9 +26,10 @@ velocity / acceleration set-point:
 1. the state the method sees is ``x = [p; v]`` with ``upper = (0, 1, 2)`` (``ṗ = v`` is physics,
    not an input);
 2. each obstacle becomes an :class:`~edsm_qp.ExpandedObstacle` inflated by the vehicle's radius
-   (here 0.1 m) plus a margin ``α`` for the tracking lag (``α = τ Δa / k``, ``τ`` = 0.15 s measured
-   with :func:`edsm_qp.sim.acceleration_lag`; the derivation is in
-   :mod:`edsm_qp.compare.multirotor`); columns use the same barrier on the horizontal position;
+   (here 0.1 m) plus a margin ``α`` for the tracking lag (:func:`edsm_qp.sim.margin`, from
+   ``τ`` = 0.15 s measured with :func:`edsm_qp.sim.acceleration_lag`, the control period and an
+   approach-speed bound; the derivation is MATH §4.1); columns use the same barrier on the
+   horizontal position;
 3. every period: ``z = edsm.modulate(x, f(x))`` (or ``SafetyFilter.filter(x, f(x)).velocity``),
    send ``a = z[3:]`` as feed-forward with the one-period-ahead position / velocity.
 

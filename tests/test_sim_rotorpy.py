@@ -48,12 +48,16 @@ def test_core_import_does_not_pull_rotorpy():
 
 
 def test_builtins_and_their_margin():
+    from edsm_qp.sim import margin
+
     scens = builtin_multirotor_scenarios()
-    assert set(scens) == {"quadrotor-forest", "quadrotor-moving"}
+    assert set(scens) == {"quadrotor-forest", "quadrotor-moving", "quadrotor-forest-wind",
+                          "quadrotor-moving-noisy"}
     for s in scens.values():
         assert s.kind == "multirotor" and s.is_random and s.dt == 0.01
-        # auto margin = lag x brake / k (compare/multirotor.py)
-        assert s.margin == pytest.approx(0.15 * 3.0 / 4.0)
+    for name in ("quadrotor-forest", "quadrotor-moving"):  # no disturbance: the lag part only
+        s = scens[name]
+        assert s.margin == pytest.approx(margin(4.0, s.approach_speed, 0.15, 0.01).lag)
     assert replace(scens["quadrotor-forest"], barrier={"k": 2.0, "margin": 0.2}).margin == 0.2
 
 

@@ -115,7 +115,14 @@ from .kinds import KINDS
 from .methods import build_ds_step
 from .metrics import timing_stats, trace_indices
 from .scenarios import ALLOWED_KEYS as DS_KEYS
-from .scenarios import DSScenario, Realization, builtin_tomls, check_numbers, read_toml
+from .scenarios import (
+    DSScenario,
+    Realization,
+    builtin_tomls,
+    check_keys,
+    check_numbers,
+    read_toml,
+)
 
 __all__ = [
     "MULTIROTOR_METHODS",
@@ -230,7 +237,7 @@ class MultirotorScenario:
 
     @property
     def margin_parts(self) -> Any:
-        """The derived :class:`~edsm_qp.sim.margin.Margin` of this scenario (``margin = "auto"``)."""
+        """The derived :class:`~edsm_qp.sim.margin.Margin` (``margin = "auto"``)."""
         from ..sim.disturbances import wind_speed_bound
         from ..sim.margin import margin
         from ..sim.rotorpy_loop import VEHICLE_DRAG, VEHICLE_LAG
@@ -458,40 +465,19 @@ def _range(d: Mapping[str, Any], key: str, where: str) -> None:
 
 def _check_keys(data: Mapping[str, Any], where: str) -> None:
     """Raise :class:`ScenarioError` naming a key or table the schema does not have."""
-    def check(table: Any, allowed_at: str, label: str) -> None:
-        if not isinstance(table, Mapping):
-            raise ScenarioError(f"{where}: {label or 'the scenario'} must be a table, "
-                                f"got {table!r}")
-        allowed = ALLOWED_KEYS[allowed_at]
-        for key in table:
-            if key not in allowed:
-                import difflib
-
-                close = difflib.get_close_matches(key, allowed, n=1)
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
-                place = f"[{label}]" if label else "the top level"
-                raise ScenarioError(f"{where}: unknown key {key!r} in {place}{hint}; "
-                                    f"allowed: {', '.join(allowed)}")
-
-    check(data, "", "")
-    for name in ("system", "barrier", "random", "sensor"):
+    check_keys(data, ALLOWED_KEYS[""], "", where)
+    for name in ("system", "barrier", "random", "sensor", "modulation", "filter"):
         if name in data:
-            check(data[name], name, name)
-    for name in ("modulation", "filter", "wind"):
-        if name in data and not isinstance(data[name], Mapping):
-            raise ScenarioError(f"{where}: {name} must be a table [{name}], got {data[name]!r}")
-    for name in ("modulation", "filter"):
-        if name in data:
-            for key in data[name]:
-                if key not in DS_KEYS[name]:
-                    raise ScenarioError(f"{where}: unknown key {key!r} in [{name}]; allowed: "
-                                        f"{', '.join(DS_KEYS[name])}")
+            check_keys(data[name], ALLOWED_KEYS.get(name) or DS_KEYS[name], name, where)
+    if "wind" in data and not isinstance(data["wind"], Mapping):  # its keys: check_wind
+        raise ScenarioError(f"{where}: wind must be a table [wind], got {data['wind']!r}")
     obstacles = data.get("obstacles", [])
     if not isinstance(obstacles, list):
         raise ScenarioError(f"{where}: obstacles must be an array of tables [[obstacles]]")
-    for i, o in enumerate(obstacles):
-        if isinstance(o, Mapping) and o.get("type") in _OBSTACLE_TYPES:
-            check(o, f"obstacles.{o['type']}", f"obstacles[{i}] ({o['type']})")
+    for i, o in enumerate(o for o in obstacles if isinstance(o, Mapping)):
+        kind = f"obstacles.{o.get('type')}"
+        if kind in ALLOWED_KEYS:
+            check_keys(o, ALLOWED_KEYS[kind], f"obstacles[{i}] ({o['type']})", where)
 
 
 def _sensor(table: Mapping[str, Any], where: str) -> dict[str, Any]:

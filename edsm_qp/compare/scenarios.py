@@ -111,28 +111,32 @@ ALLOWED_KEYS: dict[str, tuple[str, ...]] = {
 _TABLES = ("system", "obstacles", "modulation", "filter", "random")
 
 
-def _check_keys(data: Mapping[str, Any], where: str) -> None:
-    """Raise :class:`ScenarioError` for a key or table the schema does not have.
+def check_keys(table: Any, allowed: Sequence[str], label: str, where: str) -> None:
+    """Raise :class:`ScenarioError` unless ``table`` is a table holding only ``allowed`` keys.
 
     The message names the key, the file (in ``where``) and the keys allowed there, so a typo
     such as ``roh =`` or ``[filtre]`` is an error instead of a silently ignored setting.
+    ``label`` names the table (``""``: the top level).
     """
-    def check(table: Mapping[str, Any], allowed_at: str, label: str) -> None:
-        if not isinstance(table, Mapping):
-            raise ScenarioError(f"{where}: {label} must be a table, got {table!r}")
-        allowed = ALLOWED_KEYS[allowed_at]
-        unknown = [k for k in table if k not in allowed]
-        if unknown:
-            import difflib
+    if not isinstance(table, Mapping):
+        raise ScenarioError(f"{where}: {label} must be a table, got {table!r}")
+    unknown = [k for k in table if k not in allowed]
+    if unknown:
+        import difflib
 
-            k = unknown[0]
-            close = difflib.get_close_matches(k, allowed, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            what = "table" if isinstance(table[k], (Mapping, list)) and allowed_at == "" \
-                and isinstance(table[k], Mapping) else "key"
-            place = f"[{label}]" if label else "the top level"
-            raise ScenarioError(f"{where}: unknown {what} {k!r} in {place}{hint}; allowed: "
-                                f"{', '.join(allowed)}")
+        k = unknown[0]
+        close = difflib.get_close_matches(k, allowed, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        what = "table" if label == "" and isinstance(table[k], Mapping) else "key"
+        place = f"[{label}]" if label else "the top level"
+        raise ScenarioError(f"{where}: unknown {what} {k!r} in {place}{hint}; allowed: "
+                            f"{', '.join(allowed)}")
+
+
+def _check_keys(data: Mapping[str, Any], where: str) -> None:
+    """Raise :class:`ScenarioError` for a key or table the DS schema does not have."""
+    def check(table: Mapping[str, Any], allowed_at: str, label: str) -> None:
+        check_keys(table, ALLOWED_KEYS[allowed_at], label, where)
 
     check(data, "", "")
     for name in ("system", "modulation", "filter", "random"):

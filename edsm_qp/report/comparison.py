@@ -11,6 +11,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .disturbances import disturbance_section
 from .documents import Block, ItemList, Paragraph, Table, write_documents
 from .figures import make_figures
 from .style import PLOT_HINT, plotting_available
@@ -92,6 +93,11 @@ def write_report(
             note = PLOT_HINT
     sections: list[tuple[str, Sequence[Block]]] = [("Summary", verdict_blocks(rows)[0])]
     sections += [_kind_section(rows, kind) for kind in kinds_in(rows)]
+    dist_blocks, dist_figs = disturbance_section(rows, out / "figures" if figures else None)
+    if dist_blocks:  # multirotor flights over several (wind, noise) cells
+        sections.append(("Multirotor under disturbances", dist_blocks))
+        if dist_figs:
+            figs["disturbances"] = dist_figs
     if rows:
         sections.append(("Compute time per call", [_table(summarize(rows, TIMING), TIMING)]))
     errors = [r for r in rows if str(r.get("status", "ok")) != "ok"]

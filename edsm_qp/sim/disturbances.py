@@ -11,9 +11,10 @@ world frame) for ``spec["model"]``:
   ``altitude`` [m] (sets the length scales), stepped once per call by ``dt``.
 
 **Seeding (our choice).** rotorpy's Dryden filter draws from numpy's *global* random state.
-:class:`SeededWind` gives it a private ``RandomState`` seeded from ``seed``: the global state is
-swapped in for each call and restored after, so the same seed flies the same gusts and no
-caller's random numbers are disturbed (not thread-safe: flights run in processes).
+:class:`SeededDryden` runs rotorpy's own classes from a private copy of their module whose
+``np.random`` is a ``RandomState`` seeded from ``seed``: the same seed flies the same gusts and
+numpy's global random state is never touched.  (rotorpy's ``Multirotor.step`` itself draws
+its motor noise, zero for both vehicles, from the global state.)
 
 rotorpy 3.0's ``dryden_utils`` imports ``torch`` at module level for its batched classes
 only; without torch the numpy classes are loaded with a stand-in ``torch`` module that is
@@ -34,7 +35,8 @@ import numpy as np
 
 from ..errors import InputError
 
-__all__ = ["WIND_MODELS", "SeededWind", "make_wind", "wind_speed_bound"]
+__all__ = ["WIND_MODELS", "SeededDryden", "check_wind", "dryden_std", "make_wind",
+           "wind_speed_bound"]
 
 #: Wind models by name, with the keys each takes (besides ``model``).
 WIND_MODELS: dict[str, tuple[str, ...]] = {
@@ -102,7 +104,7 @@ def dryden_std(sigma: Any, altitude: float, dt: float, duration: float) -> np.nd
     metres, so over a flight of seconds the gust is far below ``sigma`` (rotorpy's
     "turbulence intensity"): about 1 % of it after 10 s at ``dt = 0.01``.
     """
-    mod = _dryden_module()
+    mod = _dryden_copy()
     sig = np.broadcast_to(np.asarray(sigma, dtype=float), (3,))
     w = mod.DrydenWind(0.0, 0.0, 0.0, 1.0, 1.0, 1.0, float(altitude))
     n = max(int(round(duration / dt)), 1)
@@ -139,60 +141,67 @@ def wind_speed_bound(spec: Mapping[str, Any], z: float = 3.0, *, dt: float = 0.0
     return out
 
 
-@cache
-def _dryden_module() -> Any:
-    """``rotorpy.wind.dryden_utils`` (its numpy classes), importable without torch."""
-    name = "rotorpy.wind.dryden_utils"
-    if name in sys.modules:
-        return sys.modules[name]
-    if importlib.util.find_spec("torch") is not None:
-        return importlib.import_module(name)
-    spec = importlib.util.find_spec(name)
+def _dryden_module(random: Any = None) -> Any:
+    """A private copy of ``rotorpy.wind.dryden_utils`` whose ``np.random`` is ``random``.
+
+    rotorpy's gust filter draws ``np.random.uniform`` from the module's global ``np``; each
+    copy gets a numpy stand-in whose ``random`` is the flight's own ``RandomState``, so the
+    gusts are seeded and numpy's global random state is never touched.  rotorpy 3.0 imports
+    ``torch`` at the top of that module for its batched classes only: without torch a stand-in
+    module is put in ``sys.modules`` while the copy loads and removed at once.
+    """
+    spec = importlib.util.find_spec("rotorpy.wind.dryden_utils")
     if spec is None or spec.loader is None:
         raise ImportError(_HINT)
-    stub = types.ModuleType("torch")
-    sys.modules["torch"] = stub
+    stub = None
+    if "torch" not in sys.modules and importlib.util.find_spec("torch") is None:
+        stub = types.ModuleType("torch")
+        sys.modules["torch"] = stub
     try:
         mod = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(mod)
     finally:
-        if sys.modules.get("torch") is stub:
+        if stub is not None and sys.modules.get("torch") is stub:
             del sys.modules["torch"]
+    if random is not None:
+        setattr(mod, "np", _NumpyWith(random))  # noqa: B010 -- the module's global
     return mod
 
 
-class SeededWind:
-    """A rotorpy wind profile drawing from its own seeded random state (module docstring).
+@cache
+def _dryden_copy() -> Any:
+    return _dryden_module()
+
+
+class _NumpyWith:
+    """numpy, with ``random`` replaced (for one private copy of rotorpy's gust module)."""
+
+    def __init__(self, random: Any) -> None:
+        self.random = random
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(np, name)
+
+
+class SeededDryden:
+    """rotorpy's Dryden gust, stepped by ``dt`` per call as rotorpy's ``DrydenGust`` does, with
+    its own seeded random state (see the module docstring).
 
     Parameters
     ----------
-    profile
-        The rotorpy profile (``.update(t, p)``) whose draws use numpy's global random state.
+    mean, sigma
+        Mean wind and rotorpy's turbulence intensity per axis [m/s], ``(3,)``.
+    altitude
+        Sets rotorpy's length scales [m].
+    dt
+        Time between calls [s].
     seed
-        Seed of its private ``numpy.random.RandomState``.
+        Seed of its ``numpy.random.RandomState``.
     """
 
-    def __init__(self, profile: Any, seed: int) -> None:
-        self.profile = profile
-        self._state = np.random.RandomState(seed).get_state()
-
-    def update(self, t: float, position: np.ndarray) -> np.ndarray:
-        """The wind [m/s] at time ``t`` [s] and ``position`` [m], ``(3,)``."""
-        saved = np.random.get_state()
-        np.random.set_state(self._state)
-        try:
-            w = np.asarray(self.profile.update(t, position), dtype=float)
-        finally:
-            self._state = np.random.get_state()
-            np.random.set_state(saved)
-        return w
-
-
-class _DrydenProfile:
-    """rotorpy's DrydenWind stepped by ``dt`` per call (as rotorpy's ``DrydenGust`` does)."""
-
-    def __init__(self, mean: np.ndarray, sigma: np.ndarray, altitude: float, dt: float) -> None:
-        mod = _dryden_module()
+    def __init__(self, mean: np.ndarray, sigma: np.ndarray, altitude: float, dt: float,
+                 seed: int) -> None:
+        mod = _dryden_module(np.random.RandomState(seed))
         self.dt = dt
         self.wind = mod.DrydenWind(*mean, *sigma, altitude)
 
@@ -244,5 +253,4 @@ def make_wind(spec: Mapping[str, Any] | None, dt: float, seed: int = 0) -> Any:
         sine = SinusoidWind(np.asarray(s["amplitude"]), np.asarray(s["frequency"]),
                             np.asarray(s["phase"]))
         return _Shifted(sine, mean)
-    return SeededWind(_DrydenProfile(mean, np.asarray(s["sigma"]), s["altitude"], dt),
-                      int(seed))
+    return SeededDryden(mean, np.asarray(s["sigma"]), s["altitude"], dt, int(seed))
