@@ -261,3 +261,22 @@ def test_one_disturbed_flight_per_new_scene_is_safe(name):
         assert 0.3 < row["wind_max"] <= 3.0
     else:
         assert (row["noise_p"], row["noise_v"], row["latency"]) == (0.02, 0.05, 1)
+
+
+@needs_rotorpy
+def test_rate_limit_bounds_the_change_of_the_command():
+    from edsm_qp.sim import fly
+
+    def jumpy(x, t):  # flips between +-5 m/s^2 every period
+        return np.concatenate([x[3:], [5.0 if round(t / 0.01) % 2 else -5.0, 0.0, 0.0]])
+
+    J = 50.0
+    fl = fly(jumpy, np.zeros(3), 0.1, rate_limit=J)
+    steps = np.linalg.norm(np.diff(np.vstack([np.zeros(3), fl.a_cmd]), axis=0), axis=1)
+    assert np.all(steps <= J * 0.01 + 1e-12) and steps.max() == pytest.approx(J * 0.01)
+    with pytest.raises(InputError, match="rate_limit"):
+        fly(jumpy, np.zeros(3), 0.1, rate_limit=-1.0)
+    with pytest.raises(InputError, match="latency"):
+        fly(jumpy, np.zeros(3), 0.1, latency=-1)
+    with pytest.raises(InputError, match="sigma_p"):
+        fly(jumpy, np.zeros(3), 0.1, noise=(-0.1, 0.0))
