@@ -70,7 +70,9 @@ def disturbance_heatmap(cells: Mapping[tuple[str, float, float], Mapping[str, An
                 im = ax.imshow(grid, origin="lower", cmap=cmap, vmin=-lim, vmax=lim,
                                aspect="auto")
             else:
-                im = ax.imshow(grid, origin="lower", cmap=cmap, vmin=0, aspect="auto")
+                top = max((v for row in grid for v in row if math.isfinite(v)), default=0.0)
+                im = ax.imshow(grid, origin="lower", cmap=cmap, vmin=0, vmax=max(1.0, top),
+                               aspect="auto")  # white: none
             for a, row in enumerate(grid):
                 for b, v in enumerate(row):
                     if math.isfinite(v):
