@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .descriptions import method_description, scenario_description
+from .disturbances import disturbance_section
 from .documents import Block, Heading, Image, ItemList, Paragraph, Table, write_documents
 from .figures import make_figures
 from .style import PLOT_HINT, fmt, plotting_available
@@ -182,6 +183,12 @@ def write_report(
             note = PLOT_HINT
     sections: list[tuple[str, Sequence[Block]]] = [("Summary", verdict_blocks(rows)[0])]
     sections += [_kind_section(rows, kind, figs, out) for kind in kinds_in(rows)]
+    dist_blocks, dist_figs = disturbance_section(rows, out / "figures" if figures else None)
+    if dist_blocks:  # multirotor flights over several (wind, noise) cells
+        dist_blocks += [Image(p, p.relative_to(out).as_posix(),
+                              "Collisions and worst true clearance by wind and position noise.")
+                        for p in dist_figs]
+        sections.append(("Multirotor under disturbances", dist_blocks))
     if rows:
         sections.append(("Methods", _methods_section(rows)))
         lat = None

@@ -5,7 +5,11 @@
 * :func:`acceleration_lag` — the effective lag of that tracking (for safety margins);
 * :func:`fly_fixedwing` — a UAV guidance law (:mod:`edsm_qp.guidance`) as the 100 Hz guidance
   layer of a JSBSim fixed-wing aircraft flown by our autopilot (:mod:`edsm_qp.sim.autopilot`);
-* :func:`fixedwing_lag` — the lag of the achieved normal acceleration behind the command.
+* :func:`fixedwing_lag` — the lag of the achieved normal acceleration behind the command;
+* :func:`margin` — the tracking margin ``α`` derived from the lag, the control period, the
+  latency, the noise and the wind (MATH §4.1);
+* :func:`make_wind` — rotorpy's wind models (constant, sinusoid, Dryden) from a specification,
+  the gusts seeded.
 
 Importing this package imports neither rotorpy nor jsbsim; the functions do, and raise an
 :class:`ImportError` naming the extra when it is missing.
@@ -14,6 +18,7 @@ Importing this package imports neither rotorpy nor jsbsim; the functions do, and
 from __future__ import annotations
 
 from .autopilot import STATED_LAG, AircraftState, Autopilot, AutopilotGains
+from .disturbances import WIND_MODELS, make_wind
 from .fixedwing import (
     AIRCRAFT,
     Airframe,
@@ -27,11 +32,20 @@ from .fixedwing import (
     jsbsim_available,
     trim,
 )
-from .rotorpy_loop import VEHICLES, Flight, acceleration_lag, fly, rotorpy_available, vehicle_params
+from .margin import Margin, drag_rate, margin
+from .rotorpy_loop import (
+    VEHICLE_DRAG,
+    VEHICLE_LAG,
+    VEHICLES,
+    Flight,
+    acceleration_lag,
+    fly,
+    rotorpy_available,
+    vehicle_params,
+)
 
 __all__ = [
     "AIRCRAFT",
-    "STATED_LAG",
     "AircraftState",
     "Airframe",
     "Autopilot",
@@ -39,15 +53,23 @@ __all__ = [
     "FixedWingFlight",
     "Flight",
     "KinematicTarget",
+    "Margin",
     "MovingSphere",
+    "STATED_LAG",
     "TrimError",
     "VEHICLES",
+    "VEHICLE_DRAG",
+    "VEHICLE_LAG",
+    "WIND_MODELS",
     "acceleration_lag",
     "airframe",
+    "drag_rate",
     "fixedwing_lag",
     "fly",
     "fly_fixedwing",
     "jsbsim_available",
+    "make_wind",
+    "margin",
     "rotorpy_available",
     "trim",
     "vehicle_params",
