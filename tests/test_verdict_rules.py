@@ -62,7 +62,10 @@ KEEPS = [
 
 def test_the_base_row_keeps_every_rule() -> None:
     assert failed_rules(ds_row(), "converged") == []
-    assert [r.key for r in RULES] == ["errors", "collision", "task", "dynamics", "limit", "qp"]
+    # the built-in rules, then one per metric declared with a violation threshold
+    # (compare.metrics.METRICS: the zero-order hold's entries)
+    assert [r.key for r in RULES][:6] == ["errors", "collision", "task", "dynamics", "limit", "qp"]
+    assert [r.key for r in RULES][6:] == ["hold_entries"]
 
 
 @pytest.mark.parametrize(("case", "change", "rule", "column"), FLIPS, ids=[f[0] for f in FLIPS])
