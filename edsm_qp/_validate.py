@@ -312,3 +312,37 @@ def lookup(table: Mapping[str, _T], name: str, what: str) -> _T:
         return table[name]
     except (KeyError, TypeError):
         raise InputError(f"unknown {what} {name!r}; expected one of {', '.join(table)}") from None
+
+
+#: The most fixed steps one integration may take [steps]: a run's arrays (``steps × n``
+#: floats) must fit in memory and its loop in time; more is an :class:`InputError` up front.
+MAX_STEPS = 10_000_000
+
+
+def step_count(t_final: float, dt: float, what: str = "t_final / dt") -> int:
+    """``ceil(t_final / dt)``, the number of fixed steps, or an :class:`InputError` beyond
+    :data:`MAX_STEPS` naming both values (``t_final``, ``dt`` [s] already validated > 0)."""
+    ratio = t_final / dt  # inf past the float range: refused below
+    if not ratio <= MAX_STEPS:
+        raise InputError(
+            f"{what} = {t_final:g} s / {dt:g} s is {ratio:.3g} steps: at most {MAX_STEPS:,} "
+            "fixed steps fit in memory and time (use a larger step or a shorter horizon)")
+    return int(math.ceil(ratio - 1e-12))
+
+
+def bounded_count(value: Any, name: str, low: int, high: int, why: str = "") -> int:
+    """``value`` as an integer with ``low <= value <= high`` (:func:`as_index` rules), naming
+    the bad value and the range (``why`` says where ``high`` comes from)."""
+    v = as_index(value, name)
+    if not low <= v <= high:
+        raise InputError(f"{name} must be an integer in [{low:,}, {high:,}]{why}, got "
+                         f"{_show(value, 40)}")
+    return v
+
+
+def flag(value: Any, name: str) -> bool:
+    """``value`` as a bool: ``True``/``False`` (or a numpy bool) only, never ``0.5`` or
+    ``'no'`` taken as true."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise InputError(f"{name} must be True or False, got {_show(value)}")

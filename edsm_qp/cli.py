@@ -41,6 +41,8 @@ class _Fail(Exception):
 
 #: Sweeps with more runs than this ask for ``--yes`` before they start [runs].
 SWEEP_CONFIRM = 2000
+#: The most values one ``--param NAME=START:STOP:NUM`` makes [count].
+MAX_PARAM_VALUES = 100_000
 
 
 def _int_at_least(text: str, minimum: int) -> int:
@@ -96,6 +98,9 @@ def parse_param(text: str) -> tuple[str, list[float]]:
             start, stop, num = float(parts[0]), float(parts[1]), int(parts[2])
             if num < 1:
                 raise ValueError
+            if num > MAX_PARAM_VALUES:  # before the values are made: 1e8 would not fit
+                raise argparse.ArgumentTypeError(
+                    f"bad --param {text!r}: NUM must be at most {MAX_PARAM_VALUES:,}")
             values = [float(v) for v in np.linspace(start, stop, num)]
         else:
             values = [float(v) for v in spec.split(",")]
@@ -269,7 +274,9 @@ def _resolve(names: Sequence[str]) -> list[Any]:
 def _override(scens: list[Any], t_final: float | None, dt: float | None) -> list[Any]:
     from dataclasses import replace
 
+    from ._validate import step_count
     from .compare.scenarios import DSScenario
+    from .errors import InputError
 
     out = []
     for s in scens:
@@ -278,6 +285,10 @@ def _override(scens: list[Any], t_final: float | None, dt: float | None) -> list
             step = dt if dt is not None else s.dt
             if step > tf:
                 raise _Fail(f"--dt {step} must not exceed the horizon {tf} [s]")
+            try:  # 1e-300 or 1e300 is refused here, not as one MemoryError row per run
+                step_count(tf, step, f"scenario {s.name}: --t-final / --dt")
+            except InputError as exc:
+                raise _Fail(str(exc)) from None
             s = replace(s, t_final=tf, dt=step)
         out.append(s)
     return out

@@ -24,12 +24,15 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import as_index
+from ._validate import as_index, bounded_count, flag
 from .errors import InputError
 from .obstacles import Ellipsoid, ExpandedObstacle, Obstacle, ObstacleSet, Sphere
 from .systems import LinearAttractor, SecondOrderSystem
 
-__all__ = ["ClutterScene", "clutter_scene"]
+__all__ = ["MAX_STARTS", "ClutterScene", "clutter_scene"]
+
+#: The most initial states one scene draws [count].
+MAX_STARTS = 100_000
 
 
 @dataclass(frozen=True)
@@ -89,15 +92,16 @@ def clutter_scene(
     seed
         Seed of :func:`numpy.random.default_rng`.
     n_starts
-        Number of initial states (order 2: the first from rest).
+        Number of initial states, 1 .. :data:`MAX_STARTS` (order 2: the first from rest).
     moving
         Order 1 only: obstacles drift with constant velocities up to 0.3 [state units/s].
     """
     if as_index(order, "order") not in (1, 2) or as_index(dim, "dim") not in (2, 3):
         raise InputError(f"order must be 1 or 2 and dim 2 or 3, got order={order!r}, dim={dim!r}")
-    order, dim, seed = int(order), int(dim), as_index(seed, "seed")
-    if as_index(n_starts, "n_starts") < 1:
-        raise InputError(f"n_starts must be an integer >= 1, got {n_starts!r}")
+    order, dim = int(order), int(dim)
+    seed = bounded_count(seed, "seed", 0, 2**63 - 1, " (numpy.random.default_rng)")
+    n_starts = bounded_count(n_starts, "n_starts", 1, MAX_STARTS, " (initial states)")
+    moving = flag(moving, "moving")  # 'no' is not taken as True
     if moving and order != 1:
         raise InputError("moving clutter is defined for order=1")
     rng = np.random.default_rng(seed)

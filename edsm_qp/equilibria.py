@@ -17,17 +17,20 @@ from numpy.typing import ArrayLike
 
 from ._validate import (
     FloatArray,
-    as_index,
     as_time,
     as_vector,
+    bounded_count,
     field_output,
     index_tuple,
     positive,
 )
-from .errors import InputError
+from .errors import InputError, NonFiniteError
 from .obstacles import Ellipsoid, Obstacle, ObstacleSet
 
-__all__ = ["SpuriousEquilibrium", "find_spurious_equilibria"]
+__all__ = ["MAX_SAMPLES", "SpuriousEquilibrium", "find_spurious_equilibria"]
+
+#: The most ``samples`` one search takes [count] (each is a root or least-squares solve).
+MAX_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -70,12 +73,28 @@ def _surface_point(obs: Ellipsoid, u: FloatArray, t: float) -> FloatArray:
     return c + R @ (s * u)
 
 
+def _field_at(field: Callable[[FloatArray, float], FloatArray], p: FloatArray,
+              t: float) -> FloatArray:
+    """``f(p, t) / max_j |f_j|`` (0 where ``f = 0``): the direction without overflow.
+
+    Raises :class:`~edsm_qp.errors.NonFiniteError` naming the point when ``f`` is NaN/inf
+    there (no search can say anything about such a field).
+    """
+    f = field_output(field(p, t), field, p.shape)
+    if not np.isfinite(f).all():
+        raise NonFiniteError(f"field {getattr(field, '__qualname__', type(field).__name__)} "
+                             f"returned {f.tolist()} at x = {p.tolist()}: expected finite "
+                             "values")
+    big = float(np.abs(f).max())
+    return f / big if big > 0.0 else f
+
+
 def _residual(obs: Ellipsoid, field: Callable[[FloatArray, float], FloatArray],
               p: FloatArray, t: float) -> tuple[float, float]:
     """``(|f - (n̂ᵀf) n̂| / |f|, n̂ᵀf / |f|)`` at ``p``."""
     _, g, _ = obs._evaluate(p[None, :], t)
     n = g[0] / max(np.linalg.norm(g[0]), 1e-300)
-    f = field_output(field(p, t), field, p.shape)
+    f = _field_at(field, p, t)
     fn = np.linalg.norm(f)
     if fn == 0.0:
         return 0.0, -1.0
@@ -132,13 +151,21 @@ def find_spurious_equilibria(
     """
     t = as_time(t)
     tol = positive(tol, "tol", " [-]")
+    if isinstance(obstacles, (str, bytes)) or not isinstance(obstacles, (Sequence, ObstacleSet)):
+        raise InputError(f"obstacles must be a sequence of obstacles, got {obstacles!r}")
     if near is not None:
         return _certify(field, obstacles, near, t, tol, upper, positive(h_tol, "h_tol"))
+    samples = bounded_count(samples, "samples", 1, MAX_SAMPLES, " (each is a root solve)")
+    seed = bounded_count(seed, "seed", 0, 2**63 - 1, " (numpy.random.default_rng)")
+    with np.errstate(over="ignore", invalid="ignore"):  # huge geometry: no warning leaks
+        return _search(field, obstacles, t, samples, tol, seed)
+
+
+def _search(field: Callable[[FloatArray, float], FloatArray], obstacles: Sequence[Obstacle],
+            t: float, samples: int, tol: float, seed: int) -> list[SpuriousEquilibrium]:
+    """The surface search of :func:`find_spurious_equilibria` (validated arguments)."""
     from scipy.optimize import brentq, least_squares
 
-    if as_index(samples, "samples") < 1:
-        raise InputError(f"samples must be an integer >= 1, got {samples!r}")
-    seed = as_index(seed, "seed")
     out: list[SpuriousEquilibrium] = []
     for i, obs in enumerate(obstacles):
         if not isinstance(obs, Ellipsoid):
@@ -150,7 +177,7 @@ def find_spurious_equilibria(
             def cross(a: float, obs: Ellipsoid = obs) -> float:
                 p = _surface_point(obs, np.array([np.cos(a), np.sin(a)]), t)
                 _, g, _ = obs._evaluate(p[None, :], t)
-                f = field_output(field(p, t), field, p.shape)
+                f = _field_at(field, p, t)
                 return float(g[0, 0] * f[1] - g[0, 1] * f[0])
 
             angles = np.linspace(0.0, 2 * np.pi, int(samples) + 1)
@@ -172,7 +199,7 @@ def find_spurious_equilibria(
                 p = _surface_point(obs, u, t)
                 _, g, _ = obs._evaluate(p[None, :], t)
                 nn = g[0] / max(np.linalg.norm(g[0]), 1e-300)
-                f = field_output(field(p, t), field, p.shape)
+                f = _field_at(field, p, t)
                 # 0 when f is anti-parallel to n
                 return f / max(float(np.linalg.norm(f)), 1e-300) + nn
 
@@ -202,7 +229,7 @@ def _certify(
     h, G, _ = oset.evaluate_batch(x[None, :], t)
     h, G = h[0], G[0]
     act = np.flatnonzero(h <= h_tol)
-    f = field_output(field(x, t), field, x.shape)
+    f = _field_at(field, x, t)  # the cone test is scale-free: f / max|f_j|
     fn = float(np.linalg.norm(f))
     if act.size == 0 or fn == 0.0:
         return []

@@ -62,6 +62,9 @@ CenterSpec = ArrayLike | Callable[[float], ArrayLike]
 _LOG_CAP = 690.0
 #: Largest log of a gradient entry; exp(340) ~ 1e147 keeps squared norms finite.
 _GRAD_LOG_CAP = 340.0
+#: The semi-axes / radii an obstacle may have [state units]: the quadric gradient 2 s / a
+#: (|s| clipped at 1e149) stays in the float range (smaller or larger is an InputError).
+AXES_RANGE = (1e-100, 1e100)
 #: Step [s] of the central difference used for ``velocity`` of a callable centre.
 _FD_STEP = 1e-6
 
@@ -161,6 +164,10 @@ class Ellipsoid(Obstacle):
         ax = np.full(n, float(axr)) if axr.ndim == 0 else as_vector(axr, "axes", n)
         if not np.all(np.isfinite(ax)) or np.any(ax <= 0):
             raise InputError(f"axes must be finite and > 0 [state units], got {ax.tolist()}")
+        if np.any(ax < AXES_RANGE[0]) or np.any(ax > AXES_RANGE[1]):
+            raise InputError(  # beyond it the barrier's gradient (~ 1/a) leaves the float range
+                f"axes must lie in [{AXES_RANGE[0]:g}, {AXES_RANGE[1]:g}] [state units], got "
+                f"{ax.tolist()}")
         self.axes = readonly(ax)
         pf = as_real_array(exponents, "exponents", "integers >= 1")
         pf = np.full(n, float(pf)) if pf.ndim == 0 else pf
@@ -275,6 +282,9 @@ class Sphere(Ellipsoid):
         self, center: CenterSpec, radius: float, velocity: CenterSpec | None = None
     ) -> None:
         self.radius = positive(radius, "radius", " [state units]")
+        if not AXES_RANGE[0] <= self.radius <= AXES_RANGE[1]:
+            raise InputError(f"radius must lie in [{AXES_RANGE[0]:g}, {AXES_RANGE[1]:g}] "
+                             f"[state units], got {radius!r}")
         super().__init__(center, self.radius, 1, None, velocity)
 
     def __repr__(self) -> str:

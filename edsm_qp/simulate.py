@@ -14,7 +14,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import FloatArray, as_real_array, as_vector, field_output, positive
+from ._validate import (
+    MAX_STEPS,
+    FloatArray,
+    as_real_array,
+    as_vector,
+    field_output,
+    positive,
+    real_number,
+    step_count,
+)
 from .errors import InputError, NonFiniteError, ShapeError
 from .obstacles import Obstacle, ObstacleSet, evaluate_obstacles
 
@@ -125,6 +134,7 @@ def simulate_rk4(
     x = as_vector(x0, "x0").copy()
     T = positive(t_final, "t_final", " [s]")
     h = positive(dt, "dt", " [s]")
+    steps = step_count(T, h)
     hold = 1
     if control_dt is not None:
         cdt = positive(control_dt, "control_dt", " [s]")
@@ -138,7 +148,6 @@ def simulate_rk4(
     def fld(z: FloatArray, t: float) -> FloatArray:
         return field_output(field(z, t), field, shape, "the shape of x0")
 
-    steps = int(np.ceil(T / h - 1e-12))
     ts = np.empty(steps + 1)
     xs = np.empty((steps + 1, x.shape[0]))
     vs = np.zeros((steps + 1, x.shape[0]))
@@ -193,12 +202,22 @@ class BatchTrajectory:
         ``(K,)`` flags: within ``goal_tol`` of the goal at the end.
     min_h
         Smallest barrier value per trajectory and obstacle ``(K, N)``.
+    status
+        ``(K,)`` per trajectory, as :attr:`Trajectory.status`: ``"converged"``,
+        ``"completed"`` or ``"non-finite"`` (the field returned NaN/inf: that trajectory is
+        stopped at its last finite state, which it keeps).
     """
 
     t: FloatArray
     x: FloatArray
     converged: np.ndarray
     min_h: FloatArray
+    status: tuple[str, ...] = ()
+
+    @property
+    def finite(self) -> np.ndarray:
+        """``(K,)`` flags: the trajectory never met a non-finite field value."""
+        return np.array([s != "non-finite" for s in self.status], dtype=bool)
 
     @property
     def final(self) -> FloatArray:
@@ -231,7 +250,11 @@ def simulate_rk4_batch(
     tol = positive(goal_tol, "goal_tol", " [state units]")
     oset = _as_set(obstacles)
     g = None if goal is None else as_vector(goal, "goal", X.shape[1])
-    steps = int(np.ceil(T / h - 1e-12))
+    steps = step_count(T, h)
+    if steps * X.size > 50 * MAX_STEPS:
+        raise InputError(f"{steps:,} steps of {X.shape[0]} states of dimension {X.shape[1]} is "
+                         f"{steps * X.size:.3g} stored numbers: at most {50 * MAX_STEPS:.3g} fit "
+                         "in memory (fewer steps or states)")
     K = X.shape[0]
     N = len(oset)
     min_h = oset.evaluate_batch(X, 0.0)[0] if N else np.zeros((K, 0))
@@ -242,23 +265,35 @@ def simulate_rk4_batch(
     def fld(Z: FloatArray, t: float) -> FloatArray:
         return field_output(field(Z, t), field, Z.shape, "the shape of its (K, n) input")
 
+    broken = np.zeros(K, dtype=bool)  # a NaN/inf step: stopped there, status "non-finite"
     for k in range(steps):
         if done.all():
             break
         t = k * h
         act = ~done
         Z = X[act]
-        _, stages = rk4_stages(fld, Z, t, h)
+        with np.errstate(over="ignore", invalid="ignore"):  # reported as a status instead
+            _, stages = rk4_stages(fld, Z, t, h)
+            new = Z + h * stages / 6.0
+        bad = ~np.isfinite(new).all(axis=1)
         X = X.copy()
-        X[act] = Z + h * stages / 6.0
-        if N:
+        if bad.any():
+            rows = np.flatnonzero(act)[bad]
+            broken[rows] = done[rows] = True
+            act[rows] = False
+            new = new[~bad]
+        X[act] = new
+        if N and act.any():
             min_h[act] = np.minimum(min_h[act], oset.evaluate_batch(X[act], t + h)[0])
         if g is not None:
             done |= np.linalg.norm(X - g, axis=1) < tol
         xs.append(X)
         ts.append(t + h)
     conv = np.zeros(K, dtype=bool) if g is None else np.linalg.norm(X - g, axis=1) < tol
-    return BatchTrajectory(np.array(ts), np.array(xs), conv, min_h)
+    conv &= ~broken
+    status = tuple("non-finite" if b else "converged" if c else "completed"
+                   for b, c in zip(broken.tolist(), conv.tolist()))
+    return BatchTrajectory(np.array(ts), np.array(xs), conv, min_h, status)
 
 
 def simulate_ivp(
@@ -300,7 +335,8 @@ def simulate_ivp(
     tol = positive(goal_tol, "goal_tol", " [state units]")
     rtol = positive(rtol, "rtol")
     atol = positive(atol, "atol")
-    max_step = positive(max_step, "max_step", " [s]") if max_step != np.inf else np.inf
+    ms = real_number(max_step, "max_step", " [s]")  # an array is an error, not a truth test
+    max_step = np.inf if ms == np.inf else positive(ms, "max_step", " [s]")
     oset = _as_set(obstacles)
     events: list[Callable[..., float]] = []
     for i in range(len(oset)):

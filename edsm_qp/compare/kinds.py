@@ -216,6 +216,7 @@ register(ScenarioKind(
     run="edsm_qp.compare.multirotor:run_multirotor",
     figures="edsm_qp.report.figures_multirotor:multirotor_figures",
     listing="edsm_qp.compare.multirotor:multirotor_listing",
+    files="edsm_qp.compare.multirotor:multirotor_files",
     summary=("collisions", ("min_clearance", "min clearance [m]"),
              ("converged", "reached goal [-]"), "time_to_goal", "tracking_error",
              "accel_error", "peak_thrust", "peak_tilt", *_COMMON_TAIL),

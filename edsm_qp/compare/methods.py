@@ -52,13 +52,14 @@ DSStep = Callable[[np.ndarray, float], tuple[np.ndarray, Any]]
 
 DS_PARAMS = ("rho", "tau", "beta", "m", "gamma", "tail_effect", "scaling", "free")
 
-_EDSM_PARAMS = ("rho", "tau", "beta", "m", "scaling", "free")
-#: The parameters each DS method actually uses (a sweep of any other one is refused).
+_EDSM_PARAMS = ("rho", "tau", "beta", "scaling", "free")
+#: The parameters each DS method actually uses (a sweep of any other one is refused); the
+#: safe rule ("edsm", "edsm+qp") has no ``m``: it blends every obstacle in influence.
 DS_METHOD_PARAMS: dict[str, tuple[str, ...]] = {
     "nominal": (),
     "dsm": ("rho", "tail_effect"),
     "edsm": _EDSM_PARAMS,
-    "edsm-nearest": _EDSM_PARAMS,
+    "edsm-nearest": (*_EDSM_PARAMS, "m"),
     "dsm+qp": ("rho", "tail_effect", "gamma"),
     "edsm+qp": (*_EDSM_PARAMS, "gamma"),
     "cbf-qp": ("gamma",),
@@ -146,6 +147,24 @@ def _settings(
         mod["scaling"] = "exponential"
     elif "rho" in params:
         mod["scaling"] = "power"
+    for key, allowed in (("scaling", ("power", "exponential")), ("free", ("orthogonal", "biased"))):
+        if key in mod and not (isinstance(mod[key], str) and mod[key] in allowed):
+            raise InputError(f"{key} must be one of {allowed} (a name, not a number), got "
+                             f"{mod[key]!r}")
+    if "m" in mod:  # 1.5 is an error, never truncated to 1
+        m = mod["m"]
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not float(m).is_integer():
+            raise InputError(f"m must be a whole number >= 1, got {m!r}")
+        mod["m"] = int(m)
+    if "tail_effect" in mod:  # true/false, or 1/0 from a sweep; 0.5 is an error
+        te = mod["tail_effect"]
+        if not (isinstance(te, bool) or (isinstance(te, (int, float)) and te in (0, 1))):
+            raise InputError(f"tail_effect must be true or false (1 or 0), got {te!r}")
+        mod["tail_effect"] = bool(te)
+    if "beta" in params and mod.get("free", "orthogonal") != "biased":
+        raise InputError(f"beta={params['beta']!r} has no effect: it sets the biased free "
+                         "vectors, and this scenario has free = 'orthogonal' ([modulation] "
+                         "free = \"biased\" to use it)")
     return mod, flt
 
 
@@ -200,6 +219,9 @@ def build_ds_step(
     if method.kind != "ds":
         raise InputError(f"method {name!r} is a UAV method; DS scenarios take {_ds_names()}")
     mod, flt = _settings(scenario, params or {})
+    if params and "m" in params and "m" not in DS_METHOD_PARAMS.get(name, ("m",)):
+        raise InputError(f"m={params['m']!r} has no effect on {name!r}: its safe rule blends "
+                         "every obstacle in influence (m acts on 'edsm-nearest')")
     f = real.system
 
     if name == "nominal":

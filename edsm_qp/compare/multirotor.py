@@ -85,6 +85,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -105,6 +106,7 @@ __all__ = [
     "builtin_multirotor_scenarios",
     "default_multirotor_scenarios",
     "load_multirotor_scenario",
+    "multirotor_files",
     "multirotor_listing",
     "multirotor_scenario_from_dict",
     "require_rotorpy",
@@ -510,6 +512,13 @@ def multirotor_listing() -> list[tuple[str, str]]:
     """``(name, description)`` of each built-in multirotor scenario."""
     return [(m.name, f"{m.description} (needs the sim extra: rotorpy)")
             for m in builtin_multirotor_scenarios().values()]
+
+
+def multirotor_files() -> dict[str, Path]:
+    """Built-in multirotor scenario name -> its TOML file (``scenarios --show NAME``)."""
+    root = Path(str(resources.files("edsm_qp") / "scenarios" / "multirotor"))
+    return {m.name: root / m.source.split(":", 1)[1]
+            for m in builtin_multirotor_scenarios().values()}
 
 
 # -- running one task -------------------------------------------------------------------------

@@ -53,7 +53,7 @@ from .results import (
     task_key,
     task_rows_equal,
 )
-from .scenarios import DSScenario, tomllib
+from .scenarios import DSScenario, read_toml
 
 __all__ = [
     "ROW_KEYS",
@@ -153,14 +153,7 @@ def resolve_scenario(name_or_path: str) -> DSScenario | str | Any:
         known += list(builtins)
     if name_or_path.endswith(".toml") or os.sep in name_or_path:
         path = Path(name_or_path)
-        if not path.is_file():
-            raise ScenarioError(f"scenario file not found: {name_or_path!r}")
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise ScenarioError(
-                f"scenario file {name_or_path!r} is not valid TOML: {exc}"
-            ) from None
+        data = read_toml(path)  # missing, not TOML, bad UTF-8, over-long integers
         # a guidance scenario has [uav] and [target] tables (edsm_qp.guidance schema)
         kind_name = data.get("kind", "uav" if "uav" in data and "target" in data else "ds")
         if kind_name in KINDS:
@@ -218,7 +211,7 @@ def compare_tasks(
         raise InputError(f"multirotor_seeds must be >= 1, got {multirotor_seeds}")
     for m in methods or ():
         get_method(m)
-    tasks: list[Task] = []
+    plan = []
     for scen in scenarios:
         kind = scenario_kind(scen)
         names = [m.name for m in methods_for(kind) if methods is None or m.name in methods]
@@ -226,10 +219,25 @@ def compare_tasks(
         n_seeds = seeds
         if get_kind(kind).separate_seeds and multirotor_seeds is not None:
             n_seeds = multirotor_seeds
+        plan.append((scen, names, n_seeds if random else 1))
+    _check_runs(sum(len(names) * n for _, names, n in plan), f"seeds = {seeds}")
+    tasks: list[Task] = []
+    for scen, names, n in plan:
         for name in names:
-            for seed in range(n_seeds if random else 1):
+            for seed in range(n):
                 tasks.append(Task(len(tasks), name, scen, seed, (), trace and seed == 0))
     return tasks
+
+
+#: The most runs one comparison or sweep may hold [runs]: its task list and result rows must
+#: fit in memory (a sweep above ``edsm-qp sweep``'s confirmation threshold needs ``--yes``).
+MAX_RUNS = 1_000_000
+
+
+def _check_runs(n: int, what: str) -> None:
+    if n > MAX_RUNS:
+        raise InputError(f"{what} makes {n:,} runs; at most {MAX_RUNS:,} fit in one run "
+                         "directory (use fewer seeds or values)")
 
 
 def sweep_tasks(
@@ -260,17 +268,30 @@ def sweep_tasks(
     if seeds < 1:
         raise InputError(f"seeds must be >= 1, got {seeds}")
     _check_params(method, m.kind, grid)
+    random = not isinstance(scenario, str) and bool(scenario.is_random)
+    _check_runs(math.prod(len(v) for v in grid.values()) * (seeds if random else 1),
+                f"the grid ({' x '.join(str(len(v)) for v in grid.values())} values) x "
+                f"{seeds if random else 1} seed(s)")
     _check_values(method, m.kind, scenario, grid)
     names = sorted(grid)
-    random = not isinstance(scenario, str) and bool(scenario.is_random)
     points: list[tuple[tuple[str, Any], ...]] = [()]
     for name in names:
-        points = [p + ((name, float(v)),) for p in points for v in grid[name]]
+        points = [p + ((name, _value(name, v)),) for p in points for v in grid[name]]
     tasks: list[Task] = []
     for p in points:
         for seed in range(seeds if random else 1):
             tasks.append(Task(len(tasks), method, scenario, seed, p, False))
     return tasks
+
+
+def _value(name: str, v: Any) -> float | int:
+    """A swept value as the method takes it: ``m`` (a count of rows) as an int, never 1.5
+    truncated to 1; everything else as a float."""
+    if name == "m":
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not float(v).is_integer():
+            raise InputError(f"--param m={v!r}: m is a whole number of obstacle rows (1, 2, ...)")
+        return int(v)
+    return float(v)
 
 
 def _check_params(method: str, kind: str, params: Iterable[str]) -> None:
@@ -298,11 +319,11 @@ def _check_values(
             try:
                 if kind == "ds":
                     real = scenario.realize(0)
-                    build_ds_step(method, scenario, real, {name: float(v)})
+                    build_ds_step(method, scenario, real, {name: _value(name, v)})
                 else:
                     from ..guidance import load_scenario, make_law
 
-                    make_law(method, load_scenario(scenario), **{name: float(v)})
+                    make_law(method, load_scenario(scenario), **{name: _value(name, v)})
             except (InputError, ValueError, TypeError) as exc:
                 raise InputError(f"--param {name}={v!r} is not valid for {method!r}: {exc}") \
                     from None

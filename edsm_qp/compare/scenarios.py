@@ -69,7 +69,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import as_index, as_real_array, real_number
+from .._validate import as_index, as_real_array, real_number, step_count
 from ..errors import InputError, ScenarioError
 
 if sys.version_info >= (3, 11):
@@ -109,6 +109,11 @@ ALLOWED_KEYS: dict[str, tuple[str, ...]] = {
                "keep_out"),
 }
 _TABLES = ("system", "obstacles", "modulation", "filter", "random")
+#: Limits of a scenario file, checked at load [count]: the state dimension (A is dim x dim),
+#: the obstacles and the starts of a random field.
+MAX_DIM = 1000
+MAX_RANDOM_OBSTACLES = 1000
+MAX_RANDOM_STARTS = 100_000
 
 
 def _check_keys(data: Mapping[str, Any], where: str) -> None:
@@ -322,12 +327,16 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     except (KeyError, InputError):
         raise ScenarioError(f"{where}: 'dim' must be an integer >= 1, got "
                             f"{data.get('dim')!r}") from None
-    if dim < 1:
-        raise ScenarioError(f"{where}: 'dim' must be >= 1, got {dim}")
+    if not 1 <= dim <= MAX_DIM:
+        raise ScenarioError(f"{where}: 'dim' must be in [1, {MAX_DIM}], got {dim}")
     t_final = _float(data, "t_final", None, where)
     dt = _float(data, "dt", 0.01, where)
     if t_final <= 0 or dt <= 0 or dt > t_final:
         raise ScenarioError(f"{where}: need 0 < dt <= t_final [s], got dt={dt}, t_final={t_final}")
+    try:
+        step_count(t_final, dt, "t_final / dt")
+    except InputError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
     system = dict(data.get("system", {}))
     stype = system.get("type")
     if stype not in _SYSTEM_TYPES:
@@ -340,6 +349,10 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
                 f"{where}: obstacles[{i}].type must be one of {_OBSTACLE_TYPES}, "
                 f"got {o.get('type')!r}"
             )
+        if o["type"] == "expanded" and stype != "second-order":
+            raise ScenarioError(f"{where}: obstacles[{i}] is 'expanded' (a ball seen by a "
+                                f"state [p; v]): it needs system.type 'second-order', got "
+                                f"{stype!r}")
         obstacles.append(o)
     x0_raw = data.get("x0", [])
     try:
@@ -355,14 +368,19 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     random = data.get("random")
     if random is not None:
         random = dict(random)
-        for key in ("n_obstacles", "n_starts"):
+        if random.get("kind", "field") not in ("field", "clutter"):
+            raise ScenarioError(f"{where}: random.kind must be 'clutter' (or absent: a random "
+                                f"sphere field), got {random.get('kind')!r}")
+        for key, low, high in (("n_obstacles", 0, MAX_RANDOM_OBSTACLES),
+                               ("n_starts", 1, MAX_RANDOM_STARTS)):
             try:
                 count = as_index(random.get(key, 1), f"random.{key}")
             except InputError:
                 raise ScenarioError(f"{where}: random.{key} must be an integer, got "
                                     f"{random.get(key)!r}") from None
-            if count < (0 if key == "n_obstacles" else 1):
-                raise ScenarioError(f"{where}: random.{key} out of range: {random.get(key)!r}")
+            if not low <= count <= high:
+                raise ScenarioError(f"{where}: random.{key} must be in [{low}, {high:,}], got "
+                                    f"{random.get(key)!r}")
     if x0.shape[0] == 0 and random is None:
         raise ScenarioError(f"{where}: needs initial states 'x0' (a list of {dim}-vectors)")
     modulation = dict(data.get("modulation", {}))
@@ -395,6 +413,9 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
         if not ok:
             raise ScenarioError(f"{where}: filter.input_limits must be [lo, hi] with finite "
                                 f"lo < hi [state units/s^2], got {lim!r}")
+    goal_tol = _float(data, "goal_tol", 0.05, where)
+    if goal_tol <= 0.0:
+        raise ScenarioError(f"{where}: goal_tol must be > 0 [state units], got {goal_tol!r}")
     scen = DSScenario(
         name=name,
         description=str(data.get("description", "")),
@@ -407,7 +428,7 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
         modulation=modulation,
         filter=filt,
         random=random,
-        goal_tol=_float(data, "goal_tol", 0.05, where),
+        goal_tol=goal_tol,
         paper=str(data.get("paper", "")),
         source=source,
     )
@@ -472,7 +493,7 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise ScenarioError(f"scenario file not found: {str(p)!r}")
     try:
         return tomllib.loads(p.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+    except (tomllib.TOMLDecodeError, ValueError) as exc:  # also over-long integers, bad UTF-8
         raise ScenarioError(f"scenario file {str(p)!r} is not valid TOML: {exc}") from None
 
 
@@ -598,7 +619,8 @@ def _random_field(
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     starts = goal + start_r * dirs
     obstacles: list[dict[str, Any]] = []
-    placed: list[tuple[np.ndarray, float]] = []
+    centres = np.empty((n_obs, dim))  # the obstacles placed so far: centres and radii
+    radii = np.empty(n_obs)
     for _ in range(200 * max(n_obs, 1)):
         if len(obstacles) >= n_obs:
             break
@@ -610,8 +632,9 @@ def _random_field(
             np.linalg.norm(starts - c, axis=1) < r + keep
         ):
             continue
-        if any(np.linalg.norm(c - c2) < r + r2 + keep for c2, r2 in placed):
+        k = len(obstacles)
+        if k and np.any(np.linalg.norm(centres[:k] - c, axis=1) < r + radii[:k] + keep):
             continue
-        placed.append((c, r))
+        centres[k], radii[k] = c, r
         obstacles.append({"type": "sphere", "center": [float(a) for a in c], "radius": r})
     return starts, obstacles

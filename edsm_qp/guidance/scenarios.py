@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from .._validate import MAX_STEPS
 from ..errors import ScenarioError
 from .parameters import LAW_NAMES, XI_FORMS
 
@@ -290,12 +291,18 @@ class SimulationSpec:
         sub = d.get("substeps", 4)
         if isinstance(sub, bool) or not isinstance(sub, int) or sub < 1:
             raise ScenarioError(f"{where}.substeps must be an integer >= 1, got {sub!r}")
-        return cls(
-            control_rate=_number(d, "control_rate", where, 100.0, minimum=0.0, strict=True),
-            substeps=sub,
-            t_max=_number(d, "t_max", where, 60.0, minimum=0.0, strict=True),
-            hit_radius=_number(d, "hit_radius", where, 1.0, minimum=0.0, strict=True),
-        )
+        rate = _number(d, "control_rate", where, 100.0, minimum=0.0, strict=True)
+        t_max = _number(d, "t_max", where, 60.0, minimum=0.0, strict=True)
+        if rate * t_max < 1.0:  # one control period would fly past t_max
+            raise ScenarioError(f"{where}: control_rate = {rate:g} Hz gives a control period "
+                                f"of {1 / rate:.3g} s, longer than t_max = {t_max:g} s; need "
+                                "control_rate * t_max >= 1")
+        if not rate * t_max * sub <= MAX_STEPS:
+            raise ScenarioError(f"{where}: t_max * control_rate * substeps = {t_max:g} s * "
+                                f"{rate:g} Hz * {sub} is {rate * t_max * sub:.3g} RK4 steps; "
+                                f"at most {MAX_STEPS:,} fit in memory and time")
+        return cls(control_rate=rate, substeps=sub, t_max=t_max,
+                   hit_radius=_number(d, "hit_radius", where, 1.0, minimum=0.0, strict=True))
 
     def to_dict(self) -> dict[str, Any]:
         """The ``[simulation]`` table."""
@@ -548,8 +555,8 @@ def load_scenario(name_or_path: str | Path) -> GuidanceScenario:
             data = tomllib.load(fh)
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario file {str(path)!r}: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from exc
+    except (tomllib.TOMLDecodeError, ValueError) as exc:  # also bad UTF-8, over-long integers
+        raise ScenarioError(f"scenario file {str(path)!r} is not valid TOML: {exc}") from None
     try:
         return GuidanceScenario.from_dict(data, name=path.stem)
     except ScenarioError as exc:

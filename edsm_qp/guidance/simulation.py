@@ -425,5 +425,8 @@ def run_sweep(scenario: GuidanceScenario, law: str | None = None,
     par = parameter if parameter is not None else sw.parameter  # type: ignore[union-attr]
     vals = tuple(values) if values is not None else sw.values  # type: ignore[union-attr]
     name = law if law is not None else (sw.law if sw is not None else "pn+edsm")
-    cast = int if par == "m" else float
+    if par == "m" and not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                              and float(x).is_integer() for x in vals):
+        raise InputError(f"m is a whole number of obstacle rows, got values {list(vals)!r}")
+    cast = int if par == "m" else float  # m = 1.7 is refused above, never truncated to 1
     return tuple((float(x), simulate(scenario, name, **{par: cast(x)})) for x in vals)

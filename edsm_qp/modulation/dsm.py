@@ -29,7 +29,7 @@ from typing import cast
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, positive
+from .._validate import FloatArray, flag, positive
 from ..constants import GRAD_EPS, TINY
 from ..obstacles import Obstacle, ObstacleSet
 from ..scaling import power
@@ -76,7 +76,7 @@ class DSM(Modulator):
         self._set = make_set(obstacles)
         self.obstacles: tuple[Obstacle, ...] = self._set.obstacles
         self.rho = positive(rho, "rho", " [-]")
-        self.tail_effect = bool(tail_effect)
+        self.tail_effect = flag(tail_effect, "tail_effect")  # 0.5 or 'no' is not taken as True
         self.scaling = power(self.rho)
         self.dim = self._set.dim
         # the single-state path applies: static quadrics only

@@ -184,7 +184,7 @@ class EDSM(Modulator):
                 f"(n = {n}, l = {l}), got {m!r}"
             )
         self.m = int(m)
-        if selection not in ("safe", "nearest"):
+        if not isinstance(selection, str) or selection not in ("safe", "nearest"):
             raise InputError(
                 f"selection must be 'safe' (impenetrable, the default) or 'nearest' (the "
                 f"paper's rule), got {selection!r}"
