@@ -62,9 +62,10 @@ CenterSpec = ArrayLike | Callable[[float], ArrayLike]
 _LOG_CAP = 690.0
 #: Largest log of a gradient entry; exp(340) ~ 1e147 keeps squared norms finite.
 _GRAD_LOG_CAP = 340.0
-#: The semi-axes / radii an obstacle may have [state units]: the quadric gradient 2 s / a
-#: (|s| clipped at 1e149) stays in the float range (smaller or larger is an InputError).
-AXES_RANGE = (1e-100, 1e100)
+#: The semi-axes / radii an obstacle may have [state units] (smaller or larger is an
+#: InputError): within it the gradient 2 s / a and its squared norm stay in the float range at
+#: every state within ~1e100 of the centre (a 1e-300 radius overflowed at any state).
+AXES_RANGE = (1e-50, 1e50)
 #: Step [s] of the central difference used for ``velocity`` of a callable centre.
 _FD_STEP = 1e-6
 

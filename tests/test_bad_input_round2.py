@@ -217,7 +217,7 @@ for tag, v, text in BAD_POSITIVE:
 
 # --- 3. obstacle geometry beyond the float range (was a RuntimeWarning at every call) ----------
 for tag, r, text in [("1e-300", 1e-300, "1e-300"), ("5e-324", 5e-324, "5e-324"),
-                     ("1e-101", 1e-101, "1e-101"), ("1e101", 1e101, "1e+101"),
+                     ("1e-51", 1e-51, "1e-51"), ("1e51", 1e51, "1e+51"),
                      ("1e300", 1e300, "1e+300")]:
     add(f"sphere.radius_{tag}", lambda r=r: Sphere([2.0, 0.0], r), InputError, text)
     add(f"ellipsoid.axes_{tag}", lambda r=r: Ellipsoid([2.0, 0.0], [1.0, r]), InputError,
@@ -482,8 +482,8 @@ def test_batch_integrator_status_converged_and_all_nan() -> None:
 
 def test_limits_are_not_refused_at_the_edge() -> None:
     """The guards sit past what a real run uses: the edge values still work."""
-    assert Sphere([0.0, 0.0], 1e-100).radius == 1e-100
-    assert Sphere([0.0, 0.0], 1e100).radius == 1e100
+    assert Sphere([0.0, 0.0], 1e-50).radius == 1e-50
+    assert Sphere([0.0, 0.0], 1e50).radius == 1e50
     assert step_count(1.0, 1e-7) == MAX_STEPS  # exactly the limit: accepted
     with pytest.raises(InputError, match="10,000,000"):
         step_count(1.0, 0.99e-7)
@@ -516,3 +516,36 @@ def test_equilibria_of_a_huge_field_give_no_warning() -> None:
     b = find_spurious_equilibria(LA, OBS, samples=90)
     assert len(a) == len(b) == 1
     np.testing.assert_allclose(a[0].point, b[0].point, rtol=1e-12)
+
+
+EDGE_OBSTACLES = {
+    "radius_1e-50": [Sphere([2.0, 0.0], 1e-50)],
+    "radius_1e50": [Sphere([0.0, 3e50], 1e50)],
+    "axes_mixed": [Ellipsoid([2.0, 0.0], [1e-50, 1e50])],
+    # a superquadric's gradient grows like |y/a|^(2p-1) / a: with a = 1e-50 and p = 3 the
+    # paper rule's |grad|^2 still overflows (a known limit, docs/design.rst); 1e-5 is fine
+    "superquadric": [Ellipsoid([2.0, 0.0], [1e-5, 1.0], exponents=[3, 2])],
+    "centre_1e300": [Sphere([1e300, 0.0], 1.0)],
+    "two": [Sphere([2.0, 0.0], 1e-50), Sphere([1e300, 0.0], 1e50)],
+}
+
+
+@pytest.mark.parametrize("name", sorted(EDGE_OBSTACLES))
+def test_edge_geometry_gives_finite_answers_and_no_warning(name: str) -> None:
+    """Was: a 1e-300 radius gave RuntimeWarnings from every surface (6 lines on the CLI)."""
+    obs = EDGE_OBSTACLES[name]
+    states = np.array([[0.0, 0.0], [1.0, 0.5], [1e-300, 0.0], [-3.0, 1e-20]])
+    forces = {"unit": np.array([1.0, 0.0]), "zero": np.zeros(2), "tiny": np.array([1e-300, 0.0]),
+              "large": np.array([1e20, -1e20])}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        e, near, dsm = EDSM(obs), EDSM(obs, selection="nearest"), DSM(obs)
+        flt = SafetyFilter(obs, reference=e)
+        for x in states:
+            for f in forces.values():
+                outs = [e.modulate(x, f), near.modulate(x, f), dsm.modulate(x, f),
+                        e.diagnostics(x, f).xi, flt.filter(x, f).value]
+                assert all(np.isfinite(o).all() for o in outs)
+        F = np.tile(forces["unit"], (len(states), 1))
+        assert np.isfinite(e.modulate(states, F)).all()
+        assert np.isfinite(flt.filter_batch(states, F).value).all()
