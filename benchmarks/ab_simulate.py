@@ -5,8 +5,9 @@ trees alternating in one run (machine noise hits both alike); medians and their 
 
 Measured in each tree (a fresh interpreter per tree and round): ``simulate_rk4_batch`` of 64
 states under EDSM (500 steps), ``simulate_rk4`` of one state under EDSM (500 steps) and of a
-linear attractor (20,000 steps), one ``EDSM.modulate`` call and one ``SafetyFilter.filter``
-call (median over repeats).  Complements ``ab_trees.sh``, whose benchmarks do not run the
+linear attractor (5,000 steps), one ``EDSM.modulate`` call and one ``SafetyFilter.filter``
+call (the best of several repeats in each process, then the median over rounds: on a loaded
+machine the best repeat is the least disturbed).  Complements ``ab_trees.sh``, whose benchmarks do not run the
 integrators.
 """
 
@@ -40,13 +41,13 @@ def med(fn, n):
     ts = []
     for _ in range(n):
         t0 = time.perf_counter(); fn(); ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
+    return float(np.min(ts))  # best of n: the least disturbed by other load
 
 x, f = np.array([0.4, 0.2]), np.array([1.0, 0.1])
 out = {
     "rk4_batch_64x500_s": med(lambda: simulate_rk4_batch(field, X0, 5.0, 0.01, obstacles=obs), 5),
     "rk4_edsm_500_s": med(lambda: simulate_rk4(one, X0[0], 5.0, 0.01, obstacles=obs), 5),
-    "rk4_linear_20000_s": med(lambda: simulate_rk4(la, X0[0], 200.0, 0.01), 5),
+    "rk4_linear_5000_s": med(lambda: simulate_rk4(la, X0[0], 50.0, 0.01), 5),
     "modulate_one_us": 1e6 * med(lambda: [e.modulate(x, f) for _ in range(200)], 15) / 200,
     "filter_one_us": 1e6 * med(lambda: [flt.filter(x, f) for _ in range(100)], 15) / 100,
 }
