@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from support.ds_dicts import ds_dict
 
 from edsm_qp import (
     DSM,
@@ -58,15 +59,7 @@ OBS = [Sphere([2.0, 0.0], 1.0)]
 X = [-1.0, 0.2]
 
 
-def _ds(**over: Any) -> dict[str, Any]:
-    d: dict[str, Any] = {
-        "name": "t", "dim": 2, "t_final": 1.0, "dt": 0.1,
-        "system": {"type": "linear"}, "obstacles": [
-            {"type": "sphere", "center": [2.0, 0.0], "radius": 1.0}],
-        "x0": [[-2.0, 0.1]],
-    }
-    d.update(over)
-    return d
+_ds = ds_dict
 
 
 def _ds2(**over: Any) -> dict[str, Any]:

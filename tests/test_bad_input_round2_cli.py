@@ -122,39 +122,30 @@ for tag, seeds, text in [("1e8", "100000000", "seeds = 100000000"),
     ROWS.append((f"compare.seeds_{tag}", ["compare", "--scenario", "random-2d", "--seeds",
                                           seeds], None, text))
     ROWS.append((f"compare.seeds_all_{tag}", ["compare", "--seeds", seeds], None, text))
-SWEEPS: list[tuple[str, list[str], str]] = [
-    ("tau_1e8_values", ["--scenario", "tau-sweep", "--param", "tau=0.1:3:100000000"],
-     "100,000"),
-    ("rho_1e6_values", ["--scenario", "fig5-case1", "--param", "rho=0.1:3:1000000"],
-     "100,000"),
-    ("m_1.5_nearest", ["--scenario", "fig5-case1", "--method", "edsm-nearest", "--param",
-                       "m=1.5"], "1.5"),
-    ("m_1,1.5_nearest", ["--scenario", "fig5-case1", "--method", "edsm-nearest", "--param",
-                         "m=1,1.5"], "1.5"),
-    ("m_on_safe_rule", ["--scenario", "fig5-case1", "--method", "edsm", "--param", "m=1,2"],
-     "['m']"),
-    ("m_on_safe_qp", ["--scenario", "fig5-case1", "--method", "edsm+qp", "--param", "m=1"],
-     "['m']"),
-    ("beta_orthogonal", ["--scenario", "fig5-case1", "--method", "edsm", "--param",
-                         "beta=1,2"], "beta=1.0"),
-    ("beta_orthogonal_nearest", ["--scenario", "fig5-case3", "--method", "edsm-nearest",
-                                 "--param", "beta=0.5"], "beta=0.5"),
-    ("scaling_number", ["--scenario", "fig5-case1", "--method", "edsm", "--param",
-                        "scaling=1"], "1.0"),
-    ("free_number", ["--scenario", "fig5-case1", "--method", "edsm", "--param", "free=1"],
-     "1.0"),
-    ("tail_effect_half", ["--scenario", "fig5-case1", "--method", "dsm", "--param",
-                          "tail_effect=0.5"], "0.5"),
-    ("tail_effect_two", ["--scenario", "fig5-case1", "--method", "dsm+qp", "--param",
-                         "tail_effect=0,2"], "2.0"),
-    ("uav_m_1.5", ["--scenario", "paper-case1", "--method", "pn+edsm", "--param", "m=1.5"],
-     "1.5"),
-    ("grid_too_large", ["--scenario", "fig5-case1", "--param", "rho=1:2:2000", "--param",
-                        "tau=1:2:2000", "--yes"], "4,000,000 runs"),
-    ("seeds_too_many", ["--scenario", "random-2d", "--param", "rho=1:2:20", "--seeds",
-                        "100000", "--yes"], "2,000,000 runs"),
+SWEEPS: list[tuple[str, str, str | None, tuple[str, ...], str]] = [  # tag, scenario, method
+    ("tau_1e8_values", "tau-sweep", None, ("tau=0.1:3:100000000",), "100,000"),
+    ("rho_1e6_values", "fig5-case1", None, ("rho=0.1:3:1000000",), "100,000"),
+    ("m_1.5_nearest", "fig5-case1", "edsm-nearest", ("m=1.5",), "1.5"),
+    ("m_1,1.5_nearest", "fig5-case1", "edsm-nearest", ("m=1,1.5",), "1.5"),
+    ("m_on_safe_rule", "fig5-case1", "edsm", ("m=1,2",), "['m']"),
+    ("m_on_safe_qp", "fig5-case1", "edsm+qp", ("m=1",), "['m']"),
+    ("beta_orthogonal", "fig5-case1", "edsm", ("beta=1,2",), "beta=1.0"),
+    ("beta_orthogonal_nearest", "fig5-case3", "edsm-nearest", ("beta=0.5",), "beta=0.5"),
+    ("scaling_number", "fig5-case1", "edsm", ("scaling=1",), "1.0"),
+    ("free_number", "fig5-case1", "edsm", ("free=1",), "1.0"),
+    ("tail_effect_half", "fig5-case1", "dsm", ("tail_effect=0.5",), "0.5"),
+    ("tail_effect_two", "fig5-case1", "dsm+qp", ("tail_effect=0,2",), "2.0"),
+    ("uav_m_1.5", "paper-case1", "pn+edsm", ("m=1.5",), "1.5"),
+    ("grid_too_large", "fig5-case1", None, ("rho=1:2:2000", "tau=1:2:2000", "--yes"),
+     "4,000,000 runs"),
+    ("seeds_too_many", "random-2d", None, ("rho=1:2:20", "--seeds", "100000", "--yes"),
+     "2,000,000 runs"),
 ]
-for tag, args, text in SWEEPS:
+for tag, scen, method, rest, text in SWEEPS:
+    args = ["--scenario", scen, *(["--method", method] if method else [])]
+    for item in rest:
+        args += [item] if item.startswith("-") or not args or args[-1] == "--seeds" else \
+            ["--param", item]
     ROWS.append((f"sweep.{tag}", ["sweep", *args], None, text))
 ROWS += [
     ("compare.out_empty", ["compare", "--scenario", "fig5-case1", "--out", ""], None,

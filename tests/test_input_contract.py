@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from support.ds_dicts import ds_dict
 
 from edsm_qp import (
     DSM,
@@ -74,15 +75,7 @@ def _rate_flt() -> SafetyFilter:
     return SafetyFilter(OBS, rate_limit=1.0, dt=0.1)
 
 
-def _ds(**over: Any) -> dict[str, Any]:
-    d: dict[str, Any] = {
-        "name": "t", "dim": 2, "t_final": 1.0, "dt": 0.1,
-        "system": {"type": "linear"}, "obstacles": [
-            {"type": "sphere", "center": [2.0, 0.0], "radius": 1.0}],
-        "x0": [[-2.0, 0.1]],
-    }
-    d.update(over)
-    return d
+_ds = ds_dict
 
 
 def _gs(**uav: Any) -> dict[str, Any]:
