@@ -7,8 +7,8 @@ Measured in each tree (a fresh interpreter per tree and round): ``simulate_rk4_b
 states under EDSM (500 steps), ``simulate_rk4`` of one state under EDSM (500 steps) and of a
 linear attractor (5,000 steps), one ``EDSM.modulate`` call and one ``SafetyFilter.filter``
 call (the best of several repeats in each process, then the median over rounds: on a loaded
-machine the best repeat is the least disturbed).  Complements ``ab_trees.sh``, whose benchmarks do not run the
-integrators.
+machine the best repeat is the least disturbed).  Complements ``ab_trees.sh``, whose
+benchmarks do not run the integrators.
 """
 
 from __future__ import annotations
