@@ -406,7 +406,7 @@ for method, grid, text in [
         lambda n=method, g=grid: sweep_tasks(_DS, n, g), InputError, text)
 add("sweep.biased_m_on_safe", lambda: sweep_tasks(_BIASED, "edsm", {"m": [1.0]}), InputError,
     "['m']")
-add("sweep.uav_m_1.5", lambda: sweep_tasks("paper-case1", "pn+edsm", {"m": [1.5]}), InputError,
+add("sweep.uav_m_1.5", lambda: sweep_tasks("paper-case1", "pn+edsm+qp", {"m": [1.5]}), InputError,
     "1.5")
 add("sweep.grid_too_large", lambda: sweep_tasks(_DS, "edsm", {"rho": [1.0] * 1001,
                                                              "tau": [1.0] * 1000}),
@@ -488,7 +488,7 @@ def test_limits_are_not_refused_at_the_edge() -> None:
 
 def test_sweep_values_that_must_be_accepted() -> None:
     """UAV --param m=1,2 was refused (m arrived as 1.0); tail_effect 0/1 is a flag."""
-    tasks = sweep_tasks("paper-case1", "pn+edsm", {"m": [1.0, 2.0]})
+    tasks = sweep_tasks("paper-case1", "pn+edsm+qp", {"m": [1.0, 2.0]})
     assert [dict(t.params)["m"] for t in tasks] == [1, 2]
     assert all(type(dict(t.params)["m"]) is int for t in tasks)
     assert len(sweep_tasks(_DS, "edsm-nearest", {"m": [1.0]})) == 1

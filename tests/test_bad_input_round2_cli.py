@@ -135,7 +135,7 @@ SWEEPS: list[tuple[str, str, str | None, tuple[str, ...], str]] = [  # tag, scen
     ("free_number", "fig5-case1", "edsm", ("free=1",), "1.0"),
     ("tail_effect_half", "fig5-case1", "dsm", ("tail_effect=0.5",), "0.5"),
     ("tail_effect_two", "fig5-case1", "dsm+qp", ("tail_effect=0,2",), "2.0"),
-    ("uav_m_1.5", "paper-case1", "pn+edsm", ("m=1.5",), "1.5"),
+    ("uav_m_1.5", "paper-case1", "pn+edsm+qp", ("m=1.5",), "1.5"),
     ("grid_too_large", "fig5-case1", None, ("rho=1:2:2000", "tau=1:2:2000", "--yes"),
      "4,000,000 runs"),
     ("seeds_too_many", "random-2d", None, ("rho=1:2:20", "--seeds", "100000", "--yes"),
