@@ -90,7 +90,7 @@ import numpy as np
 
 from ..errors import ScenarioError
 from .metrics import timing_stats, trace_indices
-from .scenarios import builtin_tomls, check_numbers, read_toml
+from .scenarios import builtin_files, builtin_tomls, check_numbers, read_toml
 
 __all__ = [
     "FixedWingScenario",
@@ -392,11 +392,7 @@ def fixedwing_listing() -> list[tuple[str, str]]:
 
 def fixedwing_files() -> dict[str, Path]:
     """Built-in fixed-wing scenario name -> its TOML file."""
-    from importlib import resources
-
-    root = Path(str(resources.files("edsm_qp") / "scenarios" / "fixedwing"))
-    return {s.name: root / s.source.split(":", 1)[1]
-            for s in builtin_fixedwing_scenarios().values()}
+    return builtin_files(builtin_fixedwing_scenarios().values(), "fixedwing")
 
 
 # -- running one task -------------------------------------------------------------------------

@@ -103,7 +103,6 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -119,6 +118,7 @@ from .scenarios import ALLOWED_KEYS as DS_KEYS
 from .scenarios import (
     DSScenario,
     Realization,
+    builtin_files,
     builtin_tomls,
     check_keys,
     check_numbers,
@@ -678,9 +678,7 @@ def multirotor_listing() -> list[tuple[str, str]]:
 
 def multirotor_files() -> dict[str, Path]:
     """Built-in multirotor scenario name -> its TOML file (``scenarios --show NAME``)."""
-    root = Path(str(resources.files("edsm_qp") / "scenarios" / "multirotor"))
-    return {m.name: root / m.source.split(":", 1)[1]
-            for m in builtin_multirotor_scenarios().values()}
+    return builtin_files(builtin_multirotor_scenarios().values(), "multirotor")
 
 
 # -- running one task -------------------------------------------------------------------------

@@ -63,7 +63,7 @@ Scenarios marked ``paper = "..."`` are set up in the spirit of the paper's figur
 from __future__ import annotations
 
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from importlib import resources
@@ -520,6 +520,13 @@ def builtin_tomls(folder: str = "") -> list[tuple[str, dict[str, Any]]]:
         root = root / folder
     return [(e.name, tomllib.loads(e.read_text(encoding="utf-8")))
             for e in sorted(root.iterdir(), key=lambda e: e.name) if e.name.endswith(".toml")]
+
+
+def builtin_files(scenarios: Iterable[Any], folder: str) -> dict[str, Path]:
+    """Built-in scenario name -> its TOML file under ``edsm_qp/scenarios/<folder>`` (for
+    ``scenarios --show NAME``), from scenarios whose ``source`` is ``"built-in:<file>"``."""
+    root = Path(str(resources.files("edsm_qp") / "scenarios" / folder))
+    return {s.name: root / s.source.split(":", 1)[1] for s in scenarios}
 
 
 @cache
