@@ -982,6 +982,522 @@ static PyTypeObject WorkType = {
     .tp_methods = Work_methods,
 };
 
+/* ---------------------------------------------------------------------------------------- */
+/* The safe rule of EDSM at one state (edsm_qp/modulation/safe.py, path "native_one")          */
+/*                                                                                            */
+/* The mathematics is that of safe.fast_one (the general path; safe.reference is the          */
+/* reference, tests/test_paths_modulation.py holds this equal to it): evaluate every obstacle */
+/* once (axis-aligned quadrics in linear motion, expanded balls, half-spaces: the formulas of */
+/* edsm_qp/obstacles.py), the single-obstacle terms with the tail blend, the inverse-distance */
+/* blend, the rate bounds (relaxed for expanded balls with unequal gains, safe.relax), and,   */
+/* only when the blend breaks a bound, the least-distance completion by the enumeration of    */
+/* ldp.ldp_batch (every active set of at most n - l rows).  Covered: continuous time,         */
+/* orthogonal free vectors, power(rho) scaling, |f| in [SCALE_LO, SCALE_HI].  Everything else */
+/* -- a vanishing or non-finite gradient, incompatible bounds, a dead completion row,        */
+/* more than 4096 candidate active sets, any non-finite number -- returns 0 ("defer") and the */
+/* Python path answers, so the statuses are those of the reference.                          */
+
+typedef struct {
+    PyObject_HEAD
+    int n, N, l, rates, brake, bd, ps, is;
+    int *kind, *ix, *group, *bix, *id, *cmb;
+    double *P, *low, *cdot;
+    double pinv, eps, indep, brtol, band, row_eps, enum_tol, slo, shi, mu;
+    double *h, *G, *ht, *xi, *nh, *rt, *a, *w, *sc, *beta, *y, *rows, *c, *D, *bestD, *M, *lam;
+} Safe;
+
+static void Safe_dealloc(Safe *S)
+{
+    double *ptrs[] = {S->P, S->low, S->cdot, S->h, S->G, S->ht, S->xi, S->nh, S->rt, S->a, S->w,
+                      S->sc, S->beta, S->y, S->rows, S->c, S->D, S->bestD, S->M, S->lam};
+    for (size_t k = 0; k < sizeof(ptrs) / sizeof(ptrs[0]); k++) free(ptrs[k]);
+    free(S->kind);
+    free(S->ix);
+    free(S->group);
+    free(S->bix);
+    free(S->id);
+    free(S->cmb);
+    Py_TYPE(S)->tp_free((PyObject *)S);
+}
+
+static int copy_int(PyObject *o, int **dst, Py_ssize_t count, const char *name)
+{
+    Py_buffer v;
+    if (get_buf(o, &v, count * (Py_ssize_t)sizeof(int), 0, name) < 0) return -1;
+    *dst = malloc((size_t)(count > 0 ? count : 1) * sizeof(int));
+    if (!*dst) {
+        PyBuffer_Release(&v);
+        PyErr_NoMemory();
+        return -1;
+    }
+    if (count) memcpy(*dst, v.buf, (size_t)count * sizeof(int));
+    PyBuffer_Release(&v);
+    return 0;
+}
+
+/* SafeKernel(n, N, l, kinds, ix, P, lowmask, params, group, bix, cdot)
+ *   kinds (N,) int32: 0 quadric, 1 expanded ball, 2 half-space;
+ *   ix (N, 2n + 1) int32: d, the d position indices, the d speed indices (expanded balls);
+ *   P (N, 3n + 4): centre / normal, velocity, 1/axes, then R, alpha, k, offset;
+ *   params: power_inv, eps, indep_tol, BOUND_RTOL, TAIL_BAND, ROW_EPS, ENUM_TOL, SCALE_LO,
+ *           SCALE_HI, mu, rates, brake;
+ *   group (N,) int32, bix (2 bd,) int32, cdot (bd,): the Brake (bd = 0: none). */
+static int Safe_init(Safe *S, PyObject *args, PyObject *kwds)
+{
+    int n, N, l;
+    PyObject *ok, *oi, *op, *ol, *oq, *og, *ob, *oc;
+    (void)kwds;
+    if (!PyArg_ParseTuple(args, "iiiOOOOOOOO", &n, &N, &l, &ok, &oi, &op, &ol, &oq, &og, &ob,
+                          &oc))
+        return -1;
+    if (n < 1 || n > 64 || N < 1 || l < 0 || l >= n) {
+        PyErr_SetString(PyExc_ValueError, "SafeKernel: bad sizes");
+        return -1;
+    }
+    S->n = n;
+    S->N = N;
+    S->l = l;
+    S->ps = 3 * n + 4;
+    S->is = 2 * n + 1;
+    double par[12];
+    Py_buffer v;
+    if (get_buf(oq, &v, 12 * (Py_ssize_t)sizeof(double), 0, "params") < 0) return -1;
+    memcpy(par, v.buf, sizeof(par));
+    PyBuffer_Release(&v);
+    S->pinv = par[0];
+    S->eps = par[1];
+    S->indep = par[2];
+    S->brtol = par[3];
+    S->band = par[4];
+    S->row_eps = par[5];
+    S->enum_tol = par[6];
+    S->slo = par[7];
+    S->shi = par[8];
+    S->mu = par[9];
+    S->rates = par[10] != 0.0;
+    S->brake = par[11] != 0.0;
+    Py_buffer vb;
+    if (PyObject_GetBuffer(oc, &vb, PyBUF_C_CONTIGUOUS) < 0) return -1;
+    S->bd = (int)(vb.len / (Py_ssize_t)sizeof(double));
+    PyBuffer_Release(&vb);
+    if (copy_int(ok, &S->kind, N, "kinds") < 0 || copy_int(oi, &S->ix, (Py_ssize_t)N * S->is, "ix") < 0
+        || copy_in(op, &S->P, (Py_ssize_t)N * S->ps * (Py_ssize_t)sizeof(double), "P") < 0
+        || copy_in(ol, &S->low, n * (Py_ssize_t)sizeof(double), "lowmask") < 0
+        || copy_int(og, &S->group, N, "group") < 0
+        || copy_int(ob, &S->bix, 2 * (Py_ssize_t)S->bd, "bix") < 0
+        || copy_in(oc, &S->cdot, S->bd * (Py_ssize_t)sizeof(double), "cdot") < 0)
+        return -1;
+    size_t Nn = (size_t)N * (size_t)n, nn = (size_t)n * (size_t)n;
+    double **bufs[] = {&S->h, &S->G, &S->ht, &S->xi, &S->nh, &S->rt, &S->a, &S->w, &S->sc,
+                       &S->beta, &S->y, &S->rows, &S->c, &S->D, &S->bestD, &S->M, &S->lam};
+    size_t sizes[] = {N, Nn, N, N, Nn, N, N, N, N, N, n, Nn, N, n, n, nn, n};
+    for (size_t k = 0; k < sizeof(sizes) / sizeof(sizes[0]); k++) {
+        *bufs[k] = calloc(sizes[k] + 1, sizeof(double));
+        if (!*bufs[k]) {
+            PyErr_NoMemory();
+            return -1;
+        }
+    }
+    S->id = calloc((size_t)N + 1, sizeof(int));
+    S->cmb = calloc((size_t)n + 1, sizeof(int));
+    if (!S->id || !S->cmb) {
+        PyErr_NoMemory();
+        return -1;
+    }
+    return 0;
+}
+
+/* Gaussian elimination with partial pivoting of the s x s matrix A (overwritten) with the
+ * right-hand side b (overwritten by the solution where det != 0); returns det(A). */
+static double lu_solve(double *A, double *b, int s)
+{
+    double det = 1.0;
+    for (int j = 0; j < s; j++) {
+        int piv = j;
+        double best = fabs(A[j * s + j]);
+        for (int i = j + 1; i < s; i++)
+            if (fabs(A[i * s + j]) > best) {
+                best = fabs(A[i * s + j]);
+                piv = i;
+            }
+        if (piv != j) {
+            for (int k = 0; k < s; k++) {
+                double tmp = A[j * s + k];
+                A[j * s + k] = A[piv * s + k];
+                A[piv * s + k] = tmp;
+            }
+            double tb = b[j];
+            b[j] = b[piv];
+            b[piv] = tb;
+            det = -det;
+        }
+        double d = A[j * s + j];
+        det *= d;
+        if (d == 0.0) return 0.0;
+        for (int i = j + 1; i < s; i++) {
+            double m = A[i * s + j] / d;
+            for (int k = j + 1; k < s; k++) A[i * s + k] -= m * A[j * s + k];
+            b[i] -= m * b[j];
+        }
+    }
+    for (int j = s - 1; j >= 0; j--) {
+        double v = b[j];
+        for (int k = j + 1; k < s; k++) v -= A[j * s + k] * b[k];
+        b[j] = v / A[j * s + j];
+    }
+    return det;
+}
+
+/* ldp.ldp_batch for one problem: rows R (p, n) (unit), c (p,) (max 1); the least-norm delta
+ * over every active set of at most `rank` rows.  Returns 1 (found, delta in out), 0 (none:
+ * incompatible bounds or round-off; the caller defers), -1 (too many candidate sets). */
+static int Safe_enumerate(Safe *S, const double *R, const double *c, int p, int rank,
+                          double *out)
+{
+    int n = S->n;
+    int smax = rank < p ? rank : p;
+    double cnt = 0.0, bin = 1.0;
+    for (int s = 1; s <= smax; s++) {
+        bin = bin * (double)(p - s + 1) / (double)s;
+        cnt += bin;
+    }
+    if (cnt > 4096.0) return -1;
+    double scale = 0.0;
+    for (int i = 0; i < p * n; i++) scale = fmax(scale, fabs(R[i]));
+    for (int i = 0; i < p; i++) scale = fmax(scale, fmax(c[i], 0.0));
+    if (!(scale > 0.0)) scale = 1.0;
+    double best = INFINITY;
+    int *cm = S->cmb;
+    double *M = S->M, *lam = S->lam, *D = S->D;
+    for (int s = 1; s <= smax; s++) {
+        for (int i = 0; i < s; i++) cm[i] = i;
+        for (;;) {
+            /* Gram matrix of the candidate rows, in the units of ldp_batch (/scale) */
+            double gram = 1.0;
+            for (int i = 0; i < s; i++) {
+                const double *ri = R + (size_t)cm[i] * n;
+                for (int j = 0; j < s; j++) {
+                    const double *rj = R + (size_t)cm[j] * n;
+                    double v = 0.0;
+                    for (int k = 0; k < n; k++) v += (ri[k] / scale) * (rj[k] / scale);
+                    M[i * s + j] = v;
+                }
+                gram *= M[i * s + i];
+                lam[i] = c[cm[i]] / scale;
+            }
+            double det = lu_solve(M, lam, s);
+            int ok = det > S->enum_tol * fmax(gram, TINY);
+            for (int i = 0; ok && i < s; i++) ok = lam[i] >= -S->enum_tol;
+            if (ok) {
+                for (int k = 0; k < n; k++) D[k] = 0.0;
+                for (int i = 0; i < s; i++) {
+                    const double *ri = R + (size_t)cm[i] * n;
+                    for (int k = 0; k < n; k++) D[k] += lam[i] * (ri[k] / scale);
+                }
+                for (int r = 0; ok && r < p; r++) {
+                    const double *rr = R + (size_t)r * n;
+                    double v = 0.0;
+                    for (int k = 0; k < n; k++) v += (rr[k] / scale) * D[k];
+                    double cs = c[r] / scale;
+                    ok = v >= cs - 1e-9 * (1.0 + fabs(cs));
+                }
+                if (ok) {
+                    double nrm = 0.0;
+                    for (int k = 0; k < n; k++) nrm += D[k] * D[k];
+                    if (nrm < best) {
+                        best = nrm;
+                        memcpy(out, D, (size_t)n * sizeof(double));
+                    }
+                }
+            }
+            /* next combination (lexicographic, as itertools.combinations) */
+            int i = s - 1;
+            while (i >= 0 && cm[i] == p - s + i) i--;
+            if (i < 0) break;
+            cm[i]++;
+            for (int j = i + 1; j < s; j++) cm[j] = cm[j - 1] + 1;
+        }
+    }
+    return isfinite(best) ? 1 : 0;
+}
+
+/* one state: returns 1 with the answer in y, 0 to defer to the Python path */
+static int Safe_run(Safe *S, const double *x, const double *f, double t, double *yout)
+{
+    const int n = S->n, N = S->N, l = S->l, ps = S->ps, is = S->is;
+    double ff = 0.0;
+    for (int j = 0; j < n; j++) ff += f[j] * f[j];
+    if (!(ff >= S->slo * S->slo && ff <= S->shi * S->shi)) return 0;
+    const double fn = sqrt(ff);
+    /* 1. every obstacle once: h, gradient, dh/dt */
+    for (int i = 0; i < N; i++) {
+        const double *Pi = S->P + (size_t)i * ps;
+        const double *C0 = Pi, *V = Pi + n, *ia = Pi + 2 * n;
+        double *g = S->G + (size_t)i * n;
+        double hv = 0.0, htv = 0.0;
+        for (int j = 0; j < n; j++) g[j] = 0.0;
+        int kd = S->kind[i];
+        if (kd == 0) { /* axis-aligned quadric: h = |(x - c(t)) / a|^2 - 1 */
+            double acc = 0.0;
+            for (int j = 0; j < n; j++) {
+                double s = (x[j] - (C0[j] + V[j] * t)) * ia[j];
+                if (!(fabs(s) < 1e149)) return 0;
+                g[j] = (2.0 * ia[j]) * s;
+                acc += s * s;
+                htv -= g[j] * V[j];
+            }
+            hv = acc - 1.0;
+        } else if (kd == 1) { /* expanded ball: h = k (rho - R - alpha) + u.(v - cdot) */
+            const int *ix = S->ix + (size_t)i * is;
+            int d = ix[0];
+            const int *pos = ix + 1, *spd = ix + 1 + d;
+            double R = Pi[3 * n], al = Pi[3 * n + 1], k = Pi[3 * n + 2];
+            double Pv[64], W[64], U[64];
+            double rr = 0.0;
+            for (int j = 0; j < d; j++) {
+                Pv[j] = x[pos[j]] - (C0[j] + V[j] * t);
+                if (!(fabs(Pv[j]) < 1e150)) return 0;
+                W[j] = x[spd[j]] - V[j];
+                rr += Pv[j] * Pv[j];
+            }
+            double rho = sqrt(rr), tiny = 1e-12 * fmax(R, 1.0), rs;
+            if (rho > tiny) {
+                for (int j = 0; j < d; j++) U[j] = Pv[j] / rho;
+                rs = rho;
+            } else {
+                for (int j = 0; j < d; j++) U[j] = j == 0 ? 1.0 : 0.0;
+                rs = tiny;
+            }
+            double uw = 0.0;
+            for (int j = 0; j < d; j++) uw += U[j] * W[j];
+            hv = k * (rho - R - al) + uw;
+            double uv = 0.0, tv = 0.0;
+            for (int j = 0; j < d; j++) {
+                double tg = (W[j] - uw * U[j]) / rs;
+                g[pos[j]] = k * U[j] + tg;
+                g[spd[j]] = U[j];
+                uv += U[j] * V[j];
+                tv += tg * V[j];
+            }
+            htv = -k * uv - tv;
+        } else { /* half-space: h = n.x - offset */
+            for (int j = 0; j < n; j++) {
+                g[j] = C0[j];
+                hv += C0[j] * x[j];
+            }
+            hv -= Pi[3 * n + 3];
+        }
+        double gg = 0.0;
+        for (int j = 0; j < n; j++) gg += g[j] * g[j];
+        if (!(gg > GRAD_EPS * GRAD_EPS) || !isfinite(gg) || !isfinite(hv) || !isfinite(htv))
+            return 0; /* a vanishing gradient: the Python path (fallback normals) */
+        S->h[i] = hv;
+        S->ht[i] = htv;
+        S->sc[i] = gg; /* |n_i|^2 for now */
+    }
+    /* 2. within influence: xi < 1 - eps */
+    const double lim = 1.0 - S->eps;
+    int p = 0;
+    double hs = INFINITY;
+    for (int i = 0; i < N; i++) { /* xi odd inside (safe.xi_odd): -xi(-h) for h < 0 */
+        double hv = S->h[i];
+        double xv = hv >= 0.0 ? -expm1(-S->pinv * log1p(hv))
+                              : -expm1(-S->pinv * log1p(0.0)) + expm1(-S->pinv * log1p(-hv));
+        if (hv < 0.0) S->h[i] = 0.0; /* h_+ = max(h, 0) from here on */
+        if (xv < lim) {
+            S->id[p] = i;
+            S->xi[p] = xv;
+            p++;
+            if (S->h[i] < hs) hs = S->h[i];
+        }
+    }
+    double *y = S->y;
+    memcpy(y, f, (size_t)n * sizeof(double));
+    if (p == 0) {
+        memcpy(yout, y, (size_t)n * sizeof(double));
+        return 1;
+    }
+    /* 3. normals, rates, weights */
+    double wsum = 0.0;
+    for (int q = 0; q < p; q++) {
+        int i = S->id[q];
+        double gn = sqrt(S->sc[i]);
+        const double *g = S->G + (size_t)i * n;
+        double *nh = S->nh + (size_t)q * n;
+        double av = 0.0;
+        for (int j = 0; j < n; j++) {
+            nh[j] = g[j] / gn;
+            av += nh[j] * f[j];
+        }
+        S->rt[q] = S->rates ? S->ht[i] / gn : 0.0;
+        S->a[q] = av;
+        S->c[q] = gn; /* |n_i|, for the relaxation */
+        double ph = fmin((lim - S->xi[q]) / lim, 1.0);
+        double hp = S->h[i];
+        double wv = hs > 0.0 ? ph * (hs / hp) : (hp > 0.0 ? 0.0 : ph);
+        S->w[q] = wv;
+        S->beta[q] = ph; /* phi for now */
+        wsum += wv;
+    }
+    /* 4. the single-obstacle terms of the approaching obstacles, blended */
+    for (int q = 0; q < p; q++) {
+        int i = S->id[q];
+        double w = S->w[q] / wsum, xv = S->xi[q], av = S->a[q], rt = S->rt[q];
+        double rate = av + rt, scale = fn + fabs(rt);
+        double ph = S->beta[q];
+        S->w[q] = w;
+        S->sc[i] = scale; /* by obstacle from here on */
+        /* the rate bound beta (safe.bound; inside, xi < 0: the outward rate |xi| |r(f)|) */
+        S->beta[q] = xv >= 0.0 ? fmin(0.0, xv * rate) - (1.0 - ph) / ph * scale
+                               : -xv * fabs(rate);
+        if (!(rate < 0.0)) continue;
+        const double *nh = S->nh + (size_t)q * n;
+        double tt = fmin(fmax(rate * (-1.0 / S->band) / scale, 0.0), 1.0);
+        double wt = w * (tt * tt * (3.0 - 2.0 * tt));
+        double eta = 2.0 - fmax(xv, 0.0), cj = -(1.0 - xv) * rt;
+        double qv[64];
+        if (l) {
+            double gl2 = 0.0;
+            for (int j = 0; j < n; j++) gl2 += (nh[j] * S->low[j]) * (nh[j] * S->low[j]);
+            double gL = sqrt(gl2);
+            if (!(gL > S->indep)) continue; /* unreachable: no term (the bound stays) */
+            double qf = 0.0;
+            for (int j = 0; j < n; j++) {
+                qv[j] = nh[j] * S->low[j] / gL;
+                qf += qv[j] * (f[j] * S->low[j]);
+            }
+            double z = (xv * av + cj - (av - gL * qf)) / gL;
+            double cf = wt * (eta - 1.0), cq = w * (z - qf) - wt * (eta - 1.0) * qf;
+            for (int j = 0; j < n; j++) y[j] += cf * (f[j] * S->low[j]) + cq * qv[j];
+        } else {
+            double cf = wt * (eta - 1.0), cq = w * (xv * av + cj - av) - wt * (eta - 1.0) * av;
+            for (int j = 0; j < n; j++) {
+                qv[j] = nh[j];
+                y[j] += cf * f[j] + cq * nh[j];
+            }
+        }
+        if (S->rates) { /* the free rows keep the obstacle's velocity, scaled */
+            double co[64], qc = 0.0;
+            const double *V = S->P + (size_t)i * ps + n;
+            for (int j = 0; j < n; j++) {
+                double cv = S->kind[i] == 0 ? V[j] : (S->kind[i] == 1 ? -rt * nh[j] : 0.0);
+                co[j] = l ? cv * S->low[j] : cv;
+                qc += qv[j] * co[j];
+            }
+            double cw = wt * (1.0 - eta);
+            for (int j = 0; j < n; j++) y[j] += cw * (co[j] - qc * qv[j]);
+        }
+    }
+    /* 5. the relaxed bounds of expanded balls with unequal gains (safe.relax) */
+    if (S->brake) {
+        int bd = S->bd;
+        const int *bp = S->bix, *bs = S->bix + bd;
+        double ys[64], sig = 0.0;
+        for (int j = 0; j < n; j++) ys[j] = 0.0;
+        for (int j = 0; j < bd; j++) {
+            double fu = f[bp[j]], e = fu - S->cdot[j];
+            ys[bp[j]] = fu;
+            ys[bs[j]] = -S->mu * e;
+            sig += e * e;
+        }
+        sig = sqrt(sig);
+        for (int q = 0; q < p; q++) {
+            int i = S->id[q];
+            double hp = S->h[i];
+            if (!S->group[i] || !(hp > 0.0)) continue;
+            const double *nh = S->nh + (size_t)q * n;
+            double rs = S->rt[q], dd = 0.0;
+            for (int j = 0; j < n; j++) rs += nh[j] * ys[j];
+            for (int j = 0; j < bd; j++) dd += nh[bs[j]] * S->c[q] * (x[bs[j]] - S->cdot[j]);
+            double nk = fmax(dd - hp, 0.0);
+            double extra = nk > 0.0 ? nk * sig / hp : 0.0;
+            S->beta[q] = fmin(S->beta[q], rs + extra);
+        }
+    }
+    /* 6. the bound check; the completion only where the blend breaks a bound */
+    int viol = 0;
+    for (int q = 0; q < p; q++) {
+        const double *nh = S->nh + (size_t)q * n;
+        double ry = S->rt[q];
+        for (int j = 0; j < n; j++) ry += nh[j] * y[j];
+        double scale = S->sc[S->id[q]];
+        S->c[q] = S->beta[q] - ry;
+        if (ry < S->beta[q] - S->brtol * scale) viol = 1;
+    }
+    if (viol) { /* safe.complete: unit rows, bounds over the largest shortfall */
+        double sigma = 0.0;
+        for (int q = 0; q < p; q++) {
+            const double *nh = S->nh + (size_t)q * n;
+            double *r = S->rows + (size_t)q * n;
+            double g2 = 0.0;
+            for (int j = 0; j < n; j++) {
+                r[j] = l ? nh[j] * S->low[j] : nh[j];
+                g2 += r[j] * r[j];
+            }
+            double gr = sqrt(g2);
+            if (!(gr > S->row_eps)) return 0; /* a dead row: the Python path */
+            for (int j = 0; j < n; j++) r[j] /= gr;
+            S->c[q] /= gr;
+            if (S->c[q] > sigma) sigma = S->c[q];
+        }
+        if (!(sigma > 0.0) || !isfinite(sigma)) return 0;
+        for (int q = 0; q < p; q++) S->c[q] /= sigma;
+        double *delta = S->bestD;
+        if (Safe_enumerate(S, S->rows, S->c, p, n - l, delta) != 1) return 0;
+        for (int j = 0; j < n; j++) y[j] += l ? delta[j] * sigma * S->low[j] : delta[j] * sigma;
+    }
+    for (int j = 0; j < n; j++)
+        if (!isfinite(y[j])) return 0;
+    memcpy(yout, y, (size_t)n * sizeof(double));
+    return 1;
+}
+
+/* one(x, f, t, out) -> bool: True with the answer in out, False to defer */
+static PyObject *Safe_one(Safe *S, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "one(x, f, t, out)");
+        return NULL;
+    }
+    Py_ssize_t nb = S->n * (Py_ssize_t)sizeof(double);
+    Py_buffer bx, bf, bo;
+    double t = PyFloat_AsDouble(args[2]);
+    if (t == -1.0 && PyErr_Occurred()) return NULL;
+    if (get_buf(args[0], &bx, nb, 0, "x") < 0) return NULL;
+    if (get_buf(args[1], &bf, nb, 0, "f") < 0) {
+        PyBuffer_Release(&bx);
+        return NULL;
+    }
+    if (get_buf(args[3], &bo, nb, 1, "out") < 0) {
+        PyBuffer_Release(&bx);
+        PyBuffer_Release(&bf);
+        return NULL;
+    }
+    int r = Safe_run(S, bx.buf, bf.buf, t, bo.buf);
+    PyBuffer_Release(&bx);
+    PyBuffer_Release(&bf);
+    PyBuffer_Release(&bo);
+    return PyBool_FromLong(r);
+}
+
+static PyMethodDef Safe_methods[] = {
+    {"one", (PyCFunction)(void (*)(void))Safe_one, METH_FASTCALL,
+     "one(x, f, t, out) -> bool: the safe rule at one state (False: not covered, defer)"},
+    {NULL, NULL, 0, NULL},
+};
+
+static PyTypeObject SafeType = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "edsm_qp._native.SafeKernel",
+    .tp_basicsize = sizeof(Safe),
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "The compiled single-state safe rule of one EDSM (edsm_qp/modulation/safe.py).",
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)Safe_init,
+    .tp_dealloc = (destructor)Safe_dealloc,
+    .tp_methods = Safe_methods,
+};
+
 static struct PyModuleDef moduledef = {
     PyModuleDef_HEAD_INIT, "_native",
     "Compiled exact path of edsm_qp's SafetyFilter (rows, normalisation, active-set QP).", -1,
@@ -990,12 +1506,18 @@ static struct PyModuleDef moduledef = {
 
 PyMODINIT_FUNC PyInit__native(void)
 {
-    if (PyType_Ready(&WorkType) < 0) return NULL;
+    if (PyType_Ready(&WorkType) < 0 || PyType_Ready(&SafeType) < 0) return NULL;
     PyObject *m = PyModule_Create(&moduledef);
     if (!m) return NULL;
     Py_INCREF(&WorkType);
     if (PyModule_AddObject(m, "Workspace", (PyObject *)&WorkType) < 0) {
         Py_DECREF(&WorkType);
+        Py_DECREF(m);
+        return NULL;
+    }
+    Py_INCREF(&SafeType);
+    if (PyModule_AddObject(m, "SafeKernel", (PyObject *)&SafeType) < 0) {
+        Py_DECREF(&SafeType);
         Py_DECREF(m);
         return NULL;
     }

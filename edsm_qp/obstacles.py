@@ -921,6 +921,40 @@ class ObstacleSet:
         Ht = -np.einsum("kij,ij->ki", G, self._V) if self._moving else np.zeros(H.shape)
         return H, G, Ht
 
+    def native_table(self) -> tuple[NDArray[np.int32], NDArray[np.int32], FloatArray] | None:
+        """The obstacles packed for the compiled single-state safe rule (``edsm_qp/_native.c``,
+        ``SafeKernel``), or ``None`` if some obstacle is of a kind it does not evaluate.
+
+        Covered: axis-aligned quadric :class:`Ellipsoid` / :class:`Sphere` in linear motion
+        (kind 0), :class:`ExpandedObstacle` (kind 1), :class:`HalfSpace` (kind 2), evaluated
+        by the formulas of their ``_evaluate``.  Returns ``kinds (N,)``, ``ix (N, 2n + 1)`` (an
+        expanded ball's ``d``, position and speed indices) and ``P (N, 3n + 4)`` (centre or
+        normal, velocity, ``1/axes``, then ``R``, ``α``, ``k``, offset).
+        """
+        n, N = self.dim, len(self.obstacles)
+        fast = set(self._fast.tolist())
+        kinds = np.zeros(N, dtype=np.int32)
+        ix = np.zeros((N, 2 * n + 1), dtype=np.int32)
+        P = np.zeros((N, 3 * n + 4))
+        for i, o in enumerate(self.obstacles):
+            if i in fast:
+                e = cast(Ellipsoid, o)
+                P[i, :n], P[i, n:2 * n] = e._c0, e._v0  # type: ignore[attr-defined]
+                P[i, 2 * n:3 * n] = 1.0 / np.asarray(e.axes, dtype=float)
+            elif type(o) is ExpandedObstacle:
+                d = o.center.shape[0]
+                kinds[i] = 1
+                ix[i, 0] = d
+                ix[i, 1:1 + d], ix[i, 1 + d:1 + 2 * d] = o.position, o.speed
+                P[i, :d], P[i, n:n + d] = o.center, o.velocity
+                P[i, 3 * n:3 * n + 3] = o.radius, o.alpha, o.k
+            elif type(o) is HalfSpace:
+                kinds[i] = 2
+                P[i, :n], P[i, 3 * n + 3] = o.normal, o.offset
+            else:
+                return None
+        return kinds, ix, P
+
     def fallback_normals(self) -> FloatArray:
         """``(N, n)`` unit directions used where a gradient vanishes."""
         if not self.obstacles:

@@ -108,6 +108,27 @@ def _obstacles(name: str) -> tuple[list[Any], dict[str, Any], float]:
                ExpandedObstacle([-1.2, 0.3, 0.0], 0.9, k=0.6, velocity=vel),
                ExpandedObstacle([0.0, -1.3, 0.8], 0.7, k=1.1, alpha=0.05, velocity=vel)]
         return obs, {"upper": (0, 1, 2), "scaling": power(3.0)}, 0.4
+    if name == "6d-twelve-balls-unequal":  # the vehicle scene of the benchmark, gains per ball
+        C = rng.normal(size=(12, 3)) * 2.0
+        obs = [ExpandedObstacle(c, float(rng.uniform(0.3, 0.7)), k=float(rng.uniform(0.5, 4.0)),
+                                alpha=float(rng.uniform(0.0, 0.1))) for c in C]
+        return obs, {"upper": (0, 1, 2)}, 0.0
+    if name == "6d-forest-moving":  # balls on [p; v] and columns on (x, y) only (two groups),
+        # equal gains, one ball moving, power(2)
+        obs = [ExpandedObstacle(rng.normal(size=3) * 1.2, float(rng.uniform(0.2, 0.4)), k=4.0,
+                                alpha=0.09, velocity=[0.2, -0.1, 0.0] if i == 0 else None)
+               for i in range(6)]
+        obs += [ExpandedObstacle(rng.normal(size=2) * 1.2, float(rng.uniform(0.1, 0.2)), k=4.0,
+                                 alpha=0.09, position=[0, 1], speed=[3, 4], dim=6)
+                for _ in range(4)]
+        return obs, {"upper": (0, 1, 2), "scaling": power(2.0)}, 0.3
+    if name == "2d-sample-time":  # the zero-order hold's floors: the kernel does not cover it
+        return ([Sphere([2.0, 0.0], 1.0), Sphere([0.0, 2.5], 1.0), Sphere([-2.0, -1.0], 0.7)],
+                {"sample_time": 0.05}, 0.0)
+    if name == "3d-extreme-scales":  # |f| from 1e-250 to 1e250: the kernel defers outside
+        # [SCALE_LO, SCALE_HI], the scaled Python path answers
+        return ([Sphere([2.0, 0.0, 0.0], 1.0), Sphere([0.0, 2.2, 0.0], 0.9),
+                 HalfSpace([0.0, 0.0, 1.0], -1.5)], {}, 0.0)
     if name == "3d-halfspace-and-sphere":
         return ([HalfSpace([0.0, 0.0, 1.0], -1.0), Sphere([2.0, 0.0, 0.0], 1.0),
                  Sphere([0.0, 2.2, -0.2], 0.9)], {}, 0.0)
@@ -119,6 +140,7 @@ SCENES = (
     "3d-m1-static", "3d-m2-on-a-ray", "2d-moving-m1", "4d-upper-moving", "2d-upper-unreachable",
     "2d-biased", "4d-biased-upper", "4d-biased-side-moving", "4d-expanded-balls",
     "3d-halfspace-and-sphere", "4d-expanded-unequal-gains", "6d-expanded-common-velocity",
+    "6d-twelve-balls-unequal", "6d-forest-moving", "2d-sample-time", "3d-extreme-scales",
 )
 
 
@@ -195,6 +217,27 @@ def _scene(name: str, selection: str) -> tuple[EDSM, np.ndarray, np.ndarray, flo
         Xe = np.hstack([p, v])
         Fe = np.hstack([v, rng.normal(size=(12, 2)) * 2.0])
         X, F = np.vstack([X, Xe]), np.vstack([F, Fe])
+    if name == "3d-extreme-scales":
+        X = np.vstack([X, X[:10]])
+        F = np.vstack([F, F[:10]])
+        F[-10:-5] *= 1e250
+        F[-5:] *= 1e-250
+    if name in ("6d-twelve-balls-unequal", "6d-forest-moving"):
+        # positions near a ball (some inside its expanded radius or with h < 0), velocities
+        # towards it: the terms, the tail band, the relaxation and the completion bind
+        rng = np.random.default_rng(6)
+        balls = [o for o in obs if o.center.shape[0] == 3]
+        K = 40
+        i = rng.integers(len(balls), size=K)
+        C = np.array([balls[j].center_at(t) for j in i])
+        R = np.array([balls[j].radius for j in i])
+        u = rng.normal(size=(K, 3))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        p = C + u * (R[:, None] + rng.uniform(0.02, 0.8, (K, 1)))
+        v = -u * rng.uniform(0.0, 3.0, (K, 1)) + rng.normal(size=(K, 3)) * 0.5
+        Xe = np.hstack([p, v])
+        Fe = np.hstack([v, -2.0 * (p - 2.5) - 3.0 * v])
+        X, F = np.vstack([X, Xe]), np.vstack([F, Fe])
     if name in ("4d-expanded-unequal-gains", "6d-expanded-common-velocity"):
         # between the balls, moving fast towards the stiffest (the relaxation binds), some
         # starts inside an expanded radius (b < 0: the bound stays strict near its surface)
@@ -215,11 +258,12 @@ def _scene(name: str, selection: str) -> tuple[EDSM, np.ndarray, np.ndarray, flo
 
 
 # -- the paper's rule ---------------------------------------------------------------------------
+PAPER_SCENES = tuple(s for s in SCENES if s != "2d-sample-time")  # sample_time: safe only
 PAPER_CASES = {
-    "reference": SCENES,
-    "one": SCENES,
-    "batch": SCENES,
-    "matrix": SCENES,
+    "reference": PAPER_SCENES,
+    "one": PAPER_SCENES,
+    "batch": PAPER_SCENES,
+    "matrix": PAPER_SCENES,
 }
 
 
@@ -252,6 +296,7 @@ SAFE_CASES = {
     "batch": SCENES,
     "batch_general": SCENES,
     "lean_batch": SCENES,
+    "native_one": SCENES,
 }
 
 
@@ -279,9 +324,10 @@ def test_safe_path_equals_reference(name):
         st = e._cfg
         Y = path(st, X, F, t)
         Y_ref = safe.PATHS["reference"](st, X, F, t)
-        rows = np.all(np.isfinite(Y), axis=1)  # the lean adapters: NaN where they decline
+        # the lean and native adapters: NaN where they decline
+        rows = np.all(np.isfinite(Y), axis=1)
         applied += int(rows.sum())
-        if not name.startswith("lean"):
+        if not name.startswith(("lean", "native")):
             assert rows.all(), (scene, np.flatnonzero(~rows))
         ok = _rows_close(Y[rows], Y_ref[rows], _safe_tolerance(st, X, F, t)[rows])
         assert ok.all(), (scene, np.flatnonzero(rows)[~ok], Y[rows][~ok], Y_ref[rows][~ok])
@@ -389,7 +435,8 @@ def test_the_scenes_reach_the_rare_branches():
         ("zero_grad", "inside", "on_surface", "tail", "completed", "infeasible",
          "unreachable_safe", "dependent", "unreachable_paper", "two_rows", "lean_one",
          "lean_one_declined", "lean_batch", "lean_batch_declined", "moving", "upper",
-         "biased", "relaxed", "tail_band"), 0)
+         "biased", "relaxed", "tail_band", "native", "native_declined", "native_inside",
+         "native_completed", "native_relaxed"), 0)
     for scene in SCENES:
         e, X, F, t = _scene(scene, "safe")
         st = e._cfg
@@ -409,8 +456,17 @@ def test_the_scenes_reach_the_rare_branches():
             Hh, G, Ht = st.oset.evaluate_batch(x[None], t)
             gn = np.maximum(np.linalg.norm(G[0], axis=1), 1e-300)  # the centre: gradient 0
             rf = (G[0] @ f + Ht[0]) / gn
-            sg = safe.tail_weight(rf, np.linalg.norm(f) + np.abs(Ht[0]) / gn)
+            with np.errstate(over="ignore"):  # |f| = inf for the largest f: sg = 0, fine
+                sg = safe.tail_weight(rf, np.linalg.norm(f) + np.abs(Ht[0]) / gn)
             seen["tail_band"] += bool((info.influence & (sg > 0.0) & (sg < 1.0)).any())
+        nat = np.all(np.isfinite(safe.PATHS["native_one"](st, X, F, t)), axis=1)
+        seen["native"] += int(nat.sum())
+        seen["native_declined"] += int((~nat).sum())
+        for x, f in zip(X[nat], F[nat]):
+            _, info = safe.reference(st, x, f, t)
+            seen["native_inside"] += bool((info.h < 0).any())
+            seen["native_completed"] += info.completed
+            seen["native_relaxed"] += bool(info.relaxed)
         if st.lean and not st.rates:
             lean1 = np.all(np.isfinite(safe.PATHS["lean_one"](st, X, F, t)), axis=1)
             leanb = np.all(np.isfinite(safe.PATHS["lean_batch"](st, X, F, t)), axis=1)
@@ -418,6 +474,8 @@ def test_the_scenes_reach_the_rare_branches():
             seen["lean_one_declined"] += int((~lean1).sum())
             seen["lean_batch"] += int(leanb.sum())
             seen["lean_batch_declined"] += int((~leanb).sum())
+        if scene not in PAPER_SCENES:
+            continue
         ep, X, F, t = _scene(scene, "nearest")
         w = paper.run(ep._cfg, X, F, t, matrix=False, explicit=True)
         seen["dependent"] += int(w.dependent.any(axis=1).sum())

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -194,6 +195,11 @@ class Settings:
     hold
         The zero-order hold of ``sample_time`` (:mod:`edsm_qp.modulation.hold`); ``None``:
         continuous time.
+    native
+        The compiled single-state safe rule built from these settings
+        (:func:`edsm_qp.modulation.safe.native_kernel`): ``None`` until the safe rule's first
+        single-state call fills it in (:func:`edsm_qp.modulation.safe.kernel`), then the kernel,
+        or ``False`` where it does not cover the settings.
     """
 
     oset: ObstacleSet
@@ -214,6 +220,7 @@ class Settings:
     rates: bool
     brake: Brake | None = None
     hold: Hold | None = None
+    native: Any = None
 
 
 def orthogonal_residual(Q: FloatArray, v: FloatArray) -> FloatArray:

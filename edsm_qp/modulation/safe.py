@@ -72,10 +72,11 @@ no NaN and no numpy warning; an answer past the float range is shrunk along its 
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -85,8 +86,13 @@ from ..constants import GRAD_EPS
 from ..scaling import ScaleFactors
 from . import hold
 from .common import Brake, Settings, bias_direction_lower, unit_normals
+from .ldp import ENUM_TOL, ldp_batch
 from .ldp import PATHS as LDP_PATHS
-from .ldp import ldp_batch
+
+try:  # the optional compiled extension (setup.py): the single-state path "native_one"
+    _native: Any = importlib.import_module("edsm_qp._native")
+except ImportError:  # pragma: no cover - built without a C compiler
+    _native = None
 
 __all__ = [
     "BOUND_RTOL",
@@ -106,6 +112,8 @@ __all__ = [
     "inverse_distance",
     "lean_batch",
     "lean_one",
+    "kernel",
+    "native_kernel",
     "reference",
     "relax",
     "tail_weight",
@@ -448,8 +456,18 @@ def fast_one(
 ) -> FloatArray:
     """One state; same mathematics as :func:`reference` (tested equal), no explicit ``H``.
 
-    ``lean=False`` skips :func:`lean_one` (the tests reach the general path with it); ``inv``
-    (internal) is the power of two ``f`` was already scaled by (:data:`SCALE_LO`)."""
+    The compiled kernel (:func:`native_kernel`) answers first where it covers the settings and
+    the state; it defers (and this function's general path answers) otherwise.
+    ``lean=False`` skips the kernel and :func:`lean_one` (the tests reach the general path with
+    it); ``inv`` (internal) is the power of two ``f`` was already scaled by (:data:`SCALE_LO`).
+    """
+    nk = st.native
+    if nk is None:
+        nk = kernel(st)
+    if nk and lean and inv == 1.0:
+        out = np.empty(st.dim)
+        if nk.one(x, f, t, out):
+            return out
     if inv == 1.0:
         fn = math.hypot(*f.tolist())  # inf on overflow, no warning
         if not (SCALE_LO <= fn <= SCALE_HI or fn == 0.0):
@@ -577,6 +595,55 @@ def _hold_finish(
     if np.any(r_y < beta - tol):
         y = _complete(st, y, nh, beta - r_y)
     return y
+
+
+def native_kernel(st: Settings) -> Any:
+    """The compiled single-state safe rule (``SafeKernel`` of ``edsm_qp/_native.c``) for these
+    settings, or ``None`` where it does not cover them.
+
+    Covered: continuous time (no ``sample_time``), orthogonal free vectors, :func:`power
+    <edsm_qp.power>` scaling (the default), state dimension at most 64, and obstacles the set
+    packs (:meth:`~edsm_qp.obstacles.ObstacleSet.native_table`: axis-aligned quadrics in linear
+    motion, expanded balls, half-spaces).  It computes :func:`fast_one`'s general path — each
+    obstacle evaluated once, the terms, the blend, the bounds (relaxed, :func:`relax`), and the
+    completion by :func:`~.ldp.ldp_batch`'s enumeration only where the blend breaks a bound —
+    and defers (returns ``False``) on a state inside or on a vanishing gradient, ``|f|``
+    outside ``[SCALE_LO, SCALE_HI]``, incompatible bounds, a dead completion row, more than
+    4096 candidate active sets or any non-finite number, where the Python path answers.
+    """
+    sc = st.scaling
+    if (_native is None or st.hold is not None or st.beta is not None or st.dim > 64
+            or not sc.eta_is_two_minus_xi or not sc.power_inv > 0.0):
+        return None
+    table = st.oset.native_table()
+    if table is None:
+        return None
+    kinds, ix, P = table
+    bk = st.brake
+    N = len(kinds)
+    group = np.zeros(N, dtype=np.int32)
+    bix = np.zeros(0, dtype=np.int32)
+    cdot = np.zeros(0)
+    if bk is not None:
+        group = bk.group.astype(np.int32)
+        bix = np.array(list(bk.position) + list(bk.speed), dtype=np.int32)
+        cdot = np.array(bk.cdot, dtype=float)
+    params = np.array([sc.power_inv, st.influence_eps, st.indep_tol, BOUND_RTOL, TAIL_BAND,
+                       ROW_EPS, ENUM_TOL, SCALE_LO, SCALE_HI, bk.mu if bk is not None else 0.0,
+                       float(st.rates), float(bk is not None)])
+    return _native.SafeKernel(st.dim, N, len(st.upper), kinds, ix, P,
+                              np.ascontiguousarray(st.lowmask, dtype=float), params, group, bix,
+                              cdot)
+
+
+def kernel(st: Settings) -> Any:
+    """:attr:`Settings.native <edsm_qp.modulation.common.Settings.native>`, built on first use
+    (:func:`native_kernel`; ``False`` where it does not cover the settings)."""
+    nk = st.native
+    if nk is None:
+        nk = native_kernel(st)
+        object.__setattr__(st, "native", nk if nk is not None else False)  # once per EDSM
+    return st.native
 
 
 def lean_one(
@@ -799,13 +866,30 @@ def _one_general_path(st: Settings, X: FloatArray, F: FloatArray, t: float) -> F
     return np.array([fast_one(st, x, f, t, lean=False) for x, f in zip(X, F)]).reshape(X.shape)
 
 
+def _native_one_path(st: Settings, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
+    """Adapter: the compiled kernel (:func:`native_kernel`) alone; NaN rows where it defers
+    (or does not cover the settings)."""
+    Y = np.full(X.shape, np.nan)
+    nk = kernel(st)
+    if not nk:
+        return Y
+    out = np.empty(X.shape[1])
+    for k, (x, f) in enumerate(zip(X, F)):
+        if nk.one(np.ascontiguousarray(x), np.ascontiguousarray(f), float(t), out):
+            Y[k] = out
+    return Y
+
+
 def _lean_one_path(st: Settings, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
     """Adapter: :func:`lean_one` alone; NaN rows where it does not apply (it declines, or the
-    settings, a vanishing gradient or a state inside exclude it)."""
+    settings, a vanishing gradient, a state inside or ``|f|`` outside ``[SCALE_LO, SCALE_HI]``
+    — :func:`fast_one` scales such a state first — exclude it)."""
     Y = np.full(X.shape, np.nan)
     if not st.lean or st.rates:
         return Y
     for k, (x, f) in enumerate(zip(X, F)):
+        if exponents(f[None, :])[0]:
+            continue
         h, G, _ = st.oset.evaluate_one(x, t)
         gn2 = np.einsum("ij,ij->i", G, G)
         hmin = float(h.min())
@@ -822,12 +906,14 @@ def _batch_general_path(st: Settings, X: FloatArray, F: FloatArray, t: float) ->
 
 
 def _lean_batch_path(st: Settings, X: FloatArray, F: FloatArray, t: float) -> FloatArray:
-    """Adapter: :func:`lean_batch` alone; NaN rows where it flags ``ok = False``."""
+    """Adapter: :func:`lean_batch` alone; NaN rows where it flags ``ok = False`` or ``|f|``
+    lies outside ``[SCALE_LO, SCALE_HI]`` (:func:`fast_batch` scales such rows first)."""
     if not st.lean or st.rates:
         return np.full(X.shape, np.nan)
     Hh, Gr, _ = st.oset.evaluate_batch(X, t)
-    Y, ok = lean_batch(st, F, Hh, Gr)
-    Y[~ok] = np.nan
+    with np.errstate(over="ignore", invalid="ignore"):  # the rows dropped below
+        Y, ok = lean_batch(st, F, Hh, Gr)
+    Y[~ok | (exponents(F) != 0)] = np.nan
     return Y
 
 
@@ -838,6 +924,7 @@ PATHS: dict[str, Callable[[Settings, FloatArray, FloatArray, float], FloatArray]
     "one": _one_path,
     "one_general": _one_general_path,
     "lean_one": _lean_one_path,
+    "native_one": _native_one_path,
     "batch": fast_batch,
     "batch_general": _batch_general_path,
     "lean_batch": _lean_batch_path,
