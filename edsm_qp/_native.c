@@ -1000,9 +1000,9 @@ static PyTypeObject WorkType = {
 typedef struct {
     PyObject_HEAD
     int n, N, l, rates, brake, bd, ps, is;
-    int *kind, *ix, *group, *bix, *id, *cmb;
-    double *P, *low, *cdot;
-    double pinv, eps, indep, brtol, band, row_eps, enum_tol, slo, shi, mu;
+    int *kind, *ix, *group, *bix, *id, *cmb, *warm, nwarm;
+    double *P, *low, *cdot, *Q, *cs;
+    double pinv, eps, indep, brtol, band, row_eps, enum_tol, slo, shi, mu, hcut;
     double *h, *G, *ht, *xi, *nh, *rt, *a, *w, *sc, *beta, *y, *rows, *c, *D, *bestD, *M, *lam;
 } Safe;
 
@@ -1017,6 +1017,9 @@ static void Safe_dealloc(Safe *S)
     free(S->bix);
     free(S->id);
     free(S->cmb);
+    free(S->warm);
+    free(S->Q);
+    free(S->cs);
     Py_TYPE(S)->tp_free((PyObject *)S);
 }
 
@@ -1040,7 +1043,7 @@ static int copy_int(PyObject *o, int **dst, Py_ssize_t count, const char *name)
  *   ix (N, 2n + 1) int32: d, the d position indices, the d speed indices (expanded balls);
  *   P (N, 3n + 4): centre / normal, velocity, 1/axes, then R, alpha, k, offset;
  *   params: power_inv, eps, indep_tol, BOUND_RTOL, TAIL_BAND, ROW_EPS, ENUM_TOL, SCALE_LO,
- *           SCALE_HI, mu, rates, brake;
+ *           SCALE_HI, mu, rates, brake, hcut (h >= hcut: certainly out of influence);
  *   group (N,) int32, bix (2 bd,) int32, cdot (bd,): the Brake (bd = 0: none). */
 static int Safe_init(Safe *S, PyObject *args, PyObject *kwds)
 {
@@ -1059,9 +1062,9 @@ static int Safe_init(Safe *S, PyObject *args, PyObject *kwds)
     S->l = l;
     S->ps = 3 * n + 4;
     S->is = 2 * n + 1;
-    double par[12];
+    double par[13];
     Py_buffer v;
-    if (get_buf(oq, &v, 12 * (Py_ssize_t)sizeof(double), 0, "params") < 0) return -1;
+    if (get_buf(oq, &v, 13 * (Py_ssize_t)sizeof(double), 0, "params") < 0) return -1;
     memcpy(par, v.buf, sizeof(par));
     PyBuffer_Release(&v);
     S->pinv = par[0];
@@ -1076,6 +1079,7 @@ static int Safe_init(Safe *S, PyObject *args, PyObject *kwds)
     S->mu = par[9];
     S->rates = par[10] != 0.0;
     S->brake = par[11] != 0.0;
+    S->hcut = par[12];
     Py_buffer vb;
     if (PyObject_GetBuffer(oc, &vb, PyBUF_C_CONTIGUOUS) < 0) return -1;
     S->bd = (int)(vb.len / (Py_ssize_t)sizeof(double));
@@ -1100,7 +1104,11 @@ static int Safe_init(Safe *S, PyObject *args, PyObject *kwds)
     }
     S->id = calloc((size_t)N + 1, sizeof(int));
     S->cmb = calloc((size_t)n + 1, sizeof(int));
-    if (!S->id || !S->cmb) {
+    S->warm = calloc((size_t)n + 1, sizeof(int));
+    S->nwarm = 0;
+    S->Q = calloc((size_t)N * (size_t)N + 1, sizeof(double));
+    S->cs = calloc((size_t)N + 1, sizeof(double));
+    if (!S->id || !S->cmb || !S->warm || !S->Q || !S->cs) {
         PyErr_NoMemory();
         return -1;
     }
@@ -1148,9 +1156,56 @@ static double lu_solve(double *A, double *b, int s)
     return det;
 }
 
+/* One candidate active set cm[0..s) of Safe_enumerate (Gram matrix Q of the scaled rows, cs
+ * the scaled bounds): 0 rejected (singular, a negative multiplier, a broken row: the tests of
+ * ldp.ldp_batch), 1 accepted (delta in S->D, |delta|^2 in *nrm), 2 accepted with a margin (every
+ * multiplier above 1e-9, every other row met by 1e-9 (1 + |c|) more than its bound: the KKT
+ * point of the strictly convex problem, found exactly, so no other set can be better). */
+static int Safe_candidate(Safe *S, const double *R, const double *Q, const double *cs, int p,
+                          int s, const int *cm, double scale, double *nrm)
+{
+    int n = S->n;
+    double *M = S->M, *lam = S->lam, *D = S->D;
+    double gram = 1.0;
+    for (int i = 0; i < s; i++) {
+        for (int j = 0; j < s; j++) M[i * s + j] = Q[cm[i] * p + cm[j]];
+        gram *= M[i * s + i];
+        lam[i] = cs[cm[i]];
+    }
+    double det = lu_solve(M, lam, s);
+    if (!(det > S->enum_tol * fmax(gram, TINY))) return 0;
+    int strict = 1;
+    for (int i = 0; i < s; i++) {
+        if (!(lam[i] >= -S->enum_tol)) return 0;
+        if (!(lam[i] > 1e-9)) strict = 0;
+    }
+    for (int k = 0; k < n; k++) D[k] = 0.0;
+    for (int i = 0; i < s; i++) {
+        const double *ri = R + (size_t)cm[i] * n;
+        for (int k = 0; k < n; k++) D[k] += lam[i] * (ri[k] / scale);
+    }
+    for (int r = 0; r < p; r++) {
+        const double *rr = R + (size_t)r * n;
+        double v = 0.0;
+        for (int k = 0; k < n; k++) v += (rr[k] / scale) * D[k];
+        double tol = 1e-9 * (1.0 + fabs(cs[r]));
+        if (!(v >= cs[r] - tol)) return 0;
+        int on = 0;
+        for (int i = 0; i < s; i++) on |= cm[i] == r;
+        if (!on && !(v > cs[r] + tol)) strict = 0;
+    }
+    double v = 0.0;
+    for (int k = 0; k < n; k++) v += D[k] * D[k];
+    *nrm = v;
+    return 1 + strict;
+}
+
 /* ldp.ldp_batch for one problem: rows R (p, n) (unit), c (p,) (max 1); the least-norm delta
- * over every active set of at most `rank` rows.  Returns 1 (found, delta in out), 0 (none:
- * incompatible bounds or round-off; the caller defers), -1 (too many candidate sets). */
+ * over every active set of at most `rank` rows (its tests, its order).  The active set of
+ * the previous call (S->warm, by obstacle) is tried first, and the search stops at a set
+ * accepted with a margin (Safe_candidate: the exact optimum, which the enumeration would
+ * return too).  Returns 1 (found, delta in out), 0 (none: incompatible bounds or round-off;
+ * the caller defers), -1 (more than 4096 candidate sets). */
 static int Safe_enumerate(Safe *S, const double *R, const double *c, int p, int rank,
                           double *out)
 {
@@ -1166,49 +1221,43 @@ static int Safe_enumerate(Safe *S, const double *R, const double *c, int p, int 
     for (int i = 0; i < p * n; i++) scale = fmax(scale, fabs(R[i]));
     for (int i = 0; i < p; i++) scale = fmax(scale, fmax(c[i], 0.0));
     if (!(scale > 0.0)) scale = 1.0;
-    double best = INFINITY;
-    int *cm = S->cmb;
-    double *M = S->M, *lam = S->lam, *D = S->D;
+    double *Q = S->Q, *cs = S->cs;
+    for (int i = 0; i < p; i++) {
+        cs[i] = c[i] / scale;
+        for (int j = 0; j <= i; j++) {
+            const double *ri = R + (size_t)i * n, *rj = R + (size_t)j * n;
+            double v = 0.0;
+            for (int k = 0; k < n; k++) v += (ri[k] / scale) * (rj[k] / scale);
+            Q[i * p + j] = Q[j * p + i] = v;
+        }
+    }
+    double best = INFINITY, nrm;
+    int *cm = S->cmb, bs = 0;
+    /* warm start: the previous call's active set, where its obstacles are all rows now */
+    int sw = 0;
+    for (int i = 0; i < S->nwarm; i++)
+        for (int q = 0; q < p; q++)
+            if (S->id[q] == S->warm[i]) cm[sw++] = q;
+    if (sw == S->nwarm && sw >= 1 && sw <= smax) {
+        int r = Safe_candidate(S, R, Q, cs, p, sw, cm, scale, &nrm);
+        if (r == 2) {
+            memcpy(out, S->D, (size_t)n * sizeof(double));
+            return 1;
+        }
+    }
     for (int s = 1; s <= smax; s++) {
         for (int i = 0; i < s; i++) cm[i] = i;
         for (;;) {
-            /* Gram matrix of the candidate rows, in the units of ldp_batch (/scale) */
-            double gram = 1.0;
-            for (int i = 0; i < s; i++) {
-                const double *ri = R + (size_t)cm[i] * n;
-                for (int j = 0; j < s; j++) {
-                    const double *rj = R + (size_t)cm[j] * n;
-                    double v = 0.0;
-                    for (int k = 0; k < n; k++) v += (ri[k] / scale) * (rj[k] / scale);
-                    M[i * s + j] = v;
-                }
-                gram *= M[i * s + i];
-                lam[i] = c[cm[i]] / scale;
+            int r = Safe_candidate(S, R, Q, cs, p, s, cm, scale, &nrm);
+            if (r == 2 || (r && nrm < best)) {
+                best = nrm;
+                bs = s;
+                memcpy(out, S->D, (size_t)n * sizeof(double));
+                for (int i = 0; i < s; i++) S->warm[i] = S->id[cm[i]];
             }
-            double det = lu_solve(M, lam, s);
-            int ok = det > S->enum_tol * fmax(gram, TINY);
-            for (int i = 0; ok && i < s; i++) ok = lam[i] >= -S->enum_tol;
-            if (ok) {
-                for (int k = 0; k < n; k++) D[k] = 0.0;
-                for (int i = 0; i < s; i++) {
-                    const double *ri = R + (size_t)cm[i] * n;
-                    for (int k = 0; k < n; k++) D[k] += lam[i] * (ri[k] / scale);
-                }
-                for (int r = 0; ok && r < p; r++) {
-                    const double *rr = R + (size_t)r * n;
-                    double v = 0.0;
-                    for (int k = 0; k < n; k++) v += (rr[k] / scale) * D[k];
-                    double cs = c[r] / scale;
-                    ok = v >= cs - 1e-9 * (1.0 + fabs(cs));
-                }
-                if (ok) {
-                    double nrm = 0.0;
-                    for (int k = 0; k < n; k++) nrm += D[k] * D[k];
-                    if (nrm < best) {
-                        best = nrm;
-                        memcpy(out, D, (size_t)n * sizeof(double));
-                    }
-                }
+            if (r == 2) { /* the optimum, with a margin: nothing can be better */
+                S->nwarm = s;
+                return 1;
             }
             /* next combination (lexicographic, as itertools.combinations) */
             int i = s - 1;
@@ -1218,6 +1267,7 @@ static int Safe_enumerate(Safe *S, const double *R, const double *c, int p, int 
             for (int j = i + 1; j < s; j++) cm[j] = cm[j - 1] + 1;
         }
     }
+    S->nwarm = isfinite(best) ? bs : 0;
     return isfinite(best) ? 1 : 0;
 }
 
@@ -1301,6 +1351,7 @@ static int Safe_run(Safe *S, const double *x, const double *f, double t, double 
     double hs = INFINITY;
     for (int i = 0; i < N; i++) { /* xi odd inside (safe.xi_odd): -xi(-h) for h < 0 */
         double hv = S->h[i];
+        if (hv >= S->hcut) continue; /* far out of influence: xi >= 1 - eps, no xi needed */
         double xv = hv >= 0.0 ? -expm1(-S->pinv * log1p(hv))
                               : -expm1(-S->pinv * log1p(0.0)) + expm1(-S->pinv * log1p(-hv));
         if (hv < 0.0) S->h[i] = 0.0; /* h_+ = max(h, 0) from here on */

@@ -483,3 +483,85 @@ def test_the_scenes_reach_the_rare_branches():
         seen["two_rows"] += int((w.nsel >= 2).sum())
     missing = [k for k, v in seen.items() if v == 0]
     assert not missing, (missing, seen)
+
+
+# -- the compiled kernel on seeded random scenes ------------------------------------------------
+def _random_kernel_scene(rng: np.random.Generator) -> tuple[EDSM, np.ndarray, np.ndarray, float]:
+    """A random scene of a kind the kernel covers: 2-D/3-D quadrics (moving or not, a half-space
+    sometimes) or 4-D/6-D expanded balls (``upper`` = positions, gains, radii, margins and
+    centre velocities per ball); ``power(ρ)`` and ``ε`` per scene; states near a surface
+    heading in (some inside), the nominal field's magnitude from 1e-3 to 1e3."""
+    kind = rng.integers(2)
+    t = float(rng.uniform(0.0, 1.0))
+    N = int(rng.integers(1, 9))
+    kw: dict[str, Any] = {"scaling": power(float(rng.uniform(0.3, 4.0))),
+                          "influence_eps": float(10.0 ** rng.uniform(-8, -2))}
+    if kind == 0:
+        n = int(rng.integers(2, 4))
+        obs: list[Any] = []
+        for _ in range(N):
+            vel = rng.normal(size=n) * 0.5 if rng.random() < 0.3 else None
+            obs.append(Ellipsoid(rng.normal(size=n) * 2.0, rng.uniform(0.3, 1.2, n),
+                                 velocity=vel))
+        if rng.random() < 0.3:
+            u = rng.normal(size=n)
+            obs.append(HalfSpace(u / np.linalg.norm(u), float(rng.uniform(-4.0, -2.0))))
+        d = n
+    else:
+        d = int(rng.integers(2, 4))
+        n = 2 * d
+        common = rng.random() < 0.5  # one centre velocity (the relaxation's Brake) or per ball
+        cv = rng.normal(size=d) * 0.3
+        obs = [ExpandedObstacle(rng.normal(size=d) * 1.5, float(rng.uniform(0.2, 0.7)),
+                                k=float(rng.uniform(0.3, 5.0)), alpha=float(rng.uniform(0, 0.1)),
+                                velocity=cv if common else rng.normal(size=d) * 0.3)
+               for _ in range(N)]
+        kw["upper"] = tuple(range(d))
+    e = EDSM(obs, **kw)
+    K = 4
+    X = np.empty((K, n))
+    F = np.empty((K, n))
+    for k in range(K):
+        o = obs[int(rng.integers(N))]  # a ball or an ellipsoid (the half-space comes last)
+        u = rng.normal(size=d)
+        u /= np.linalg.norm(u)
+        c = np.asarray(o.center_at(t))[:d] if hasattr(o, "center_at") else np.zeros(d)
+        reach = float(np.max(getattr(o, "axes", [getattr(o, "radius", 1.0)])))
+        p = c + u * reach * rng.uniform(0.9, 2.0)
+        if kind == 0:
+            X[k] = p
+            F[k] = (c - p) * rng.uniform(0.3, 2.0) + rng.normal(size=n) * 0.5
+        else:
+            v = -u * rng.uniform(0.0, 3.0) + rng.normal(size=d) * 0.5
+            X[k] = np.concatenate([p, v])
+            F[k] = np.concatenate([v, rng.normal(size=d) * 2.0])
+        F[k] *= 10.0 ** rng.uniform(-3, 3)
+    return e, X, F, t
+
+
+def test_native_equals_reference_on_random_scenes():
+    """The kernel against the reference on 300 seeded random scenes (1,200 states; seeds of
+    this test only, base 27_271): every answer it gives equals the reference's, and it answers
+    the states the loops meet (inside, completed, relaxed bounds, moving obstacles)."""
+    seen = dict.fromkeys(("answered", "declined", "completed", "relaxed", "inside", "moving"), 0)
+    for s in range(300):
+        rng = np.random.default_rng(27_271 + s)
+        e, X, F, t = _random_kernel_scene(rng)
+        st = e._cfg
+        assert safe.kernel(st), s
+        Y = safe.PATHS["native_one"](st, X, F, t)
+        for k in range(len(X)):
+            y_ref, info = safe.reference(st, X[k], F[k], t)
+            if not np.all(np.isfinite(Y[k])):
+                seen["declined"] += 1
+                continue
+            seen["answered"] += 1
+            seen["completed"] += info.completed
+            seen["relaxed"] += bool(info.relaxed)
+            seen["inside"] += bool((info.h < 0).any())
+            seen["moving"] += st.rates
+            rel = 1e-6 if info.infeasible else 1e-9 if info.completed else 1e-12
+            ok = _rows_close(Y[k][None], y_ref[None], np.array([rel]))
+            assert ok.all(), (s, k, Y[k], y_ref)
+    assert seen["answered"] >= 1000, seen
+    assert min(v for k, v in seen.items() if k != "declined") >= 20, seen

@@ -630,10 +630,19 @@ def native_kernel(st: Settings) -> Any:
         cdot = np.array(bk.cdot, dtype=float)
     params = np.array([sc.power_inv, st.influence_eps, st.indep_tol, BOUND_RTOL, TAIL_BAND,
                        ROW_EPS, ENUM_TOL, SCALE_LO, SCALE_HI, bk.mu if bk is not None else 0.0,
-                       float(st.rates), float(bk is not None)])
+                       float(st.rates), float(bk is not None), _influence_cut(st)])
     return _native.SafeKernel(st.dim, N, len(st.upper), kinds, ix, P,
                               np.ascontiguousarray(st.lowmask, dtype=float), params, group, bix,
                               cdot)
+
+
+def _influence_cut(st: Settings) -> float:
+    """A barrier value beyond which :func:`power <edsm_qp.power>`'s ``ξ`` is certainly at least
+    ``1 - ε`` (out of influence; the kernel then skips ``ξ``): twice the exact boundary
+    ``ε^{-ρ} - 1``, plus one (``inf`` where that overflows)."""
+    with np.errstate(over="ignore"):
+        cut = 2.0 * float(np.power(st.influence_eps, -1.0 / st.scaling.power_inv)) + 1.0
+    return cut if math.isfinite(cut) else math.inf
 
 
 def kernel(st: Settings) -> Any:
