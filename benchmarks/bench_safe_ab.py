@@ -1,5 +1,5 @@
 """Side-by-side timing of the safe rule's call in two checkouts (issue 23: unequal gains and
-the tail blend must cost at most 1.3x).
+the tail blend must cost at most 1.3x; issue 27: the compiled single-state kernel).
 
 Usage::
 
@@ -7,7 +7,8 @@ Usage::
 
 Each round runs a fresh worker process per tree (the trees alternating, so machine load hits
 both alike); a worker times ``EDSM.modulate`` on one state — 2-D among 5 spheres, 6-D among 12
-static expanded balls with equal gains and with unequal gains — and on a batch of 256 states,
+static expanded balls with equal gains and with unequal gains, 6-D in the quadrotor-forest scene
+(balls and columns) — and on a batch of 256 states,
 and prints the median microseconds per call as JSON.  The driver writes the medians over the
 rounds and the after/before ratios.
 """
@@ -52,6 +53,19 @@ for name, ks in (("6d_12_balls_equal_k", [1.0] * 12),
     F6 = np.hstack([X6[:, 3:], -X6[:, :3] - X6[:, 3:]])
     out[name] = med(lambda: [e6.modulate(x, f) for x, f in zip(X6[:32], F6[:32])], 30) / 32
     out[name + "_batch256"] = med(lambda: e6.modulate(X6, F6), 30)
+# the quadrotor-forest scene (seed 0): 3-D balls and (x, y) columns, states along the path
+from edsm_qp.compare.multirotor import builtin_multirotor_scenarios
+real = builtin_multirotor_scenarios()["quadrotor-forest"].realize(0)
+ef = EDSM(real.obstacles, upper=list(real.upper))
+rf = np.random.default_rng(11)
+s = np.linspace(0.0, 1.0, 64)[:, None]
+Pf = np.array([-2.5, 0.0, 1.0]) * (1 - s) + np.array([2.5, 0.0, 1.0]) * s
+Pf = Pf + rf.normal(size=Pf.shape) * 0.3
+Vf = np.array([1.0, 0.0, 0.0]) + rf.normal(size=Pf.shape) * 0.5
+Xf = np.hstack([Pf, Vf])
+Ff = np.array([real.system(x, 0.0) for x in Xf])
+out["6d_quadrotor_forest"] = med(lambda: [ef.modulate(x, f) for x, f in zip(Xf[:32], Ff[:32])],
+                                 30) / 32
 out["2d_5_spheres"] = med(lambda: [e2.modulate(x, f) for x, f in zip(X2[:32], F2[:32])],
                           30) / 32
 X2b = np.repeat(X2, 8, axis=0)[:256]

@@ -1514,10 +1514,15 @@ static PyObject *Safe_one(Safe *S, PyObject *const *args, Py_ssize_t nargs)
     Py_buffer bx, bf, bo;
     double t = PyFloat_AsDouble(args[2]);
     if (t == -1.0 && PyErr_Occurred()) return NULL;
-    if (get_buf(args[0], &bx, nb, 0, "x") < 0) return NULL;
+    /* x, f not C-contiguous float64 of length n (a strided view, another dtype): defer */
+    if (get_buf(args[0], &bx, nb, 0, "x") < 0) {
+        PyErr_Clear();
+        Py_RETURN_FALSE;
+    }
     if (get_buf(args[1], &bf, nb, 0, "f") < 0) {
+        PyErr_Clear();
         PyBuffer_Release(&bx);
-        return NULL;
+        Py_RETURN_FALSE;
     }
     if (get_buf(args[3], &bo, nb, 1, "out") < 0) {
         PyBuffer_Release(&bx);

@@ -565,3 +565,25 @@ def test_native_equals_reference_on_random_scenes():
             assert ok.all(), (s, k, Y[k], y_ref)
     assert seen["answered"] >= 1000, seen
     assert min(v for k, v in seen.items() if k != "declined") >= 20, seen
+
+
+def test_kernel_defers_on_strided_input_and_is_rebuilt_after_a_copy():
+    """A strided view or a float32 array is not the kernel's (the Python path answers, same
+    value); a deep copy of an EDSM drops its kernel and builds its own."""
+    import copy
+
+    obs = [ExpandedObstacle([1.0, 0.0, 0.0], 0.5, k=2.0), ExpandedObstacle([0.0, 1.5, 0.0], 0.5)]
+    e = EDSM(obs, upper=(0, 1, 2))
+    x = np.array([0.2, 0.1, 0.0, 1.0, 0.0, 0.0])
+    f = np.array([1.0, 0.0, 0.0, -1.0, 0.0, 0.0])
+    y = e.modulate(x, f)
+    assert safe.kernel(e._cfg)
+    Z = np.zeros(12)
+    Z[::2] = x
+    assert np.allclose(e.modulate(Z[::2], f), y, rtol=1e-12, atol=1e-12)
+    out = np.empty(6)
+    assert not e._cfg.native.one(Z[::2], f, 0.0, out)
+    assert not e._cfg.native.one(x.astype(np.float32), f, 0.0, out)
+    e2 = copy.deepcopy(e)
+    assert np.array_equal(e2.modulate(x, f), y)
+    assert e2._cfg.native is not e._cfg.native

@@ -222,6 +222,15 @@ class Settings:
     hold: Hold | None = None
     native: Any = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the compiled kernel (it is rebuilt on first use)."""
+        state = dict(self.__dict__)
+        state["native"] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+
 
 def orthogonal_residual(Q: FloatArray, v: FloatArray) -> FloatArray:
     """One Gram–Schmidt step, applied twice for round-off: ``r = (I - Qᵀ Q) v``.

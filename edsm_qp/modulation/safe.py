@@ -4,8 +4,11 @@ reference for §3b (Many obstacles: the safe rule) of docs/mathematics.rst.
 The mathematics reads once, in :func:`reference` (one state, explicit ``H⁻¹ Λ H`` per
 obstacle, loops); :func:`fast_one` (one state) and :func:`fast_batch` (``K`` states) are the
 vectorised forms, and :func:`lean_one` / :func:`lean_batch` their shortcuts for the common case
-(static, no upper part, orthogonal free vectors, ``η = 2 - ξ``).  :data:`PATHS` names every
-path; ``tests/test_paths_modulation.py`` holds each equal to :func:`reference`.  The paths are
+(static, no upper part, orthogonal free vectors, ``η = 2 - ξ``); ``native_one`` is the compiled
+single-state kernel :func:`fast_one` answers through first where it covers the settings
+(:func:`native_kernel`, ``edsm_qp/_native.c``; it hands every case it does not cover back).
+:data:`PATHS` names every path; ``tests/test_paths_modulation.py`` holds each equal to
+:func:`reference`.  The paths are
 functions of the :class:`~edsm_qp.modulation.common.Settings` an EDSM builds at construction.
 The rule, **[our choice]** (the paper's rule, the ``m`` nearest approaching obstacles in one
 ``H``, is ``selection="nearest"``, :mod:`edsm_qp.modulation.paper`):
