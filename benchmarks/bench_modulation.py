@@ -31,7 +31,7 @@ import numpy as np
 
 from edsm_qp import DSM, EDSM, ExpandedObstacle, Sphere
 from edsm_qp.bench import format_results
-from edsm_qp.bench.modulation import run
+from edsm_qp.bench.modulation import _time_calls, run
 from edsm_qp.modulation import safe
 
 TARGET_VEHICLE_US = 25.0
@@ -41,15 +41,8 @@ TARGET_STEP_RATIO = 1.3
 
 
 def _median_us(fn: Callable[[], Any], calls: int) -> float:
-    for _ in range(min(200, calls)):
-        fn()
-    ts = []
-    clock = time.perf_counter
-    for _ in range(calls):
-        t0 = clock()
-        fn()
-        ts.append(clock() - t0)
-    return float(np.median(ts)) * 1e6
+    """Median of ``calls`` timed calls after a warm-up (the loop of the modulation area)."""
+    return float(np.median(_time_calls(fn, calls))) * 1e6
 
 
 def _vehicle(calls: int) -> list[dict[str, Any]]:

@@ -970,17 +970,22 @@ static PyMethodDef Work_methods[] = {
     {NULL, NULL, 0, NULL},
 };
 
-static PyTypeObject WorkType = {
-    PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "edsm_qp._native.Workspace",
-    .tp_basicsize = sizeof(Work),
-    .tp_flags = Py_TPFLAGS_DEFAULT,
-    .tp_doc = "The compiled exact path of one SafetyFilter (see edsm_qp/qp/exact.py).",
-    .tp_new = PyType_GenericNew,
-    .tp_init = (initproc)Work_init,
-    .tp_dealloc = (destructor)Work_dealloc,
-    .tp_methods = Work_methods,
-};
+/* a type of this module: C struct T, its __init__ T_init, dealloc T_dealloc, methods */
+#define NATIVE_TYPE(var, T, name, doc)                                                        \
+    static PyTypeObject var = {                                                               \
+        PyVarObject_HEAD_INIT(NULL, 0)                                                        \
+        .tp_name = name,                                                                      \
+        .tp_basicsize = sizeof(T),                                                            \
+        .tp_flags = Py_TPFLAGS_DEFAULT,                                                       \
+        .tp_doc = doc,                                                                        \
+        .tp_new = PyType_GenericNew,                                                          \
+        .tp_init = (initproc)T##_init,                                                        \
+        .tp_dealloc = (destructor)T##_dealloc,                                                \
+        .tp_methods = T##_methods,                                                            \
+    }
+
+NATIVE_TYPE(WorkType, Work, "edsm_qp._native.Workspace",
+            "The compiled exact path of one SafetyFilter (see edsm_qp/qp/exact.py).");
 
 /* ---------------------------------------------------------------------------------------- */
 /* The safe rule of EDSM at one state (edsm_qp/modulation/safe.py, path "native_one")          */
@@ -1542,17 +1547,8 @@ static PyMethodDef Safe_methods[] = {
     {NULL, NULL, 0, NULL},
 };
 
-static PyTypeObject SafeType = {
-    PyVarObject_HEAD_INIT(NULL, 0)
-    .tp_name = "edsm_qp._native.SafeKernel",
-    .tp_basicsize = sizeof(Safe),
-    .tp_flags = Py_TPFLAGS_DEFAULT,
-    .tp_doc = "The compiled single-state safe rule of one EDSM (edsm_qp/modulation/safe.py).",
-    .tp_new = PyType_GenericNew,
-    .tp_init = (initproc)Safe_init,
-    .tp_dealloc = (destructor)Safe_dealloc,
-    .tp_methods = Safe_methods,
-};
+NATIVE_TYPE(SafeType, Safe, "edsm_qp._native.SafeKernel",
+            "The compiled single-state safe rule of one EDSM (edsm_qp/modulation/safe.py).");
 
 static struct PyModuleDef moduledef = {
     PyModuleDef_HEAD_INIT, "_native",
