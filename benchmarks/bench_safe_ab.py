@@ -3,14 +3,15 @@ the tail blend must cost at most 1.3x; issue 27: the compiled single-state kerne
 
 Usage::
 
-    python benchmarks/bench_safe_ab.py BEFORE_DIR AFTER_DIR [--rounds 5] [--out FILE]
+    python benchmarks/bench_safe_ab.py BEFORE_DIR AFTER_DIR [--rounds 5] [--loop] [--out FILE]
 
 Each round runs a fresh worker process per tree (the trees alternating, so machine load hits
 both alike); a worker times ``EDSM.modulate`` on one state — 2-D among 5 spheres, 6-D among 12
 static expanded balls with equal gains and with unequal gains, 6-D in the quadrotor-forest scene
 (balls and columns) — and on a batch of 256 states,
-and prints the median microseconds per call as JSON.  The driver writes the medians over the
-rounds and the after/before ratios.
+and prints the median microseconds per call as JSON (``--loop``: and the ``t_median_us`` of the
+quadrotor-forest loop's control call, ``edsm-qp compare``).  The driver writes the medians over
+the rounds, the after/before ratios and the load average.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 WORKER = r'''
@@ -82,6 +84,18 @@ def _worker(tree: str) -> dict[str, float]:
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
+def _loop_call(tree: str, out: Path) -> float:
+    """``t_median_us`` of ``edsm-qp compare --scenario quadrotor-forest --method edsm --seeds 1
+    --workers 0 --no-figures`` run in ``tree``: the multirotor loop's control call."""
+    env = dict(os.environ, PYTHONPATH=tree)
+    subprocess.run([sys.executable, "-m", "edsm_qp.cli", "compare", "--scenario",
+                    "quadrotor-forest", "--method", "edsm", "--seeds", "1", "--workers", "0",
+                    "--no-figures", "--out", str(out)], cwd=tree, env=env, check=True,
+                   capture_output=True, text=True)
+    rows = json.loads((out / "results.json").read_text())["rows"]
+    return float(rows[0]["t_median_us"])
+
+
 def main() -> None:
     """Run the rounds and write the medians and ratios."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -90,11 +104,19 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--out", type=Path,
                     default=Path(__file__).with_name("results") / "safe_gains_ab.json")
+    ap.add_argument("--loop", action="store_true",
+                    help="also time the quadrotor-forest loop's control call (edsm-qp compare)")
     a = ap.parse_args()
+    load0 = list(os.getloadavg())
     runs: dict[str, list[dict[str, float]]] = {"before": [], "after": []}
-    for _ in range(a.rounds):
-        runs["before"].append(_worker(a.before))
-        runs["after"].append(_worker(a.after))
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(a.rounds):
+            for side, tree in (("before", a.before), ("after", a.after)):
+                r = _worker(tree)
+                if a.loop:
+                    r["loop_quadrotor_forest_t_median"] = _loop_call(
+                        tree, Path(tmp) / f"{side}{i}")
+                runs[side].append(r)
 
     def med(xs: list[float]) -> float:
         s = sorted(xs)
@@ -107,7 +129,10 @@ def main() -> None:
         table[k] = {"before_us": round(b, 2), "after_us": round(f, 2), "ratio": round(f / b, 3)}
         print(f"{k:32s} before {b:9.1f} us  after {f:9.1f} us  ratio {f / b:.3f}")
     a.out.parent.mkdir(parents=True, exist_ok=True)
-    a.out.write_text(json.dumps({"rounds": a.rounds, "cases": table, "runs": runs},
+    load = {"start": load0, "end": list(os.getloadavg())}
+    print(f"load average {load['start']} -> {load['end']}")
+    a.out.write_text(json.dumps({"rounds": a.rounds, "before": a.before, "after": a.after,
+                                 "loadavg": load, "cases": table, "runs": runs},
                                 indent=2) + "\n")
     print(f"wrote {a.out}")
 
