@@ -12,6 +12,7 @@ has no case, and one asserts that the scenes really reach the rare branches.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -315,6 +316,15 @@ def _safe_tolerance(st: Any, X: np.ndarray, F: np.ndarray, t: float) -> np.ndarr
     return rel
 
 
+@functools.cache
+def _safe_expected(scene: str) -> tuple[np.ndarray, np.ndarray]:
+    """The reference's answers on a scene and their tolerances (computed once per scene for
+    all the path tests: the scenes are seeded by content)."""
+    e, X, F, t = _scene(scene, "safe")
+    st = e._cfg
+    return safe.PATHS["reference"](st, X, F, t), _safe_tolerance(st, X, F, t)
+
+
 @pytest.mark.parametrize("name", sorted(safe.PATHS))
 def test_safe_path_equals_reference(name):
     path = safe.PATHS[name]
@@ -323,13 +333,13 @@ def test_safe_path_equals_reference(name):
         e, X, F, t = _scene(scene, "safe")
         st = e._cfg
         Y = path(st, X, F, t)
-        Y_ref = safe.PATHS["reference"](st, X, F, t)
+        Y_ref, rel = _safe_expected(scene)
         # the lean and native adapters: NaN where they decline
         rows = np.all(np.isfinite(Y), axis=1)
         applied += int(rows.sum())
         if not name.startswith(("lean", "native")):
             assert rows.all(), (scene, np.flatnonzero(~rows))
-        ok = _rows_close(Y[rows], Y_ref[rows], _safe_tolerance(st, X, F, t)[rows])
+        ok = _rows_close(Y[rows], Y_ref[rows], rel[rows])
         assert ok.all(), (scene, np.flatnonzero(rows)[~ok], Y[rows][~ok], Y_ref[rows][~ok])
     assert applied >= 40, applied  # the path really answered
 
