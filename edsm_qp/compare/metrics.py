@@ -42,6 +42,11 @@ Columns (``None`` where a metric does not apply):
 ``max_slack``          largest QP slack [rate units]; ``violated_steps`` calls with slack > tol
 =====================  ==========================================================================
 
+Every row with per-call times also holds ``t_hist`` (in ``results.json`` only, not a CSV
+column): the per-call times binned on the fixed log grid of :data:`HIST_EDGES_S`
+(:func:`timing_histogram`), so the percentiles of the calls *pooled* over seeds, scenarios and
+runs are known to one bin (:func:`pooled_percentile`), not only each run's own.
+
 :data:`METRICS` is the metric table: one :class:`Metric` record per column (header, unit,
 aggregation, which way is better, tie and violation tolerances, terminal header);
 :data:`COLUMNS`, :data:`HIGHER_IS_BETTER`, :data:`LOWER_IS_BETTER`, :data:`TIMING_COLUMNS`, the
@@ -53,6 +58,7 @@ same seeds; :data:`TIMING_COLUMNS` names them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -64,14 +70,22 @@ __all__ = [
     "COLUMNS",
     "HOLD_TOL",
     "HIGHER_IS_BETTER",
+    "HIST_BINS",
+    "HIST_EDGES_S",
+    "HIST_KEY",
+    "HIST_RATIO",
     "LOWER_IS_BETTER",
     "METRIC",
     "METRICS",
     "TIMING_COLUMNS",
+    "TIMING_KEYS",
     "TRACE_POINTS",
     "Metric",
+    "check_histogram",
     "clearance_history",
+    "pooled_percentile",
     "summary_column",
+    "timing_histogram",
     "timing_stats",
     "trace_indices",
 ]
@@ -192,6 +206,11 @@ METRIC: dict[str, Metric] = {m.key: m for m in METRICS}
 COLUMNS: tuple[str, ...] = tuple(m.key for m in METRICS)
 #: Columns that differ between two runs with the same seeds.
 TIMING_COLUMNS: frozenset[str] = frozenset(m.key for m in METRICS if m.timing)
+#: Row key of the per-call time histogram (:func:`timing_histogram`).
+HIST_KEY = "t_hist"
+#: Every row key that differs between two runs with the same seeds (the timing columns and
+#: the time histogram).
+TIMING_KEYS: frozenset[str] = TIMING_COLUMNS | {HIST_KEY}
 #: Metrics where a larger value is better (for highlighting the best method).
 HIGHER_IS_BETTER: frozenset[str] = frozenset(m.key for m in METRICS if m.better == "higher")
 #: Metrics where a smaller value is better.
@@ -227,8 +246,89 @@ def trace_indices(n: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, min(n, TRACE_POINTS)).round().astype(int))
 
 
-def timing_stats(seconds: np.ndarray) -> dict[str, float | None]:
-    """Median, 95th and 99th percentile and maximum of per-call times, in microseconds.
+#: Bins of the per-call time histogram: log-spaced from 0.1 µs to 1 s [count].
+HIST_BINS = 200
+#: Bin edges of the per-call time histogram [s], ``(HIST_BINS + 1,)``; a time below the first
+#: edge counts in the first bin, one above the last in the last bin.
+HIST_EDGES_S: np.ndarray = np.logspace(-7.0, 0.0, HIST_BINS + 1)
+HIST_EDGES_S.flags.writeable = False
+#: Ratio of a bin's upper to its lower edge (10^(7/200) ≈ 1.084: a bin is 8.4 % wide) [-].
+HIST_RATIO = float(10.0 ** (7.0 / HIST_BINS))
+
+
+def timing_histogram(seconds: np.ndarray) -> dict[str, Any]:
+    """The per-call times binned on :data:`HIST_EDGES_S`, stored compactly.
+
+    Returns ``{"start": i, "counts": [c_i, c_{i+1}, ...]}``: the counts (ints) of bins ``i``
+    up to the last non-empty one (bin ``k`` holds the times in
+    ``[HIST_EDGES_S[k], HIST_EDGES_S[k+1])``; times outside the grid count in its end bins).
+
+    Parameters
+    ----------
+    seconds
+        Per-call wall times [s], shape ``(K,)``, ``K >= 1``.
+    """
+    s = np.asarray(seconds, dtype=float).ravel()
+    k = np.clip(np.searchsorted(HIST_EDGES_S, s, side="right") - 1, 0, HIST_BINS - 1)
+    counts = np.bincount(k, minlength=HIST_BINS)
+    nz = np.flatnonzero(counts)
+    lo, hi = (int(nz[0]), int(nz[-1]) + 1) if nz.size else (0, 0)
+    return {"start": lo, "counts": [int(c) for c in counts[lo:hi]]}
+
+
+def check_histogram(value: Any) -> str | None:
+    """``None`` when ``value`` is a histogram as :func:`timing_histogram` writes it, else what
+    is wrong with it (for the error message of a results file)."""
+    if not isinstance(value, dict) or set(value) != {"start", "counts"}:
+        return "an object with 'start' and 'counts'"
+    start, counts = value["start"], value["counts"]
+    if not isinstance(start, int) or isinstance(start, bool) or not 0 <= start < HIST_BINS:
+        return f"'start' a whole number in 0 .. {HIST_BINS - 1}"
+    if not isinstance(counts, list) or start + len(counts) > HIST_BINS or not all(
+            isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in counts):
+        return f"'counts' a list of whole numbers >= 0 ending by bin {HIST_BINS}"
+    return None
+
+
+def _dense(hist: Any) -> np.ndarray:
+    out = np.zeros(HIST_BINS, dtype=np.int64)
+    start = int(hist["start"])
+    counts = np.asarray(hist["counts"], dtype=np.int64)
+    out[start:start + counts.size] = counts
+    return out
+
+
+def pooled_percentile(hists: Any, q: float) -> float | None:
+    r"""The ``q``-th percentile [µs] of the calls pooled over the histograms ``hists``.
+
+    Of the sorted pooled times :math:`s_0 \le \dots \le s_{N-1}`, numpy's (linear)
+    percentile lies in :math:`[s_{\lfloor r \rfloor}, s_{\lceil r \rceil}]` with
+    :math:`r = q (N - 1) / 100`; the value returned is the upper edge of the bin holding
+    :math:`s_{\lceil r \rceil}`: an upper bound on the pooled percentile, at most one bin
+    (:data:`HIST_RATIO`, 8.4 %) above :math:`s_{\lceil r \rceil}` (for times inside the grid,
+    0.1 µs .. 1 s).  ``None`` when the histograms hold no call.
+
+    Parameters
+    ----------
+    hists
+        Histograms of :func:`timing_histogram` (an iterable).
+    q
+        Percentile [%], in [0, 100].
+    """
+    total = np.zeros(HIST_BINS, dtype=np.int64)
+    for h in hists:
+        total += _dense(h)
+    n = int(total.sum())
+    if n == 0:
+        return None
+    rank = math.ceil(q / 100.0 * (n - 1) - 1e-9)  # 0-based rank of s_ceil(r)
+    k = int(np.searchsorted(np.cumsum(total), rank + 1))
+    return float(HIST_EDGES_S[k + 1] * 1e6)
+
+
+def timing_stats(seconds: np.ndarray) -> dict[str, Any]:
+    """Median, 95th and 99th percentile and maximum of per-call times, in microseconds, and
+    their histogram (``t_hist``, :func:`timing_histogram`).
 
     Parameters
     ----------
@@ -237,13 +337,15 @@ def timing_stats(seconds: np.ndarray) -> dict[str, float | None]:
     """
     s = np.asarray(seconds, dtype=float)
     if s.size == 0:
-        return {"t_median_us": None, "t_p95_us": None, "t_p99_us": None, "t_max_us": None}
+        return {"t_median_us": None, "t_p95_us": None, "t_p99_us": None, "t_max_us": None,
+                HIST_KEY: None}
     us = s * 1e6
     return {
         "t_median_us": float(np.median(us)),
         "t_p95_us": float(np.percentile(us, 95)),
         "t_p99_us": float(np.percentile(us, 99)),
         "t_max_us": float(np.max(us)),
+        HIST_KEY: timing_histogram(s),
     }
 
 

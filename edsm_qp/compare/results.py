@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from .kinds import KINDS, resolve
-from .metrics import COLUMNS, TIMING_COLUMNS
+from .metrics import COLUMNS, HIST_KEY, TIMING_KEYS, check_histogram
 from .scenarios import DSScenario
 
 if TYPE_CHECKING:
@@ -180,6 +180,12 @@ def _check_row(path: Path, where: str, row: Any) -> dict[str, Any]:
                        "a finite number or text for each parameter")
     for key, v in row.items():
         if key in ROW_KEYS or v is None:
+            continue
+        if key == HIST_KEY:
+            problem = check_histogram(v)
+            if problem:
+                raise _bad(path, f"{where}: {key!r} is {_brief(v)}",
+                           f"a time histogram for {key!r}: {problem}")
             continue
         if key in TEXT_COLUMNS and not isinstance(v, str):
             raise _bad(path, f"{where}: {key!r} is {_brief(v)}", f"text or null for {key!r}")
@@ -521,12 +527,13 @@ class ResultWriter:
 
 
 def task_rows_equal(a: Iterable[Mapping[str, Any]], b: Iterable[Mapping[str, Any]]) -> bool:
-    """True when two row lists agree in every non-timing column."""
+    """True when two row lists agree in every non-timing column (the time histogram is
+    timing too)."""
     la, lb = list(a), list(b)
     if len(la) != len(lb):
         return False
     for ra, rb in zip(la, lb, strict=True):
         for k in set(ra) | set(rb):
-            if k not in TIMING_COLUMNS and ra.get(k) != rb.get(k):
+            if k not in TIMING_KEYS and ra.get(k) != rb.get(k):
                 return False
     return True

@@ -19,9 +19,12 @@ from .documents import Block, Heading, Image, ItemList, Paragraph, Table, write_
 from .figures import make_figures
 from .style import PLOT_HINT, fmt, plotting_available
 from .tables import (
+    POOLED_NOTE,
     aggregate,
+    cell_text,
     kind_report,
     kinds_in,
+    pooled_times,
     row_kind,
     summarize,
     table_columns,
@@ -119,10 +122,16 @@ def _methods_section(rows: Sequence[Mapping[str, Any]]) -> list[Block]:
                       for n in names], bold=True)]
 
 
+def p99_cell(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The p99 of the pooled calls of ``rows`` as a table cell (:func:`pooled_times`)."""
+    p = pooled_times(rows)
+    return cell_text("t_p99_us", p["t_p99_us"], p["t_pooled"])
+
+
 def _timing_section(rows: Sequence[Mapping[str, Any]], fig: Path | None = None,
                     out: Path | None = None) -> list[Block]:
-    """Per kind and method over every scenario and seed: calls, median, p99 bound."""
-    header = ["method", "scenarios", "calls [count]", "median [µs]", "p99 [µs] (bound)"]
+    """Per kind and method over every scenario and seed: calls, median, pooled p99."""
+    header = ["method", "scenarios", "calls [count]", "median [µs]", "p99 [µs]"]
     cells = []
     for k in kinds_in(rows):
         mine = [r for r in rows if row_kind(r) == k and str(r.get("status", "ok")) == "ok"]
@@ -131,10 +140,9 @@ def _timing_section(rows: Sequence[Mapping[str, Any]], fig: Path | None = None,
             cells.append([(meth, ""), (kind_report(k).heading.split(" scenarios")[0], ""),
                           (fmt(aggregate([r.get("calls") for r in rs], "sum")), ""),
                           (fmt(aggregate([r.get("t_median_us") for r in rs], "median")), ""),
-                          (fmt(aggregate([r.get("t_p99_us") for r in rs], "max")), "")])
-    note = ("Median: over runs of each run's median call. p99: the largest per-run 99th "
-            "percentile — an upper bound on the p99 of the pooled calls (no run has more "
-            "than 1 % of its calls above it). Per-scenario values are in the tables above.")
+                          (p99_cell(rs), "")])
+    note = ("Median: over runs of each run's median call. " + POOLED_NOTE +
+            " Per-scenario values are in the tables above.")
     blocks: list[Block] = [Table(header, cells), Paragraph(note, "note")]
     if fig is not None and out is not None:
         blocks.append(Image(fig, fig.relative_to(out).as_posix(),

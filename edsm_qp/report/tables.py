@@ -19,9 +19,12 @@ import numpy as np
 from ..compare.kinds import KINDS as SCENARIO_KINDS
 from ..compare.metrics import (
     HIGHER_IS_BETTER,
+    HIST_KEY,
+    HIST_RATIO,
     LOWER_IS_BETTER,
     METRIC,
     METRICS,
+    pooled_percentile,
     summary_column,
 )
 from .rules import NOISE_FLOOR, RULE, failed_rules
@@ -30,6 +33,7 @@ from .style import fmt, percent
 __all__ = [
     "DS_SUMMARY",
     "KINDS",
+    "POOLED_NOTE",
     "TERMINAL_HEADERS",
     "TERMINAL_SKIP",
     "TERMINAL_WIDTH",
@@ -43,6 +47,7 @@ __all__ = [
     "format_table",
     "header_with_unit",
     "kind_report",
+    "pooled_times",
     "register_kind",
     "summarize",
     "table_marks",
@@ -64,8 +69,14 @@ TERMINAL_WIDTH = 100
 TIMING: tuple[tuple[str, str, str], ...] = (
     summary_column("calls", "calls [count]"),
     summary_column("t_median_us", "median [µs]"),
-    summary_column("t_p99_us", "p99 [µs] (bound)"),
+    summary_column("t_p99_us", "p99 [µs]"),
 )
+#: What a pooled p99 is, said once under every table that shows one.
+POOLED_NOTE = (f"p95 / p99: over the pooled calls of every run of the row, to one bin of the "
+               f"time histogram (log bins 0.1 µs .. 1 s, each {100 * (HIST_RATIO - 1):.1f} % "
+               "wide; the bin's upper edge, an upper bound); ≤ marks the largest per-run "
+               "value where the runs hold no histogram (an older results.json): still an upper "
+               "bound, as no run has more than 1 % of its calls above its own p99.")
 #: Row keys every summary row aggregates (the verdict rules need them), shown or not.
 RULE_KEYS: tuple[tuple[str, str], ...] = (
     ("calls", "sum"), ("violated_steps", "sum"), ("max_slack", "max"),
@@ -181,6 +192,30 @@ def aggregate(values: list[Any], how: str) -> Any:
     return float(np.mean(vals))
 
 
+def pooled_times(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """p95 and p99 [µs] of the calls of ``rows`` pooled (``t_p95_us``, ``t_p99_us``), and
+    ``t_pooled``: whether they are.
+
+    One timed row: its own percentiles (exact).  Several, each with a time histogram
+    (:data:`~edsm_qp.compare.metrics.HIST_KEY`): :func:`~edsm_qp.compare.metrics.pooled_percentile`
+    (an upper bound, one bin tight).  Otherwise (rows of a results file written before the
+    histogram, or UAV rows, whose law keeps no per-call times) the largest per-run value with
+    ``t_pooled`` false: still an upper bound on the pooled percentile (no run has more than
+    1 % of its calls above its own p99, so neither has the pool).
+    """
+    timed = [r for r in rows if r.get("t_p99_us") is not None]
+    if len(timed) <= 1:
+        r = timed[0] if timed else {}
+        return {"t_p95_us": aggregate([r.get("t_p95_us")], "max"),
+                "t_p99_us": aggregate([r.get("t_p99_us")], "max"), "t_pooled": True}
+    if all(r.get(HIST_KEY) for r in timed):
+        hists = [r[HIST_KEY] for r in timed]
+        return {"t_p95_us": pooled_percentile(hists, 95.0),
+                "t_p99_us": pooled_percentile(hists, 99.0), "t_pooled": True}
+    return {"t_p95_us": aggregate([r.get("t_p95_us") for r in timed], "max"),
+            "t_p99_us": aggregate([r.get("t_p99_us") for r in timed], "max"), "t_pooled": False}
+
+
 def summarize(
     rows: Sequence[Mapping[str, Any]], columns: Sequence[tuple[str, str, str]] | None = None
 ) -> list[dict[str, Any]]:
@@ -213,6 +248,7 @@ def summarize(
             s[key] = aggregate([r.get(key) for r in ok], how)
         for key, _, how in cols:
             s[key] = aggregate([r.get(key) for r in ok], how)
+        s.update(pooled_times(ok))
         out.append(s)
     return out
 
@@ -261,8 +297,11 @@ def header_with_unit(key: str, header: str, clearance_unit: str = "") -> str:
     return f"{header} [{unit}]"
 
 
-def cell_text(key: str, value: Any) -> str:
-    """A summary value as its table cell (percentages for rates, else :func:`fmt`)."""
+def cell_text(key: str, value: Any, pooled: bool = True) -> str:
+    """A summary value as its table cell (percentages for rates, else :func:`fmt`; a p95 /
+    p99 that is not pooled, see :func:`pooled_times`, as ``≤`` the largest per-run value)."""
+    if not pooled and key in ("t_p95_us", "t_p99_us") and value is not None:
+        return "≤" + fmt(value)
     m = METRIC.get(key)
     if value is not None and m is not None and m.display == "percent" \
             and not isinstance(value, str):
@@ -346,7 +385,8 @@ def table_marks(
         bad = bad_keys(s, spec.collision_key, spec.success[0] if spec.success else None)
         method = str(s["method"]) + (f" ({s['errors']} errors)" if s.get("errors") else "")
         row = [(str(s["scenario"]), ""), (method, "bad" if s.get("errors") else "")]
-        row += [(cell_text(key, s.get(key)), "bad" if key in bad else
+        pooled = s.get("t_pooled", True) is not False
+        row += [(cell_text(key, s.get(key), pooled), "bad" if key in bad else
                  "best" if best.get((i, key), False) else "") for key, _, _ in cols]
         cells.append(row)
     return header, cells
@@ -441,6 +481,7 @@ def format_table(
         evidence column of every broken verdict rule).
     """
     parts = []
+    bounded = False
     kinds = list(dict.fromkeys(row_kind(r) for r in rows))
     kinds.sort(key=lambda k: list(KINDS).index(k) if k in KINDS else len(KINDS))
     for k in kinds:
@@ -454,6 +495,7 @@ def format_table(
         short = [header[2 + j] if full else _two_lines(
             TERMINAL_HEADERS.get(key, h), header[2 + j]) for j, (key, h, _) in enumerate(cols)]
         text = [[c + TEXT_MARK[m] for c, m in row] for row in cells]
+        bounded = bounded or any(c.startswith("≤") for r in text for c in r)
         if not full:
             pct = [j for j, (key, _, _) in enumerate(cols, 2) if key in METRIC
                    and METRIC[key].display == "percent"]
@@ -478,5 +520,8 @@ def format_table(
         parts.append("(* = best among the collision-free methods of its scenario;\n"
                      " ! = the column of a broken verdict rule, or an error;\n"
                      " s.u. = state units, h = barrier value [-], # = count, "
-                     "ẋU err = max |ẋ_U − f_U|)")
+                     "ẋU err = max |ẋ_U − f_U|;\n p99: of the pooled calls, to one "
+                     f"{100 * (HIST_RATIO - 1):.1f} % bin" + (
+                         "; ≤ = the largest per-run p99 (no time histogram)" if bounded
+                         else "") + ")")
     return "\n\n".join(parts)

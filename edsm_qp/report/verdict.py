@@ -4,7 +4,7 @@ Per scenario kind and method, over every scenario and seed (:func:`method_verdic
 collision-free and success rates with Wilson 95 % intervals (:func:`wilson`) over
 trajectories, the worst clearance per clearance measure (distances and barrier values ``h``
 are never pooled), the evidence of every rule of :mod:`edsm_qp.report.rules` (dynamics error,
-limit use, QP violations), the median time per call and a bound on the p99 of the pooled calls.
+limit use, QP violations), the median time per call and the p99 of the pooled calls.
 
 **Trust** needs every rule to hold in every run (:data:`~edsm_qp.report.rules.RULES`).
 :func:`rank_methods` orders the methods by the rule (:data:`RANKING`): fewer and less severe
@@ -45,6 +45,7 @@ from .tables import (
     header_with_unit,
     kind_report,
     kinds_in,
+    pooled_times,
     row_kind,
 )
 
@@ -122,9 +123,9 @@ def method_verdicts(rows: Sequence[Mapping[str, Any]], kind: str) -> list[dict[s
     ``qp_excess`` (violated calls / calls, or the largest relative slack; see
     :func:`~edsm_qp.report.rules.qp_excess`) and ``qp_counted`` (it is a count),
     ``solver_failures`` (sum), ``failed`` (``{rule: runs breaking it}``, priority order),
-    ``t_median_us`` (median over runs of each run's median) and ``t_p99_us`` (the largest
-    per-run p99: an upper bound on the p99 of the pooled calls, since no run has more than
-    1 % of its calls above it).
+    ``t_median_us`` (median over runs of each run's median) and ``t_p99_us`` / ``t_pooled``
+    (the p99 of the pooled calls to one histogram bin, or where the rows hold no histogram the
+    largest per-run p99, an upper bound: :func:`~edsm_qp.report.tables.pooled_times`).
     """
     spec = kind_report(kind)
     success_key = spec.success[0] if spec.success else None
@@ -185,7 +186,8 @@ def method_verdicts(rows: Sequence[Mapping[str, Any]], kind: str) -> list[dict[s
         for rule in RULES[len(_BUILTIN):]:  # metrics with a threshold of their own
             v[rule.key] = aggregate([r.get(rule.key) for r in ok], "max")
         v["t_median_us"] = aggregate([r.get("t_median_us") for r in ok], "median")
-        v["t_p99_us"] = aggregate([r.get("t_p99_us") for r in ok], "max")
+        pooled = pooled_times(ok)
+        v["t_p99_us"], v["t_pooled"] = pooled["t_p99_us"], pooled["t_pooled"]
         out.append(v)
     return out
 
