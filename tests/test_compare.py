@@ -31,7 +31,7 @@ from edsm_qp.compare import (
     run_task,
     task_rows_equal,
 )
-from edsm_qp.compare.metrics import clearance_history, timing_stats
+from edsm_qp.compare.metrics import HIST_KEY, clearance_history, timing_stats
 from edsm_qp.errors import InputError, ScenarioError
 
 
@@ -190,7 +190,8 @@ def test_sweep_setups_are_left_to_the_sweep_command() -> None:
 
 def test_rows_have_the_schema_and_no_nan(line_rows: dict[str, dict]) -> None:
     for row in line_rows.values():
-        assert list(row) == list(COLUMNS)
+        # the columns, then the per-call time histogram (results.json only, not a CSV column)
+        assert list(row) == [*COLUMNS, HIST_KEY]
         for k, v in row.items():
             if isinstance(v, float):
                 assert math.isfinite(v), k
