@@ -66,7 +66,8 @@ def test_nominal_collides_with_known_clearance(line_rows: dict[str, dict]) -> No
     # the straight path x(t) = (-5, 0.2) e^{-t} passes the centre (-2.5, 0) at distance
     # 0.5 / |(-5, 0.2)|; the closest sample is within one step of that point
     assert row["min_clearance"] == pytest.approx(0.5 / math.hypot(5.0, 0.2) - 0.5, abs=0.01)
-    assert row["converged"] == 1.0
+    # it reaches the goal through the circle: reached, but not converged (the task is not done)
+    assert row["reached"] == 1.0 and row["converged"] == 0.0
 
 
 @pytest.mark.parametrize("method", ["dsm", "edsm", "dsm+qp", "edsm+qp", "cbf-qp"])
@@ -75,7 +76,7 @@ def test_avoiding_methods_do_not_collide(line_rows: dict[str, dict], method: str
     assert row["status"] == "ok", row["status"]
     assert row["collisions"] == 0
     assert row["min_clearance"] > 0.0
-    assert row["converged"] == 1.0  # the circle does not block the attractor
+    assert row["converged"] == 1.0 == row["reached"]  # the circle does not block the attractor
 
 
 def test_qp_rows_report_solver_columns(line_rows: dict[str, dict]) -> None:

@@ -18,7 +18,9 @@ Columns (``None`` where a metric does not apply):
                        a barrier ``h_i < -1e-9`` at a control sample [count]
 ``hold_certified``     the method's output carries the hold's theorem (built with
                        ``sample_time``; a QP filter: no call needed slack) [1 or 0]
-``converged``          fraction of trajectories ending within ``goal_tol`` of the goal [-]
+``converged``          fraction of trajectories ending within ``goal_tol`` of the goal *without
+                       entering an obstacle* (DS: a run through an obstacle is not converged) [-]
+``reached``            DS: fraction ending within ``goal_tol`` of the goal, collided or not [-]
 ``final_error``        largest final distance to the goal [state units]
 ``intercepted``        UAV reached the target [bool]
 ``intercept_time``     [s];  ``miss_distance`` [m];  ``peak_overload_g`` [g]
@@ -163,6 +165,7 @@ METRICS: tuple[Metric, ...] = (
     Metric("hold_certified", "hold-safe [-]", "-", "min", "higher", short="ZOH"),
     Metric("converged", "converged [%]", "-", "mean", "higher", short="conv.",
            display="percent"),
+    Metric("reached", "reached goal [%]", "-", "mean", "", terminal=False, display="percent"),
     Metric("final_error", "final error", "state units", "max", "lower"),
     Metric("intercepted", "intercepted [%]", "bool", "mean", "higher", short="hit",
            display="percent"),

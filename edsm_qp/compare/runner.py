@@ -481,7 +481,10 @@ def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         if real.goal is not None:
             err = float(np.linalg.norm(X[-1] - real.goal))
             p["final_error"] = err
-            p["converged"] = err <= scen.goal_tol
+            # reached the goal; converged: reached it without entering an obstacle (a run
+            # through an obstacle has not done the task)
+            p["reached"] = err <= scen.goal_tol
+            p["converged"] = p["reached"] and not p["collided"]
         for info in rec.info:
             if info is None:
                 continue
@@ -525,6 +528,7 @@ def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         row["limit_violation"] = max(p.get("limit_violation", 0.0) for p in per)
     if real.goal is not None:
         row["converged"] = float(np.mean([p["converged"] for p in per]))
+        row["reached"] = float(np.mean([p["reached"] for p in per]))
         row["final_error"] = max(p["final_error"] for p in per)
     row["effort"] = float(np.mean([p["effort"] for p in per]))
     row["path_length"] = float(np.mean([p["path_length"] for p in per]))

@@ -177,7 +177,8 @@ RULES: tuple[Rule, ...] = (
          _no_error),
     Rule("collision", "collision-free in every trajectory", "collides",
          ("collisions", "min_clearance"), _no_collision),
-    Rule("task", "the task done (goal reached / target intercepted) in every trajectory",
+    Rule("task", "the task done (goal reached without a collision / target intercepted) in "
+         "every trajectory",
          "does not finish the task", ("success",), _task_done),
     Rule("dynamics", f"the dynamics kept: max |ẋ_U − f_U| ≤ {DYNAMICS_TOL:g} state units/s",
          "breaks the dynamics (ẋ_U ≠ f_U)", ("upper_violation",), _dynamics),

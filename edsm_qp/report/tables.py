@@ -81,7 +81,7 @@ POOLED_NOTE = (f"p95 / p99: over the pooled calls of every run of the row, to on
 RULE_KEYS: tuple[tuple[str, str], ...] = (
     ("calls", "sum"), ("violated_steps", "sum"), ("max_slack", "max"),
     ("solver_failures", "sum"), ("upper_violation", "max"), ("limit_violation", "max"),
-    ("peak_overload_g", "max"), ("final_error", "max"),
+    ("peak_overload_g", "max"), ("final_error", "max"), ("reached", "mean"),
 )
 #: ``(key, aggregation)`` of the metrics with a rule of their own (a violation threshold).
 _METRIC_RULE_KEYS: tuple[tuple[str, str], ...] = tuple(
@@ -313,7 +313,9 @@ def table_columns(kind: str, summary: Sequence[Mapping[str, Any]] | None = None,
                   terminal: bool = False) -> tuple[tuple[str, str, str], ...]:
     """The columns of a kind's per-scenario table: the kind's summary columns (without
     :data:`TERMINAL_SKIP` for the terminal) plus the evidence column of every verdict rule a
-    row of ``summary`` breaks (so each flag points at a column of the same table)."""
+    row of ``summary`` breaks (so each flag points at a column of the same table), and
+    ``reached`` where a method reached the goal more often than it converged (DS: converged
+    counts only the runs that reached it without a collision)."""
     spec = kind_report(kind)
     cols = [c for c in spec.columns if not terminal or c[0] not in TERMINAL_SKIP]
     have = {c[0] for c in cols}
@@ -328,6 +330,10 @@ def table_columns(kind: str, summary: Sequence[Mapping[str, Any]] | None = None,
                              (k != "max_slack" or s.get("violated_steps") is None) and
                              (k != "solver_failures" or float(s[k]) > 0))
             need += [k for k in keys if k not in have and k not in need]
+        # runs that reached the goal through an obstacle: converged (the task) < reached
+        if success and "reached" not in have | set(need) and s.get("reached") is not None \
+                and s.get(success) is not None and float(s["reached"]) > float(s[success]):
+            need.append("reached")
     order = list(METRIC)
     for key in sorted(need, key=lambda k: order.index(k) if k in order else len(order)):
         if key in METRIC:
