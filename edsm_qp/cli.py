@@ -350,25 +350,31 @@ def _run(
     """Run the tasks whose rows the writer does not hold finished (rows resumed from DIR,
     with their ``traces``) and are not in ``ran`` (results already computed here); write
     every row; Ctrl-C keeps the rows and ends in one line."""
+    from .compare.figure_data import FigureKeeper
     from .compare.runner import is_finished, run_task
     from .distributed import run_tasks
     from .report import save_trace
 
-    traces = dict(traces or {})
+    keeper = FigureKeeper()  # seed 0 and the worst seed per scenario x method, no more
     trace_dir = writer.out / "traces"
+    for i, trace in sorted((traces or {}).items()):
+        for j in keeper.add(i, writer.rows[i], trace):
+            (trace_dir / f"{j}.json").unlink(missing_ok=True)
     done = {i for i, row in writer.rows.items() if is_finished(row)}
     for i, (row, trace) in (ran or {}).items():
         writer.add(i, row)
-        if trace is not None:
-            traces[i] = trace
+        keeper.add(i, row, trace)
     todo = [t for t in tasks if t.index not in done and t.index not in (ran or {})]
 
     def on_result(i: int, result: Any) -> None:
         row, trace = result
         writer.add(todo[i].index, row)
-        if trace is not None:
-            traces[todo[i].index] = trace
-            save_trace(trace, trace_dir / f"{todo[i].index}.json")
+        dropped = keeper.add(todo[i].index, row, trace)
+        if trace is not None and todo[i].index not in dropped:
+            save_trace(keeper.traces[todo[i].index], trace_dir / f"{todo[i].index}.json")
+        for j in dropped:
+            if j != todo[i].index:
+                (trace_dir / f"{j}.json").unlink(missing_ok=True)
 
     try:
         _, mode = run_tasks(
@@ -386,7 +392,7 @@ def _run(
         raise SystemExit(130) from None
     if done:
         mode += f", {len(done)} rows resumed"
-    return [traces[i] for i in sorted(traces)], mode
+    return keeper.ordered(), mode
 
 
 def _finish(writer: Any, meta: dict[str, Any], mode: str,

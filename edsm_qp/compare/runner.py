@@ -204,7 +204,9 @@ def compare_tasks(
     Deterministic scenarios run seed 0 only; random fields run seeds ``0 .. seeds-1``,
     multirotor scenarios (kinds with ``separate_seeds``) ``0 .. multirotor_seeds-1`` (default
     ``seeds``).
-    A trace is kept for seed 0 when ``trace`` is true.
+    Every task returns a trace when ``trace`` is true: which of them are kept (seed 0 and the
+    worst seed per scenario × method, never more) is decided as the rows arrive
+    (:class:`~edsm_qp.compare.figure_data.FigureKeeper`).
     """
     if seeds < 1:
         raise InputError(f"seeds must be >= 1, got {seeds}")
@@ -226,7 +228,7 @@ def compare_tasks(
     for scen, names, n in plan:
         for name in names:
             for seed in range(n):
-                tasks.append(Task(len(tasks), name, scen, seed, (), trace and seed == 0))
+                tasks.append(Task(len(tasks), name, scen, seed, (), trace))
     return tasks
 
 

@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..compare.figure_data import keep_figure_traces
 from .descriptions import method_description, scenario_description
 from .disturbances import disturbance_section
 from .documents import Block, Heading, Image, ItemList, Paragraph, Table, write_documents
@@ -66,6 +67,13 @@ _CAPTIONS: dict[str, tuple[str, str]] = {
                    "True clearance of the vehicle ball [m] and tilt [deg] against time, "
                    "{scenario}."),
 }
+#: Captions of the worst-seed figures (trajectories, histories).
+_WORST_CAPTIONS = (
+    "The worst seed of each method on {scenario} whose worst run is not its first seed (a "
+    "failed run, else a collision, else the least clearance): each panel its own seed's "
+    "scene, the seed in its title; × a collision.",
+    "Clearance and input against time of those worst seeds ({scenario}), every start of each; "
+    "the legend names each method's seed.")
 _CAPTION_DEFAULT = ("Paths of every method on {scenario} (seed 0).",
                     "Clearance and input against time, {scenario} (seed 0).")
 
@@ -86,9 +94,14 @@ def _method_table(summary: Sequence[Mapping[str, Any]],
 
 def _figures(kind: str, scenario: str, paths: Sequence[Path], out: Path) -> list[Block]:
     caps = _CAPTIONS.get(kind, _CAPTION_DEFAULT)
-    return [Image(p, p.relative_to(out).as_posix(),
-                  caps[min(i, len(caps) - 1)].format(scenario=scenario))
-            for i, p in enumerate(paths)]
+    first = [p for p in paths if "_worst_" not in p.name]
+    blocks: list[Block] = [Image(p, p.relative_to(out).as_posix(),
+                                 caps[min(i, len(caps) - 1)].format(scenario=scenario))
+                           for i, p in enumerate(first)]
+    worst = [p for p in paths if "_worst_" in p.name]
+    blocks += [Image(p, p.relative_to(out).as_posix(), cap.format(scenario=scenario))
+               for p, cap in zip(worst, _WORST_CAPTIONS, strict=False)]
+    return blocks
 
 
 def _kind_section(rows: Sequence[Mapping[str, Any]], kind: str,
@@ -186,7 +199,7 @@ def write_report(
     figs: dict[str, list[Path]] = {}
     if figures and traces:
         if plotting_available():
-            figs = make_figures(traces, out / "figures")
+            figs = make_figures(keep_figure_traces(rows, traces), out / "figures")
         else:
             note = PLOT_HINT
     sections: list[tuple[str, Sequence[Block]]] = [("Summary", verdict_blocks(rows)[0])]

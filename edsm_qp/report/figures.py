@@ -1,8 +1,11 @@
 """The per-scenario figures of a comparison report.
 
-:func:`make_figures` groups the traces (seed 0) by scenario and calls the figure maker of the
+:func:`make_figures` groups the traces by scenario and calls the figure maker of the
 scenario's kind: trajectories with the obstacles drawn (``<scenario>_trajectories.png``) and
-clearance and input / overload histories (``<scenario>_histories.png``).  A figure maker is
+clearance and input / overload histories (``<scenario>_histories.png``) of every method's first
+seed (seed 0: one scene for all), then the same of the methods whose worst seed is another
+(``<scenario>_worst_*.png``; the traces' ``role`` and ``seed``, see
+:mod:`edsm_qp.compare.figure_data`).  A figure maker is
 ``maker(traces, trajectories_png, histories_png)``, named in the kind's record
 (:attr:`edsm_qp.compare.kinds.ScenarioKind.figures`) as ``"module:function"`` and imported when
 first drawn (matplotlib and the plotting modules stay unimported otherwise).
@@ -39,8 +42,14 @@ def make_figures(traces: Sequence[Mapping[str, Any]], fig_dir: Path) -> dict[str
         by_scen.setdefault(str(tr["scenario"]), []).append(tr)
     out: dict[str, list[Path]] = {}
     for scen, trs in by_scen.items():
-        p1 = fig_dir / f"{slug(scen)}_trajectories.png"
-        p2 = fig_dir / f"{slug(scen)}_histories.png"
-        figure_maker(str(trs[0]["kind"]))(trs, p1, p2)
-        out[scen] = [p1, p2]
+        maker = figure_maker(str(trs[0]["kind"]))
+        first = [t for t in trs if "first" in str(t.get("role", "first"))]
+        worst = [t for t in trs if t.get("role") == "worst"]
+        out[scen] = []
+        for name, group in (("", first), ("_worst", worst)):
+            if group:
+                p1 = fig_dir / f"{slug(scen)}{name}_trajectories.png"
+                p2 = fig_dir / f"{slug(scen)}{name}_histories.png"
+                maker(group, p1, p2)
+                out[scen] += [p1, p2]
     return out

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..compare.metrics import COLLISION_TOL
 from .style import COLORS, DPI, line_style, load_pyplot
 
-__all__ = ["History", "history_figure", "mark_collisions"]
+__all__ = ["History", "history_figure", "mark_collisions", "equal_3d",
+           "panel_title", "seed_words", "wrapped_suptitle"]
 
 
 @dataclass(frozen=True)
@@ -29,6 +31,8 @@ class History:
     u: np.ndarray
     starts: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], ...] = field(
         default=())
+    #: Legend entry (``""``: the method), e.g. ``"edsm (seed 3)"``.
+    label: str = ""
 
 
 def mark_collisions(ax: object, t: np.ndarray, c: np.ndarray, color: str | None) -> bool:
@@ -68,7 +72,7 @@ def history_figure(curves: Sequence[History], path: Path, *, clearance_label: st
         color = COLORS.get(h.method, None)
         style = line_style(i)
         for j, (t, c, tu, u) in enumerate(((h.t, h.c, h.tu, h.u), *h.starts)):
-            label = h.method if j == 0 else None
+            label = (h.label or h.method) if j == 0 else None
             a1.plot(t, c, color=color, lw=1.1, label=label, **style)
             a2.plot(tu, u, color=color, lw=1.1, label=label, **style)
             collided |= mark_collisions(a1, np.asarray(t), np.asarray(c), color)
@@ -92,3 +96,44 @@ def history_figure(curves: Sequence[History], path: Path, *, clearance_label: st
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
+
+
+def seed_words(traces: Sequence[Mapping[str, Any]]) -> tuple[str, bool]:
+    """What the titles say of the seeds of ``traces`` (``"seed 0"``, or ``"each method's worst
+    seed"``) and whether each panel / legend entry has to name its own seed."""
+    seeds = {int(tr.get("seed") or 0) for tr in traces}
+    worst = any(tr.get("role") == "worst" for tr in traces)
+    if worst:
+        return "each method's worst seed", True
+    return (f"seed {seeds.pop()}", False) if len(seeds) == 1 else ("seeds as titled", True)
+
+
+def panel_title(tr: Mapping[str, Any], own_seed: bool) -> str:
+    """A panel's title or legend entry: the method, and its seed when ``own_seed``."""
+    return str(tr["method"]) + (f" (seed {int(tr.get('seed') or 0)})" if own_seed else "")
+
+
+def equal_3d(ax: Any, lo: Any, hi: Any, floor: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """Give a 3-D axes equal scales on every axis: limits ``lo .. hi`` and a box of the same
+    proportions (an axis spanning less than ``floor`` of the largest is widened to it about
+    its centre, so a flat flight stays readable).  Returns the limits set."""
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    span = hi - lo
+    half = np.maximum(span, floor * max(float(span.max()), 1e-9)) / 2
+    mid = (lo + hi) / 2
+    lo, hi = mid - half, mid + half
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(tuple(hi - lo))
+    return lo, hi
+
+
+def wrapped_suptitle(fig: Any, text: str) -> float:
+    """Set ``text`` as the figure's title, wrapped to the figure's width; return the top of
+    the room left for the panels (a ``tight_layout`` rect's top, in figure fractions)."""
+    import textwrap
+
+    lines = textwrap.wrap(text, max(int(fig.get_figwidth() * 9), 30))
+    fig.suptitle("\n".join(lines))
+    return 1.0 - (0.1 + 0.3 * len(lines)) / fig.get_figheight()

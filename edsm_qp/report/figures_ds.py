@@ -1,5 +1,6 @@
 """Figures of the dynamical-system (DS) scenarios: trajectories with the obstacles drawn, and
-the clearance and input histories of every start, all of seed 0 (the titles say so).
+the clearance and input histories of every start, of seed 0 (every method on one scene) or of
+each method's worst seed (each on its own scene); the titles say which.
 
 2-D: one panel per method, equal aspect, the same frame.  3-D: one panel per method with equal
 axis scales (spheres look round) in the same frame, then a top view (x-y) and a side view
@@ -9,6 +10,7 @@ where it starts.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -18,7 +20,7 @@ import numpy as np
 
 from ..compare.metrics import COLLISION_TOL
 from ..compare.scenarios import build_obstacle
-from .figures_common import History, history_figure
+from .figures_common import History, history_figure, panel_title, seed_words, wrapped_suptitle
 from .style import COLORS, DPI, line_style, load_pyplot
 
 __all__ = ["ds_figures", "ds_trajectory_figure"]
@@ -111,19 +113,35 @@ def _collision_at(traj: Mapping[str, Any]) -> int | None:
     return int(hit[0]) if hit.size else None
 
 
+def _scene(specs: Any) -> str:
+    """The obstacles of a trace as text (lists or arrays alike), to compare two scenes."""
+    return json.dumps(specs, sort_keys=True, default=lambda o: np.asarray(o).tolist())
+
+
 def ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> None:
-    """One panel per method (the trajectories of seed 0, obstacles in grey, start dots, goal
-    star, × a collision); 3-D scenes get equal axis scales and a top and a side view."""
+    """One panel per method (every start of its seed, obstacles in grey, start dots, goal
+    star, × a collision); 3-D scenes get equal axis scales and a top and a side view.
+
+    When the methods' traces are of different scenes (the worst seed of each: random
+    obstacles differ by seed) every panel draws its own obstacles and names its seed; in 3-D
+    each method then gets its own row: the 3-D view, the top view and the side view.
+    """
     plt = load_pyplot()
     dim = int(traces[0]["dim"])
+    words, own_seed = seed_words(traces)
+    specs = traces[0]["obstacles"]
+    shared = len({_scene(tr["obstacles"]) for tr in traces}) == 1
+    if dim == 3 and not shared:
+        _ds_rows_3d(traces, path, words)
+        return
     n = len(traces) + (2 if dim == 3 else 0)
     ncol = min(3, n) if dim != 3 else min(3, n)
     nrow = int(math.ceil(n / ncol))
     size = (4.2, 4.0) if dim != 3 else (4.6, 4.4)
     fig = plt.figure(figsize=(size[0] * ncol, size[1] * nrow))
     allx = np.vstack([tr["x"] for t in traces for tr in t["trajectories"]])
-    specs = traces[0]["obstacles"]
-    lims = _limits(allx, specs, 3 if dim == 3 else 2)
+    every = [s for tr in traces for s in tr["obstacles"]]
+    lims = _limits(allx, every, 3 if dim == 3 else 2)
     grid = _obstacle_grid(specs, lims) if dim == 2 and specs else None
     upper = list(traces[0].get("upper") or [])
     unit = "[state units]"
@@ -135,7 +153,9 @@ def ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> Non
     for k, tr in enumerate(traces):
         ax = fig.add_subplot(nrow, ncol, k + 1, **({"projection": "3d"} if dim == 3 else {}))
         color = COLORS.get(str(tr["method"]), "C0")
-        if grid is not None:
+        if dim == 2 and not shared and tr["obstacles"]:
+            _draw_obstacles_2d(ax, _obstacle_grid(tr["obstacles"], lims))
+        elif grid is not None:
             _draw_obstacles_2d(ax, grid)
         elif dim == 3:
             _draw_obstacles_3d(ax, specs)
@@ -173,7 +193,7 @@ def ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> Non
             ax.set_zlabel(labels[2], fontsize=8)
             ax.locator_params(nbins=4)
             ax.tick_params(labelsize=7, pad=0)
-        ax.set_title(str(tr["method"]) + (" (× collision)" if any(
+        ax.set_title(panel_title(tr, own_seed) + (" (× collision)" if any(
             _collision_at(t) is not None for t in tr["trajectories"]) else ""), fontsize=10)
     if dim == 3:
         for j, (axes, title) in enumerate((((0, 1), "top view (x1-x2), every method"),
@@ -197,19 +217,75 @@ def ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> Non
             ax.set_title(title, fontsize=10)
             if j == 0:
                 ax.legend(fontsize=6, loc="best")
-    fig.suptitle(f"{traces[0]['scenario']}: trajectories of seed 0 (obstacles grey, start "
-                 "dots, goal star" + (", × collision" if collided else "") + ")")
-    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.45 / fig.get_figheight()))
+    top = wrapped_suptitle(fig, f"{traces[0]['scenario']}: trajectories of {words} "
+                           "(obstacles grey, start dots, goal star"
+                           + (", × collision" if collided else "") + ")")
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
-def _ds_history(tr: Mapping[str, Any]) -> History:
-    """Every start's clearance and input of seed 0 (one curve each, never an envelope)."""
+def _ds_rows_3d(traces: Sequence[Mapping[str, Any]], path: Path, words: str) -> None:
+    """3-D traces of different scenes: a row per method, its 3-D view (equal scales), top view
+    and side view, each with that method's own obstacles and seed."""
+    plt = load_pyplot()
+    fig = plt.figure(figsize=(4.6 * 3, 4.4 * len(traces)))
+    unit = "[state units]"
+    labels = ("x1 " + unit, "x2 " + unit, "x3 " + unit)
+    collided = False
+    for k, tr in enumerate(traces):
+        allx = np.vstack([np.asarray(t["x"]) for t in tr["trajectories"]])
+        lims = _limits(allx, tr["obstacles"], 3)
+        color = COLORS.get(str(tr["method"]), "C0")
+        ax = fig.add_subplot(len(traces), 3, 3 * k + 1, projection="3d")
+        _draw_obstacles_3d(ax, tr["obstacles"])
+        for traj in tr["trajectories"]:
+            x = np.asarray(traj["x"])
+            ax.plot(x[:, 0], x[:, 1], x[:, 2], color=color, lw=1.2)
+            ax.scatter(*x[0, :3], color="k", s=8)
+            hit = _collision_at(traj)
+            if hit is not None:
+                ax.scatter(*x[hit, :3], color="r", marker="x", s=60, linewidths=2)
+                collided = True
+        ax.set_xlim(*lims[0])
+        ax.set_ylim(*lims[1])
+        ax.set_zlim(*lims[2])
+        ax.set_box_aspect(tuple(lims[:, 1] - lims[:, 0]))  # equal scales: round spheres
+        ax.locator_params(nbins=4)
+        ax.tick_params(labelsize=7, pad=0)
+        hit_any = any(_collision_at(t) is not None for t in tr["trajectories"])
+        ax.set_title(panel_title(tr, True) + (" (× collision)" if hit_any else ""),
+                     fontsize=10)
+        for j, axes in enumerate(((0, 1), (0, 2))):
+            a = fig.add_subplot(len(traces), 3, 3 * k + 2 + j)
+            _draw_obstacles_projected(a, tr["obstacles"], axes)
+            for traj in tr["trajectories"]:
+                x = np.asarray(traj["x"])
+                a.plot(x[:, axes[0]], x[:, axes[1]], color=color, lw=1.0)
+                hit = _collision_at(traj)
+                if hit is not None:
+                    a.plot(x[hit, axes[0]], x[hit, axes[1]], "rx", ms=9, mew=2)
+            a.set_xlim(*lims[axes[0]])
+            a.set_ylim(*lims[axes[1]])
+            a.set_aspect("equal")
+            a.set_xlabel(labels[axes[0]], fontsize=8)
+            a.set_ylabel(labels[axes[1]], fontsize=8)
+            a.set_title(("top view (x1-x2)", "side view (x1-x3)")[j], fontsize=10)
+    top = wrapped_suptitle(fig, f"{traces[0]['scenario']}: trajectories of {words} "
+                           "(obstacles grey, start dots" + (", × collision" if collided else "")
+                           + ")")
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, top))
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+def _ds_history(tr: Mapping[str, Any], own_seed: bool = False) -> History:
+    """Every start's clearance and input of one seed (one curve each, never an envelope)."""
     curves = [(np.asarray(x["t"]), np.asarray(x["clearance"]), np.asarray(x["t_u"]),
                np.asarray(x["u"])) for x in tr["trajectories"]]
     t, c, tu, u = curves[0]
-    return History(str(tr["method"]), t, c, tu, u, tuple(curves[1:]))
+    return History(str(tr["method"]), t, c, tu, u, tuple(curves[1:]),
+                   panel_title(tr, own_seed))
 
 
 def ds_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -> None:
@@ -218,10 +294,11 @@ def ds_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -> None:
     ds_trajectory_figure(traces, p1)
     second = bool(traces[0].get("upper"))
     limits = traces[0].get("limits")
+    words, own_seed = seed_words(traces)
     history_figure(
-        [_ds_history(tr) for tr in traces], p2,
+        [_ds_history(tr, own_seed) for tr in traces], p2,
         clearance_label="clearance [state units, or h]",
         input_label="input |u| = |ẍ| [state units/s²]" if second
         else "speed |ẋ| [state units/s]",
-        input_title="input" if second else "commanded velocity", seed=", seed 0, every start",
+        input_title="input" if second else "commanded velocity", seed=f", {words}, every start",
         limit=None if limits is None else max(abs(float(limits[0])), abs(float(limits[1]))))

@@ -9,20 +9,22 @@ from typing import Any
 
 import numpy as np
 
-from .style import COLORS, load_pyplot
+from .figures_common import equal_3d, panel_title, seed_words
+from .style import COLORS, DPI, load_pyplot
 
 __all__ = ["fixedwing_figures"]
 
 
-def _label(tr: Mapping[str, Any]) -> str:
+def _label(tr: Mapping[str, Any], own_seed: bool = False) -> str:
     st = str(tr["status"])
-    return str(tr["method"]) + ("" if st == "intercepted" else f" ({st})")
+    return panel_title(tr, own_seed) + ("" if st == "intercepted" else f" ({st})")
 
 
 def fixedwing_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -> None:
     """Write the flown paths (``p1``: 3-D, top, side) and the histories (``p2``)."""
     plt = load_pyplot()
     first = traces[0]
+    own_seed = seed_words(traces)[1]
     fig = plt.figure(figsize=(13, 4.6))
     ax = fig.add_subplot(1, 3, 1, projection="3d")
     top = fig.add_subplot(1, 3, 2)
@@ -42,13 +44,18 @@ def fixedwing_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -
         P = np.asarray(tr["p"])
         color = COLORS.get(str(tr["method"]), None)
         for a, (i, j) in ((top, (0, 1)), (side, (0, 2))):
-            a.plot(P[:, i], P[:, j], color=color, lw=1.3, label=_label(tr))
+            a.plot(P[:, i], P[:, j], color=color, lw=1.3, label=_label(tr, own_seed))
         ax.plot(P[:, 0], P[:, 1], P[:, 2], color=color, lw=1.3)
     tgt = np.asarray(first["target"])
     for a, (i, j) in ((top, (0, 1)), (side, (0, 2))):
         a.plot(tgt[:, i], tgt[:, j], color="k", lw=0.9, ls=":", label="target")
     ax.plot(tgt[:, 0], tgt[:, 1], tgt[:, 2], color="k", lw=0.9, ls=":")
-    top.set_aspect("equal")
+    pts = [np.asarray(tr["p"]) for tr in traces] + [np.asarray(first["target"])]
+    P = np.vstack(pts)
+    pad = 0.04 * float(np.max(P.max(axis=0) - P.min(axis=0)))
+    equal_3d(ax, P.min(axis=0) - pad, P.max(axis=0) + pad)  # equal scales
+    top.set_aspect("equal", adjustable="datalim")
+    side.set_aspect("equal", adjustable="datalim")  # equal scales: the climb as flown
     top.set_xlabel("east [m]")
     top.set_ylabel("north [m]")
     top.set_title("top view (spheres at t = 0, dashed: their paths)", fontsize=9)
@@ -58,11 +65,11 @@ def fixedwing_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -
     ax.set_xlabel("east [m]")
     ax.set_ylabel("north [m]")
     ax.set_zlabel("up [m]")
-    ax.set_title("flown paths (JSBSim)", fontsize=9)
+    ax.set_title("flown paths (JSBSim), equal scales", fontsize=9)
     top.legend(fontsize=7, loc="best")
-    fig.suptitle(f"{first['scenario']}: flown paths, seed 0")
+    fig.suptitle(f"{first['scenario']}: flown paths, {seed_words(traces)[0]}")
     fig.tight_layout()
-    fig.savefig(p1, dpi=90)
+    fig.savefig(p1, dpi=DPI)
     plt.close(fig)
 
     fig, axes = plt.subplots(1, 4, figsize=(14, 3.6))
@@ -85,5 +92,5 @@ def fixedwing_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -
         a.set_title(title, fontsize=9)
     axes[0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(p2, dpi=90)
+    fig.savefig(p2, dpi=DPI)
     plt.close(fig)

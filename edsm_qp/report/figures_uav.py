@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .figures_common import History, history_figure
+from .figures_common import History, equal_3d, history_figure
 from .style import COLORS, DPI, line_style, load_pyplot
 
 __all__ = ["uav_3d_trajectory_figure", "uav_figures", "uav_trajectory_figure"]
@@ -115,14 +115,15 @@ def uav_3d_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) ->
     pts = np.vstack([np.asarray(tr[k]).reshape(-1, 3) for tr in traces
                      for k in ("uav", "target")])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
-    ax3.set_box_aspect(tuple(np.maximum(hi - lo, 1e-3 * float(np.max(hi - lo)))))
+    pad = 0.04 * float(np.max(hi - lo))
+    equal_3d(ax3, lo - pad, hi + pad)
     ax3.set_xlabel("x [m]")
     ax3.set_ylabel("y [m]")
     ax3.set_zlabel("z [m]", labelpad=-4)
     ax3.tick_params(axis="z", pad=0, labelsize=7)
     ax3.set_title("3-D (equal scales)")
     for ax, ylab, title in ((top, "y [m]", "top view (x-y)"), (side, "z [m]", "side view (x-z)")):
-        ax.set_aspect("equal")
+        ax.set_aspect("equal", adjustable="datalim")
         ax.set_xlabel("x [m]")
         ax.set_ylabel(ylab)
         ax.set_title(title)
