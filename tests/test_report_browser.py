@@ -20,12 +20,15 @@ pytestmark = pytest.mark.skipif(BROWSER is None, reason="no chromium / google-ch
 PROBE = """<script>
 window.addEventListener('load', () => {
   const W = window.innerWidth, doc = document.documentElement.scrollWidth;
-  let cut = 0, wrapped = 0, verdictTooWide = 0, wide = 0, unstuck = 0, noglyph = 0;
+  let cut = 0, wrapped = 0, verdictTooWide = 0, wide = 0, unstuck = 0, noglyph = 0, over = 0;
+  const overs = [];
   for (const t of document.querySelectorAll('table')) {
     const box = t.parentElement, r = t.getBoundingClientRect();
     const scrolls = getComputedStyle(box).overflowX === 'auto';
     if (r.right > W + 1 && !scrolls) cut++;
     if (box.getBoundingClientRect().right > W + 1) wide++;
+    // the table itself fits the page (no scrolling inside its box either)
+    if (t.scrollWidth > W || r.right > W + 1) { over++; overs.push(t.scrollWidth); }
     if (r.width > box.clientWidth + 1) {  // it scrolls: its first column must stay in view
       const first = t.querySelector('td');
       if (!first || getComputedStyle(first).position !== 'sticky') unstuck++;
@@ -51,7 +54,7 @@ window.addEventListener('load', () => {
   }
   document.title = `W=${W} doc=${doc} cut=${cut} wrapped=${wrapped} verdict=${verdictTooWide}` +
     ` wide=${wide} unstuck=${unstuck} noglyph=${noglyph} h2=${h2} toc=${toc} dead=${dead}` +
-    ` figs=${figs} uncaptioned=${uncaptioned}`;
+    ` figs=${figs} uncaptioned=${uncaptioned} over=${over} [${overs.join(',')}]`;
 });
 </script>"""
 
@@ -116,10 +119,11 @@ def test_report_html_at_800px(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -
                          text=True, timeout=90)
     m = re.search(r"<title>W=(\d+) doc=(\d+) cut=(\d+) wrapped=(\d+) verdict=(\d+) wide=(\d+) "
                   r"unstuck=(\d+) noglyph=(\d+) h2=(\d+) toc=(\d+) dead=(\d+) figs=(\d+) "
-                  r"uncaptioned=(\d+)</title>", dom.stdout)
+                  r"uncaptioned=(\d+) over=(\d+) \[([\d,]*)\]</title>", dom.stdout)
     assert m, dom.stderr[-2000:]
     (width, doc, cut, wrapped, verdict, wide, unstuck, noglyph, h2, toc, dead, figs,
-     uncaptioned) = (int(g) for g in m.groups())
+     uncaptioned, over) = (int(g) for g in m.groups()[:-1])
+    assert over == 0, f"a table is wider than the page: scrollWidth {m.groups()[-1]} > {width}"
     assert wide == 0, "a table (its scroll box) is wider than the page"
     assert unstuck == 0, "a table scrolls sideways but its first column does not stay"
     assert noglyph == 0, "a red cell without the ✗ glyph (colour alone)"

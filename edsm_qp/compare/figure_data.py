@@ -96,6 +96,9 @@ def keep_figure_traces(rows: Any, traces: Any) -> list[dict[str, Any]]:
     by_key = {(str(r["scenario"]), str(r["method"]), int(r.get("seed") or 0)): r for r in rows}
     keeper = FigureKeeper()
     for i, tr in enumerate(traces):
+        if "scenario" not in tr or "method" not in tr:  # not a run's trace: passed on as is
+            keeper.traces[i] = dict(tr)
+            continue
         key = (str(tr["scenario"]), str(tr["method"]), int(tr.get("seed") or 0))
         row = by_key.get(key, {"scenario": key[0], "method": key[1], "seed": key[2]})
         keeper.add(i, row, tr)

@@ -16,7 +16,16 @@ from typing import Any
 from ..compare.figure_data import keep_figure_traces
 from .descriptions import method_description, scenario_description
 from .disturbances import disturbance_section
-from .documents import Block, Heading, Image, ItemList, Paragraph, Table, write_documents
+from .documents import (
+    Block,
+    Heading,
+    Image,
+    ItemList,
+    Paragraph,
+    Table,
+    fit_table,
+    write_documents,
+)
 from .figures import make_figures
 from .style import PLOT_HINT, fmt, plotting_available
 from .tables import (
@@ -83,13 +92,15 @@ def _table(summary: Sequence[Mapping[str, Any]], cols: Sequence[tuple[str, str, 
 
 
 def _method_table(summary: Sequence[Mapping[str, Any]],
-                  cols: Sequence[tuple[str, str, str]]) -> Table:
+                  cols: Sequence[tuple[str, str, str]]) -> list[Block]:
     """One scenario's table, method first (sticky in HTML), without the columns that have no
-    value in it."""
+    value in it, split into tables that fit an 800 px page (:func:`fit_table`; each repeats
+    the method column)."""
     header, cells = table_marks(summary, cols)
     keep = [0] + [j for j in range(1, len(header) - 1)
                   if any(row[j + 1][0] != "–" for row in cells)]
-    return Table([header[1:][j] for j in keep], [[row[1:][j] for j in keep] for row in cells])
+    return list(fit_table(Table([header[1:][j] for j in keep],
+                                [[row[1:][j] for j in keep] for row in cells])))
 
 
 def _figures(kind: str, scenario: str, paths: Sequence[Path], out: Path) -> list[Block]:
@@ -124,7 +135,7 @@ def _kind_section(rows: Sequence[Mapping[str, Any]], kind: str,
             f"; clearance = {words}" if m else "")
         blocks += [Heading(3, scen),
                    Paragraph(f"{scenario_description(kind, scen)} Tables:{extra}.", "note"),
-                   _method_table(sub, cols)]
+                   *_method_table(sub, cols)]
         blocks += _figures(kind, scen, figs.get(scen, ()), out)
     return f"{spec.heading}: per scenario", blocks
 

@@ -23,9 +23,11 @@ __all__ = [
     "Heading",
     "Image",
     "ItemList",
+    "PAGE_TABLE_PX",
     "Paragraph",
     "Table",
     "anchor",
+    "fit_table",
     "how_run",
     "inline_html",
     "render_html",
@@ -178,6 +180,39 @@ def _html_cell(text: str, mark: str) -> str:
         return f'<td class="bad">{html.escape(text)} ✗</td>'
     return f'<td class="{mark}">{html.escape(text)}</td>' if mark else \
         f"<td>{html.escape(text)}</td>"
+
+
+#: Width a table may take on an 800 px page (800 less the body's padding and a margin) [px].
+PAGE_TABLE_PX = 740
+
+
+def _column_px(header: str, cells: Sequence[str]) -> float:
+    """An estimate of a column's rendered width [px] (12.5 px font: ~7.2 px a character, the
+    header wrapping at its spaces, a bad cell's " ✗", 14 px padding and border)."""
+    word = max((len(w) for w in header.split()), default=0)
+    text = max((len(c) for c in cells), default=0)
+    return 7.2 * max(word, text) + 14.0
+
+
+def fit_table(table: Table, width_px: float = PAGE_TABLE_PX) -> list[Table]:
+    """``table`` split into tables of at most ``width_px`` (estimated, :func:`_column_px`),
+    each repeating the first column (the method), so that none is wider than the page and no
+    column scrolls out of view; one table when it fits."""
+    if not table.rows:
+        return [table]
+    texts = [[c + (" ✗" if m == "bad" else "") for c, m in row] for row in table.rows]
+    px = [_column_px(h, [r[j] for r in texts]) for j, h in enumerate(table.header)]
+    parts: list[list[int]] = []
+    cur, used = [0], px[0]
+    for j in range(1, len(px)):
+        if used + px[j] > width_px and len(cur) > 1:
+            parts.append(cur)
+            cur, used = [0], px[0]
+        cur.append(j)
+        used += px[j]
+    parts.append(cur)
+    return [Table([table.header[j] for j in cols], [[row[j] for j in cols] for row in table.rows],
+                  table.css) for cols in parts]
 
 
 def _html_block(b: Block) -> str:
