@@ -61,10 +61,11 @@ def _snapshots_3d(n: int) -> list[Snapshot]:
 
 
 def _time_runs(sc: Any, quick: bool) -> dict[str, Any]:
-    """Whole engagements of ``sc`` at 100 Hz per law: wall and CPU time (medians of 5 runs,
-    1 with ``quick``) and the run's outcome."""
+    """Whole engagements of ``sc`` at 100 Hz per law: wall and CPU time (medians of 5 runs)
+    and the run's outcome; with ``quick`` one run of ``pn+edsm`` only (the law the run-time
+    target is about: ``edsm-qp bench --quick`` has to stay within 30 s)."""
     runs: dict[str, Any] = {}
-    for name in ("pn", "pn+edsm", "pn+edsm+qp", "pn+cbf-qp"):
+    for name in ("pn+edsm",) if quick else ("pn", "pn+edsm", "pn+edsm+qp", "pn+cbf-qp"):
         walls: list[float] = []
         cpus: list[float] = []
         res = None
@@ -204,7 +205,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     """
     sc = load_scenario("paper-case1")
     snaps = _snapshots(60 if quick else 400)
-    calls = 600 if quick else 20000
+    calls = 300 if quick else 20000
     empty = _per_call(lambda s: None, snaps, calls)
     laws: dict[str, Any] = {}
     for name in LAW_NAMES:

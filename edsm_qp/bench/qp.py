@@ -435,7 +435,7 @@ def _fuzz(quick: bool) -> dict[str, Any]:
     from edsm_qp.bench.machine import clock_stalls, constant_work
     from edsm_qp.testing.qp_fuzz import build_filter, fuzz_cases
 
-    cases = fuzz_cases(250 if quick else 5000, seed=13)
+    cases = fuzz_cases(80 if quick else 5000, seed=13)
     stalls = clock_stalls(0.2 if quick else 2.0)
     out: dict[str, Any] = {"cases": len(cases), "calls": 4 * len(cases),
                            "note": "per call; latency = FilterResult.total_time [us], "
@@ -584,7 +584,7 @@ def cbf_comparison(quick: bool = False) -> dict[str, Any]:
     from edsm_qp.qp import SafetyFilter, normalise
     from edsm_qp.testing.cbf_scenes import GAMMA, U_MAX, scenes
 
-    n_states = 600 if quick else 3000
+    n_states = 120 if quick else 3000
     rounds = 2 if quick else 4
     data = scenes(n_states)
     rows = []
@@ -665,7 +665,7 @@ def cbf_comparison(quick: bool = False) -> dict[str, Any]:
             tb[i] = clock() - t0
         row["bare_daqp_solve"] = _stats(tb) if len(tb) else {}
         # batch: filter_batch (the compiled path), its numpy reference, a loop of filter, vmap
-        K = 2000 if quick else 10_000
+        K = 600 if quick else 10_000
         reps = int(np.ceil(K / len(X)))
         XB, UB = np.tile(X, (reps, 1))[:K], np.tile(U, (reps, 1))[:K]
         flt = make("osqp")
@@ -679,7 +679,7 @@ def cbf_comparison(quick: bool = False) -> dict[str, Any]:
                 vstep(XB, UB)  # compile
                 batch_fns[f"cbfpy_{name}_vmap"] = vstep
         tbatch: dict[str, list[float]] = {name: [] for name in batch_fns}
-        for _ in range(3 if quick else 5):
+        for _ in range(2 if quick else 5):
             for name, bfn in batch_fns.items():
                 t0 = clock()
                 bfn(XB, UB)
@@ -730,7 +730,7 @@ def run(quick: bool = False) -> dict[str, Any]:
     import osqp
 
     steps = 80 if quick else 600
-    rounds = 2 if quick else 5
+    rounds = 1 if quick else 5
     cases = [_scene("2d-5obs"), _scene("6d-10obs")]
     results = [_case(sc, steps, rounds) for sc in cases]
     two = results[0]["ratios"]
@@ -786,5 +786,5 @@ def run(quick: bool = False) -> dict[str, Any]:
                     "load_avg_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None},
         "results": results,
         "targets": targets,
-        "settings_sweep": _sweep(cases, 60 if quick else 300),
+        "settings_sweep": _sweep(cases, 15 if quick else 300),
     }
