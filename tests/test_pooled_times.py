@@ -124,3 +124,13 @@ def test_the_histogram_is_in_the_json_not_the_csv_and_is_timing(tmp_path: Path) 
     assert task_rows_equal(rows, [{**o, "t_median_us": r["t_median_us"]} | {
         k: r[k] for k in ("t_p95_us", "t_p99_us", "t_max_us")} for o, r in
         zip(other, rows, strict=True)])
+
+
+def test_the_latency_figure_pools_the_histograms() -> None:
+    from edsm_qp.report.figures_timing import pooled_counts
+
+    runs = _runs(SEED + 30)
+    rows = [_row(r, i) for i, r in enumerate(runs)]
+    counts = pooled_counts(rows)
+    assert counts is not None and int(counts.sum()) == sum(r.size for r in runs)
+    assert pooled_counts([*rows, {**rows[0], HIST_KEY: None}]) is None  # an old row: per run

@@ -170,9 +170,11 @@ def _timing_section(rows: Sequence[Mapping[str, Any]], fig: Path | None = None,
     blocks: list[Block] = [Table(header, cells), Paragraph(note, "note")]
     if fig is not None and out is not None:
         blocks.append(Image(fig, fig.relative_to(out).as_posix(),
-                            "Time per call of every run, per kind and method: each line joins "
-                            "a run's median, p95, p99 and maximum (the fraction of its calls "
-                            "at or below each), on a log scale."))
+                            "Time per call per kind and method: the share of calls slower "
+                            "than each time (log axes; dotted: the median and the p99). A step "
+                            "curve pools every call of the method (its time histograms, one "
+                            "8.4 % bin); a thin line joins one run's median, p95, p99 and "
+                            "maximum where the runs hold no histogram."))
     return blocks
 
 
