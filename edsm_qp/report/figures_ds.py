@@ -113,6 +113,31 @@ def _collision_at(traj: Mapping[str, Any]) -> int | None:
     return int(hit[0]) if hit.size else None
 
 
+def _projected_view(ax: Any, traces: Sequence[Mapping[str, Any]],
+                    specs: Sequence[Mapping[str, Any]], axes: tuple[int, int], lims: np.ndarray,
+                    labels: Sequence[str], title: str, legend: bool) -> None:
+    """A top or side view (``axes``: the two state axes) of ``traces`` over the obstacles
+    ``specs``, equal scales, × a collision; ``legend``: line styles per method and a legend."""
+    _draw_obstacles_projected(ax, specs, axes)
+    for i, tr in enumerate(traces):
+        style = line_style(i) if legend else {}
+        for m, traj in enumerate(tr["trajectories"]):
+            x = np.asarray(traj["x"])
+            ax.plot(x[:, axes[0]], x[:, axes[1]], color=COLORS.get(str(tr["method"]), "C0"),
+                    lw=1.0, label=str(tr["method"]) if m == 0 and legend else None, **style)
+            hit = _collision_at(traj)
+            if hit is not None:
+                ax.plot(x[hit, axes[0]], x[hit, axes[1]], "rx", ms=9, mew=2)
+    ax.set_xlim(*lims[axes[0]])
+    ax.set_ylim(*lims[axes[1]])
+    ax.set_aspect("equal")
+    ax.set_xlabel(labels[axes[0]], fontsize=8)
+    ax.set_ylabel(labels[axes[1]], fontsize=8)
+    ax.set_title(title, fontsize=10)
+    if legend:
+        ax.legend(fontsize=6, loc="best")
+
+
 def _scene(specs: Any) -> str:
     """The obstacles of a trace as text (lists or arrays alike), to compare two scenes."""
     return json.dumps(specs, sort_keys=True, default=lambda o: np.asarray(o).tolist())
@@ -199,24 +224,7 @@ def ds_trajectory_figure(traces: Sequence[Mapping[str, Any]], path: Path) -> Non
         for j, (axes, title) in enumerate((((0, 1), "top view (x1-x2), every method"),
                                            ((0, 2), "side view (x1-x3), every method"))):
             ax = fig.add_subplot(nrow, ncol, len(traces) + 1 + j)
-            _draw_obstacles_projected(ax, specs, axes)
-            for i, tr in enumerate(traces):
-                style = line_style(i)
-                for m, traj in enumerate(tr["trajectories"]):
-                    x = np.asarray(traj["x"])
-                    ax.plot(x[:, axes[0]], x[:, axes[1]], color=COLORS.get(str(tr["method"])),
-                            lw=1.0, label=str(tr["method"]) if m == 0 else None, **style)
-                    hit = _collision_at(traj)
-                    if hit is not None:
-                        ax.plot(x[hit, axes[0]], x[hit, axes[1]], "rx", ms=9, mew=2)
-            ax.set_xlim(*lims[axes[0]])
-            ax.set_ylim(*lims[axes[1]])
-            ax.set_aspect("equal")
-            ax.set_xlabel(labels[axes[0]], fontsize=8)
-            ax.set_ylabel(labels[axes[1]], fontsize=8)
-            ax.set_title(title, fontsize=10)
-            if j == 0:
-                ax.legend(fontsize=6, loc="best")
+            _projected_view(ax, traces, specs, axes, lims, labels, title, legend=j == 0)
     top = wrapped_suptitle(fig, f"{traces[0]['scenario']}: trajectories of {words} "
                            "(obstacles grey, start dots, goal star"
                            + (", × collision" if collided else "") + ")")
@@ -258,19 +266,8 @@ def _ds_rows_3d(traces: Sequence[Mapping[str, Any]], path: Path, words: str) -> 
                      fontsize=10)
         for j, axes in enumerate(((0, 1), (0, 2))):
             a = fig.add_subplot(len(traces), 3, 3 * k + 2 + j)
-            _draw_obstacles_projected(a, tr["obstacles"], axes)
-            for traj in tr["trajectories"]:
-                x = np.asarray(traj["x"])
-                a.plot(x[:, axes[0]], x[:, axes[1]], color=color, lw=1.0)
-                hit = _collision_at(traj)
-                if hit is not None:
-                    a.plot(x[hit, axes[0]], x[hit, axes[1]], "rx", ms=9, mew=2)
-            a.set_xlim(*lims[axes[0]])
-            a.set_ylim(*lims[axes[1]])
-            a.set_aspect("equal")
-            a.set_xlabel(labels[axes[0]], fontsize=8)
-            a.set_ylabel(labels[axes[1]], fontsize=8)
-            a.set_title(("top view (x1-x2)", "side view (x1-x3)")[j], fontsize=10)
+            _projected_view(a, [tr], tr["obstacles"], axes, lims, labels,
+                            ("top view (x1-x2)", "side view (x1-x3)")[j], legend=False)
     top = wrapped_suptitle(fig, f"{traces[0]['scenario']}: trajectories of {words} "
                            "(obstacles grey, start dots" + (", × collision" if collided else "")
                            + ")")
