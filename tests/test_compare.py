@@ -157,7 +157,9 @@ def test_compare_tasks_one_row_per_method_scenario_seed() -> None:
     keys = {(t.scenario_name, t.method, t.seed) for t in tasks}
     assert len(keys) == len(tasks)
     assert [t.index for t in tasks] == list(range(len(tasks)))
-    assert all(t.trace == (t.seed == 0) for t in tasks)
+    # every seed returns a trace: the CLI keeps seed 0's and the worst seed's (FigureKeeper)
+    assert all(t.trace for t in tasks)
+    assert not any(t.trace for t in compare_tasks([scens["random-2d"]], seeds=2, trace=False))
     sub = compare_tasks([scens["fig5-case1"], "paper-case1"], methods=["edsm", "pn"])
     assert [(t.scenario_name, t.method) for t in sub] == [("fig5-case1", "edsm"),
                                                          ("paper-case1", "pn")]
