@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from .figures_common import panel_title, seed_words
 from .style import COLORS, DPI, line_style, load_pyplot
 
 __all__ = ["multirotor_figures"]
@@ -62,11 +63,12 @@ def multirotor_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) 
                                          color="0.6", alpha=0.4))
         else:
             side.add_patch(plt.Circle((c[0], c[2]), float(s["radius"]), color="0.6", alpha=0.5))
+    words, own_seed = seed_words(traces)
     for i, tr in enumerate(traces):
         P = np.asarray(tr["p"])
         color = COLORS.get(str(tr["method"]), None)
         status = str(tr["status"])
-        label = str(tr["method"]) + ("" if status == "reached" else f" ({status})")
+        label = panel_title(tr, own_seed) + ("" if status == "reached" else f" ({status})")
         style = line_style(i)
         ax.plot(P[:, 0], P[:, 1], P[:, 2], color=color, lw=1.4, label=label)
         top.plot(P[:, 0], P[:, 1], color=color, lw=1.4, label=label, **style)
@@ -114,7 +116,8 @@ def multirotor_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) 
     handles, labels = top.get_legend_handles_labels()
     fig.legend(handles, labels, fontsize=7, loc="lower center", ncol=min(len(labels), 5))
     ax.set_title("flown paths (rotorpy), equal scales", fontsize=9)
-    fig.suptitle(f"{first['scenario']}: flown paths, vehicle radius {first['radius']} m")
+    fig.suptitle(f"{first['scenario']}: flown paths of {words}, vehicle radius "
+                 f"{first['radius']} m")
     fig.tight_layout(rect=(0.0, 0.1, 1.0, 1.0))
     fig.savefig(p1, dpi=DPI)
     plt.close(fig)
@@ -122,10 +125,9 @@ def multirotor_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.8))
     for i, tr in enumerate(traces):
         color = COLORS.get(str(tr["method"]), None)
-        a1.plot(tr["t"], tr["clearance"], color=color, lw=1.2, label=str(tr["method"]),
-                **line_style(i))
-        a2.plot(tr["t"], tr["tilt_deg"], color=color, lw=1.2, label=str(tr["method"]),
-                **line_style(i))
+        label = panel_title(tr, seed_words(traces)[1])
+        a1.plot(tr["t"], tr["clearance"], color=color, lw=1.2, label=label, **line_style(i))
+        a2.plot(tr["t"], tr["tilt_deg"], color=color, lw=1.2, label=label, **line_style(i))
     a1.axhline(0.0, color="k", lw=0.8)
     a1.set_xlabel("t [s]")
     a2.set_xlabel("t [s]")
