@@ -108,13 +108,14 @@ def test_the_worst_seed_is_drawn_and_its_figure_names_it(
 
     monkeypatch.setattr(Figure, "savefig", record)
     rep = write_report(rows, traces, tmp_path, run_info(["edsm-qp", "compare"]))
-    worst = titles["circle_worst_trajectories.png"]
+    worst = titles["circle_worst_seed1_trajectories.png"]
     assert "nominal (seed 1) (× collision)" in worst
     assert any("worst seed" in t for t in worst)
-    assert "nominal (seed 1)" in titles["circle_worst_histories.png"]
+    assert "nominal (seed 1)" in titles["circle_worst_seed1_histories.png"]
     assert any("seed 0" in t for t in titles["circle_trajectories.png"])
     md = Path(rep["markdown"]).read_text("utf-8")
-    assert "circle_worst_trajectories.png" in md and "worst seed" in md
+    assert "circle_worst_seed1_trajectories.png" in md
+    assert "Seed 1 of circle: the methods whose worst run is this seed" in md
 
 
 def _equal_scales(fig: Any) -> list[str]:

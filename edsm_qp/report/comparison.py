@@ -9,6 +9,7 @@ methods, the compute time per call, the errors and the "how this was run" block.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -78,11 +79,10 @@ _CAPTIONS: dict[str, tuple[str, str]] = {
 }
 #: Captions of the worst-seed figures (trajectories, histories).
 _WORST_CAPTIONS = (
-    "The worst seed of each method on {scenario} whose worst run is not its first seed (a "
-    "failed run, else a collision, else the least clearance): each panel its own seed's "
-    "scene, the seed in its title; × a collision.",
-    "Clearance and input against time of those worst seeds ({scenario}), every start of each; "
-    "the legend names each method's seed.")
+    "Seed {seed} of {scenario}: the methods whose worst run is this seed (a failed run, else a "
+    "collision, else the least clearance) and not their first; × a collision.",
+    "Clearance and input against time of the worst runs on seed {seed} of {scenario}, every "
+    "start; the legend names the seed.")
 _CAPTION_DEFAULT = ("Paths of every method on {scenario} (seed 0).",
                     "Clearance and input against time, {scenario} (seed 0).")
 
@@ -109,9 +109,11 @@ def _figures(kind: str, scenario: str, paths: Sequence[Path], out: Path) -> list
     blocks: list[Block] = [Image(p, p.relative_to(out).as_posix(),
                                  caps[min(i, len(caps) - 1)].format(scenario=scenario))
                            for i, p in enumerate(first)]
-    worst = [p for p in paths if "_worst_" in p.name]
-    blocks += [Image(p, p.relative_to(out).as_posix(), cap.format(scenario=scenario))
-               for p, cap in zip(worst, _WORST_CAPTIONS, strict=False)]
+    for p in (p for p in paths if "_worst_" in p.name):
+        m = re.search(r"_worst_seed(\d+)_", p.name)
+        cap = _WORST_CAPTIONS[0 if p.name.endswith("_trajectories.png") else 1]
+        blocks.append(Image(p, p.relative_to(out).as_posix(),
+                            cap.format(scenario=scenario, seed=m.group(1) if m else "?")))
     return blocks
 
 

@@ -3,8 +3,9 @@
 :func:`make_figures` groups the traces by scenario and calls the figure maker of the
 scenario's kind: trajectories with the obstacles drawn (``<scenario>_trajectories.png``) and
 clearance and input / overload histories (``<scenario>_histories.png``) of every method's first
-seed (seed 0: one scene for all), then the same of the methods whose worst seed is another
-(``<scenario>_worst_*.png``; the traces' ``role`` and ``seed``, see
+seed (seed 0: one scene for all), then the same of the methods whose worst seed is another,
+one figure per such seed (one scene each: a random field's obstacles differ by seed;
+``<scenario>_worst_seed<k>_*.png``; the traces' ``role`` and ``seed``, see
 :mod:`edsm_qp.compare.figure_data`).  A figure maker is
 ``maker(traces, trajectories_png, histories_png)``, named in the kind's record
 (:attr:`edsm_qp.compare.kinds.ScenarioKind.figures`) as ``"module:function"`` and imported when
@@ -46,7 +47,9 @@ def make_figures(traces: Sequence[Mapping[str, Any]], fig_dir: Path) -> dict[str
         first = [t for t in trs if "first" in str(t.get("role", "first"))]
         worst = [t for t in trs if t.get("role") == "worst"]
         out[scen] = []
-        for name, group in (("", first), ("_worst", worst)):
+        seeds = sorted({int(t.get("seed") or 0) for t in worst})  # one scene a figure
+        for name, group in (("", first), *((f"_worst_seed{k}", [
+                t for t in worst if int(t.get("seed") or 0) == k]) for k in seeds)):
             if group:
                 p1 = fig_dir / f"{slug(scen)}{name}_trajectories.png"
                 p2 = fig_dir / f"{slug(scen)}{name}_histories.png"
