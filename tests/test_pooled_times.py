@@ -97,7 +97,9 @@ def test_rows_without_a_histogram_fall_back_with_a_label(tmp_path: Path) -> None
     old = [{k: v for k, v in _row(r, i).items() if k != HIST_KEY} for i, r in enumerate(runs)]
     p = pooled_times(old)
     assert not p["t_pooled"] and p["t_p99_us"] == max(r["t_p99_us"] for r in old)
-    assert "≤ = the largest per-run p99" in format_table(old)
+    text = format_table(old)
+    assert "≤ = the largest per-run p99" in text and "≤" in text.split("(* = best")[0]
+    assert max(map(len, text.splitlines())) <= 100
     # an older results.json (no histogram) still loads; one with a broken histogram does not
     (tmp_path / "results.json").write_text(json.dumps({"meta": {}, "rows": old}), "utf-8")
     assert len(read_results(tmp_path)[1]) == 3
