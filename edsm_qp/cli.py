@@ -189,7 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="rebuild the report of a compare or sweep directory",
         description="Rebuild report.md / report.html (or sweep.md / sweep.html) of DIR from its "
         "results.json (or results.csv), e.g. after Ctrl-C stopped a run. Figures are redrawn "
-        "from DIR/traces/ when present (seed 0 of each scenario × method [s, state units]).",
+        "from DIR/traces/ when present (seed 0 and the worst seed of each scenario × method "
+        "[s, state units]).",
     )
     r.add_argument("dir", metavar="DIR", help="directory of an edsm-qp compare or sweep run")
     r.add_argument("--no-figures", action="store_true", help="write the report without figures")

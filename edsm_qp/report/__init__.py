@@ -1,6 +1,7 @@
 """Reports of a comparison or a sweep: Markdown, self-contained HTML, PNG figures.
 
-:func:`write_report` turns the tidy rows (and the traces of seed 0) of a comparison into
+:func:`write_report` turns the tidy rows (and the traces of seed 0 and of the worst seed per
+scenario × method) of a comparison into
 
 * ``report.md`` — a table of contents, then a ``## Summary`` (:func:`verdict_sections`: the
   verdict rules and thresholds of :mod:`~edsm_qp.report.rules`, then per scenario kind and
@@ -13,7 +14,8 @@
 * ``report.html`` — the same, self-contained: figures embedded as base64 PNGs, best values
   green, broken rules red with ✗; tables scroll with their first column kept in view;
 * ``figures/*.png`` (150 dpi) — per scenario: trajectories with the obstacles drawn, and
-  clearance and input (DS) / overload (UAV) histories of every start, all of seed 0.
+  clearance and input (DS) / overload (UAV) histories of every start, of seed 0, and the same
+  of each method's worst seed where it is another (``*_worst_seed<k>_*.png``).
 
 A scenario kind (``"ds"``, ``"uav"``, or a new one) plugs into the summary and the tables with
 :func:`register_kind`.  :func:`load_results` / :func:`load_traces` read a run directory back

@@ -3,7 +3,8 @@
 A table of contents, a ``## Summary`` first (:func:`~edsm_qp.report.verdict.verdict_sections`:
 the rules, then per kind the verdict table and the recommendation), then per scenario kind
 and scenario: a description (dynamics, obstacles, limits, tolerances, horizon), its table
-(methods × metrics with units, over every seed) and its figures of seed 0 with captions; the
+(methods × metrics with units, over every seed) and its figures with captions (seed 0, then
+each method's worst seed where it is another); the
 methods, the compute time per call, the errors and the "how this was run" block.
 """
 
@@ -56,7 +57,8 @@ _INTRO = (
     "every seed. In the tables, bold (green) marks the best value of a metric among the "
     "collision-free methods of its scenario; ✗ (red) marks the column of a broken rule "
     "(collision, task missed, dynamics, input limit, QP constraint) or an error. Tables "
-    "aggregate every seed; the figures show seed 0 (their captions say so). DS scenarios "
+    "aggregate every seed; the figures show seed 0, then the worst seed of each method where "
+    "it is another (their captions say so). DS scenarios "
     "named after the paper's figures are set up in their spirit (the paper's tables are lost)."
 )
 
