@@ -97,14 +97,14 @@ def test_the_worst_seed_is_drawn_and_its_figure_names_it(
         ("edsm", 1, "worst")]
     titles: dict[str, list[str]] = {}
 
-    save = Figure.savefig
+    from matplotlib.image import imsave
 
-    def record(fig: Figure, path: Any, **kw: Any) -> None:  # the titles, a cheap small PNG
+    def record(fig: Figure, path: Any, **kw: Any) -> None:  # the titles, a tiny PNG
         texts = [ax.get_title() for ax in fig.axes] + [str(fig.get_suptitle())]
         texts += [t.get_text() for ax in fig.axes if ax.get_legend()
                   for t in ax.get_legend().get_texts()]
         titles[Path(path).name] = texts
-        save(fig, path, dpi=10)
+        imsave(path, np.zeros((2, 2)))
 
     monkeypatch.setattr(Figure, "savefig", record)
     rep = write_report(rows, traces, tmp_path, run_info(["edsm-qp", "compare"]))
