@@ -53,7 +53,8 @@ def fixedwing_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -
     pts = [np.asarray(tr["p"]) for tr in traces] + [np.asarray(first["target"])]
     P = np.vstack(pts)
     pad = 0.04 * float(np.max(P.max(axis=0) - P.min(axis=0)))
-    equal_3d(ax, P.min(axis=0) - pad, P.max(axis=0) + pad)  # equal scales
+    # equal scales; a flight much flatter than long keeps 15 % of its length in height
+    equal_3d(ax, P.min(axis=0) - pad, P.max(axis=0) + pad, floor=0.15)
     top.set_aspect("equal", adjustable="datalim")
     side.set_aspect("equal", adjustable="datalim")  # equal scales: the climb as flown
     top.set_xlabel("east [m]")
@@ -64,11 +65,13 @@ def fixedwing_figures(traces: Sequence[Mapping[str, Any]], p1: Path, p2: Path) -
     side.set_title("side view", fontsize=9)
     ax.set_xlabel("east [m]")
     ax.set_ylabel("north [m]")
-    ax.set_zlabel("up [m]")
+    ax.set_zlabel("up [m]", labelpad=-2)
+    ax.locator_params(axis="z", nbins=3)
+    ax.tick_params(axis="z", labelsize=7, pad=0)
     ax.set_title("flown paths (JSBSim), equal scales", fontsize=9)
     top.legend(fontsize=7, loc="best")
     fig.suptitle(f"{first['scenario']}: flown paths, {seed_words(traces)[0]}")
-    fig.tight_layout()
+    fig.tight_layout(w_pad=4.0)  # room for the 3-D panel's z label
     fig.savefig(p1, dpi=DPI)
     plt.close(fig)
 
