@@ -31,7 +31,7 @@ from edsm_qp.compare import (
     run_task,
     task_rows_equal,
 )
-from edsm_qp.compare.metrics import clearance_history, timing_stats
+from edsm_qp.compare.metrics import HIST_KEY, clearance_history, timing_stats
 from edsm_qp.errors import InputError, ScenarioError
 
 
@@ -66,7 +66,8 @@ def test_nominal_collides_with_known_clearance(line_rows: dict[str, dict]) -> No
     # the straight path x(t) = (-5, 0.2) e^{-t} passes the centre (-2.5, 0) at distance
     # 0.5 / |(-5, 0.2)|; the closest sample is within one step of that point
     assert row["min_clearance"] == pytest.approx(0.5 / math.hypot(5.0, 0.2) - 0.5, abs=0.01)
-    assert row["converged"] == 1.0
+    # it reaches the goal through the circle: reached, but not converged (the task is not done)
+    assert row["reached"] == 1.0 and row["converged"] == 0.0
 
 
 @pytest.mark.parametrize("method", ["dsm", "edsm", "dsm+qp", "edsm+qp", "cbf-qp"])
@@ -75,7 +76,7 @@ def test_avoiding_methods_do_not_collide(line_rows: dict[str, dict], method: str
     assert row["status"] == "ok", row["status"]
     assert row["collisions"] == 0
     assert row["min_clearance"] > 0.0
-    assert row["converged"] == 1.0  # the circle does not block the attractor
+    assert row["converged"] == 1.0 == row["reached"]  # the circle does not block the attractor
 
 
 def test_qp_rows_report_solver_columns(line_rows: dict[str, dict]) -> None:
@@ -156,7 +157,9 @@ def test_compare_tasks_one_row_per_method_scenario_seed() -> None:
     keys = {(t.scenario_name, t.method, t.seed) for t in tasks}
     assert len(keys) == len(tasks)
     assert [t.index for t in tasks] == list(range(len(tasks)))
-    assert all(t.trace == (t.seed == 0) for t in tasks)
+    # every seed returns a trace: the CLI keeps seed 0's and the worst seed's (FigureKeeper)
+    assert all(t.trace for t in tasks)
+    assert not any(t.trace for t in compare_tasks([scens["random-2d"]], seeds=2, trace=False))
     sub = compare_tasks([scens["fig5-case1"], "paper-case1"], methods=["edsm", "pn"])
     assert [(t.scenario_name, t.method) for t in sub] == [("fig5-case1", "edsm"),
                                                          ("paper-case1", "pn")]
@@ -190,7 +193,8 @@ def test_sweep_setups_are_left_to_the_sweep_command() -> None:
 
 def test_rows_have_the_schema_and_no_nan(line_rows: dict[str, dict]) -> None:
     for row in line_rows.values():
-        assert list(row) == list(COLUMNS)
+        # the columns, then the per-call time histogram (results.json only, not a CSV column)
+        assert list(row) == [*COLUMNS, HIST_KEY]
         for k, v in row.items():
             if isinstance(v, float):
                 assert math.isfinite(v), k

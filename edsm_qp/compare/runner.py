@@ -204,7 +204,9 @@ def compare_tasks(
     Deterministic scenarios run seed 0 only; random fields run seeds ``0 .. seeds-1``,
     multirotor scenarios (kinds with ``separate_seeds``) ``0 .. multirotor_seeds-1`` (default
     ``seeds``).
-    A trace is kept for seed 0 when ``trace`` is true.
+    Every task returns a trace when ``trace`` is true: which of them are kept (seed 0 and the
+    worst seed per scenario × method, never more) is decided as the rows arrive
+    (:class:`~edsm_qp.compare.figure_data.FigureKeeper`).
     """
     if seeds < 1:
         raise InputError(f"seeds must be >= 1, got {seeds}")
@@ -226,7 +228,7 @@ def compare_tasks(
     for scen, names, n in plan:
         for name in names:
             for seed in range(n):
-                tasks.append(Task(len(tasks), name, scen, seed, (), trace and seed == 0))
+                tasks.append(Task(len(tasks), name, scen, seed, (), trace))
     return tasks
 
 
@@ -481,7 +483,10 @@ def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         if real.goal is not None:
             err = float(np.linalg.norm(X[-1] - real.goal))
             p["final_error"] = err
-            p["converged"] = err <= scen.goal_tol
+            # reached the goal; converged: reached it without entering an obstacle (a run
+            # through an obstacle has not done the task)
+            p["reached"] = err <= scen.goal_tol
+            p["converged"] = p["reached"] and not p["collided"]
         for info in rec.info:
             if info is None:
                 continue
@@ -525,6 +530,7 @@ def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         row["limit_violation"] = max(p.get("limit_violation", 0.0) for p in per)
     if real.goal is not None:
         row["converged"] = float(np.mean([p["converged"] for p in per]))
+        row["reached"] = float(np.mean([p["reached"] for p in per]))
         row["final_error"] = max(p["final_error"] for p in per)
     row["effort"] = float(np.mean([p["effort"] for p in per]))
     row["path_length"] = float(np.mean([p["path_length"] for p in per]))

@@ -3,25 +3,40 @@
 A table of contents, a ``## Summary`` first (:func:`~edsm_qp.report.verdict.verdict_sections`:
 the rules, then per kind the verdict table and the recommendation), then per scenario kind
 and scenario: a description (dynamics, obstacles, limits, tolerances, horizon), its table
-(methods × metrics with units, over every seed) and its figures of seed 0 with captions; the
+(methods × metrics with units, over every seed) and its figures with captions (seed 0, then
+each method's worst seed where it is another); the
 methods, the compute time per call, the errors and the "how this was run" block.
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..compare.figure_data import keep_figure_traces
 from .descriptions import method_description, scenario_description
 from .disturbances import disturbance_section
-from .documents import Block, Heading, Image, ItemList, Paragraph, Table, write_documents
+from .documents import (
+    Block,
+    Heading,
+    Image,
+    ItemList,
+    Paragraph,
+    Table,
+    fit_table,
+    write_documents,
+)
 from .figures import make_figures
 from .style import PLOT_HINT, fmt, plotting_available
 from .tables import (
+    POOLED_NOTE,
     aggregate,
+    cell_text,
     kind_report,
     kinds_in,
+    pooled_times,
     row_kind,
     summarize,
     table_columns,
@@ -42,7 +57,8 @@ _INTRO = (
     "every seed. In the tables, bold (green) marks the best value of a metric among the "
     "collision-free methods of its scenario; ✗ (red) marks the column of a broken rule "
     "(collision, task missed, dynamics, input limit, QP constraint) or an error. Tables "
-    "aggregate every seed; the figures show seed 0 (their captions say so). DS scenarios "
+    "aggregate every seed; the figures show seed 0, then the worst seed of each method where "
+    "it is another (their captions say so). DS scenarios "
     "named after the paper's figures are set up in their spirit (the paper's tables are lost)."
 )
 
@@ -63,6 +79,12 @@ _CAPTIONS: dict[str, tuple[str, str]] = {
                    "True clearance of the vehicle ball [m] and tilt [deg] against time, "
                    "{scenario}."),
 }
+#: Captions of the worst-seed figures (trajectories, histories).
+_WORST_CAPTIONS = (
+    "Seed {seed} of {scenario}: the methods whose worst run is this seed (a failed run, else a "
+    "collision, else the least clearance) and not their first; × a collision.",
+    "Clearance and input against time of the worst runs on seed {seed} of {scenario}, every "
+    "start; the legend names the seed.")
 _CAPTION_DEFAULT = ("Paths of every method on {scenario} (seed 0).",
                     "Clearance and input against time, {scenario} (seed 0).")
 
@@ -72,20 +94,29 @@ def _table(summary: Sequence[Mapping[str, Any]], cols: Sequence[tuple[str, str, 
 
 
 def _method_table(summary: Sequence[Mapping[str, Any]],
-                  cols: Sequence[tuple[str, str, str]]) -> Table:
+                  cols: Sequence[tuple[str, str, str]]) -> list[Block]:
     """One scenario's table, method first (sticky in HTML), without the columns that have no
-    value in it."""
+    value in it, split into tables that fit an 800 px page (:func:`fit_table`; each repeats
+    the method column)."""
     header, cells = table_marks(summary, cols)
     keep = [0] + [j for j in range(1, len(header) - 1)
                   if any(row[j + 1][0] != "–" for row in cells)]
-    return Table([header[1:][j] for j in keep], [[row[1:][j] for j in keep] for row in cells])
+    return list(fit_table(Table([header[1:][j] for j in keep],
+                                [[row[1:][j] for j in keep] for row in cells])))
 
 
 def _figures(kind: str, scenario: str, paths: Sequence[Path], out: Path) -> list[Block]:
     caps = _CAPTIONS.get(kind, _CAPTION_DEFAULT)
-    return [Image(p, p.relative_to(out).as_posix(),
-                  caps[min(i, len(caps) - 1)].format(scenario=scenario))
-            for i, p in enumerate(paths)]
+    first = [p for p in paths if "_worst_" not in p.name]
+    blocks: list[Block] = [Image(p, p.relative_to(out).as_posix(),
+                                 caps[min(i, len(caps) - 1)].format(scenario=scenario))
+                           for i, p in enumerate(first)]
+    for p in (p for p in paths if "_worst_" in p.name):
+        m = re.search(r"_worst_seed(\d+)_", p.name)
+        cap = _WORST_CAPTIONS[0 if p.name.endswith("_trajectories.png") else 1]
+        blocks.append(Image(p, p.relative_to(out).as_posix(),
+                            cap.format(scenario=scenario, seed=m.group(1) if m else "?")))
+    return blocks
 
 
 def _kind_section(rows: Sequence[Mapping[str, Any]], kind: str,
@@ -108,7 +139,7 @@ def _kind_section(rows: Sequence[Mapping[str, Any]], kind: str,
             f"; clearance = {words}" if m else "")
         blocks += [Heading(3, scen),
                    Paragraph(f"{scenario_description(kind, scen)} Tables:{extra}.", "note"),
-                   _method_table(sub, cols)]
+                   *_method_table(sub, cols)]
         blocks += _figures(kind, scen, figs.get(scen, ()), out)
     return f"{spec.heading}: per scenario", blocks
 
@@ -119,10 +150,16 @@ def _methods_section(rows: Sequence[Mapping[str, Any]]) -> list[Block]:
                       for n in names], bold=True)]
 
 
+def p99_cell(rows: Sequence[Mapping[str, Any]]) -> str:
+    """The p99 of the pooled calls of ``rows`` as a table cell (:func:`pooled_times`)."""
+    p = pooled_times(rows)
+    return cell_text("t_p99_us", p["t_p99_us"], p["t_pooled"])
+
+
 def _timing_section(rows: Sequence[Mapping[str, Any]], fig: Path | None = None,
                     out: Path | None = None) -> list[Block]:
-    """Per kind and method over every scenario and seed: calls, median, p99 bound."""
-    header = ["method", "scenarios", "calls [count]", "median [µs]", "p99 [µs] (bound)"]
+    """Per kind and method over every scenario and seed: calls, median, pooled p99."""
+    header = ["method", "scenarios", "calls [count]", "median [µs]", "p99 [µs]"]
     cells = []
     for k in kinds_in(rows):
         mine = [r for r in rows if row_kind(r) == k and str(r.get("status", "ok")) == "ok"]
@@ -131,16 +168,17 @@ def _timing_section(rows: Sequence[Mapping[str, Any]], fig: Path | None = None,
             cells.append([(meth, ""), (kind_report(k).heading.split(" scenarios")[0], ""),
                           (fmt(aggregate([r.get("calls") for r in rs], "sum")), ""),
                           (fmt(aggregate([r.get("t_median_us") for r in rs], "median")), ""),
-                          (fmt(aggregate([r.get("t_p99_us") for r in rs], "max")), "")])
-    note = ("Median: over runs of each run's median call. p99: the largest per-run 99th "
-            "percentile — an upper bound on the p99 of the pooled calls (no run has more "
-            "than 1 % of its calls above it). Per-scenario values are in the tables above.")
+                          (p99_cell(rs), "")])
+    note = ("Median: over runs of each run's median call. " + POOLED_NOTE +
+            " Per-scenario values are in the tables above.")
     blocks: list[Block] = [Table(header, cells), Paragraph(note, "note")]
     if fig is not None and out is not None:
         blocks.append(Image(fig, fig.relative_to(out).as_posix(),
-                            "Time per call of every run, per kind and method: each line joins "
-                            "a run's median, p95, p99 and maximum (the fraction of its calls "
-                            "at or below each), on a log scale."))
+                            "Time per call per kind and method: the share of calls slower "
+                            "than each time (log axes; dotted: the median and the p99). A step "
+                            "curve pools every call of the method (its time histograms, one "
+                            "8.4 % bin); a thin line joins one run's median, p95, p99 and "
+                            "maximum where the runs hold no histogram."))
     return blocks
 
 
@@ -178,7 +216,7 @@ def write_report(
     figs: dict[str, list[Path]] = {}
     if figures and traces:
         if plotting_available():
-            figs = make_figures(traces, out / "figures")
+            figs = make_figures(keep_figure_traces(rows, traces), out / "figures")
         else:
             note = PLOT_HINT
     sections: list[tuple[str, Sequence[Block]]] = [("Summary", verdict_blocks(rows)[0])]
