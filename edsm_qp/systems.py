@@ -3,10 +3,22 @@ r"""Nominal dynamical systems :math:`\dot x = f(x, t)`.
 Each system is a callable ``f(x, t=0.0)`` accepting one state ``(n,)`` or a batch ``(K, n)``
 and declares ``upper``: the indices of its upper-part states (no input in their dynamics).
 Plain Python callables ``f(x, t)`` can be used wherever a system is expected.
+
+Fast path (issue 27).  A closed loop calls the nominal once a step on one state, and the full
+validation of :func:`~edsm_qp._validate.as_states` cost more than the arithmetic.  The
+parameters are validated once, in the constructor; ``__call__`` (and
+:meth:`SecondOrderSystem.control`) first checks only what is cheap -- an exact
+``numpy.ndarray`` of dtype float64 and shape ``(n,)``, every entry finite (a Python loop over
+``tolist()``, no numpy warning) -- and computes the answer with the same floating-point
+operations in the same order as the checked path, so the two are bit-identical
+(``tests/test_systems_fastpath.py``).  Anything else (a batch, a list, ints, a wrong shape or
+dtype, a non-finite entry) goes to the checked path, which raises the same errors as before.
+Contiguity need not be checked: ``tolist()`` and numpy's ufuncs read strided input the same.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -24,6 +36,12 @@ from ._validate import (
     readonly,
 )
 from .errors import InputError
+
+_F8 = np.dtype(np.float64)
+
+
+def _nonzero_finite(v: float) -> bool:
+    return v != 0.0 and math.isfinite(v)
 
 __all__ = ["LinearAttractor", "SecondOrderSystem", "VectorField"]
 
@@ -53,8 +71,30 @@ class LinearAttractor:
         self.A = readonly(Am.copy())
         self.x_star = readonly(xs)
         self.dim = n
+        self._shape1 = (n,)
+        self._AT = self.A.T  # the transpose view the checked path uses, made once
+        # A diagonal (the usual a I): row j of (x - x*) A^T has one product a_j d_j and n - 1
+        # products d_i * (+-0) = +-0; adding signed zeros to a nonzero finite value leaves it
+        # unchanged whatever the order or FMA of the BLAS kernel, so a_j d_j *is* the checked
+        # path's bits whenever it is nonzero and finite (else the fast path uses the matmul).
+        off = Am - np.diag(np.diag(Am))
+        self._diag = tuple(np.diag(Am).tolist()) if not np.count_nonzero(off) else None
+        self._xs = tuple(xs.tolist())
 
     def __call__(self, x: ArrayLike, t: float = 0.0) -> FloatArray:
+        """:math:`A (x - x^*)`: ``(n,)`` for one state ``(n,)``, ``(K, n)`` for a batch."""
+        if type(x) is np.ndarray and x.dtype is _F8 and x.shape == self._shape1:
+            xs = x.tolist()
+            if all(map(math.isfinite, xs)):  # one checked-cheaply state
+                if self._diag is not None:
+                    out = [a * (p - q) for a, p, q in zip(self._diag, xs, self._xs)]
+                    if all(map(_nonzero_finite, out)):
+                        return np.array(out)
+                return ((x[None, :] - self.x_star) @ self._AT)[0]  # the operations below
+        return self._checked(x)
+
+    def _checked(self, x: ArrayLike) -> FloatArray:
+        """The fully validated path (the reference of :meth:`__call__`)."""
         X, single = as_states(x, "x", self.dim)
         out = (X - self.x_star) @ self.A.T
         return out[0] if single else out
@@ -94,14 +134,50 @@ class SecondOrderSystem:
         self.goal = readonly(np.zeros(self.d) if goal is None else as_vector(goal, "goal", self.d))
         self.upper: tuple[int, ...] = tuple(range(self.d))
         self.lower: tuple[int, ...] = tuple(range(self.d, 2 * self.d))
+        self._shape1 = (self.dim,)
+        self._goal = tuple(self.goal.tolist())  # the goal as floats, for the fast path
+
+    def _fast_u(self, x: FloatArray) -> tuple[list[float], list[float]] | None:
+        """``(v, u)`` as Python floats for one cheaply checked state, else ``None``.
+
+        ``u_i = (-k_p) (p_i - p*_i) - k_d v_i``: each ``*`` and ``-`` is one IEEE double
+        operation, in the order numpy applies them elementwise on the checked path, hence the
+        same bits.
+        """
+        if not (type(x) is np.ndarray and x.dtype is _F8 and x.shape == self._shape1):
+            return None
+        xs = x.tolist()
+        if not all(map(math.isfinite, xs)):
+            return None
+        d = self.d
+        nkp = -self.kp
+        kd = self.kd
+        v = xs[d:]
+        u = [nkp * (p - g) - kd * w for p, g, w in zip(xs[:d], self._goal, v)]
+        return v, u
 
     def control(self, x: ArrayLike) -> FloatArray:
         """Nominal input ``u`` [m/s²], ``(d,)`` or ``(K, d)``."""
+        vu = self._fast_u(x)  # type: ignore[arg-type]
+        if vu is not None:
+            return np.array(vu[1])
+        return self._control_checked(x)
+
+    def _control_checked(self, x: ArrayLike) -> FloatArray:
+        """The fully validated :meth:`control` (its reference)."""
         X, single = as_states(x, "x", self.dim)
         u = -self.kp * (X[:, : self.d] - self.goal) - self.kd * X[:, self.d :]
         return u[0] if single else u
 
     def __call__(self, x: ArrayLike, t: float = 0.0) -> FloatArray:
+        """``[v; u]``: ``(2 d,)`` for one state ``(2 d,)``, ``(K, 2 d)`` for a batch."""
+        vu = self._fast_u(x)  # type: ignore[arg-type]
+        if vu is not None:
+            return np.array(vu[0] + vu[1])
+        return self._checked(x)
+
+    def _checked(self, x: ArrayLike) -> FloatArray:
+        """The fully validated :meth:`__call__` (its reference)."""
         X, single = as_states(x, "x", self.dim)
         u = -self.kp * (X[:, : self.d] - self.goal) - self.kd * X[:, self.d :]
         out = np.concatenate([X[:, self.d :], u], axis=1)
@@ -114,3 +190,12 @@ class SecondOrderSystem:
 
     def __repr__(self) -> str:
         return f"SecondOrderSystem(dim={self.d}, kp={self.kp:g}, kd={self.kd:g})"
+
+
+#: The fast paths of this module and their references: ``name -> (class, fast method, checked
+#: method)``; ``tests/test_systems_fastpath.py`` holds every entry bit-identical to its reference.
+PATHS: dict[str, tuple[type, str, str]] = {
+    "LinearAttractor.__call__": (LinearAttractor, "__call__", "_checked"),
+    "SecondOrderSystem.__call__": (SecondOrderSystem, "__call__", "_checked"),
+    "SecondOrderSystem.control": (SecondOrderSystem, "control", "_control_checked"),
+}
