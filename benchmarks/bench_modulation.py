@@ -14,7 +14,14 @@ at 2-D / 5 spheres); ``influence_scaling`` — the safe rule's single call again
 of obstacles within influence (none outside) and outside it (5 within); ``multirotor_step``
 — ``quadrotor-forest`` (method ``edsm``, seed 0): the step the loop calls (nominal field +
 modulation) and the bare ``EDSM.modulate`` on the states of one rotorpy flight (target: step
-<= 60 µs median, <= 1.3x the bare call).  The machine's load average is recorded.
+<= 60 µs median, <= 1.3x the bare call); ``steps`` -- the step functions of the DS runner
+(:func:`~edsm_qp.compare.methods.build_ds_step`, method ``edsm``, on a first-order and a
+second-order scenario) and of the UAV loop (:func:`edsm_qp.guidance.simulate`: snapshot, law,
+command, finiteness check) against their bare call (``EDSM.modulate`` / the law on a ready
+snapshot), on the states of one closed loop each, interleaved in one run; ``before`` times
+the DS step with the nominal's checked path (``_checked``, what ``__call__`` was before the
+fast path of :mod:`edsm_qp.systems`).  Target: step <= 1.3x the bare call.  The machine's
+load average is recorded.
 """
 
 from __future__ import annotations
@@ -127,26 +134,145 @@ def _multirotor(calls: int) -> dict[str, Any]:
              vehicle=scen.vehicle, goal=goal, goal_tol=scen.goal_tol)
     f = real.system
     FX = [np.asarray(f(x, t), dtype=float) for x, t in states]
-    reps = max(1, calls // max(len(states), 1))
-
-    def over(fn: Callable[[int], Any]) -> float:
-        ts = []
-        clock = time.perf_counter
-        for _ in range(reps + 1):
-            for i in range(len(states)):
-                t0 = clock()
-                fn(i)
-                ts.append(clock() - t0)
-        return float(np.median(ts[len(states):] if reps else ts)) * 1e6
-
-    step_us = over(lambda i: step(states[i][0], states[i][1]))
-    bare_us = over(lambda i: mod.modulate(states[i][0], FX[i], states[i][1]))
-    nominal_us = over(lambda i: f(states[i][0], states[i][1]))
+    checked = getattr(f, "_checked", f)
+    med = _interleaved({  # interleaved: the ratios are side by side under the same load
+        "step": lambda i: step(states[i][0], states[i][1]),
+        "bare": lambda i: mod.modulate(states[i][0], FX[i], states[i][1]),
+        "nominal": lambda i: f(states[i][0], states[i][1]),
+        "nominal_checked": lambda i: checked(states[i][0]),
+        "step_before": lambda i: mod.modulate(states[i][0], checked(states[i][0]),
+                                              states[i][1]),
+    }, len(states), max(1, calls // max(len(states), 1)))
+    step_us, bare_us, nominal_us = med["step"], med["bare"], med["nominal"]
     return {"scenario": "quadrotor-forest", "method": "edsm", "seed": 0,
             "states": len(states), "flight_status": fl.status,
             "loop_t_median_us": float(np.median(fl.compute_s) * 1e6),
             "step_median_us": step_us, "bare_modulate_median_us": bare_us,
-            "nominal_median_us": nominal_us, "step_over_bare": step_us / bare_us}
+            "nominal_median_us": nominal_us,
+            "nominal_checked_median_us": med["nominal_checked"],
+            "step_before_median_us": med["step_before"],
+            "step_over_bare": step_us / bare_us,
+            "step_before_over_bare": med["step_before"] / bare_us}
+
+
+def _interleaved(fns: dict[str, Callable[[int], Any]], n: int, reps: int) -> dict[str, float]:
+    """Median [µs] of each ``fns[k](i)`` over states ``i < n``, the functions interleaved
+    state by state (a load change hits all alike); the first pass is a warm-up."""
+    clock = time.perf_counter
+    ts: dict[str, list[float]] = {k: [] for k in fns}
+    for r in range(reps + 1):
+        for i in range(n):
+            for k, fn in fns.items():
+                t0 = clock()
+                fn(i)
+                dt = clock() - t0
+                if r:
+                    ts[k].append(dt)
+    return {k: float(np.median(v)) * 1e6 for k, v in ts.items()}
+
+
+def _ds_step(name: str, calls: int) -> dict[str, Any]:
+    """The DS runner's step (method ``edsm``) against the bare ``EDSM.modulate``, on the
+    states of one Euler run of the step itself (trajectory 0, seed 0)."""
+    from edsm_qp.compare.methods import build_ds_step
+    from edsm_qp.compare.scenarios import builtin_ds_scenarios
+
+    scen = builtin_ds_scenarios()[name]
+    real = scen.realize(0)
+    step = build_ds_step("edsm", scen, real, {})
+    mod = next(c.cell_contents for c in step.__closure__ or ()
+               if isinstance(c.cell_contents, EDSM))
+    f = real.system
+    x = np.array(real.x0[0], dtype=float)
+    X, T = [], []
+    n_steps = min(int(round(scen.t_final / scen.dt)), 400)
+    for k in range(n_steps):  # the states the loop visits (explicit Euler, enough here)
+        t = k * scen.dt
+        X.append(x.copy())
+        T.append(t)
+        x = x + scen.dt * step(x, t)[0]
+    F = [np.asarray(f(xk, tk), dtype=float) for xk, tk in zip(X, T)]
+    checked = getattr(f, "_checked", f)
+    med = _interleaved({
+        "step": lambda i: step(X[i], T[i]),
+        "bare": lambda i: mod.modulate(X[i], F[i], T[i]),
+        "nominal": lambda i: f(X[i], T[i]),
+        "nominal_checked": lambda i: checked(X[i]),
+        "step_before": lambda i: mod.modulate(X[i], checked(X[i]), T[i]),
+    }, len(X), max(1, calls // len(X)))
+    return {"runner": "ds", "scenario": name, "method": "edsm", "seed": 0,
+            "system": type(f).__name__, "dim": int(x.shape[0]),
+            "n_obstacles": len(real.obstacles), "states": len(X),
+            "step_median_us": med["step"], "bare_median_us": med["bare"],
+            "nominal_median_us": med["nominal"],
+            "nominal_checked_median_us": med["nominal_checked"],
+            "step_before_median_us": med["step_before"],
+            "step_over_bare": med["step"] / med["bare"],
+            "step_before_over_bare": med["step_before"] / med["bare"]}
+
+
+def _ds_steps(calls: int) -> list[dict[str, Any]]:
+    """The DS rows of ``steps``: a first-order and two second-order scenarios."""
+    return [_ds_step(n, calls) for n in ("fig5-case1", "fig6-double-integrator",
+                                         "clutter-2nd-order")]
+
+
+def _uav_step(name: str, method: str, calls: int) -> dict[str, Any]:
+    """One control step of the UAV loop of :func:`edsm_qp.guidance.simulate` (snapshot of the
+    state, the law, the command and its finiteness check) against the bare law on a ready
+    snapshot, on the states of one flight."""
+    import edsm_qp.guidance.simulation as gsim
+    from edsm_qp.guidance import load_scenario, make_law, simulate
+
+    scen = load_scenario(name)
+    law = make_law(method, scen)
+    states: list[tuple[float, np.ndarray]] = []
+    motions: list[Any] = []
+    orig = gsim.motion_for
+
+    def recording(sc: Any, orig: Any = orig, states: Any = states,
+                  motions: Any = motions) -> Any:
+        mo = orig(sc)
+        snap = mo.snapshot
+
+        def rec(t: float, S: np.ndarray) -> Any:
+            states.append((t, S.copy()))
+            return snap(t, S)
+
+        mo.snapshot = rec
+        motions.append(mo)
+        return mo
+
+    gsim.motion_for = recording  # type: ignore[assignment]  # record the loop's states
+    try:
+        simulate(scen, law)
+    finally:
+        gsim.motion_for = orig  # type: ignore[assignment]
+    mo = motions[0]
+    del mo.snapshot
+    states = states[:400]
+    snaps = [mo.snapshot(t, S) for t, S in states]
+
+    def step(i: int, mo: Any = mo, law: Any = law) -> Any:
+        t, S = states[i]
+        a = mo.command(law(mo.snapshot(t, S)))
+        return a if mo.finite(a) else None
+
+    med = _interleaved({"step": step, "bare": lambda i, law=law: law(snaps[i]),
+                        "snapshot": lambda i, mo=mo: mo.snapshot(*states[i])},
+                       len(states), max(1, calls // len(states)))
+    return {"runner": "uav", "scenario": name, "method": method,
+            "dim": 3 if name.endswith("3d") else 2, "states": len(states),
+            "step_median_us": med["step"], "bare_median_us": med["bare"],
+            "snapshot_median_us": med["snapshot"],
+            "step_over_bare": med["step"] / med["bare"]}
+
+
+def _uav_steps(calls: int) -> list[dict[str, Any]]:
+    """The UAV rows of ``steps``: the EDSM law in 2-D and 3-D, PN alone in 2-D."""
+    return [_uav_step(n, m, calls) for n, m in (("paper-case1", "pn+edsm"),
+                                                ("paper-case1-3d", "pn+edsm"),
+                                                ("paper-case1", "pn"))]
 
 
 def main() -> None:
@@ -155,17 +281,28 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="fewer calls (smoke test)")
     parser.add_argument("--no-flight", action="store_true",
                         help="skip the multirotor step (no rotorpy flight)")
+    parser.add_argument("--steps-only", action="store_true",
+                        help="only the runners' steps (DS, UAV, multirotor); print, write nothing")
     parser.add_argument("--out", type=Path,
                         default=Path(__file__).with_name("results") / "modulation.json",
                         help="output JSON file (default: benchmarks/results/modulation.json)")
     args = parser.parse_args()
     load0 = list(os.getloadavg())
-    result = run(quick=args.quick)
     calls = 500 if args.quick else 3000
+    if args.steps_only:
+        steps = _ds_steps(calls) + _uav_steps(calls)
+        for r in steps:
+            print(json.dumps(r))
+        if not args.no_flight:
+            print(json.dumps(_multirotor(calls)))
+        print(f"load average {load0} -> {list(os.getloadavg())}")
+        return
+    result = run(quick=args.quick)
     result["vehicle"] = _vehicle(calls)
     result["influence_scaling"] = _influence(calls // 3)
     if not args.no_flight:
         result["multirotor_step"] = _multirotor(calls)
+    result["steps"] = _ds_steps(calls) + _uav_steps(calls)
     e2 = next(s for s in result["single_call"] if s["name"] == "edsm" and s["dim"] == 2
               and s["n_obstacles"] == 5)
     veh = [v for v in result["vehicle"] if v["name"] == "edsm"]
@@ -180,6 +317,10 @@ def main() -> None:
         tg["multirotor_step_met"] = bool(ms["step_median_us"] <= TARGET_STEP_US)
         tg["multirotor_step_over_bare"] = TARGET_STEP_RATIO
         tg["multirotor_step_ratio_met"] = bool(ms["step_over_bare"] <= TARGET_STEP_RATIO)
+    tg["steps_over_bare"] = TARGET_STEP_RATIO
+    tg["steps_ratio_met"] = {f"{r['runner']}:{r['scenario']}:{r['method']}":
+                             bool(r["step_over_bare"] <= TARGET_STEP_RATIO)
+                             for r in result["steps"]}
     result["machine"]["loadavg_start"] = load0
     result["machine"]["loadavg_end"] = list(os.getloadavg())
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -199,6 +340,12 @@ def main() -> None:
               f"{ms['bare_modulate_median_us']:.1f} us, nominal "
               f"{ms['nominal_median_us']:.1f} us (ratio {ms['step_over_bare']:.2f}); "
               f"loop t_median {ms['loop_t_median_us']:.1f} us")
+    for r in result["steps"]:
+        before = (f", before {r['step_before_median_us']:.1f} us "
+                  f"({r['step_before_over_bare']:.2f}x)" if "step_before_median_us" in r else "")
+        print(f"step {r['runner']} {r['scenario']:24s} {r['method']:8s} step "
+              f"{r['step_median_us']:6.1f} us, bare {r['bare_median_us']:6.1f} us "
+              f"({r['step_over_bare']:.2f}x){before}")
     print(f"load average {load0} -> {result['machine']['loadavg_end']}")
     print(f"wrote {args.out}")
 

@@ -8,8 +8,9 @@ Fast path (issue 27).  A closed loop calls the nominal once a step on one state,
 validation of :func:`~edsm_qp._validate.as_states` cost more than the arithmetic.  The
 parameters are validated once, in the constructor; ``__call__`` (and
 :meth:`SecondOrderSystem.control`) first checks only what is cheap -- an exact
-``numpy.ndarray`` of dtype float64 and shape ``(n,)``, every entry finite (a Python loop over
-``tolist()``, no numpy warning) -- and computes the answer with the same floating-point
+``numpy.ndarray`` of dtype float64 and shape ``(n,)``, finite (the sum of the entries of the
+answer, or of the state, is finite: one non-finite entry makes the sum non-finite; no numpy
+warning) -- and computes the answer with the same floating-point
 operations in the same order as the checked path, so the two are bit-identical
 (``tests/test_systems_fastpath.py``).  Anything else (a batch, a list, ints, a wrong shape or
 dtype, a non-finite entry) goes to the checked path, which raises the same errors as before.
@@ -37,15 +38,11 @@ from ._validate import (
 )
 from .errors import InputError
 
-_F8 = np.dtype(np.float64)
-
-
-def _nonzero_finite(v: float) -> bool:
-    return v != 0.0 and math.isfinite(v)
-
 __all__ = ["LinearAttractor", "SecondOrderSystem", "VectorField"]
 
 VectorField = Callable[[FloatArray, float], FloatArray]
+
+_F8 = np.dtype(np.float64)
 
 
 class LinearAttractor:
@@ -76,27 +73,33 @@ class LinearAttractor:
         # A diagonal (the usual a I): row j of (x - x*) A^T has one product a_j d_j and n - 1
         # products d_i * (+-0) = +-0; adding signed zeros to a nonzero finite value leaves it
         # unchanged whatever the order or FMA of the BLAS kernel, so a_j d_j *is* the checked
-        # path's bits whenever it is nonzero and finite (else the fast path uses the matmul).
+        # path's bits whenever it is nonzero and finite (else __call__ takes the checked path).
         off = Am - np.diag(np.diag(Am))
-        self._diag = tuple(np.diag(Am).tolist()) if not np.count_nonzero(off) else None
+        diag = np.diag(Am)
+        self._diag = (tuple(diag.tolist()) if not np.count_nonzero(off)
+                      and np.count_nonzero(diag) == n else None)
         self._xs = tuple(xs.tolist())
 
     def __call__(self, x: ArrayLike, t: float = 0.0) -> FloatArray:
         """:math:`A (x - x^*)`: ``(n,)`` for one state ``(n,)``, ``(K, n)`` for a batch."""
         if type(x) is np.ndarray and x.dtype is _F8 and x.shape == self._shape1:
             xs = x.tolist()
-            if all(map(math.isfinite, xs)):  # one checked-cheaply state
-                if self._diag is not None:
-                    out = [a * (p - q) for a, p, q in zip(self._diag, xs, self._xs)]
-                    if all(map(_nonzero_finite, out)):
-                        return np.array(out)
+            dg = self._diag
+            if dg is not None:
+                out = [a * (p - q) for a, p, q in zip(dg, xs, self._xs)]
+                # every a_j != 0 here (else 0 in out): out finite => x finite; no zero => the
+                # matmul's bits (see __init__)
+                if 0.0 not in out and math.isfinite(sum(out)):
+                    return np.array(out)
+            elif math.isfinite(sum(xs)):  # a non-finite entry makes the sum non-finite
                 return ((x[None, :] - self.x_star) @ self._AT)[0]  # the operations below
         return self._checked(x)
 
     def _checked(self, x: ArrayLike) -> FloatArray:
         """The fully validated path (the reference of :meth:`__call__`)."""
         X, single = as_states(x, "x", self.dim)
-        out = (X - self.x_star) @ self.A.T
+        with np.errstate(over="ignore", invalid="ignore"):  # a huge finite x: inf, no warning
+            out = (X - self.x_star) @ self.A.T
         return out[0] if single else out
 
     def __repr__(self) -> str:
@@ -138,17 +141,18 @@ class SecondOrderSystem:
         self._goal = tuple(self.goal.tolist())  # the goal as floats, for the fast path
 
     def _fast_u(self, x: FloatArray) -> tuple[list[float], list[float]] | None:
-        """``(v, u)`` as Python floats for one cheaply checked state, else ``None``.
+        """``(v, u)`` as Python floats for one float64 state ``(2 d,)``, else ``None``.
 
         ``u_i = (-k_p) (p_i - p*_i) - k_d v_i``: each ``*`` and ``-`` is one IEEE double
         operation, in the order numpy applies them elementwise on the checked path, hence the
-        same bits.
+        same bits.  Finiteness is checked by the caller on the *answer*: with ``k_p, k_d``
+        finite and > 0, a non-finite ``p_i`` or ``v_i`` makes ``u_i`` non-finite, so a finite
+        ``u`` proves a finite state (a finite state whose ``u`` overflows goes to the checked
+        path, which gives the same values).
         """
         if not (type(x) is np.ndarray and x.dtype is _F8 and x.shape == self._shape1):
             return None
         xs = x.tolist()
-        if not all(map(math.isfinite, xs)):
-            return None
         d = self.d
         nkp = -self.kp
         kd = self.kd
@@ -159,27 +163,31 @@ class SecondOrderSystem:
     def control(self, x: ArrayLike) -> FloatArray:
         """Nominal input ``u`` [m/s²], ``(d,)`` or ``(K, d)``."""
         vu = self._fast_u(x)  # type: ignore[arg-type]
-        if vu is not None:
+        if vu is not None and math.isfinite(sum(vu[1])):  # finite u => finite x (_fast_u)
             return np.array(vu[1])
         return self._control_checked(x)
 
     def _control_checked(self, x: ArrayLike) -> FloatArray:
         """The fully validated :meth:`control` (its reference)."""
         X, single = as_states(x, "x", self.dim)
-        u = -self.kp * (X[:, : self.d] - self.goal) - self.kd * X[:, self.d :]
+        with np.errstate(over="ignore", invalid="ignore"):  # a huge finite x: inf, no warning
+            u = -self.kp * (X[:, : self.d] - self.goal) - self.kd * X[:, self.d :]
         return u[0] if single else u
 
     def __call__(self, x: ArrayLike, t: float = 0.0) -> FloatArray:
         """``[v; u]``: ``(2 d,)`` for one state ``(2 d,)``, ``(K, 2 d)`` for a batch."""
         vu = self._fast_u(x)  # type: ignore[arg-type]
         if vu is not None:
-            return np.array(vu[0] + vu[1])
+            out = vu[0] + vu[1]
+            if math.isfinite(sum(out)):  # finite [v; u] => finite x (_fast_u)
+                return np.array(out)
         return self._checked(x)
 
     def _checked(self, x: ArrayLike) -> FloatArray:
         """The fully validated :meth:`__call__` (its reference)."""
         X, single = as_states(x, "x", self.dim)
-        u = -self.kp * (X[:, : self.d] - self.goal) - self.kd * X[:, self.d :]
+        with np.errstate(over="ignore", invalid="ignore"):  # a huge finite x: inf, no warning
+            u = -self.kp * (X[:, : self.d] - self.goal) - self.kd * X[:, self.d :]
         out = np.concatenate([X[:, self.d :], u], axis=1)
         return out[0] if single else out
 

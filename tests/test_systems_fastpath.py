@@ -113,12 +113,18 @@ def test_fast_path_is_taken_and_known_answer():
     assert z.tolist() == [2.0, 4.0]
 
 
-def test_fast_path_no_warning_on_huge_state():
+def test_no_warning_on_huge_state():
+    """A finite state whose answer overflows: inf, no numpy warning, on every path."""
     s = SecondOrderSystem(1, kp=2.0, goal=[-1e308])
+    la = LinearAttractor([-1e308, 0.0])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        y = s(np.array([1e308, 1e308]))
-    assert y[0] == 1e308 and np.isinf(y[1])
+        for y in (s(np.array([1e308, 1e308])), s(np.array([[1e308, 1e308]]))[0],
+                  s._checked(np.array([1e308, 1e308]))):
+            assert y[0] == 1e308 and y[1] == -np.inf
+        assert s.control(np.array([1e308, 1e308]))[0] == -np.inf
+        assert la(np.array([1e308, 0.0]))[0] == -np.inf
+        assert la(np.array([[1e308, 0.0]]))[0, 0] == -np.inf
 
 
 _FIN = st.floats(allow_nan=False, allow_infinity=False, width=64)
