@@ -139,6 +139,7 @@ class SecondOrderSystem:
         self.lower: tuple[int, ...] = tuple(range(self.d, 2 * self.d))
         self._shape1 = (self.dim,)
         self._goal = tuple(self.goal.tolist())  # the goal as floats, for the fast path
+        self._nkp = -self.kp  # the checked path's -kp
 
     def _fast_u(self, x: FloatArray) -> tuple[list[float], list[float]] | None:
         """``(v, u)`` as Python floats for one float64 state ``(2 d,)``, else ``None``.
@@ -154,7 +155,7 @@ class SecondOrderSystem:
             return None
         xs = x.tolist()
         d = self.d
-        nkp = -self.kp
+        nkp = self._nkp
         kd = self.kd
         v = xs[d:]
         u = [nkp * (p - g) - kd * w for p, g, w in zip(xs[:d], self._goal, v)]
@@ -176,9 +177,13 @@ class SecondOrderSystem:
 
     def __call__(self, x: ArrayLike, t: float = 0.0) -> FloatArray:
         """``[v; u]``: ``(2 d,)`` for one state ``(2 d,)``, ``(K, 2 d)`` for a batch."""
-        vu = self._fast_u(x)  # type: ignore[arg-type]
-        if vu is not None:
-            out = vu[0] + vu[1]
+        if type(x) is np.ndarray and x.dtype is _F8 and x.shape == self._shape1:
+            xs = x.tolist()  # _fast_u inlined (the loops' hot path): the same operations
+            d = self.d
+            v = xs[d:]
+            nkp = self._nkp
+            kd = self.kd
+            out = v + [nkp * (p - g) - kd * w for p, g, w in zip(xs[:d], self._goal, v)]
             if math.isfinite(sum(out)):  # finite [v; u] => finite x (_fast_u)
                 return np.array(out)
         return self._checked(x)
