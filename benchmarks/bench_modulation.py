@@ -193,7 +193,9 @@ def _ds_step(name: str, calls: int) -> dict[str, Any]:
         x = x + scen.dt * step(x, t)[0]
     F = [np.asarray(f(xk, tk), dtype=float) for xk, tk in zip(X, T)]
     checked = getattr(f, "_checked", f)
+    L = [xk.tolist() for xk in X]
     med = _interleaved({
+        "array_floor": lambda i: np.array(L[i]),  # the least a Python nominal can cost
         "step": lambda i: step(X[i], T[i]),
         "bare": lambda i: mod.modulate(X[i], F[i], T[i]),
         "nominal": lambda i: f(X[i], T[i]),
@@ -206,6 +208,7 @@ def _ds_step(name: str, calls: int) -> dict[str, Any]:
             "step_median_us": med["step"], "bare_median_us": med["bare"],
             "nominal_median_us": med["nominal"],
             "nominal_checked_median_us": med["nominal_checked"],
+            "array_from_list_median_us": med["array_floor"],
             "step_before_median_us": med["step_before"],
             "step_over_bare": med["step"] / med["bare"],
             "step_before_over_bare": med["step_before"] / med["bare"]}
