@@ -4,7 +4,8 @@ Every entry of :data:`edsm_qp.systems.PATHS` answers a table of inputs -- one fl
 (contiguous, strided, at the equilibrium, signed zeros, huge, subnormal), batches, lists,
 ints, float32 / big-endian / subclass arrays, wrong shapes and non-finite entries -- with the
 same bits (dtype, shape, bytes) as its checked path, or raises the same error with the same
-message; a hypothesis property does the same on random finite states.
+message; a hypothesis property does the same on random systems (gains, goal, A drawn) and
+random finite states.
 """
 
 from __future__ import annotations
@@ -130,11 +131,34 @@ def test_no_warning_on_huge_state():
 _FIN = st.floats(allow_nan=False, allow_infinity=False, width=64)
 
 
+_POS = st.floats(1e-3, 1e3)
+
+
+@st.composite
+def _random_system(draw: st.DrawFn, cls: type):
+    """A system with every parameter drawn: gains, goal, A (diagonal, scalar or full)."""
+    if cls is LinearAttractor:
+        n = draw(st.integers(1, 4))
+        xs = draw(hnp.arrays(np.float64, (n,), elements=st.floats(-1e3, 1e3)))
+        kind = draw(st.sampled_from(["scalar", "diagonal", "full"]))
+        if kind == "scalar":
+            A = draw(st.floats(-1e3, 1e3))
+        elif kind == "diagonal":
+            A = np.diag(draw(hnp.arrays(np.float64, (n,), elements=st.floats(-1e3, 1e3))))
+        else:
+            A = draw(hnp.arrays(np.float64, (n, n), elements=st.floats(-1e3, 1e3)))
+        return LinearAttractor(xs, A=A)
+    d = draw(st.integers(1, 3))
+    goal = draw(hnp.arrays(np.float64, (d,), elements=st.floats(-1e3, 1e3)))
+    return SecondOrderSystem(d, kp=draw(_POS), kd=draw(_POS), goal=goal)
+
+
 @settings(max_examples=150, deadline=None, derandomize=True)
 @given(data=st.data())
 def test_random_states_bit_identical(data):
     for name, (cls, fast, ref) in sorted(PATHS.items()):
-        systems = _systems(cls)
-        s = systems[data.draw(st.integers(0, len(systems) - 1), label=name)]
+        s = data.draw(_random_system(cls), label=name)
         x = data.draw(hnp.arrays(np.float64, (s.dim,), elements=_FIN))
+        assert _answer(getattr(s, fast), x) == _answer(getattr(s, ref), x)
+        x = data.draw(hnp.arrays(np.float64, (s.dim,), elements=st.floats(-1e3, 1e3)))
         assert _answer(getattr(s, fast), x) == _answer(getattr(s, ref), x)
