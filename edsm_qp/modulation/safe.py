@@ -468,6 +468,9 @@ def fast_one(
     if nk is None:
         nk = kernel(st)
     if nk and lean and inv == 1.0:
+        if not (x.flags.c_contiguous and f.flags.c_contiguous):  # a strided view: the kernel
+            x = np.ascontiguousarray(x, dtype=float)  # reads contiguous float64 only, and a
+            f = np.ascontiguousarray(f, dtype=float)  # view must answer as its copy does
         out = np.empty(st.dim)
         if nk.one(x, f, t, out):
             return out
