@@ -149,15 +149,25 @@ def test_good_disturbance_tables_load():
 # -- the heat map's cells ------------------
 def test_disturbance_cells_and_section(tmp_path):
     rows = []
-    for w, s, mc in ((0.0, 0.0, 0.12), (0.2, 0.0, 0.10), (2.1, 0.02, -0.01), (1.9, 0.02, 0.03)):
+    for w, s, mc, a in ((0.0, 0.0, 0.12, 0.09), (0.2, 0.0, 0.10, 0.09), (2.1, 0.02, -0.01, 0.2),
+                        (1.9, 0.02, 0.03, 0.21), (2.2, 0.02, -0.04, 0.0)):
         rows.append({"kind": "multirotor", "status": "ok", "method": "edsm", "wind_max": w,
-                     "noise_p": s, "collisions": int(mc < 0), "min_clearance": mc})
+                     "noise_p": s, "collisions": int(mc < 0), "min_clearance": mc, "margin": a,
+                     "bound": 3.0 if w > 1 else 0.0})
     rows.append({"kind": "ds", "status": "ok", "method": "edsm", "collisions": 5})
     cells = disturbance_cells(rows)
-    assert cells[("edsm", 0.0, 0.0)] == {"flights": 2, "collisions": 0, "worst": 0.10}
-    assert cells[("edsm", 2.0, 0.02)] == {"flights": 2, "collisions": 1, "worst": -0.01}
+    assert cells[("edsm", 0.0, 0.0)] == {"flights": 2, "collisions": 0, "worst": 0.10,
+                                         "margin": (0.09, 0.09)}
+    assert cells[("edsm", 2.0, 0.02)] == {"flights": 2, "collisions": 1, "worst": -0.01,
+                                          "margin": (0.2, 0.21)}
+    # the margin-0 flight (ideal-model inflation) is a row of its own
+    assert cells[("edsm (α = 0)", 2.0, 0.02)] == {"flights": 1, "collisions": 1,
+                                                  "worst": -0.04, "margin": (0.0, 0.0)}
+    assert set(disturbance_cells(rows, wind="bound")) == {
+        ("edsm", 0.0, 0.0), ("edsm", 3.0, 0.02), ("edsm (α = 0)", 3.0, 0.02)}
     blocks, figs = disturbance_section(rows, tmp_path)
     assert len(blocks) == 2
+    assert blocks[1].header[-1] == "margin α [m]"
     if figs:
         assert figs[0].read_bytes()[:4] == b"\x89PNG"
     assert disturbance_section(rows[:2], tmp_path) == ([], [])  # one cell: no section
@@ -280,3 +290,147 @@ def test_rate_limit_bounds_the_change_of_the_command():
         fly(jumpy, np.zeros(3), 0.1, latency=-1)
     with pytest.raises(InputError, match="sigma_p"):
         fly(jumpy, np.zeros(3), 0.1, noise=(-0.1, 0.0))
+
+
+# -- integral action on the nominal field (edsm_qp.sim.nominal) ---------------------------------
+from hypothesis import given  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from edsm_qp import SecondOrderSystem  # noqa: E402
+from edsm_qp.errors import ShapeError  # noqa: E402
+from edsm_qp.sim import IntegralPD, integral_gain_bound  # noqa: E402
+
+ISEED = SEED + 50  # the integral-action tests' seeds
+
+
+@pytest.mark.parametrize("case", range(12))
+def test_integral_gain_bound_is_where_the_lagged_loop_turns_unstable(case):
+    rng = np.random.default_rng(ISEED + case)
+    kp, kd, tau = rng.uniform(0.5, 4.0), rng.uniform(1.0, 5.0), rng.uniform(0.0, 0.3)
+    top = integral_gain_bound(kp, kd, tau)
+    assert top == pytest.approx(max(kd - tau * kp, 0.0) * kp)
+    if top == 0.0:
+        return
+    for ki, stable in ((0.97 * top, True), (1.03 * top, False)):  # numpy's roots, independent
+        roots = np.roots([tau, 1.0, kd, kp, ki]) if tau > 0 else np.roots([1.0, kd, kp, ki])
+        assert bool(np.all(roots.real < 0)) is stable
+
+
+_states = st.lists(st.tuples(st.floats(-2.0, 2.0), st.floats(-2.0, 2.0), st.floats(-2.0, 2.0),
+                             st.floats(0.0, 0.2)), min_size=1, max_size=40)
+
+
+@given(steps=_states, ki=st.floats(0.1, 5.0), limit=st.floats(0.05, 3.0),
+       radius=st.floats(0.05, 3.0))
+def test_integral_is_clamped_gated_and_stepped_once_per_time(steps, ki, limit, radius):
+    goal = np.array([0.3, -0.2, 1.0])
+    f = IntegralPD(3, 2.0, 3.0, ki, goal, limit=limit, radius=radius)
+    pd = SecondOrderSystem(3, kp=2.0, kd=3.0, goal=goal)
+    t = 0.0
+    for i, (a, b, c, dt) in enumerate(steps):
+        x = np.array([a, b, c, 0.1 * a, -0.2 * b, 0.0])
+        before = f.integral
+        t_prev, t = t, t + dt
+        out = f(x, t)
+        e = x[:3] - goal
+        # clamp: |ki I| <= limit, always
+        assert float(np.linalg.norm(f.bias)) <= limit * (1 + 1e-12)
+        # gate and once per time: I moves only for a later time within the radius
+        if i == 0 or dt == 0.0 or float(np.linalg.norm(e)) > radius:
+            assert np.array_equal(f.integral, before)
+        else:
+            want = before + e * (t - t_prev)
+            n = ki * float(np.linalg.norm(want))
+            assert np.allclose(f.integral, want * (min(1.0, limit / n) if n > 0 else 1.0))
+        # the field is the PD attractor plus the integral term, velocity upper part untouched
+        assert np.allclose(out, pd(x, t) + np.concatenate([np.zeros(3), f.bias]))
+        assert np.array_equal(out[:3], x[3:])
+        assert np.allclose(f.control(x), out[3:])  # the input, stepping nothing
+        # calling again at the same time changes nothing
+        assert np.array_equal(f(x, t), out)
+    f.reset()
+    assert not np.any(f.integral)
+
+
+def _lagged_double_integrator(f, delta, tau=0.15, dt=0.01, t_final=30.0):
+    """The 1-axis loop v' = a_flown - delta, a_flown' = (a_cmd - a_flown) / tau (Euler)."""
+    p, v, af = np.zeros(3), np.zeros(3), np.zeros(3)
+    for k in range(int(t_final / dt)):
+        a = f(np.concatenate([p, v]), k * dt)[3:]
+        af = af + (a - af) * dt / tau
+        v = v + (af - delta) * dt
+        p = p + v * dt
+    return p
+
+
+@pytest.mark.parametrize(("limit", "rest"), [(None, "pd"), (1.0, "zero"), (0.2, "clamped")])
+def test_steady_disturbance_rests_where_the_closed_form_says(limit, rest):
+    # a constant acceleration disturbance -delta (rotor drag in a steady wind): PD rests at
+    # -delta / kp; the integral removes it while |delta| <= limit, else rests at
+    # -(|delta| - limit) / kp along it
+    delta = np.array([0.0, 0.5, 0.0])
+    kp, kd, ki = 2.0, 3.0, 1.5
+    f = (SecondOrderSystem(3, kp=kp, kd=kd, goal=np.zeros(3)) if limit is None
+         else IntegralPD(3, kp, kd, ki, np.zeros(3), limit=limit, radius=1.0))
+    p = _lagged_double_integrator(f, delta)
+    want = {"pd": -delta / kp, "zero": np.zeros(3),
+            "clamped": -delta * (1 - 0.2 / 0.5) / kp}[rest]
+    assert p == pytest.approx(want, abs=2e-3)
+
+
+def test_integral_pd_rejects_bad_input():
+    for kw, match in (({"ki": 0.0}, "ki"), ({"ki": -1.0}, "ki"), ({"limit": 0.0}, "limit"),
+                      ({"radius": math.nan}, "radius")):
+        args = {"ki": 1.0} | kw
+        with pytest.raises(InputError, match=match):
+            IntegralPD(3, 2.0, 3.0, args.pop("ki"), np.zeros(3), **args)
+    f = IntegralPD(3, 2.0, 3.0, 1.0, np.zeros(3))
+    with pytest.raises(ShapeError, match="one state of shape"):
+        f(np.zeros((2, 6)), 0.0)
+    f(np.zeros(6), 1.0)
+    with pytest.raises(InputError, match="t must not decrease"):
+        f(np.zeros(6), 0.5)
+    with pytest.raises(InputError, match="t"):
+        f(np.zeros(6), math.inf)
+    with pytest.raises(InputError):  # NonFiniteError is an InputError
+        f(np.full(6, math.nan), 2.0)
+    assert not np.any(f.integral)  # the bad calls stepped nothing
+    with pytest.raises(InputError, match="tau"):
+        integral_gain_bound(2.0, 3.0, -0.1)
+
+
+def test_scenarios_take_the_integral_gain_below_its_bound():
+    scen = multirotor_scenario_from_dict(_base(system={"kp": 2.0, "kd": 3.0, "ki": 1.0,
+                                                       "integral_limit": 0.8}))
+    a, b = scen.realize(0).system, scen.realize(0).system
+    assert isinstance(a, IntegralPD) and a is not b  # one per flight
+    assert (a.ki, a.limit, a.radius) == (1.0, 0.8, 0.5)
+    assert type(multirotor_scenario_from_dict(_base()).realize(0).system) is (
+        SecondOrderSystem)  # ki absent: the PD attractor, as before
+    top = integral_gain_bound(2.0, 3.0, VEHICLE_LAG["crazyflie"] + 0.5 * 0.01)  # 5.38 1/s^3
+    with pytest.raises(ScenarioError, match=r"system.ki must be below 5.38.*got 6.0"):
+        multirotor_scenario_from_dict(_base(system={"kp": 2.0, "kd": 3.0, "ki": 6.0}))
+    assert top == pytest.approx(5.38, abs=0.01)
+    with pytest.raises(ScenarioError, match=r"ki must be a finite number >= 0.*-1"):
+        multirotor_scenario_from_dict(_base(system={"ki": -1.0}))
+    with pytest.raises(ScenarioError, match=r"system.integral_radius must be a finite number"):
+        multirotor_scenario_from_dict(_base(system={"ki": 1.0, "integral_radius": 0}))
+    with pytest.raises(ScenarioError, match=r"unknown key 'ki_limit' in \[system\]"):
+        multirotor_scenario_from_dict(_base(system={"ki_limit": 1.0}))
+
+
+@needs_rotorpy
+def test_integral_action_removes_the_crosswind_bias_of_the_flown_vehicle():
+    # hovering at the goal in a steady 2 m/s crosswind: the PD attractor is pushed c w / kp
+    # off (c the Crazyflie's drag rate, 0.244 m with kp = 2), more than the 0.15 m goal_tol;
+    # with the integral it comes back
+    from edsm_qp.sim import fly
+
+    goal = np.array([0.0, 0.0, 1.0])
+    wind = {"model": "constant", "mean": [0.0, 2.0, 0.0]}
+    pd = SecondOrderSystem(3, kp=2.0, kd=3.0, goal=goal)
+    pid = IntegralPD(3, 2.0, 3.0, 2.0, goal, limit=1.0, radius=0.5)
+    off = [float(np.linalg.norm(fly(f, goal, 6.0, wind=wind, seed=ISEED).p[-1] - goal))
+           for f in (pd, pid)]
+    assert off[0] == pytest.approx(VEHICLE_DRAG["crazyflie"] * 2.0 / 2.0, rel=0.12)
+    assert off[0] > 0.15 and off[1] < 0.05

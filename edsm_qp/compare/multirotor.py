@@ -58,6 +58,9 @@ Schema (lengths in m, times in s)::
     [system]                       # nominal PD attractor a = -kp (p - goal) - kd v
     kp = 1.0                       # [1/s^2]
     kd = 2.0                       # [1/s]
+    ki = 0.0                       # optional integral gain [1/s^3] (0: none; edsm_qp.sim.nominal)
+    integral_limit = 1.0           # anti-windup clamp |ki I| <= this [m/s^2]
+    integral_radius = 0.5          # integrate only within this distance of the goal [m]
 
     rate_limit = 200.0             # optional bound on the command's rate [m/s^3]
 
@@ -154,7 +157,7 @@ ALLOWED_KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "kind", "vehicle", "radius", "t_final", "dt", "substeps",
          "goal_tol", "start", "goal", "rate_limit", "system", "barrier", "obstacles", "random",
          "modulation", "filter", "wind", "sensor"),
-    "system": ("kp", "kd"),
+    "system": ("kp", "kd", "ki", "integral_limit", "integral_radius"),
     "barrier": ("k", "margin", "lag", "speed", "z"),
     "obstacles.sphere": ("type", "center", "radius", "velocity"),
     "obstacles.column": ("type", "center", "radius", "height"),
@@ -289,8 +292,14 @@ class MultirotorScenario:
             else:
                 obs.append(ExpandedObstacle(s["center"], float(s["radius"]) + grow, k=k,
                                             alpha=alpha, position=(0, 1), speed=(3, 4), dim=6))
-        system = SecondOrderSystem(3, kp=float(self.system.get("kp", 1.0)),
-                                   kd=float(self.system.get("kd", 2.0)), goal=goal)
+        system: Any = SecondOrderSystem(3, kp=float(self.system.get("kp", 1.0)),
+                                        kd=float(self.system.get("kd", 2.0)), goal=goal)
+        if float(self.system.get("ki", 0.0)) > 0.0:  # integral action (one per flight)
+            from ..sim.nominal import IntegralPD
+
+            system = IntegralPD(3, system.kp, system.kd, float(self.system["ki"]), goal,
+                                limit=float(self.system.get("integral_limit", 1.0)),
+                                radius=float(self.system.get("integral_radius", 0.5)))
         x0 = np.concatenate([start, np.zeros(3)])[None, :]
         return Realization(system, tuple(obs), tuple(specs), x0,
                            np.concatenate([goal, np.zeros(3)]), (0, 1, 2))
@@ -506,6 +515,25 @@ def _sensor(table: Mapping[str, Any], where: str) -> dict[str, Any]:
     return out
 
 
+def _integral_gain(system: Mapping[str, Any], data: Mapping[str, Any], where: str) -> None:
+    """Refuse a ``[system] ki`` < 0 or at / above the Routh bound behind the vehicle's lag
+    (:func:`edsm_qp.sim.nominal.integral_gain_bound`, lag ``τ + (L + 1/2) Δt``)."""
+    ki = _num(system, "ki", 0.0, f"{where}: system", positive=False)
+    if ki == 0.0:
+        return
+    from ..sim.nominal import integral_gain_bound
+    from ..sim.rotorpy_loop import VEHICLE_LAG
+
+    barrier, sensor = data.get("barrier", {}), data.get("sensor", {})
+    lag = float(barrier.get("lag", VEHICLE_LAG.get(str(data.get("vehicle", "crazyflie")), 0.15)))
+    latency = sensor.get("latency", 0) if isinstance(sensor.get("latency", 0), int) else 0
+    lag += (latency + 0.5) * float(data.get("dt", 0.01))
+    top = integral_gain_bound(float(system.get("kp", 1.0)), float(system.get("kd", 2.0)), lag)
+    if ki >= top:
+        raise ScenarioError(f"{where}: system.ki must be below {top:.3g} [1/s^3] (the stable "
+                            f"bound (kd - lag kp) kp behind the lag {lag:.3g} s), got {ki!r}")
+
+
 def multirotor_scenario_from_dict(data: Mapping[str, Any],
                                   source: str = "dict") -> MultirotorScenario:
     """Validate a multirotor scenario dictionary (schema in the module docstring).
@@ -536,7 +564,8 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
         raise ScenarioError(f"{where}: vehicle must be one of {', '.join(VEHICLES)}, "
                             f"got {vehicle!r}")
     system = dict(data.get("system", {}))
-    check_numbers(system, "system", where, positive=("kp", "kd"), real=())
+    check_numbers(system, "system", where,
+                  positive=("kp", "kd", "integral_limit", "integral_radius"), real=())
     barrier = dict(data.get("barrier", {}))
     check_numbers(barrier, "barrier", where, positive=("k", "lag", "speed"), real=())
     if "z" in barrier:
@@ -589,6 +618,7 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
         if wind["model"] == "none":
             wind = None
     sensor = _sensor(data.get("sensor", {}), where)
+    _integral_gain(system, data, where)
     scen = MultirotorScenario(
         name=name,
         description=str(data.get("description", "")),

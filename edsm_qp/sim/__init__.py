@@ -9,7 +9,9 @@
 * :func:`margin` — the tracking margin ``α`` derived from the lag, the control period, the
   latency, the noise and the wind (MATH §4.1);
 * :func:`make_wind` — rotorpy's wind models (constant, sinusoid, Dryden) from a specification,
-  the gusts seeded.
+  the gusts seeded;
+* :class:`IntegralPD` — the PD attractor with a clamped, conditionally integrated integral of
+  the position error (removes the steady-wind bias; :mod:`edsm_qp.sim.nominal`).
 
 Importing this package imports neither rotorpy nor jsbsim; the functions do, and raise an
 :class:`ImportError` naming the extra when it is missing.
@@ -33,6 +35,7 @@ from .fixedwing import (
     trim,
 )
 from .margin import Margin, drag_rate, margin
+from .nominal import IntegralPD, integral_gain_bound
 from .rotorpy_loop import (
     VEHICLE_DRAG,
     VEHICLE_LAG,
@@ -52,6 +55,7 @@ __all__ = [
     "AutopilotGains",
     "FixedWingFlight",
     "Flight",
+    "IntegralPD",
     "KinematicTarget",
     "Margin",
     "MovingSphere",
@@ -67,6 +71,7 @@ __all__ = [
     "fixedwing_lag",
     "fly",
     "fly_fixedwing",
+    "integral_gain_bound",
     "jsbsim_available",
     "make_wind",
     "margin",
