@@ -434,3 +434,31 @@ def test_integral_action_removes_the_crosswind_bias_of_the_flown_vehicle():
            for f in (pd, pid)]
     assert off[0] == pytest.approx(VEHICLE_DRAG["crazyflie"] * 2.0 / 2.0, rel=0.12)
     assert off[0] > 0.15 and off[1] < 0.05
+
+
+@needs_rotorpy
+def test_the_study_grid_flies_the_wind_bound_and_margins_it_is_labelled_with(tmp_path):
+    # benchmarks/study_multirotor.py writes the heat map's scenarios; their wind bound
+    # (edsm_qp.sim.disturbances.wind_speed_bound) is the cell's label, margin 0 or derived
+    import importlib.util
+    from pathlib import Path
+
+    from edsm_qp.compare.multirotor import load_multirotor_scenario
+    from edsm_qp.sim.disturbances import wind_speed_bound
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "study_multirotor.py"
+    spec = importlib.util.spec_from_file_location("study_multirotor", path)
+    study = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(study)
+    made = study.grid_scenarios(tmp_path)
+    assert len(made) == len(study.GRID_WINDS) * len(study.GRID_SIGMAS) * 2
+    for p, cell in made:
+        scen = load_multirotor_scenario(p)
+        bound = wind_speed_bound(scen.wind, dt=scen.dt, duration=scen.t_final) if scen.wind else 0
+        assert bound == pytest.approx(cell["wind"], rel=1e-3)
+        assert scen.noise == pytest.approx((cell["sigma_p"], 2.5 * cell["sigma_p"]))
+        assert (scen.margin == 0.0) is (cell["margin"] == "0")
+    for p, cell in study.crosswind_scenarios(tmp_path):
+        scen = load_multirotor_scenario(p)
+        assert float(scen.system.get("ki", 0.0)) == cell["ki"]
+        assert scen.wind == {"model": "constant", "mean": pytest.approx([0, cell["wind"], 0])}
