@@ -20,8 +20,10 @@ its finished rows are still collected):
     ``W`` [m/s] (:data:`GRID_WINDS`: mean ``W/3`` across the path, gusts covering the rest at
     3 σ, :func:`grid_wind`) x position noise ``σ_p`` [m] (:data:`GRID_SIGMAS`,
     ``σ_v = 2.5 σ_p``), :data:`GRID_SEEDS` seeds per cell, ``edsm`` with ``[barrier] margin = 0``
-    (the ideal-model inflation) and ``margin = "auto"`` (the derived margin, MATH §4.1).  The
-    scenario files are written to ``OUT/grid/*.toml``.
+    (the ideal-model inflation), ``margin = "auto"`` (the derived margin, MATH §4.1) and
+    ``margin = 0.09`` (the lag-only margin of the undisturbed cell, held fixed: what wind and
+    noise cost when the margin does not grow with them).  The scenario files are written to
+    ``OUT/grid/*.toml``.
 ``others``
     ``nominal`` on the four built-ins, seeds ``0..N-1`` (shown colliding).
 ``crosswind``
@@ -46,6 +48,7 @@ import contextlib
 import io
 import json
 import math
+import os
 import re
 import sys
 import time
@@ -66,7 +69,9 @@ GRID_WINDS = (0.0, 1.5, 3.0)
 #: Position noise of the grid [m] (velocity noise 2.5 times it [m/s]).
 GRID_SIGMAS = (0.0, 0.02, 0.04)
 GRID_SEEDS = 5
-GRID_MARGINS = ("0", "auto")
+#: ``"0"``: the ideal-model inflation; ``"auto"``: the derived margin of each cell; a number:
+#: that margin [m] in every cell (0.09 m: the derived margin of the undisturbed cell, lag only).
+GRID_MARGINS = ("0", "auto", "0.09")
 GRID_BASE = "quadrotor-forest"
 GRID_METHOD = "edsm"
 #: Constant crosswinds [m/s] and the integral gain [1/s³] of the crosswind phase.
@@ -199,7 +204,10 @@ def collect(out: Path, seeds: int) -> None:
                 all_rows += rows
     meta = {"command": f"nice python benchmarks/study_multirotor.py --out {out} --seeds {seeds}",
             "seeds": f"0..{seeds - 1}", "written": time.strftime("%Y-%m-%d %H:%M UTC",
-                                                                  time.gmtime())}
+                                                                  time.gmtime()),
+            "note": "one worker (--workers 0), nice; a collision stops the flight, so a "
+                    "negative worst clearance is the depth at first contact (one period)",
+            "load_average_at_collection": [round(x, 2) for x in os.getloadavg()]}
     keep = ("scenario", "method", "seed", "status", "collisions", "converged", "min_clearance",
             "margin", "wind_max", "noise_p", "time_to_goal", "wall_s", "final_error")
     RESULTS.mkdir(exist_ok=True)
@@ -207,7 +215,8 @@ def collect(out: Path, seeds: int) -> None:
              f"`{meta['command']}`, {meta['written']}. Collisions: flights that entered an "
              "obstacle (true geometry); reached: came within goal_tol of the goal before "
              "t_final; worst clearance: the smallest true clearance over the flights [m] "
-             "(negative = inside).",
+             "(negative = inside; a collision stops the flight, so it is the depth at first "
+             "contact).",
              "", "| scenario | method | flights | collisions | reached | worst clearance [m] "
              "| margin α [m] |", "|---|---|---|---|---|---|---|"]
     for t in table:
@@ -236,8 +245,11 @@ def collect(out: Path, seeds: int) -> None:
 
     grid_rows = []
     for path, cell in grid_scenarios(out):
+        fixed = cell["margin"] not in ("0", "auto")
         for r in _rows(out / "grid" / path.stem / GRID_METHOD):
             grid_rows.append({**{k: r.get(k) for k in keep}, "kind": "multirotor",
+                              **({"method": f"{r['method']} (α = {cell['margin']} fixed)"}
+                                 if fixed else {}),
                               "grid_wind": cell["wind"], "grid_sigma_p": cell["sigma_p"],
                               "grid_margin": cell["margin"]})
     if not grid_rows:
@@ -253,7 +265,8 @@ def collect(out: Path, seeds: int) -> None:
     glines = [f"# Where {GRID_METHOD} stops being safe: {GRID_BASE} x wind x noise", "",
               f"`{meta['command']}`, {meta['written']}; {GRID_SEEDS} seeds per cell; wind = "
               "the Dryden crosswind's bound (mean + 3 std) [m/s]; σ_v = 2.5 σ_p; "
-              "\"(α = 0)\": margin = 0 (the ideal-model inflation), else the derived margin.",
+              "\"(α = 0)\": margin = 0 (the ideal-model inflation); \"(α = 0.09 fixed)\": the "
+              "undisturbed cell's derived margin in every cell; else the derived margin.",
               "", "| method | wind bound [m/s] | σ_p [m] | flights | collisions | worst "
               "clearance [m] | margin α [m] |", "|---|---|---|---|---|---|---|"]
     for (m, w, s), c in sorted(cells.items()):

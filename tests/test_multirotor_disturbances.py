@@ -451,13 +451,14 @@ def test_the_study_grid_flies_the_wind_bound_and_margins_it_is_labelled_with(tmp
     study = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(study)
     made = study.grid_scenarios(tmp_path)
-    assert len(made) == len(study.GRID_WINDS) * len(study.GRID_SIGMAS) * 2
+    assert len(made) == len(study.GRID_WINDS) * len(study.GRID_SIGMAS) * len(study.GRID_MARGINS)
     for p, cell in made:
         scen = load_multirotor_scenario(p)
         bound = wind_speed_bound(scen.wind, dt=scen.dt, duration=scen.t_final) if scen.wind else 0
         assert bound == pytest.approx(cell["wind"], rel=1e-3)
         assert scen.noise == pytest.approx((cell["sigma_p"], 2.5 * cell["sigma_p"]))
-        assert (scen.margin == 0.0) is (cell["margin"] == "0")
+        want = scen.margin_parts.total if cell["margin"] == "auto" else float(cell["margin"])
+        assert scen.margin == pytest.approx(want)
     for p, cell in study.crosswind_scenarios(tmp_path):
         scen = load_multirotor_scenario(p)
         assert float(scen.system.get("ki", 0.0)) == cell["ki"]
