@@ -430,7 +430,7 @@ def test_integral_action_removes_the_crosswind_bias_of_the_flown_vehicle():
     wind = {"model": "constant", "mean": [0.0, 2.0, 0.0]}
     pd = SecondOrderSystem(3, kp=2.0, kd=3.0, goal=goal)
     pid = IntegralPD(3, 2.0, 3.0, 2.0, goal, limit=1.0, radius=0.5)
-    off = [float(np.linalg.norm(fly(f, goal, 6.0, wind=wind, seed=ISEED).p[-1] - goal))
+    off = [float(np.linalg.norm(fly(f, goal, 4.0, wind=wind, seed=ISEED).p[-1] - goal))
            for f in (pd, pid)]
     assert off[0] == pytest.approx(VEHICLE_DRAG["crazyflie"] * 2.0 / 2.0, rel=0.12)
     assert off[0] > 0.15 and off[1] < 0.05
