@@ -22,7 +22,8 @@ its finished rows are still collected):
     ``σ_v = 2.5 σ_p``), :data:`GRID_SEEDS` seeds per cell, ``edsm`` with ``[barrier] margin = 0``
     (the ideal-model inflation), ``margin = "auto"`` (the derived margin, MATH §4.1) and
     ``margin = 0.09`` (the lag-only margin of the undisturbed cell, held fixed: what wind and
-    noise cost when the margin does not grow with them).  The scenario files are written to
+    noise cost when the margin does not grow with them; flown on the wider grid
+    :data:`GRID_WIDER`, up to 6 m/s and 8 cm).  The scenario files are written to
     ``OUT/grid/*.toml``.
 ``others``
     ``nominal`` on the four built-ins, seeds ``0..N-1`` (shown colliding).
@@ -72,6 +73,8 @@ GRID_SEEDS = 5
 #: ``"0"``: the ideal-model inflation; ``"auto"``: the derived margin of each cell; a number:
 #: that margin [m] in every cell (0.09 m: the derived margin of the undisturbed cell, lag only).
 GRID_MARGINS = ("0", "auto", "0.09")
+#: Margins flown on a wider grid (winds, σ_p): where the fixed margin stops being safe.
+GRID_WIDER = {"0.09": ((0.0, 1.5, 3.0, 6.0), (0.0, 0.02, 0.04, 0.08))}
 GRID_BASE = "quadrotor-forest"
 GRID_METHOD = "edsm"
 #: Constant crosswinds [m/s] and the integral gain [1/s³] of the crosswind phase.
@@ -105,8 +108,9 @@ def grid_scenarios(out: Path) -> list[tuple[Path, dict[str, Any]]]:
     (out / "grid").mkdir(parents=True, exist_ok=True)
     made = []
     for margin in GRID_MARGINS:
-        for w in GRID_WINDS:
-            for s in GRID_SIGMAS:
+        winds, sigmas = GRID_WIDER.get(margin, (GRID_WINDS, GRID_SIGMAS))
+        for w in winds:
+            for s in sigmas:
                 name = f"forest-grid-w{w:g}-s{s:g}-m{margin}"
                 text = re.sub(r'(?m)^name = ".*"$', f'name = "{name}"', base)
                 text = re.sub(r'(?m)^description = ".*"$',

@@ -451,7 +451,9 @@ def test_the_study_grid_flies_the_wind_bound_and_margins_it_is_labelled_with(tmp
     study = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(study)
     made = study.grid_scenarios(tmp_path)
-    assert len(made) == len(study.GRID_WINDS) * len(study.GRID_SIGMAS) * len(study.GRID_MARGINS)
+    sizes = [study.GRID_WIDER.get(m, (study.GRID_WINDS, study.GRID_SIGMAS))
+             for m in study.GRID_MARGINS]
+    assert len(made) == sum(len(w) * len(s) for w, s in sizes)
     for p, cell in made:
         scen = load_multirotor_scenario(p)
         bound = wind_speed_bound(scen.wind, dt=scen.dt, duration=scen.t_final) if scen.wind else 0
