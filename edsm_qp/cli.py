@@ -350,7 +350,7 @@ def _run(
     """Run the tasks whose rows the writer does not hold finished (rows resumed from DIR,
     with their ``traces``) and are not in ``ran`` (results already computed here); write
     every row; Ctrl-C keeps the rows and ends in one line."""
-    from .compare.runner import is_finished, run_task
+    from .compare.runner import is_finished, run_task, task_cost
     from .distributed import run_tasks
     from .report import save_trace
 
@@ -374,7 +374,7 @@ def _run(
         _, mode = run_tasks(
             run_task, todo, workers=args.workers, scheduler=args.scheduler,
             on_result=on_result, progress=not args.no_progress and sys.stderr.isatty(),
-            desc=desc,
+            desc=desc, cost=task_cost,
         )
     except KeyboardInterrupt:
         writer.finalize()

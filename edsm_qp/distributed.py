@@ -73,6 +73,7 @@ def run_tasks(
     on_result: Callable[[int, R], None] | None = None,
     progress: bool = False,
     desc: str = "runs",
+    cost: Callable[[T], float] | None = None,
 ) -> tuple[list[R], str]:
     """Run ``fn`` on every task and return the results in task order.
 
@@ -93,6 +94,11 @@ def run_tasks(
         Show a tqdm progress bar (if tqdm is installed).
     desc
         Progress-bar label.
+    cost
+        An estimate of a task's run time (any unit; only the order matters): on dask the
+        tasks start in decreasing order of it (the longest first, so no long run comes last
+        and leaves the other workers idle at the end); the results keep the task order.
+        Default: the task order.  The sequential loop always runs in task order.
 
     Returns
     -------
@@ -121,7 +127,7 @@ def run_tasks(
         return [], "sequential"
     if not use_dask or (scheduler is None and len(tasks) == 1):
         return _run_sequential(fn, tasks, on_result, progress, desc), "sequential"
-    return _run_dask(fn, tasks, workers, scheduler, on_result, progress, desc)
+    return _run_dask(fn, tasks, workers, scheduler, on_result, progress, desc, cost)
 
 
 def _run_sequential(
@@ -155,6 +161,7 @@ def _run_dask(
     on_result: Callable[[int, R], None] | None,
     progress: bool,
     desc: str,
+    cost: Callable[[T], float] | None = None,
 ) -> tuple[list[R], str]:
     from distributed import Client, LocalCluster, as_completed
 
@@ -185,8 +192,11 @@ def _run_dask(
     results: dict[int, R] = {}
     futures = []
     try:
-        futures = client.map(fn, list(tasks), pure=False)
-        position = {f.key: i for i, f in enumerate(futures)}
+        order = _start_order(tasks, cost)
+        # one future per task; a higher priority starts first (dask runs the highest first)
+        futures = [client.submit(fn, tasks[i], pure=False, priority=len(order) - rank)
+                   for rank, i in enumerate(order)]
+        position = {f.key: i for f, i in zip(futures, order, strict=True)}
         for fut in as_completed(futures):
             i = position[fut.key]
             r = fut.result()
@@ -213,6 +223,14 @@ def _run_dask(
             bar.close()
     _close(client, cluster)
     return [results[i] for i in range(len(tasks))], mode
+
+
+def _start_order(tasks: Sequence[T], cost: Callable[[T], float] | None) -> list[int]:
+    """Task positions in the order they start: decreasing ``cost`` (ties: task order)."""
+    if cost is None:
+        return list(range(len(tasks)))
+    est = [float(cost(t)) for t in tasks]
+    return sorted(range(len(tasks)), key=lambda i: (-est[i], i))
 
 
 def _close(client: Any, cluster: Any) -> None:

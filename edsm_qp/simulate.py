@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -37,6 +38,7 @@ __all__ = [
 ]
 
 Field = Callable[[FloatArray, float], FloatArray]
+_F8 = np.dtype(np.float64)
 
 
 def rk4_stages(field: Field, x: FloatArray, t: float, h: float) -> tuple[FloatArray, FloatArray]:
@@ -146,7 +148,10 @@ def simulate_rk4(
     shape = x.shape
 
     def fld(z: FloatArray, t: float) -> FloatArray:
-        return field_output(field(z, t), field, shape, "the shape of x0")
+        v = field(z, t)
+        if type(v) is np.ndarray and v.dtype == _F8 and v.shape == shape:
+            return v  # the common case: what field_output would return unchanged
+        return field_output(v, field, shape, "the shape of x0")
 
     ts = np.empty(steps + 1)
     xs = np.empty((steps + 1, x.shape[0]))
@@ -156,30 +161,45 @@ def simulate_rk4(
     u = np.zeros_like(x)
     k = 0
     # a field that blows up ends the run with status "non-finite" (reported, not a warning)
+    isfinite = np.isfinite
+    sqrt = math.sqrt
+    # per step: the same floating-point operations as the textbook loop (rows are bit-equal);
+    # under a hold the held field's increment ``h (u + 2u + 2u + u) / 6`` is formed once per
+    # sample, and the goal distance is ``sqrt(d . d)`` (what ``np.linalg.norm`` computes)
     with np.errstate(over="ignore", invalid="ignore"):
+        dx = u
         for k in range(steps):
             t = k * h
             if hold > 1:
                 if k % hold == 0:
                     u = fld(x, t)
-                k1, stages = u, u + 2 * u + 2 * u + u
+                    inc = (u + 2 * u + 2 * u + u) / 6.0
+                    if not isfinite(inc).all():
+                        status = "non-finite"
+                        break
+                    dx = h * inc
+                k1 = u
             else:
                 k1, stages = rk4_stages(fld, x, t, h)
-            inc = stages / 6.0
-            if not np.all(np.isfinite(inc)):
-                status = "non-finite"
-                break
+                inc = stages / 6.0
+                if not isfinite(inc).all():
+                    status = "non-finite"
+                    break
+                dx = h * inc
             vs[k] = k1
-            x = x + h * inc
-            ts[k + 1], xs[k + 1] = t + h, x
-            if not np.all(np.isfinite(x)):
+            x = x + dx
+            ts[k + 1] = t + h
+            xs[k + 1] = x
+            if not isfinite(x).all():
                 status = "non-finite"
                 k += 1
                 break
-            if g is not None and np.linalg.norm(x - g) < tol:
-                status = "converged"
-                k += 1
-                break
+            if g is not None:
+                d = x - g
+                if sqrt(d.dot(d)) < tol:
+                    status = "converged"
+                    k += 1
+                    break
         else:
             k = steps
     end = k + 1

@@ -88,6 +88,7 @@ def run_comparison(
         Also return traces (trajectories) of seed 0.
     """
     from ..distributed import run_tasks
+    from .runner import task_cost
 
     if scenarios is None:
         scens: list[Any] = default_scenarios()
@@ -105,7 +106,7 @@ def run_comparison(
             writer.add(tasks[i].index, result[0])
 
     results, _ = run_tasks(run_task, tasks, workers=workers, scheduler=scheduler,
-                           on_result=on_result)
+                           on_result=on_result, cost=task_cost)
     if writer is not None:
         writer.finalize()
     rows = [r for r, _ in results]

@@ -230,6 +230,44 @@ def compare_tasks(
     return tasks
 
 
+#: Rough cost of one evaluation of a DS method's step, relative to the safe rule's (the QP
+#: filters solve a QP after the reference; the nominal field is a matrix product) [-].
+_DS_CALL_WEIGHT = {"nominal": 0.15, "cbf-qp": 0.8}
+#: Rough cost of one control period [µs-scale, relative] of the closed loops on a vehicle: the
+#: UAV's law and kinematics substeps, rotorpy's controller and vehicle, JSBSim's aircraft.
+_PERIOD_COST = {"uav": 900.0, "multirotor": 6000.0, "fixedwing": 1200.0}
+
+
+def task_cost(task: Task) -> float:
+    """A rough estimate of ``task``'s run time [µs-scale, relative]: only its order matters.
+
+    The parallel runners start the tasks in decreasing order of it, so the longest runs do not
+    come last and leave one worker idle at the end (the rows keep the task order).  It reads
+    the scenario's horizon and step (no run): DS evaluations (4 per RK4 step, one per sample
+    under a hold) times the method's weight; the vehicle loops' control periods times the
+    kind's period cost.  An unknown scenario type costs 1.
+    """
+    scen = task.scenario
+    m = task.method
+    try:
+        if isinstance(scen, DSScenario):
+            steps = scen.t_final / scen.dt
+            evals = 4.0 * steps if scen.control_period is None else \
+                steps * scen.dt / scen.control_period
+            starts = (len(scen.x0) // max(scen.dim, 1) if scen.x0 else
+                      int((scen.random or {}).get("n_starts", 4)))
+            weight = _DS_CALL_WEIGHT.get(m, 1.6 if m.endswith("+qp") else 1.0)
+            return 200.0 * max(starts, 1) * (evals * weight + 0.1 * steps)
+        weight = 2.0 if m.endswith("qp") else 1.3 if "+" in m else 1.0
+        if isinstance(scen, str):  # a UAV scenario: 25 s at 100 Hz, 3-D laws dearer
+            return _PERIOD_COST["uav"] * 2500.0 * weight * (1.4 if "3d" in scen else 1.0)
+        kind = str(getattr(scen, "kind", "uav"))
+        periods = float(scen.t_final) / float(getattr(scen, "dt", 0.01))
+        return _PERIOD_COST.get(kind, 1000.0) * periods * weight
+    except (AttributeError, TypeError, ValueError, ZeroDivisionError):
+        return 1.0
+
+
 #: The most runs one comparison or sweep may hold [runs]: its task list and result rows must
 #: fit in memory (a sweep above ``edsm-qp sweep``'s confirmation threshold needs ``--yes``).
 MAX_RUNS = 1_000_000
@@ -381,27 +419,28 @@ def _clean(row: dict[str, Any]) -> dict[str, Any]:
 
 
 class _Recorder:
-    """Wraps a DS step: times each call and records what the metrics need."""
+    """Wraps a DS step: times each call and records what the metrics need.
 
-    def __init__(self, step: Any, f: Any) -> None:
+    ``f`` (the nominal field, for the upper-part violation) is evaluated at every call only
+    when ``nominal`` is true: first-order scenarios without an upper part never read it.
+    """
+
+    def __init__(self, step: Any, f: Any, nominal: bool = True) -> None:
         self.step = step
-        self.f = f
+        self.f = f if nominal else None
         self.times: list[float] = []
-        self.t: list[float] = []
-        self.x: list[np.ndarray] = []
         self.z: list[np.ndarray] = []
         self.fx: list[np.ndarray] = []
         self.info: list[Any] = []
 
     def __call__(self, x: np.ndarray, t: float = 0.0) -> np.ndarray:
-        t0 = time.perf_counter()
+        clock = time.perf_counter
+        t0 = clock()
         z, info = self.step(x, t)
-        self.times.append(time.perf_counter() - t0)
-        x = np.array(x, dtype=float)
-        self.t.append(float(t))
-        self.x.append(x)
+        self.times.append(clock() - t0)
         self.z.append(np.array(z, dtype=float))
-        self.fx.append(np.asarray(self.f(x, t), dtype=float))
+        if self.f is not None:
+            self.fx.append(np.asarray(self.f(np.array(x, dtype=float), t), dtype=float))
         self.info.append(info)
         return z
 
@@ -438,12 +477,11 @@ def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
     any_qp = False
     for x0 in real.x0:
         step = build_ds_step(task.method, scen, real, params)
-        rec = _Recorder(step, real.system)
+        rec = _Recorder(step, real.system, nominal=bool(upper))
         traj = simulate_rk4(rec, x0, scen.t_final, scen.dt, control_dt=scen.control_period)
         t = np.asarray(traj.t, dtype=float)
         X = np.asarray(traj.x, dtype=float)
         Z = np.array(rec.z)
-        F = np.array(rec.fx)
         V = np.asarray(traj.xdot, dtype=float)[:-1]
         times.extend(rec.times)
         if traj.status != "completed":
@@ -460,6 +498,7 @@ def run_ds(task: Task, row: dict[str, Any]) -> dict[str, Any] | None:
         else:
             p["collided"], p["min_clearance"], cmin = False, math.inf, np.full(t.shape, np.inf)
         if upper:
+            F = np.array(rec.fx)
             v = np.max(np.abs(Z[:, upper] - F[:, upper]), axis=1)
             p["upper_violation"] = float(np.max(v))
             # integrated effect along the trajectory: int |xdot_U - f_U(x)| dt

@@ -278,7 +278,7 @@ def simulate(
     notes: list[str] = []
     t = 0.0
     rel0, dmin, tgt_in = _start_notes(mo, S, radii, notes)
-    r_vec = tuple(float(x) for x in rel0[0])
+    r_vec = tuple(rel0[0].tolist())  # Python floats, as float(x) for each x
     r_prev = math.hypot(*r_vec)
     miss = r_prev
     intercept_time: float | None = None
@@ -321,7 +321,7 @@ def simulate(
             rel = S[1:, :dim] - S[0, :dim]
             dist = mo.norms(rel)
             np.minimum(dmin, dist[1:], out=dmin)
-            n_vec = tuple(float(x) for x in rel[0])
+            n_vec = tuple(rel[0].tolist())
             seg = mo.segment_min(r_vec, n_vec)
             miss = min(miss, seg)
             if seg <= hit:
