@@ -352,7 +352,7 @@ def _run(
     with their ``traces``) and are not in ``ran`` (results already computed here); write
     every row; Ctrl-C keeps the rows and ends in one line."""
     from .compare.figure_data import FigureKeeper
-    from .compare.runner import is_finished, run_task
+    from .compare.runner import is_finished, run_task, task_cost
     from .distributed import run_tasks
     from .report import save_trace
 
@@ -381,7 +381,7 @@ def _run(
         _, mode = run_tasks(
             run_task, todo, workers=args.workers, scheduler=args.scheduler,
             on_result=on_result, progress=not args.no_progress and sys.stderr.isatty(),
-            desc=desc,
+            desc=desc, cost=task_cost,
         )
     except KeyboardInterrupt:
         writer.finalize()
