@@ -96,13 +96,21 @@ def test_simulate_rk4_is_bit_equal_to_the_textbook_loop(case):
 
 def test_rows_equal_the_rows_recorded_on_main():
     recorded = json.loads(DATA.read_text())["rows"]
+    for r in recorded:  # recorded before 'converged' required no collision (a DS row's
+        if r["kind"] == "ds":  # 'reached' is main's 'converged'; the two agree where
+            r["reached"] = r["converged"]  # no trajectory collided)
+            if r["collisions"]:
+                r["converged"] = None
     want = {(r["scenario"], r["method"], r["seed"]): r for r in recorded}
     scen = {name: resolve_scenario(name) for name, _, _ in want}
     got = []
     for name, method, seed in want:
         task = next(t for t in compare_tasks([scen[name]], [method], seeds=2, trace=True)
                     if t.seed == seed)
-        got.append(run_task(task)[0])
+        row = run_task(task)[0]
+        if row["kind"] == "ds" and row["collisions"]:
+            row["converged"] = None
+        got.append(row)
     assert task_rows_equal(got, list(want.values())), [
         (g["scenario"], g["method"], k, g.get(k), w.get(k))
         for g, w in zip(got, want.values(), strict=True) for k in w
