@@ -223,7 +223,8 @@ def _ds_steps(calls: int) -> list[dict[str, Any]]:
 def _uav_step(name: str, method: str, calls: int) -> dict[str, Any]:
     """One control step of the UAV loop of :func:`edsm_qp.guidance.simulate` (snapshot of the
     state, the law, the command and its finiteness check) against the bare law on a ready
-    snapshot, on the states of one flight."""
+    snapshot, on the states of one flight; beside them the step and the snapshot through the
+    validating :meth:`~edsm_qp.guidance.motion.Motion.reference_snapshot` (``*_before``)."""
     import edsm_qp.guidance.simulation as gsim
     from edsm_qp.guidance import load_scenario, make_law, simulate
 
@@ -261,14 +262,25 @@ def _uav_step(name: str, method: str, calls: int) -> dict[str, Any]:
         a = mo.command(law(mo.snapshot(t, S)))
         return a if mo.finite(a) else None
 
+    def step_before(i: int, mo: Any = mo, law: Any = law) -> Any:
+        # the step through the validating reference snapshot (the step before the fast path)
+        t, S = states[i]
+        a = mo.command(law(mo.reference_snapshot(t, S)))
+        return a if mo.finite(a) else None
+
     med = _interleaved({"step": step, "bare": lambda i, law=law: law(snaps[i]),
-                        "snapshot": lambda i, mo=mo: mo.snapshot(*states[i])},
+                        "snapshot": lambda i, mo=mo: mo.snapshot(*states[i]),
+                        "step_before": step_before,
+                        "snapshot_before": lambda i, mo=mo: mo.reference_snapshot(*states[i])},
                        len(states), max(1, calls // len(states)))
     return {"runner": "uav", "scenario": name, "method": method,
             "dim": 3 if name.endswith("3d") else 2, "states": len(states),
             "step_median_us": med["step"], "bare_median_us": med["bare"],
             "snapshot_median_us": med["snapshot"],
-            "step_over_bare": med["step"] / med["bare"]}
+            "step_before_median_us": med["step_before"],
+            "snapshot_before_median_us": med["snapshot_before"],
+            "step_over_bare": med["step"] / med["bare"],
+            "step_before_over_bare": med["step_before"] / med["bare"]}
 
 
 def _uav_steps(calls: int) -> list[dict[str, Any]]:

@@ -9,11 +9,24 @@ State: one row per body (UAV, target, obstacles), ``(x, y, sigma)`` in the plane
 ``(x, y, z, psi, gamma)`` in 3-D (equations in :mod:`edsm_qp.guidance.simulation`).  With
 ``z``, ``gamma`` and ``a_2`` zero the 3-D equations are the planar ones with the same
 floating-point operations.
+
+The snapshot handed to the law each control step is built by :meth:`Motion.snapshot`, a fast
+path of the readable :meth:`Motion.reference_snapshot` (the public, validating
+:class:`~edsm_qp.guidance.Snapshot` constructor over ``np.stack``): the scenario was checked
+when it was loaded, so the fast path skips the re-validation (:func:`trusted_snapshot`), copies
+the positions out of the state in one copy and forms the obstacle velocities and
+accelerations with one gather and one multiply from a scratch buffer of ``cos`` / ``sin``
+(memoised on the obstacle headings' bytes: obstacles that do not turn keep them).  The same
+NumPy / ``math`` operations compute every value, so the two are bit-identical; :data:`PATHS`
+lists the fast paths and ``tests/test_guidance_step_paths.py`` holds each equal to its
+reference.  The scratch buffer and the memo belong to one :class:`Motion` (one run, one
+thread); the arrays of a snapshot are fresh each step (a law or a caller may keep them).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -23,7 +36,49 @@ from .dimensions import Snapshot
 from .engagement import Engagement, engagement
 from .scenarios import GuidanceScenario
 
-__all__ = ["Motion", "PlanarMotion", "SpatialMotion", "motion_for"]
+__all__ = ["PATHS", "Motion", "PlanarMotion", "SpatialMotion", "motion_for", "trusted_snapshot"]
+
+_new = object.__new__
+_set = object.__setattr__
+
+
+def trusted_snapshot(t: float, uav_pos: np.ndarray, heading: float, speed: float,
+                     target_pos: np.ndarray, target_vel: np.ndarray, obstacle_pos: np.ndarray,
+                     obstacle_vel: np.ndarray, obstacle_acc: np.ndarray,
+                     flight_path: float = 0.0) -> Snapshot:
+    """A :class:`~edsm_qp.guidance.Snapshot` of values the library built itself, without the
+    re-validation of ``Snapshot.__post_init__`` (internal: the caller guarantees float64
+    ndarrays and finite ``heading``, ``speed > 0``, ``flight_path``, as the public constructor
+    would check).  The result equals ``Snapshot(...)`` of the same arguments field by field,
+    ``flight_path`` included."""
+    s = _new(Snapshot)
+    _set(s, "__dict__", {"t": t, "uav_pos": uav_pos, "heading": heading, "speed": speed,
+                         "target_pos": target_pos, "target_vel": target_vel,
+                         "obstacle_pos": obstacle_pos, "obstacle_vel": obstacle_vel,
+                         "obstacle_acc": obstacle_acc, "flight_path": flight_path})
+    return s
+
+
+def _factor_tables(n: int, d: int, coef: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray,
+                                                                         np.ndarray]:
+    """Scratch buffer, gather index and coefficients of the snapshot fast paths.
+
+    The buffer holds ``(cos h_1 .. cos h_n, sin h_1 .. sin h_n, 1, 0)``; gathering it with the
+    ``(2 n + 1, d)`` index gives the factors ``(cos, sin[, 1])`` of the ``n`` velocity rows,
+    ``(sin, cos[, 0])`` of the ``n`` acceleration rows and a last row left for the target's
+    velocity (written after the multiply); one multiply by the ``(2 n + 1, d)`` coefficients
+    (``coef``: the ``2 d`` columns ``(o_spd, o_spd[, w_z], -gain, gain[, 0])``) gives the same
+    products as the reference's ``np.stack``.
+    """
+    one, zero = 2 * n, 2 * n + 1
+    vel = [(i, n + i, one)[:d] for i in range(n)]
+    acc = [(n + i, i, zero)[:d] for i in range(n)]
+    take = np.array(vel + acc + [(zero,) * d], dtype=np.intp).reshape(2 * n + 1, d)
+    buf = np.zeros(2 * n + 2)
+    buf[one] = 1.0
+    cols = np.stack(coef, axis=-1) if n else np.zeros((0, 2 * d))
+    table = np.concatenate((cols[:, :d], cols[:, d:], np.zeros((1, d))))
+    return buf, take, table
 
 
 class Motion:
@@ -67,6 +122,35 @@ class Motion:
         self.heading_column = self.dim
         self.columns = 2 * self.dim - 1
 
+    def _tables(self, d: int, coef: tuple[np.ndarray, ...]) -> None:
+        """Set up :meth:`_products` (tables of :func:`_factor_tables`)."""
+        n = self.n_obs
+        self._factors, self._take, self._coef = _factor_tables(n, d, coef)
+        self._cos = self._factors[:n]
+        self._sin = self._factors[n:2 * n]
+        self._key = b""
+        self._memo = np.zeros((2 * n + 1, d))  # the products of the headings ``_key``
+
+    def _products(self, hd: np.ndarray) -> np.ndarray:
+        """A fresh ``(2 n + 1, d)`` array: the ``n`` obstacle velocity rows, the ``n``
+        acceleration rows and a free row (:func:`_factor_tables`) for the obstacle headings
+        ``hd``.
+
+        Memoised on the bytes of ``hd``: the same bytes give the same ``cos`` / ``sin`` and
+        products, so the last ones are copied (obstacles that do not turn keep their heading
+        from step to step); otherwise ``cos`` and ``sin`` are computed into the scratch buffer
+        and gathered and multiplied once.
+        """
+        key = hd.tobytes()
+        if key != self._key:
+            np.cos(hd, out=self._cos)
+            np.sin(hd, out=self._sin)
+            memo = self._factors.take(self._take)
+            np.multiply(memo, self._coef, out=memo)
+            self._memo = memo
+            self._key = key
+        return self._memo.copy()
+
     def initial_state(self) -> np.ndarray:
         """The ``(nb, columns)`` state at ``t = 0``."""
         raise NotImplementedError
@@ -76,7 +160,13 @@ class Motion:
         raise NotImplementedError
 
     def snapshot(self, t: float, S: np.ndarray) -> Snapshot:
-        """What the law sees in state ``S`` at time ``t`` [s]."""
+        """What the law sees in state ``S`` at time ``t`` [s] (the loop's fast path of
+        :meth:`reference_snapshot`, bit-identical to it)."""
+        raise NotImplementedError
+
+    def reference_snapshot(self, t: float, S: np.ndarray) -> Snapshot:
+        """What the law sees in state ``S`` at time ``t`` [s]: the reference, through the
+        public, validating :class:`~edsm_qp.guidance.Snapshot` constructor."""
         raise NotImplementedError
 
     def command(self, a: Any) -> Any:
@@ -126,6 +216,11 @@ class PlanarMotion(Motion):
     shape = "circle"
     zero_command = 0.0
 
+    def __init__(self, scenario: GuidanceScenario) -> None:
+        super().__init__(scenario)
+        self._ts = float(self.target.speed)
+        self._tables(2, (self.o_spd, self.o_spd, -self.o_acc_gain, self.o_acc_gain))
+
     def initial_state(self) -> np.ndarray:
         sc = self.scenario
         S = np.empty((self.nb, self.columns))
@@ -147,6 +242,24 @@ class PlanarMotion(Motion):
         return out
 
     def snapshot(self, t: float, S: np.ndarray) -> Snapshot:
+        # obstacle velocity (o_spd cos h, o_spd sin h) and acceleration (-gain sin h,
+        # gain cos h): the products of reference_snapshot, in one multiply (_factor_tables)
+        n = self.n_obs
+        prod = self._products(S[2:, 2])
+        th = float(S[1, 2])
+        ts = self._ts
+        k = 2 * n
+        prod[k, 0] = ts * math.cos(th)
+        prod[k, 1] = ts * math.sin(th)
+        P = S[:, :2].copy()
+        s = _new(Snapshot)  # trusted_snapshot inlined
+        _set(s, "__dict__", {"t": t, "uav_pos": P[0], "heading": float(S[0, 2]),
+                             "speed": self.v, "target_pos": P[1], "target_vel": prod[k],
+                             "obstacle_pos": P[2:], "obstacle_vel": prod[:n],
+                             "obstacle_acc": prod[n:k], "flight_path": 0.0})
+        return s
+
+    def reference_snapshot(self, t: float, S: np.ndarray) -> Snapshot:
         hd = S[2:, 2]
         ch, sh = np.cos(hd), np.sin(hd)
         ts = self.target.speed
@@ -212,6 +325,10 @@ class SpatialMotion(Motion):
         super().__init__(scenario)
         self.base = np.zeros((self.nb, 5))
         self.base[:, 3] = self.rates
+        n = self.n_obs
+        self._tables(3, (self.o_spd, self.o_spd, self.o_wz, -self.o_acc_gain, self.o_acc_gain,
+                         np.zeros(n)))
+        self._ts = float(self.target.speed)
 
     def initial_state(self) -> np.ndarray:
         sc = self.scenario
@@ -239,6 +356,27 @@ class SpatialMotion(Motion):
         return out
 
     def snapshot(self, t: float, S: np.ndarray) -> Snapshot:
+        # obstacle velocity (o_spd cos h, o_spd sin h, w_z 1) and acceleration (-gain sin h,
+        # gain cos h, 0 * 0): the products of reference_snapshot, in one multiply
+        n = self.n_obs
+        prod = self._products(S[2:, 3])
+        th, tg = float(S[1, 3]), float(S[1, 4])
+        cgt = math.cos(tg)
+        ts = self._ts
+        k = 2 * n
+        prod[k, 0] = ts * (cgt * math.cos(th))
+        prod[k, 1] = ts * (cgt * math.sin(th))
+        prod[k, 2] = ts * math.sin(tg)
+        P = S[:, :3].copy()
+        s = _new(Snapshot)  # trusted_snapshot inlined
+        _set(s, "__dict__", {"t": t, "uav_pos": P[0], "heading": float(S[0, 3]),
+                             "speed": self.v, "target_pos": P[1], "target_vel": prod[k],
+                             "obstacle_pos": P[2:], "obstacle_vel": prod[:n],
+                             "obstacle_acc": prod[n:k],
+                             "flight_path": float(S[0, 4])})
+        return s
+
+    def reference_snapshot(self, t: float, S: np.ndarray) -> Snapshot:
         hd = S[2:, 3]
         ch, sh = np.cos(hd), np.sin(hd)
         th, tg = float(S[1, 3]), float(S[1, 4])
@@ -256,6 +394,9 @@ class SpatialMotion(Motion):
         )
 
     def command(self, a: Any) -> tuple[float, float]:
+        if type(a) is np.ndarray and a.shape == (2,) and a.dtype == np.float64:
+            a1, a2 = a.tolist()  # the library's laws (the same floats as below)
+            return a1, a2
         arr = np.asarray(a, dtype=float).reshape(-1)
         if arr.shape != (2,):
             raise ShapeError(f"a 3-D guidance law must return the two normal-acceleration "
@@ -306,6 +447,15 @@ class SpatialMotion(Motion):
         oa = np.stack((-spd * om * sh, spd * om * ch, np.zeros_like(ch)), axis=-1)
         return engagement(uav, heading, sc.uav.speed, target, tv, obstacles, ov, oa,
                           flight_path=flight_path)
+
+
+#: The fast paths of this module, ``(motion, t, S) -> Snapshot`` like their reference
+#: :meth:`Motion.reference_snapshot`; ``tests/test_guidance_step_paths.py`` holds each
+#: bit-identical to it.
+PATHS: dict[str, Callable[[Any, float, np.ndarray], Snapshot]] = {
+    "planar_snapshot": PlanarMotion.snapshot,
+    "spatial_snapshot": SpatialMotion.snapshot,
+}
 
 
 def motion_for(scenario: GuidanceScenario) -> Motion:
