@@ -126,6 +126,8 @@ class Motion:
         """Set up :meth:`_products` (tables of :func:`_factor_tables`)."""
         n = self.n_obs
         self._factors, self._take, self._coef = _factor_tables(n, d, coef)
+        # flat indices of the positions in a state (the loop's (nb, columns) array)
+        self._pos = (np.arange(self.nb)[:, None] * self.columns + np.arange(d)).astype(np.intp)
         self._cos = self._factors[:n]
         self._sin = self._factors[n:2 * n]
         self._key = b""
@@ -246,14 +248,14 @@ class PlanarMotion(Motion):
         # gain cos h): the products of reference_snapshot, in one multiply (_factor_tables)
         n = self.n_obs
         prod = self._products(S[2:, 2])
-        th = float(S[1, 2])
+        th = S.item(1, 2)
         ts = self._ts
         k = 2 * n
         prod[k, 0] = ts * math.cos(th)
         prod[k, 1] = ts * math.sin(th)
-        P = S[:, :2].copy()
+        P = S.take(self._pos)  # = S[:, :2].copy()
         s = _new(Snapshot)  # trusted_snapshot inlined
-        _set(s, "__dict__", {"t": t, "uav_pos": P[0], "heading": float(S[0, 2]),
+        _set(s, "__dict__", {"t": t, "uav_pos": P[0], "heading": S.item(0, 2),
                              "speed": self.v, "target_pos": P[1], "target_vel": prod[k],
                              "obstacle_pos": P[2:], "obstacle_vel": prod[:n],
                              "obstacle_acc": prod[n:k], "flight_path": 0.0})
@@ -360,20 +362,20 @@ class SpatialMotion(Motion):
         # gain cos h, 0 * 0): the products of reference_snapshot, in one multiply
         n = self.n_obs
         prod = self._products(S[2:, 3])
-        th, tg = float(S[1, 3]), float(S[1, 4])
+        th, tg = S.item(1, 3), S.item(1, 4)
         cgt = math.cos(tg)
         ts = self._ts
         k = 2 * n
         prod[k, 0] = ts * (cgt * math.cos(th))
         prod[k, 1] = ts * (cgt * math.sin(th))
         prod[k, 2] = ts * math.sin(tg)
-        P = S[:, :3].copy()
+        P = S.take(self._pos)  # = S[:, :3].copy()
         s = _new(Snapshot)  # trusted_snapshot inlined
-        _set(s, "__dict__", {"t": t, "uav_pos": P[0], "heading": float(S[0, 3]),
+        _set(s, "__dict__", {"t": t, "uav_pos": P[0], "heading": S.item(0, 3),
                              "speed": self.v, "target_pos": P[1], "target_vel": prod[k],
                              "obstacle_pos": P[2:], "obstacle_vel": prod[:n],
                              "obstacle_acc": prod[n:k],
-                             "flight_path": float(S[0, 4])})
+                             "flight_path": S.item(0, 4)})
         return s
 
     def reference_snapshot(self, t: float, S: np.ndarray) -> Snapshot:
