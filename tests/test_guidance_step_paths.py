@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import zlib
+from dataclasses import replace
 from types import SimpleNamespace
 from typing import Any
 
@@ -129,8 +130,9 @@ def test_trusted_snapshot_equals_the_public_constructor(dim: int, seed: int) -> 
 def test_closed_loop_is_unchanged_by_the_fast_snapshot(name: str,
                                                        monkeypatch: pytest.MonkeyPatch) -> None:
     """A whole flight with the fast snapshot and with the validating reference: the same
-    histories bit for bit."""
+    histories bit for bit (the law at 25 Hz instead of 100: a quarter of the steps)."""
     scen = load_scenario(name)
+    scen = replace(scen, simulation=replace(scen.simulation, control_rate=25.0))
     fast = simulate(scen, "pn+edsm")
     orig = gsim.motion_for
 

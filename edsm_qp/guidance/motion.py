@@ -163,7 +163,25 @@ class Motion:
 
     def snapshot(self, t: float, S: np.ndarray) -> Snapshot:
         """What the law sees in state ``S`` at time ``t`` [s] (the loop's fast path of
-        :meth:`reference_snapshot`, bit-identical to it)."""
+        :meth:`reference_snapshot`, bit-identical to it: module docstring)."""
+        # obstacle velocities (o_spd cos h, o_spd sin h[, w_z 1]) and accelerations
+        # (-gain sin h, gain cos h[, 0 * 0]): the products of reference_snapshot, in one
+        # gather and multiply (_factor_tables); the last row is the target's velocity
+        n = self.n_obs
+        col = self.heading_column
+        prod = self._products(S[2:, col])
+        fp = self._target_velocity(S, prod[2 * n])
+        P = S.take(self._pos)  # = S[:, :d].copy()
+        s = _new(Snapshot)  # trusted_snapshot inlined
+        _set(s, "__dict__", {"t": t, "uav_pos": P[0], "heading": S.item(0, col),
+                             "speed": self.v, "target_pos": P[1], "target_vel": prod[2 * n],
+                             "obstacle_pos": P[2:], "obstacle_vel": prod[:n],
+                             "obstacle_acc": prod[n:2 * n], "flight_path": fp})
+        return s
+
+    def _target_velocity(self, S: np.ndarray, out: np.ndarray) -> float:
+        """Write the target's velocity [m/s] in state ``S`` into ``out`` (the reference's
+        operations); return the UAV's flight-path angle [rad]."""
         raise NotImplementedError
 
     def reference_snapshot(self, t: float, S: np.ndarray) -> Snapshot:
@@ -243,23 +261,12 @@ class PlanarMotion(Motion):
         out[1, 2] = self.target.heading_rate(tt)
         return out
 
-    def snapshot(self, t: float, S: np.ndarray) -> Snapshot:
-        # obstacle velocity (o_spd cos h, o_spd sin h) and acceleration (-gain sin h,
-        # gain cos h): the products of reference_snapshot, in one multiply (_factor_tables)
-        n = self.n_obs
-        prod = self._products(S[2:, 2])
+    def _target_velocity(self, S: np.ndarray, out: np.ndarray) -> float:
         th = S.item(1, 2)
         ts = self._ts
-        k = 2 * n
-        prod[k, 0] = ts * math.cos(th)
-        prod[k, 1] = ts * math.sin(th)
-        P = S.take(self._pos)  # = S[:, :2].copy()
-        s = _new(Snapshot)  # trusted_snapshot inlined
-        _set(s, "__dict__", {"t": t, "uav_pos": P[0], "heading": S.item(0, 2),
-                             "speed": self.v, "target_pos": P[1], "target_vel": prod[k],
-                             "obstacle_pos": P[2:], "obstacle_vel": prod[:n],
-                             "obstacle_acc": prod[n:k], "flight_path": 0.0})
-        return s
+        out[0] = ts * math.cos(th)
+        out[1] = ts * math.sin(th)
+        return 0.0
 
     def reference_snapshot(self, t: float, S: np.ndarray) -> Snapshot:
         hd = S[2:, 2]
@@ -357,26 +364,14 @@ class SpatialMotion(Motion):
         out[1, 4] = self.target.climb_rate(tt)
         return out
 
-    def snapshot(self, t: float, S: np.ndarray) -> Snapshot:
-        # obstacle velocity (o_spd cos h, o_spd sin h, w_z 1) and acceleration (-gain sin h,
-        # gain cos h, 0 * 0): the products of reference_snapshot, in one multiply
-        n = self.n_obs
-        prod = self._products(S[2:, 3])
+    def _target_velocity(self, S: np.ndarray, out: np.ndarray) -> float:
         th, tg = S.item(1, 3), S.item(1, 4)
         cgt = math.cos(tg)
         ts = self._ts
-        k = 2 * n
-        prod[k, 0] = ts * (cgt * math.cos(th))
-        prod[k, 1] = ts * (cgt * math.sin(th))
-        prod[k, 2] = ts * math.sin(tg)
-        P = S.take(self._pos)  # = S[:, :3].copy()
-        s = _new(Snapshot)  # trusted_snapshot inlined
-        _set(s, "__dict__", {"t": t, "uav_pos": P[0], "heading": S.item(0, 3),
-                             "speed": self.v, "target_pos": P[1], "target_vel": prod[k],
-                             "obstacle_pos": P[2:], "obstacle_vel": prod[:n],
-                             "obstacle_acc": prod[n:k],
-                             "flight_path": S.item(0, 4)})
-        return s
+        out[0] = ts * (cgt * math.cos(th))
+        out[1] = ts * (cgt * math.sin(th))
+        out[2] = ts * math.sin(tg)
+        return S.item(0, 4)
 
     def reference_snapshot(self, t: float, S: np.ndarray) -> Snapshot:
         hd = S[2:, 3]
@@ -455,7 +450,7 @@ class SpatialMotion(Motion):
 #: :meth:`Motion.reference_snapshot`; ``tests/test_guidance_step_paths.py`` holds each
 #: bit-identical to it.
 PATHS: dict[str, Callable[[Any, float, np.ndarray], Snapshot]] = {
-    "planar_snapshot": PlanarMotion.snapshot,
+    "planar_snapshot": PlanarMotion.snapshot,  # Motion.snapshot with the planar tables
     "spatial_snapshot": SpatialMotion.snapshot,
 }
 
