@@ -108,6 +108,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import step_count
 from ..errors import InputError, ScenarioError
 from ..obstacles import ExpandedObstacle
 from ..systems import SecondOrderSystem
@@ -116,11 +117,14 @@ from .methods import build_ds_step
 from .metrics import timing_stats, trace_indices
 from .scenarios import ALLOWED_KEYS as DS_KEYS
 from .scenarios import (
+    MAX_RANDOM_OBSTACLES,
     DSScenario,
     Realization,
     builtin_files,
     builtin_tomls,
+    check_filter,
     check_keys,
+    check_modulation,
     check_numbers,
     read_toml,
 )
@@ -148,6 +152,9 @@ MULTIROTOR_METHODS: tuple[str, ...] = KINDS["multirotor"].only or ()
 MULTIROTOR_SUMMARY: tuple[tuple[str, str, str], ...] = KINDS["multirotor"].summary_columns
 
 _OBSTACLE_TYPES = ("sphere", "column")
+#: The largest |coordinate| a scenario's box may hold [m] (a finite float, with room for the
+#: placement's arithmetic).
+_MAX_COORD = 1e150
 
 #: Every key a multirotor scenario file may hold, per table (anything else is a ScenarioError).
 ALLOWED_KEYS: dict[str, tuple[str, ...]] = {
@@ -332,7 +339,7 @@ def _pd_peak_speed(kp: float, kd: float) -> float:
         v += (-kp * (s - 1.0) - kd * v) * dt
         s += v * dt
         peak = max(peak, abs(v))
-    return peak
+    return peak if math.isfinite(s) else math.inf  # gains the 1 ms Euler steps cannot resolve
 
 
 # -- random scenes -------------------------------------------------------------------------
@@ -436,10 +443,12 @@ def _num(d: Mapping[str, Any], key: str, default: float | None, where: str, *,
             raise ScenarioError(f"{where}: missing required key {key!r}")
         return default
     v = d[key]
-    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    ok = isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) < math.inf
     if not ok or (positive and v <= 0) or (not positive and v < 0):
         want = "> 0" if positive else ">= 0"
         raise ScenarioError(f"{where}: {key} must be a finite number {want}, got {v!r}")
+    if v > _MAX_COORD:
+        raise ScenarioError(f"{where}: {key} must be at most {_MAX_COORD:g}, got {v!r}")
     return float(v)
 
 
@@ -447,10 +456,11 @@ def _vec(d: Mapping[str, Any], key: str, n: int, where: str) -> tuple[float, ...
     v = d.get(key)
     try:
         arr = np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         arr = np.zeros(0)
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{where}: {key} must be a list of {n} finite numbers [m], got {v!r}")
+    if arr.shape != (n,) or not np.all(np.abs(arr) <= _MAX_COORD):
+        raise ScenarioError(f"{where}: {key} must be a list of {n} finite numbers of magnitude "
+                            f"<= {_MAX_COORD:g}, got {v!r}")
     return tuple(float(a) for a in arr)
 
 
@@ -460,9 +470,28 @@ def _range(d: Mapping[str, Any], key: str, where: str) -> None:
     v = d[key]
     ok = (isinstance(v, list) and len(v) == 2
           and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in v)
-          and all(math.isfinite(a) for a in v) and 0 < v[0] <= v[1])
+          and 0 < v[0] <= v[1] <= _MAX_COORD)
     if not ok:
-        raise ScenarioError(f"{where}: random.{key} must be [lo, hi] with 0 < lo <= hi, got {v!r}")
+        raise ScenarioError(f"{where}: random.{key} must be [lo, hi] with 0 < lo <= hi <= "
+                            f"{_MAX_COORD:g}, got {v!r}")
+
+
+def _box(random: Mapping[str, Any], where: str) -> None:
+    """``random.box``: three ``[lo, hi]`` pairs of finite numbers with ``lo <= hi`` [m]."""
+    if "box" not in random:
+        return
+    v = random["box"]
+    ok = (isinstance(v, list) and len(v) == 3
+          and all(isinstance(r, list) and len(r) == 2 for r in v)
+          and all(isinstance(a, (int, float)) and not isinstance(a, bool)
+                  and abs(a) <= _MAX_COORD for r in v for a in r))
+    if not ok:
+        raise ScenarioError(f"{where}: random.box must be [[x_lo, x_hi], [y_lo, y_hi], "
+                            f"[z_lo, z_hi]] of finite numbers [m], got {v!r}")
+    for axis, (lo, hi) in zip("xyz", v):
+        if lo > hi:
+            raise ScenarioError(f"{where}: random.box must have lo <= hi on every axis, got "
+                                f"{axis}: [{lo!r}, {hi!r}] (lo > hi) [m]")
 
 
 def _check_keys(data: Mapping[str, Any], where: str) -> None:
@@ -519,6 +548,9 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
     where = f"scenario {name or '?'} ({source})"
     if not name:
         raise ScenarioError(f"{where}: missing 'name'")
+    for key in ("name", "description"):
+        if not isinstance(data.get(key, ""), str):
+            raise ScenarioError(f"{where}: {key} must be a string, got {data[key]!r}")
     if data.get("kind") != "multirotor":
         raise ScenarioError(f"{where}: kind must be 'multirotor', got {data.get('kind')!r}")
     _check_keys(data, where)
@@ -529,10 +561,15 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
     substeps = data.get("substeps", 1)
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ScenarioError(f"{where}: substeps must be an integer >= 1, got {substeps!r}")
+    try:  # every period takes `substeps` rotorpy steps: their total must fit in time
+        periods = step_count(t_final, dt, "t_final / dt")
+        step_count(t_final, dt / substeps, "t_final / (dt / substeps)")
+    except InputError as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
     from ..sim.rotorpy_loop import VEHICLES
 
     vehicle = data.get("vehicle", "crazyflie")
-    if vehicle not in VEHICLES:
+    if not isinstance(vehicle, str) or vehicle not in VEHICLES:
         raise ScenarioError(f"{where}: vehicle must be one of {', '.join(VEHICLES)}, "
                             f"got {vehicle!r}")
     system = dict(data.get("system", {}))
@@ -565,16 +602,29 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
         random = dict(random)
         for key in ("n_spheres", "n_columns", "n_crossing", "on_path"):
             v = random.get(key, 0)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ScenarioError(f"{where}: random.{key} must be an integer >= 0, got {v!r}")
+            if (isinstance(v, bool) or not isinstance(v, int)
+                    or not 0 <= v <= MAX_RANDOM_OBSTACLES):
+                raise ScenarioError(f"{where}: random.{key} must be an integer in "
+                                    f"[0, {MAX_RANDOM_OBSTACLES}], got {v!r}")
+        total = sum(int(random.get(key, 0)) for key in ("n_spheres", "n_columns", "n_crossing"))
+        if total > MAX_RANDOM_OBSTACLES:
+            raise ScenarioError(f"{where}: random.n_spheres + n_columns + n_crossing must be at "
+                                f"most {MAX_RANDOM_OBSTACLES}, got {total}")
         if random.get("on_path", 0) > random.get("n_spheres", 0):
             raise ScenarioError(f"{where}: random.on_path must not exceed random.n_spheres")
         for key in ("sphere_radius", "column_radius", "speed"):
             _range(random, key, where)
         check_numbers(random, "random", where, positive=("gap", "height", "keep_out"),
                        real=("jitter",))
+        for key in ("jitter", "gap", "height", "keep_out"):
+            if key in random and not 0 <= random[key] <= _MAX_COORD:
+                raise ScenarioError(f"{where}: random.{key} must be a number in [0, "
+                                    f"{_MAX_COORD:g}] [m], got {random[key]!r}")
+        _box(random, where)
+    modulation = dict(data.get("modulation", {}))
+    check_modulation(modulation, where)
     filt = dict(data.get("filter", {}))
-    check_numbers(filt, "filter", where, positive=("gamma",), real=())
+    check_filter(filt, where, "m/s^2")
     rate_limit = None
     if "rate_limit" in data:
         rate_limit = _num(data, "rate_limit", None, where)
@@ -589,6 +639,9 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
         if wind["model"] == "none":
             wind = None
     sensor = _sensor(data.get("sensor", {}), where)
+    if sensor.get("latency", 0) >= periods:
+        raise ScenarioError(f"{where}: sensor.latency must be below the flight's {periods} "
+                            f"control periods (t_final / dt), got {sensor['latency']!r}")
     scen = MultirotorScenario(
         name=name,
         description=str(data.get("description", "")),
@@ -604,25 +657,62 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
         barrier=barrier,
         obstacles=tuple(obstacles),
         random=random,
-        modulation=dict(data.get("modulation", {})),
+        modulation=modulation,
         filter=filt,
         wind=wind,
         sensor=sensor,
         rate_limit=rate_limit,
         source=source,
     )
+    if scen.goal_tol >= float(np.linalg.norm(np.subtract(scen.goal, scen.start))):
+        raise ScenarioError(f"{where}: goal_tol = {scen.goal_tol!r} [m] must be below the "
+                            "start-goal distance (every flight would be 'reached' at t = 0)")
     start, goal, specs = scen.scene(0)
+    if random is not None:
+        wanted = sum(int(random.get(key, 0)) for key in ("n_spheres", "n_columns", "n_crossing"))
+        placed = len(specs) - len(obstacles)
+        if placed < wanted:
+            raise ScenarioError(f"{where}: [random] placed only {placed} of the {wanted} "
+                                f"obstacles asked for in seed 0 (box, gap = "
+                                f"{random.get('gap', 0.4)!r}, keep_out = "
+                                f"{random.get('keep_out', 0.5)!r} [m]): enlarge the box or "
+                                "ask for fewer")
     try:
         alpha = scen.margin
     except ImportError:  # a Dryden wind bound needs rotorpy: check without the wind part
         alpha = 0.0
+    except InputError as exc:  # e.g. no finite approach-speed bound: kp, kd too large
+        raise ScenarioError(f"{where}: the derived margin (barrier.margin = 'auto'): {exc}; "
+                            "check system.kp, system.kd and barrier.speed") from None
+    if not math.isfinite(alpha):
+        raise ScenarioError(f"{where}: the derived margin (barrier.margin = 'auto') is {alpha}: "
+                            f"the nominal PD flight (system.kp = {scen.system.get('kp', 1.0)!r},"
+                            f" kd = {scen.system.get('kd', 2.0)!r}) has no finite speed bound; "
+                            "give barrier.speed or smaller gains")
     for p, what in ((start, "start"), (goal, "goal")):
         c = true_clearance(specs, p, 0.0, scen.radius + alpha)
         if c.size and float(c.min()) <= 0.0:
             j = int(np.argmin(c))
             raise ScenarioError(f"{where}: {what} {p.tolist()} is inside obstacles[{j}] "
                                 f"(inflated by the vehicle radius and margin)")
+    _build_once(scen, where)
     return scen
+
+
+def _build_once(scen: MultirotorScenario, where: str) -> None:
+    """Build seed 0's DS view and every method's step, so that a value the obstacles, EDSM or
+    the QP filter refuse (a length outside the geometry's range, a bad ``[modulation]`` or
+    ``[filter]`` setting) is a :class:`ScenarioError` at load time, not a failed row."""
+    from typing import cast
+
+    try:
+        real = scen.realize(0)
+        for method in MULTIROTOR_METHODS:
+            build_ds_step(method, cast(DSScenario, scen), real, {})
+    except ImportError:  # a Dryden wind bound needs rotorpy (require_rotorpy says so later)
+        return
+    except (InputError, ValueError, TypeError) as exc:
+        raise ScenarioError(f"{where}: {exc}") from None
 
 
 def load_multirotor_scenario(path: str | Path) -> MultirotorScenario:

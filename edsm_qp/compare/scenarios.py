@@ -399,35 +399,9 @@ def ds_scenario_from_dict(data: Mapping[str, Any], source: str = "dict") -> DSSc
     if x0.shape[0] == 0 and random is None:
         raise ScenarioError(f"{where}: needs initial states 'x0' (a list of {dim}-vectors)")
     modulation = dict(data.get("modulation", {}))
-    if modulation.get("scaling", "power") not in ("power", "exponential"):
-        raise ScenarioError(
-            f"{where}: modulation.scaling must be 'power' or 'exponential', "
-            f"got {modulation.get('scaling')!r}"
-        )
-    if modulation.get("free", "orthogonal") not in ("orthogonal", "biased"):
-        raise ScenarioError(
-            f"{where}: modulation.free must be 'orthogonal' or 'biased', "
-            f"got {modulation.get('free')!r}"
-        )
-    check_numbers(modulation, "modulation", where, positive=("rho", "tau"), real=("beta",))
-    if "m" in modulation and (isinstance(modulation["m"], bool)
-                              or not isinstance(modulation["m"], int) or modulation["m"] < 1):
-        raise ScenarioError(f"{where}: modulation.m must be an integer >= 1, got "
-                            f"{modulation['m']!r}")
-    if "tail_effect" in modulation and not isinstance(modulation["tail_effect"], bool):
-        raise ScenarioError(f"{where}: modulation.tail_effect must be true or false, got "
-                            f"{modulation['tail_effect']!r}")
+    check_modulation(modulation, where)
     filt = dict(data.get("filter", {}))
-    check_numbers(filt, "filter", where, positive=("gamma", "rate_limit", "slack_weight"),
-                   real=())
-    if "input_limits" in filt:
-        lim = filt["input_limits"]
-        ok = (isinstance(lim, list) and len(lim) == 2
-              and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in lim)
-              and all(np.isfinite(v) for v in lim) and lim[0] < lim[1])
-        if not ok:
-            raise ScenarioError(f"{where}: filter.input_limits must be [lo, hi] with finite "
-                                f"lo < hi [state units/s^2], got {lim!r}")
+    check_filter(filt, where, "state units/s^2")
     goal_tol = _float(data, "goal_tol", 0.05, where)
     if goal_tol <= 0.0:
         raise ScenarioError(f"{where}: goal_tol must be > 0 [state units], got {goal_tol!r}")
@@ -483,6 +457,52 @@ def check_numbers(
         ):
             want = "a finite number > 0" if key in positive else "a finite number"
             raise ScenarioError(f"{where}: {table}.{key} must be {want}, got {v!r}")
+
+
+def check_modulation(modulation: Mapping[str, Any], where: str) -> None:
+    """Raise :class:`ScenarioError` unless a ``[modulation]`` table holds valid values.
+
+    ``scaling`` is ``"power"`` or ``"exponential"``, ``free`` ``"orthogonal"`` or ``"biased"``,
+    ``rho`` and ``tau`` finite and > 0, ``beta`` finite, ``m`` an integer >= 1 and
+    ``tail_effect`` a boolean (shared by the DS and the multirotor scenario files).
+    """
+    if modulation.get("scaling", "power") not in ("power", "exponential"):
+        raise ScenarioError(
+            f"{where}: modulation.scaling must be 'power' or 'exponential', "
+            f"got {modulation.get('scaling')!r}"
+        )
+    if modulation.get("free", "orthogonal") not in ("orthogonal", "biased"):
+        raise ScenarioError(
+            f"{where}: modulation.free must be 'orthogonal' or 'biased', "
+            f"got {modulation.get('free')!r}"
+        )
+    check_numbers(modulation, "modulation", where, positive=("rho", "tau"), real=("beta",))
+    if "m" in modulation and (isinstance(modulation["m"], bool)
+                              or not isinstance(modulation["m"], int) or modulation["m"] < 1):
+        raise ScenarioError(f"{where}: modulation.m must be an integer >= 1, got "
+                            f"{modulation['m']!r}")
+    if "tail_effect" in modulation and not isinstance(modulation["tail_effect"], bool):
+        raise ScenarioError(f"{where}: modulation.tail_effect must be true or false, got "
+                            f"{modulation['tail_effect']!r}")
+
+
+def check_filter(filt: Mapping[str, Any], where: str, unit: str) -> None:
+    """Raise :class:`ScenarioError` unless a ``[filter]`` table holds valid values.
+
+    ``gamma``, ``rate_limit`` and ``slack_weight`` finite and > 0; ``input_limits`` a pair
+    ``[lo, hi]`` of finite numbers with ``lo < hi`` [``unit``] (shared by the DS and the
+    multirotor scenario files).
+    """
+    check_numbers(filt, "filter", where, positive=("gamma", "rate_limit", "slack_weight"),
+                   real=())
+    if "input_limits" in filt:
+        lim = filt["input_limits"]
+        ok = (isinstance(lim, list) and len(lim) == 2
+              and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in lim)
+              and all(np.isfinite(v) for v in lim) and lim[0] < lim[1])
+        if not ok:
+            raise ScenarioError(f"{where}: filter.input_limits must be [lo, hi] with finite "
+                                f"lo < hi [{unit}], got {lim!r}")
 
 
 def load_ds_scenario(path: str | Path) -> DSScenario:
