@@ -452,15 +452,16 @@ def _num(d: Mapping[str, Any], key: str, default: float | None, where: str, *,
     return float(v)
 
 
-def _vec(d: Mapping[str, Any], key: str, n: int, where: str) -> tuple[float, ...]:
+def _vec(d: Mapping[str, Any], key: str, n: int, where: str,
+         limit: float = _MAX_COORD) -> tuple[float, ...]:
     v = d.get(key)
     try:
         arr = np.asarray(v, dtype=float)
     except (TypeError, ValueError, OverflowError):
         arr = np.zeros(0)
-    if arr.shape != (n,) or not np.all(np.abs(arr) <= _MAX_COORD):
+    if arr.shape != (n,) or not np.all(np.abs(arr) <= limit):
         raise ScenarioError(f"{where}: {key} must be a list of {n} finite numbers of magnitude "
-                            f"<= {_MAX_COORD:g}, got {v!r}")
+                            f"<= {limit:g} [m], got {v!r}")
     return tuple(float(a) for a in arr)
 
 
@@ -566,7 +567,7 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
         step_count(t_final, dt / substeps, "t_final / (dt / substeps)")
     except InputError as exc:
         raise ScenarioError(f"{where}: {exc}") from None
-    from ..sim.rotorpy_loop import VEHICLES
+    from ..sim.rotorpy_loop import MAX_POSITION, VEHICLES
 
     vehicle = data.get("vehicle", "crazyflie")
     if not isinstance(vehicle, str) or vehicle not in VEHICLES:
@@ -645,8 +646,8 @@ def multirotor_scenario_from_dict(data: Mapping[str, Any],
     scen = MultirotorScenario(
         name=name,
         description=str(data.get("description", "")),
-        start=_vec(data, "start", 3, where),
-        goal=_vec(data, "goal", 3, where),
+        start=_vec(data, "start", 3, where, MAX_POSITION),
+        goal=_vec(data, "goal", 3, where, MAX_POSITION),
         t_final=t_final,
         dt=dt,
         substeps=int(substeps),

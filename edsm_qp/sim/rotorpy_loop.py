@@ -50,8 +50,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validate import FloatArray, as_vector, positive
-from ..errors import InputError
+from .._validate import (
+    FloatArray,
+    as_index,
+    as_real_array,
+    as_vector,
+    positive,
+    real_number,
+    step_count,
+)
+from ..errors import InputError, NonFiniteError, ShapeError
 
 __all__ = [
     "Flight",
@@ -78,6 +86,17 @@ VEHICLE_DRAG: dict[str, float] = {"crazyflie": 0.2444, "hummingbird": 0.4467}
 G = 9.81
 #: A flight is stopped as diverged beyond this speed [m/s] (rotorpy's own OVER_SPEED is 100).
 MAX_SPEED = 30.0
+#: The largest entry an avoidance command ``z = [ṗ; v̇]`` may hold [m/s, m/s²]: far beyond any
+#: multirotor, and small enough that rotorpy's controller (which squares it) stays finite.
+MAX_COMMAND = 1e6
+#: The largest |coordinate| of ``start`` and ``goal`` [m]: within it a 100 Hz step of 1 mm/s
+#: still moves the vehicle in float64 (at 1e150 m the position would never change).
+MAX_POSITION = 1e6
+#: ``solve_ivp`` methods and options ``fly(integrator=...)`` passes to rotorpy's plant.
+IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+IVP_OPTIONS = ("method", "rtol", "atol", "max_step", "first_step")
+#: Scalar entries of a ``quad_params`` dictionary that must be finite and > 0.
+_POSITIVE_PARAMS = ("mass", "Ixx", "Iyy", "Izz", "k_eta", "k_m", "tau_m", "rotor_speed_max")
 
 _HINT = 'the multirotor simulator needs rotorpy: pip install "edsm_qp[sim]"'
 
@@ -114,8 +133,8 @@ def vehicle_params(vehicle: str | dict[str, Any] = "crazyflie") -> dict[str, Any
         When rotorpy is not installed.
     """
     if isinstance(vehicle, dict):
-        return vehicle
-    if vehicle not in VEHICLES:
+        return _check_params(vehicle)
+    if not isinstance(vehicle, str) or vehicle not in VEHICLES:
         raise InputError(f"unknown vehicle {vehicle!r}; expected one of {', '.join(VEHICLES)}")
     import importlib
 
@@ -124,6 +143,93 @@ def vehicle_params(vehicle: str | dict[str, Any] = "crazyflie") -> dict[str, Any
     except ImportError:
         raise ImportError(_HINT) from None
     return dict(mod.quad_params)
+
+
+def _check_params(params: dict[str, Any]) -> dict[str, Any]:
+    """A user ``quad_params`` dictionary, checked against rotorpy's built-in sets: every key
+    they share is present, the masses, inertias, coefficients and the motor constant are finite
+    and > 0, ``num_rotors`` is an integer >= 1 (:class:`InputError` naming the key)."""
+    import importlib
+
+    try:
+        sets = [importlib.import_module(f"rotorpy.vehicles.{m}").quad_params
+                for m in VEHICLES.values()]
+    except ImportError:
+        raise ImportError(_HINT) from None
+    required = sorted(set.intersection(*(set(q) for q in sets)))
+    missing = [k for k in required if k not in params]
+    if missing:
+        raise InputError(f"vehicle (a quad_params dictionary) misses {', '.join(missing)}; "
+                         f"rotorpy needs: {', '.join(required)}")
+    for key in _POSITIVE_PARAMS:
+        positive(params[key], f"vehicle[{key!r}]")
+    n = as_index(params["num_rotors"], "vehicle['num_rotors']")
+    if n < 1:
+        raise InputError(f"vehicle['num_rotors'] must be an integer >= 1, got {n}")
+    if real_number(params["rotor_speed_min"], "vehicle['rotor_speed_min']") >= float(
+            params["rotor_speed_max"]):
+        raise InputError("vehicle['rotor_speed_min'] must be below rotor_speed_max, got "
+                         f"{params['rotor_speed_min']!r} >= {params['rotor_speed_max']!r}")
+    return params
+
+
+def _check_integrator(integrator: Any) -> dict[str, Any] | None:
+    """``fly(integrator=...)``: ``None`` or a dictionary of :data:`IVP_OPTIONS`."""
+    if integrator is None:
+        return None
+    if not isinstance(integrator, Mapping):
+        raise InputError(f"integrator must be a dictionary of solve_ivp options "
+                         f"({', '.join(IVP_OPTIONS)}), got {integrator!r}")
+    for key, val in integrator.items():
+        if key not in IVP_OPTIONS:
+            raise InputError(f"integrator has an unknown option {key!r}; expected some of "
+                             f"{', '.join(IVP_OPTIONS)}")
+        if key == "method":
+            if not isinstance(val, str) or val not in IVP_METHODS:
+                raise InputError(f"integrator['method'] must be one of {', '.join(IVP_METHODS)}"
+                                 f", got {val!r}")
+        else:
+            positive(val, f"integrator[{key!r}]")
+    return dict(integrator)
+
+
+def _position(value: ArrayLike, name: str) -> FloatArray:
+    """``start`` / ``goal``: a finite ``(3,)`` position within :data:`MAX_POSITION` [m]."""
+    p = as_vector(value, name, 3)
+    if not (np.abs(p) <= MAX_POSITION).all():
+        raise InputError(f"{name} must have coordinates within +-{MAX_POSITION:g} [m], got "
+                         f"{p.tolist()}")
+    return p
+
+
+def _check_wind(wind: Any) -> None:
+    if wind is not None and not isinstance(wind, Mapping) and not callable(
+            getattr(wind, "update", None)):
+        raise InputError(f"wind must be None, a specification {{'model': ...}} or a rotorpy wind "
+                         f"profile with .update(t, p), got {wind!r}")
+
+
+def _command(out: Any, t: float) -> tuple[FloatArray, Any]:
+    """``(z (6,), info)`` from what ``avoidance`` returned at ``t`` [s], checked: real numbers,
+    shape ``(6,)``, finite, entries within :data:`MAX_COMMAND`."""
+    if isinstance(out, tuple):
+        if len(out) != 2:
+            raise InputError(f"avoidance returned a tuple of {len(out)} items at t={t}: expected "
+                             f"z (an array (6,)) or (z, info), got {out!r}")
+        out, info = out
+    else:
+        info = None
+    z = as_real_array(out, f"avoidance output at t={t}", "a (6,) vector of real numbers")
+    if z.shape != (6,):
+        raise ShapeError(f"avoidance must return a (6,) vector z = [p'; v'], got shape {z.shape}"
+                         f" at t={t}: {out!r}")
+    if not (np.abs(z) <= MAX_COMMAND).all():
+        if not np.isfinite(z).all():
+            raise NonFiniteError(f"avoidance must return a finite (6,) vector, got {z!r} at "
+                                 f"t={t}")
+        raise InputError(f"avoidance returned {z!r} at t={t}: entries beyond {MAX_COMMAND:g} "
+                         "[m/s, m/s^2] cannot be flown")
+    return z, info
 
 
 @dataclass
@@ -263,19 +369,33 @@ def fly(
     Raises
     ------
     InputError
-        Bad ``start``, ``dt``, ``t_final``, ``substeps``, ``goal``, ``goal_tol``, ``noise``,
-        ``latency``, ``rate_limit``, ``seed`` or wind specification.
+        Bad ``avoidance`` (not callable; a command that is not real numbers (a string, complex),
+        not ``(6,)`` (:class:`~edsm_qp.errors.ShapeError`), NaN/inf
+        (:class:`~edsm_qp.errors.NonFiniteError`) or beyond :data:`MAX_COMMAND`), ``start``,
+        ``dt``, ``t_final`` (at most :data:`~edsm_qp._validate.MAX_STEPS` rotorpy steps
+        ``t_final / (dt / substeps)``), ``substeps``, ``vehicle`` (a dictionary missing
+        rotorpy's keys), ``goal``, ``goal_tol``, ``stop``, ``wind``, ``integrator`` (options
+        :data:`IVP_OPTIONS`), ``noise``, ``latency``, ``rate_limit`` or ``seed``.
     ImportError
         When rotorpy is not installed.
     """
-    p0 = as_vector(start, "start", 3)
+    if not callable(avoidance):
+        raise InputError(f"avoidance must be a callable avoidance(x, t) -> z or (z, info), got "
+                         f"{avoidance!r}")
+    if stop is not None and not callable(stop):
+        raise InputError(f"stop must be None or a callable stop(t, p, v) -> reason or None, got "
+                         f"{stop!r}")
+    p0 = _position(start, "start")
     t_final = positive(t_final, "t_final", " [s]")
     dt = positive(dt, "dt", " [s]")
     if dt > t_final:
         raise InputError(f"dt must not exceed t_final, got dt={dt}, t_final={t_final} [s]")
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise InputError(f"substeps must be an integer >= 1, got {substeps!r}")
-    g = None if goal is None else as_vector(goal, "goal", 3)
+    step_count(t_final, dt / int(substeps), "t_final / (dt / substeps)")  # rotorpy steps
+    integrator = _check_integrator(integrator)
+    _check_wind(wind)
+    g = None if goal is None else _position(goal, "goal")
     goal_tol = positive(goal_tol, "goal_tol", " [m]")
     sig_p, sig_v = _noise(noise)
     if isinstance(latency, bool) or not isinstance(latency, (int, np.integer)) or latency < 0:
@@ -343,10 +463,7 @@ def fly(
         c0 = time.perf_counter()
         out = avoidance(x_m, t_m)
         CT.append(time.perf_counter() - c0)
-        z, info = out if isinstance(out, tuple) else (out, None)
-        z = np.asarray(z, dtype=float).reshape(-1)
-        if z.shape != (6,) or not np.all(np.isfinite(z)):
-            raise InputError(f"avoidance must return a finite (6,) vector, got {z!r} at t={t}")
+        z, info = _command(out, t)
         a = z[3:6]
         if J is not None:
             step = a - a_prev
@@ -380,6 +497,9 @@ def fly(
             break
         if stop is not None:
             reason = stop(tk, P[-1], V[-1])
+            if reason is not None and not isinstance(reason, str):
+                raise InputError(f"stop must return a reason (a string) or None, got {reason!r}"
+                                 f" at t={tk}")
             if reason:
                 status = f"stopped: {reason}"
                 break
