@@ -69,14 +69,27 @@ _GRAD_LOG_CAP = 340.0
 #: InputError): within it the gradient 2 s / a and its squared norm stay in the float range at
 #: every state within ~1e100 of the centre (a 1e-300 radius overflowed at any state).
 AXES_RANGE = (1e-50, 1e50)
+#: The largest |entry| of a centre, a velocity or a half-space offset [state units]: below
+#: half an ulp of the largest float (~1e292), so that ``x - c`` and ``n·x - b`` never overflow
+#: for a finite state ``x`` (a centre at 1e308 and a state at -1e308 did, with a warning).
+COORD_LIMIT = 1e290
 #: Step [s] of the central difference used for ``velocity`` of a callable centre.
 _FD_STEP = 1e-6
 
 
+def _coords(value: FloatArray, name: str) -> FloatArray:
+    """``value`` (a checked finite array), or an :class:`InputError` if an entry is beyond
+    :data:`COORD_LIMIT`."""
+    if not (np.abs(value) <= COORD_LIMIT).all():
+        raise InputError(f"{name} must have entries within +-{COORD_LIMIT:g} [state units] (then "
+                         f"x - {name} cannot overflow), got {np.asarray(value).tolist()}")
+    return value
+
+
 def _ball(center: ArrayLike, radius: float, alpha: float) -> tuple[FloatArray, float, float]:
     """The checked ``(centre (d,) read-only, R > 0, α >= 0)`` of a ball [m]."""
-    return (readonly(as_vector(center, "center")), positive(radius, "radius", " [m]"),
-            nonnegative(alpha, "alpha", " [m]"))
+    return (readonly(_coords(as_vector(center, "center"), "center")),
+            positive(radius, "radius", " [m]"), nonnegative(alpha, "alpha", " [m]"))
 
 
 def _state_indices(d: int, position: Sequence[int] | None, speed: Sequence[int] | None,
@@ -183,10 +196,10 @@ class Ellipsoid(Obstacle):
     ) -> None:
         if callable(center):
             self._center_fn: Callable[[float], ArrayLike] | None = center
-            c0 = as_vector(center(0.0), "center(0)")
+            c0 = _coords(as_vector(center(0.0), "center(0)"), "center(0)")
         else:
             self._center_fn = None
-            c0 = as_vector(center, "center")
+            c0 = _coords(as_vector(center, "center"), "center")
         n = c0.shape[0]
         self.dim = n
         self._c0 = readonly(c0)
@@ -223,7 +236,8 @@ class Ellipsoid(Obstacle):
                     "pass an array"
                 )
             self._vel_fn = velocity
-            self._v0 = readonly(as_vector(velocity(0.0), "velocity(0)", n))
+            self._v0 = readonly(_coords(as_vector(velocity(0.0), "velocity(0)", n),
+                                        "velocity(0)"))
         else:
             if self._center_fn is not None:
                 raise InputError(
@@ -231,7 +245,7 @@ class Ellipsoid(Obstacle):
                     "(or leave it out for a central difference), got a constant array"
                 )
             self._vel_fn = None
-            self._v0 = readonly(as_vector(velocity, "velocity", n))
+            self._v0 = readonly(_coords(as_vector(velocity, "velocity", n), "velocity"))
         self._quadric = bool(np.all(self.exponents == 1.0))
 
     # -- motion -----------------------------------------------------------------------------
@@ -272,8 +286,9 @@ class Ellipsoid(Obstacle):
         c = self.center_at(t)
         v = self.velocity_at(t)
         d = X - c
-        y = d @ self.rotation if self.rotation is not None else d
-        s = y / self.axes
+        with np.errstate(over="ignore"):  # far beyond the axes s is inf: clipped / capped below
+            y = d @ self.rotation if self.rotation is not None else d
+            s = y / self.axes
         if self._quadric:
             s = np.clip(s, -1e149, 1e149)
             gamma = np.einsum("kj,kj->k", s, s)
@@ -340,13 +355,19 @@ class HalfSpace(Obstacle):
         self.dim = unit.shape[0]
         self.normal = readonly(unit)
         self.offset = (off / big) / ns
+        if not abs(self.offset) <= COORD_LIMIT:  # b / |normal|: the signed distance's offset
+            raise InputError(f"offset / |normal| must lie within +-{COORD_LIMIT:g} [state units] "
+                             f"(then n·x - b cannot overflow), got {offset!r} / {big * ns:g}")
 
     def fallback_normal(self) -> FloatArray:
         return self.normal.copy()
 
     def _evaluate(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         K = X.shape[0]
-        return X @ self.normal - self.offset, np.tile(self.normal, (K, 1)), np.zeros(K)
+        # einsum, not @: a product beyond the float range is inf without a warning (the
+        # offset's bound keeps the subtraction finite whenever the product is)
+        return (np.einsum("kj,j->k", X, self.normal) - self.offset, np.tile(self.normal, (K, 1)),
+                np.zeros(K))
 
     def __repr__(self) -> str:
         return f"HalfSpace(normal={self.normal.tolist()}, offset={self.offset:g})"
@@ -398,7 +419,8 @@ class ExpandedObstacle(Obstacle):
         d = self.center.shape[0]
         self.k = positive(k, "k", " [1/s]")
         self.velocity = readonly(
-            np.zeros(d) if velocity is None else as_vector(velocity, "velocity", d)
+            np.zeros(d) if velocity is None
+            else _coords(as_vector(velocity, "velocity", d), "velocity")
         )
         self.position, self.speed, self.dim = _state_indices(d, position, speed, dim)
 
@@ -767,6 +789,9 @@ class ObstacleSet:
             self._inv_a = 1.0 / np.array([e.axes for e in el])  # type: ignore[attr-defined]
             self._moving = bool(np.any(self._V != 0.0))
             self._two_inv_a = 2.0 * self._inv_a
+            #: |x - c| per axis beyond which |s| = |x - c| / a passes 1e149 (clipped there,
+            #: before the division can overflow)
+            self._clip_d = 1e149 / self._inv_a
         self._all_fast = len(self._slow) == 0 and not exp and not gen and not hs and not brake
         #: every obstacle is a HalfSpace (then ``_half[0]`` is ``0, 1, ..., N - 1``)
         self._all_half = bool(hs) and len(hs) == len(obs)
@@ -839,7 +864,7 @@ class ObstacleSet:
             H[:, ix], Gr[:, ix], Ht[:, ix] = _eval_general(X, t, *self._gen[1:])
         if self._half is not None:
             ix, Nh, bh = self._half
-            H[:, ix] = X @ Nh.T - bh
+            H[:, ix] = np.einsum("kj,ij->ki", X, Nh) - bh  # no warning (HalfSpace._evaluate)
             Gr[:, ix] = Nh
             Ht[:, ix] = 0.0
         for grp in self._exp_groups:
@@ -881,9 +906,10 @@ class ObstacleSet:
             return _braking_one(x, *self._one_brake)
         if self._all_fast:
             C = self._C0 + self._V * t if self._moving else self._C0
-            S = (x - C) * self._inv_a
-            if not np.all(np.abs(S) < 1e149):
-                S = np.clip(S, -1e149, 1e149)
+            D = x - C  # never overflows (COORD_LIMIT)
+            if not np.all(np.abs(D) < self._clip_d):  # |s| >= 1e149: clip before scaling
+                D = np.clip(D, -self._clip_d, self._clip_d)
+            S = D * self._inv_a
             G = self._two_inv_a * S
             H = (S * S).sum(axis=1) - 1.0
             Ht = -(G * self._V).sum(axis=1) if self._moving else np.zeros(H.shape[0])
@@ -897,11 +923,12 @@ class ObstacleSet:
         if n <= 4 and K > 64:  # few coordinates: one (K, N) array per coordinate is faster
             G = np.empty((K, C.shape[0], n))
             H = np.full((K, C.shape[0]), -1.0)
-            for j in range(n):
-                Sj = np.subtract.outer(X[:, j], C[:, j])
-                Sj *= self._inv_a[:, j]
-                H += Sj * Sj
-                G[:, :, j] = Sj
+            with np.errstate(over="ignore", invalid="ignore"):  # far out: redone below
+                for j in range(n):
+                    Sj = np.subtract.outer(X[:, j], C[:, j])
+                    Sj *= self._inv_a[:, j]
+                    H += Sj * Sj
+                    G[:, :, j] = Sj
             if not np.isfinite(H).all():
                 return self._eval_fast_general(X, C)
             G *= 2.0 * self._inv_a
@@ -912,11 +939,11 @@ class ObstacleSet:
     def _eval_fast_general(
         self, X: FloatArray, C: FloatArray
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        S = (X[:, None, :] - C) * self._inv_a
+        D = X[:, None, :] - C  # never overflows (COORD_LIMIT)
+        if not (np.abs(D) < self._clip_d).all():  # only for |s| beyond 1e149: keep it finite
+            D = np.clip(D, -self._clip_d, self._clip_d)
+        S = D * self._inv_a
         H = np.einsum("kij,kij->ki", S, S) - 1.0
-        if not np.isfinite(H).all():  # only for |x| beyond 1e149: keep it finite
-            S = np.clip(S, -1e149, 1e149)
-            H = np.einsum("kij,kij->ki", S, S) - 1.0
         G = (2.0 * self._inv_a) * S
         Ht = -np.einsum("kij,ij->ki", G, self._V) if self._moving else np.zeros(H.shape)
         return H, G, Ht
@@ -955,7 +982,8 @@ def _eval_general(
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Vectorised :meth:`Ellipsoid._evaluate` of a group ``(K, Ng)`` (same formulas)."""
     d = X[:, None, :] - (C0 + V * t)
-    s = np.einsum("kgn,gnm->kgm", d, R) / axes
+    with np.errstate(over="ignore"):  # far beyond the axes s is inf: clipped / capped below
+        s = np.einsum("kgn,gnm->kgm", d, R) / axes
     gamma = np.empty(s.shape[:2])
     gl = np.empty_like(s)
     q = quadric

@@ -518,8 +518,8 @@ EDGE_OBSTACLES = {
     # a superquadric's gradient grows like |y/a|^(2p-1) / a: with a = 1e-50 and p = 3 the
     # paper rule's |grad|^2 still overflows (a known limit, docs/design.rst); 1e-5 is fine
     "superquadric": [Ellipsoid([2.0, 0.0], [1e-5, 1.0], exponents=[3, 2])],
-    "centre_1e300": [Sphere([1e300, 0.0], 1.0)],
-    "two": [Sphere([2.0, 0.0], 1e-50), Sphere([1e300, 0.0], 1e50)],
+    "centre_1e290": [Sphere([1e290, 0.0], 1.0)],  # centres within +-1e290 (COORD_LIMIT)
+    "two": [Sphere([2.0, 0.0], 1e-50), Sphere([1e290, 0.0], 1e50)],
 }
 
 

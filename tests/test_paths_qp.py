@@ -206,9 +206,10 @@ def _rows_cases() -> dict[str, tuple[ObstacleSet, np.ndarray, np.ndarray, float,
     # far out (|x| ~ 1e160): C hands the rows back to Python
     out["far_out"] = (spheres, np.array([1e160, -1e160]), np.array([1.0, 0.5]), 0.0,
                       qp_rows.RowSpec("edsm", 1.0, power(1.0)))
-    # h = x_1 + 1e308 overflows at x_1 = 1e308: C hands back, Python's bound is -inf
-    far = ObstacleSet([HalfSpace([1.0, 0.0], -1e308), HalfSpace([0.0, 1.0], 0.5)])
-    out["far_halfspaces"] = (far, np.array([1e308, 0.0]), np.array([1.0, 0.5]), 0.0,
+    # h = (x_1 + x_2) / sqrt(2) + 1e290 overflows at x = (1.5e308, 1.5e308) (offsets are
+    # bounded by 1e290, the product is not): C hands back, Python's bound is -inf
+    far = ObstacleSet([HalfSpace([1.0, 1.0], -1e290), HalfSpace([0.0, 1.0], 0.5)])
+    out["far_halfspaces"] = (far, np.array([1.5e308, 1.5e308]), np.array([1.0, 0.5]), 0.0,
                              qp_rows.RowSpec("cbf", 1.0, power(1.0)))
     # obstacles and ξ that C does not evaluate (Python paths only)
     mixed = ObstacleSet([Sphere([0.0, 0.0], 1.0), HalfSpace([0.0, 1.0], -2.0),

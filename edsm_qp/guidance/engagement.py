@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._validate import as_real_array
 from ..errors import InputError, NonFiniteError, ShapeError
 
 __all__ = [
@@ -190,15 +191,33 @@ def normal_basis(heading: ArrayLike,
     return v_hat, np.stack((e1, e2), axis=-2)
 
 
+#: The largest |entry| of a kinematic input (positions [m], velocities [m/s], accelerations
+#: [m/s²], angles [rad]): its squares and products of two stay in the float range.
+KINEMATIC_LIMIT = 1e150
+
+
 def _finite(**arrays: ArrayLike) -> None:
-    """Raise :class:`~edsm_qp.errors.NonFiniteError` naming the first non-finite input."""
+    """Raise :class:`~edsm_qp.errors.NonFiniteError` naming the first non-finite input, and
+    :class:`~edsm_qp.errors.InputError` for one that is not real numbers (complex, strings)
+    or beyond :data:`KINEMATIC_LIMIT`."""
     for name, value in arrays.items():
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"{name} must be real numbers, got {value!r}") from exc
+        arr = as_real_array(value, name)
         if not np.all(np.isfinite(arr)):
             raise NonFiniteError(f"{name} must be finite, got {arr.tolist()!r}")
+        if not (np.abs(arr) <= KINEMATIC_LIMIT).all():
+            raise InputError(f"{name} must have entries within +-{KINEMATIC_LIMIT:g} (squares "
+                             f"must stay in the float range), got {arr.tolist()!r}")
+
+
+def _same_dim(dim: int, **arrays: ArrayLike | None) -> None:
+    """Raise :class:`~edsm_qp.errors.ShapeError` unless each array ends in ``dim`` entries."""
+    for name, value in arrays.items():
+        if value is None:
+            continue
+        shape = np.shape(value)
+        if not shape or shape[-1] != dim:
+            raise ShapeError(f"{name} must end in {dim} components (the dimension of uav_pos), "
+                             f"got shape {shape}")
 
 
 def relative_kinematics(
@@ -240,13 +259,14 @@ def relative_kinematics(
     NonFiniteError
         NaN or inf in any input (named).
     """
-    p = np.asarray(uav_pos, dtype=float)
+    p = as_real_array(uav_pos, "uav_pos")
     _finite(uav_pos=p, heading=heading, speed=speed, body_pos=body_pos, body_vel=body_vel,
             body_acc=0.0 if body_acc is None else body_acc,
             flight_path=0.0 if flight_path is None else flight_path)
     dim = p.shape[-1] if p.ndim else 0
     if dim not in (2, 3):
         raise ShapeError(f"uav_pos must end in 2 or 3 components [m], got shape {p.shape}")
+    _same_dim(dim, body_pos=body_pos, body_vel=body_vel, body_acc=body_acc)
     if dim == 2 and flight_path is not None:
         raise ShapeError("flight_path is a 3-D quantity; the positions are planar (d = 2)")
     if dim == 3 and flight_path is None:
@@ -321,6 +341,12 @@ def engagement(
     _finite(target_pos=target_pos, target_vel=target_vel, obstacle_pos=obstacle_pos,
             obstacle_vel=obstacle_vel,
             obstacle_acc=0.0 if obstacle_acc is None else obstacle_acc)
+    dim_uav = np.shape(uav_pos)[-1] if np.ndim(uav_pos) else 0
+    if np.size(obstacle_pos):
+        _same_dim(dim_uav, target_pos=target_pos, target_vel=target_vel,
+                  obstacle_pos=obstacle_pos, obstacle_vel=obstacle_vel, obstacle_acc=obstacle_acc)
+    else:
+        _same_dim(dim_uav, target_pos=target_pos, target_vel=target_vel)
     tp = np.asarray(target_pos, dtype=float)[..., None, :]
     tv = np.asarray(target_vel, dtype=float)[..., None, :]
     op = np.asarray(obstacle_pos, dtype=float)
