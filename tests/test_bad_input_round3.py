@@ -27,23 +27,16 @@ import pytest
 from edsm_qp import (
     DSM,
     EDSM,
-    EDSMError,
-    Ellipsoid,
-    ExpandedObstacle,
-    HalfSpace,
-    InputError,
     LinearAttractor,
-    NonFiniteError,
     SafetyFilter,
-    ScenarioError,
-    ShapeError,
-    Sphere,
     find_spurious_equilibria,
     simulate_rk4_batch,
 )
 from edsm_qp.compare.multirotor import multirotor_scenario_from_dict
 from edsm_qp.compare.scenarios import builtin_tomls
+from edsm_qp.errors import EDSMError, InputError, NonFiniteError, ScenarioError, ShapeError
 from edsm_qp.guidance import engagement
+from edsm_qp.obstacles import Ellipsoid, ExpandedObstacle, HalfSpace, Sphere
 from edsm_qp.sim import rotorpy_available
 
 pytestmark = pytest.mark.filterwarnings("error")
