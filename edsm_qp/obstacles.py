@@ -792,6 +792,8 @@ class ObstacleSet:
             #: |x - c| per axis beyond which |s| = |x - c| / a passes 1e149 (clipped there,
             #: before the division can overflow)
             self._clip_d = 1e149 / self._inv_a
+            self._clip_min = float(self._clip_d.min())
+            self._c0_max = float(np.abs(self._C0).max())
         self._all_fast = len(self._slow) == 0 and not exp and not gen and not hs and not brake
         #: every obstacle is a HalfSpace (then ``_half[0]`` is ``0, 1, ..., N - 1``)
         self._all_half = bool(hs) and len(hs) == len(obs)
@@ -920,27 +922,27 @@ class ObstacleSet:
     def _eval_fast(self, X: FloatArray, t: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         C = self._C0 + self._V * t if self._moving else self._C0
         K, n = X.shape
-        if n <= 4 and K > 64:  # few coordinates: one (K, N) array per coordinate is faster
+        # |x - c| < clip_min bounds every |s| = |x - c| / a below 1e149: nothing to clip
+        near = (float(np.abs(X).max(initial=0.0))
+                + (float(np.abs(C).max()) if self._moving else self._c0_max)) < self._clip_min
+        if n <= 4 and K > 64 and near:  # few coordinates: one (K, N) array per coordinate
             G = np.empty((K, C.shape[0], n))
             H = np.full((K, C.shape[0]), -1.0)
-            with np.errstate(over="ignore", invalid="ignore"):  # far out: redone below
-                for j in range(n):
-                    Sj = np.subtract.outer(X[:, j], C[:, j])
-                    Sj *= self._inv_a[:, j]
-                    H += Sj * Sj
-                    G[:, :, j] = Sj
-            if not np.isfinite(H).all():
-                return self._eval_fast_general(X, C)
+            for j in range(n):
+                Sj = np.subtract.outer(X[:, j], C[:, j])
+                Sj *= self._inv_a[:, j]
+                H += Sj * Sj
+                G[:, :, j] = Sj
             G *= 2.0 * self._inv_a
             Ht = -np.einsum("kij,ij->ki", G, self._V) if self._moving else np.zeros(H.shape)
             return H, G, Ht
-        return self._eval_fast_general(X, C)
+        return self._eval_fast_general(X, C, near)
 
     def _eval_fast_general(
-        self, X: FloatArray, C: FloatArray
+        self, X: FloatArray, C: FloatArray, near: bool
     ) -> tuple[FloatArray, FloatArray, FloatArray]:
         D = X[:, None, :] - C  # never overflows (COORD_LIMIT)
-        if not (np.abs(D) < self._clip_d).all():  # only for |s| beyond 1e149: keep it finite
+        if not near:  # some |s| may pass 1e149: clip |x - c| first (no overflow, H finite)
             D = np.clip(D, -self._clip_d, self._clip_d)
         S = D * self._inv_a
         H = np.einsum("kij,kij->ki", S, S) - 1.0
