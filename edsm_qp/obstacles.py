@@ -923,8 +923,9 @@ class ObstacleSet:
         C = self._C0 + self._V * t if self._moving else self._C0
         K, n = X.shape
         # |x - c| < clip_min bounds every |s| = |x - c| / a below 1e149: nothing to clip
-        near = (float(np.abs(X).max(initial=0.0))
-                + (float(np.abs(C).max()) if self._moving else self._c0_max)) < self._clip_min
+        xmax = (max(map(abs, X.ravel().tolist()), default=0.0) if X.size <= 64  # (cheaper)
+                else float(np.abs(X).max()))
+        near = xmax + (float(np.abs(C).max()) if self._moving else self._c0_max) < self._clip_min
         if n <= 4 and K > 64 and near:  # few coordinates: one (K, N) array per coordinate
             G = np.empty((K, C.shape[0], n))
             H = np.full((K, C.shape[0]), -1.0)
