@@ -364,12 +364,18 @@ def test_values_at_the_limits_are_accepted() -> None:
 
 @pytest.mark.skipif(not rotorpy_available(), reason="needs rotorpy (the sim extra)")
 def test_fly_accepts_the_command_forms_it_documents() -> None:
-    """A (6,) array, a list of 6 and (z, info) fly; info is kept."""
+    """A (6,) array, a list of 6 and (z, info) fly; info is kept; a lean vehicle dictionary."""
     for cmd in (np.zeros(6), [0.0] * 6, (np.zeros(6), "info")):
         fl = _fly(avoidance=_command(cmd))
         assert fl.status == "timeout" and fl.p.shape == (3, 3)
     assert _fly(avoidance=_command((np.zeros(6), "info"))).infos == ["info", "info"]
     assert _fly(integrator={"method": "RK23", "rtol": 1e-4}).status == "timeout"
+    from edsm_qp.sim import vehicle_params
+
+    lean = vehicle_params("crazyflie")  # rotorpy has defaults for these: they may be left out
+    for key in ("k_h", "motor_noise_std", "k_w", "k_v", "kp_att", "kd_att", "rI"):
+        lean.pop(key, None)
+    assert _fly(vehicle=lean).status == "timeout"
 
 
 def test_a_bad_multirotor_file_is_one_line_exit_2(tmp_path: Path) -> None:

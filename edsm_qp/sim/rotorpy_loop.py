@@ -95,6 +95,10 @@ MAX_POSITION = 1e6
 #: ``solve_ivp`` methods and options ``fly(integrator=...)`` passes to rotorpy's plant.
 IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 IVP_OPTIONS = ("method", "rtol", "atol", "max_step", "first_step")
+#: Entries of rotorpy's vehicles that neither ``Multirotor`` nor ``SE3Control`` needs (they
+#: read them with a default, or not at all): a user dictionary may leave them out (rotorpy 3.0).
+_OPTIONAL_PARAMS = ("k_h", "motor_noise_std", "k_w", "k_v", "kp_att", "kd_att", "rI",
+                    "ground_friction_beta")
 #: Scalar entries of a ``quad_params`` dictionary that must be finite and > 0.
 _POSITIVE_PARAMS = ("mass", "Ixx", "Iyy", "Izz", "k_eta", "k_m", "tau_m", "rotor_speed_max")
 
@@ -147,8 +151,9 @@ def vehicle_params(vehicle: str | dict[str, Any] = "crazyflie") -> dict[str, Any
 
 def _check_params(params: dict[str, Any]) -> dict[str, Any]:
     """A user ``quad_params`` dictionary, checked against rotorpy's built-in sets: every key
-    they share is present, the masses, inertias, coefficients and the motor constant are finite
-    and > 0, ``num_rotors`` is an integer >= 1 (:class:`InputError` naming the key)."""
+    they share that rotorpy has no default for is present, the masses, inertias, coefficients
+    and the motor constant are finite and > 0, ``num_rotors`` is an integer >= 1
+    (:class:`InputError` naming the key)."""
     import importlib
 
     try:
@@ -156,7 +161,7 @@ def _check_params(params: dict[str, Any]) -> dict[str, Any]:
                 for m in VEHICLES.values()]
     except ImportError:
         raise ImportError(_HINT) from None
-    required = sorted(set.intersection(*(set(q) for q in sets)))
+    required = sorted(set.intersection(*(set(q) for q in sets)) - set(_OPTIONAL_PARAMS))
     missing = [k for k in required if k not in params]
     if missing:
         raise InputError(f"vehicle (a quad_params dictionary) misses {', '.join(missing)}; "
