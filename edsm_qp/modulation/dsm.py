@@ -34,6 +34,8 @@ from ..constants import GRAD_EPS, TINY
 from ..obstacles import Obstacle, ObstacleSet
 from ..scaling import power
 from .common import Modulator, make_set, prepare, unit_normals
+from .paper import ordinary, tame_rows
+from .safe import exponents, unscale
 
 __all__ = ["DSM", "PATHS", "dsm_weights"]
 
@@ -109,6 +111,8 @@ class DSM(Modulator):
     def _one(self, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
         """Single state, static quadric obstacles: the fast path of :meth:`_run` (tested equal)."""
         h, G, _ = self._set.evaluate_one(x, t)
+        if not ordinary(G, f):  # extreme scale: the batch path scales f and the gradients
+            return self._run(x[None, :], f[None, :], t, matrix=False)[0][0]
         gn = np.sqrt((G * G).sum(axis=1))
         if not gn.min() > GRAD_EPS:
             return self._run(x[None, :], f[None, :], t, matrix=False)[0][0]
@@ -138,13 +142,32 @@ class DSM(Modulator):
         return M[0] if single else M
 
     def _run(
-        self, X: FloatArray, F: FloatArray, t: float, *, matrix: bool
+        self, X: FloatArray, F: FloatArray, t: float, *, matrix: bool,
+        inv: FloatArray | None = None,
     ) -> tuple[FloatArray, FloatArray | None]:
-        """The reference: ``K`` states, any obstacles (the module docstring's formulas)."""
+        """The reference: ``K`` states, any obstacles (the module docstring's formulas).
+
+        Scale-safe (**[our choice]**, as :mod:`edsm_qp.modulation.safe`): ``M`` depends on
+        ``h`` and the unit normals only and the tail test on the sign of ``n̂ᵀ(f - ẋ_o)``, so
+        the output is homogeneous of degree one in ``(f, ẋ_o)``: a row whose ``|f|`` lies
+        outside ``[SCALE_LO, SCALE_HI]`` is computed with ``f`` and the velocities multiplied
+        by a power of two ``inv`` (internal argument) and scaled back (shrunk along its
+        direction to ``SATURATE`` past the float range); gradient rows too large to square
+        are scaled first (:func:`~edsm_qp.modulation.paper.tame_rows`).
+        """
+        if inv is None:
+            e = exponents(F)
+            if e.any():
+                Y, M = self._run(X, np.ldexp(F, -e[:, None]), t, matrix=matrix,
+                                 inv=np.ldexp(1.0, -e))
+                return unscale(Y, e)[0], M
         K, n = X.shape
         Hh, Gr, Ht = self._set.evaluate_batch(X, t)
+        Gr, Ht = tame_rows(Gr, Ht)
         nhat, gnorm, _ = unit_normals(self._set, Gr)
         Vo = self._set.velocities(t, np.arange(Hh.shape[1]), nhat, Ht / gnorm)  # (K, N, n)
+        if inv is not None:
+            Vo = Vo * inv[:, None, None]
         om = dsm_weights(Hh)
         inv = 1.0 - self.scaling.xi(Hh)  # 1 / Γ^(1/ρ), Γ clamped to >= 1
         lam_n = 1.0 - om * inv

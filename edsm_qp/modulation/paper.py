@@ -27,6 +27,7 @@ rows scaling the velocity relative to the nearest selected obstacle.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -42,8 +43,42 @@ from .common import (
     orthogonal_residual,
     unit_normals,
 )
+from .safe import SCALE_HI, SCALE_LO, exponents, unscale
 
-__all__ = ["PATHS", "Work", "batch", "one", "reference", "run"]
+__all__ = ["GRAD_HI", "PATHS", "Work", "batch", "one", "ordinary", "reference", "run",
+           "tame_rows"]
+
+#: Largest gradient the single-state paths take as it is (**[our choice]**): with
+#: ``|∂h/∂x|_F <= 2^200`` (all rows together) and ``|f|`` in ``[SCALE_LO, SCALE_HI]`` no
+#: product of the rule overflows.  Past it (a tiny obstacle seen from far away) the batch
+#: path answers, with the gradient rows scaled by a power of two (:func:`tame_rows`).
+GRAD_HI = 2.0**200
+
+
+def ordinary(G: FloatArray, f: FloatArray) -> bool:
+    """Whether one state's gradients ``G (N, n)`` and nominal ``f (n,)`` are of ordinary
+    scale: ``|G|_F <= GRAD_HI`` and ``|f|`` in ``[SCALE_LO, SCALE_HI]`` (or ``f = 0``).  Cheap
+    (``math.hypot``: no numpy warning, ``inf`` on overflow); where it is False the scale-safe
+    batch path answers."""
+    if not math.hypot(*G.ravel().tolist()) <= GRAD_HI:
+        return False
+    fn = math.hypot(*f.tolist())
+    return SCALE_LO <= fn <= SCALE_HI or fn == 0.0
+
+
+def tame_rows(G: FloatArray, Ht: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Gradient rows ``G (..., N, n)`` with an entry past :data:`GRAD_HI`, and their
+    ``∂_t h`` ``Ht (..., N)``, multiplied by the power of two ``2^-k`` that brings the row's
+    largest entry into ``[1/2, 1)`` (exact).  The rules read a gradient only through its
+    direction ``n̂ = n/|n|``, ``∂_t h/|n|`` and the sign of ``n^\top f + ∂_t h``, all
+    unchanged by a common positive factor; this only removes the overflow of ``|n|²`` and
+    ``n^\top f``.  Returns the inputs themselves when no row is that large."""
+    gm = np.abs(G).max(axis=-1)
+    big = ~(gm <= GRAD_HI)
+    if not big.any():
+        return G, Ht
+    k = np.where(big, np.frexp(gm)[1], 0)
+    return np.ldexp(G, -k[..., None]), np.ldexp(Ht, -k)
 
 
 @dataclass
@@ -76,6 +111,8 @@ def one(st: Settings, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
         return run(st, x[None, :], f[None, :], t, matrix=False).Y[0]
     oset = st.oset
     h, G, ht = oset.evaluate_one(x, t)
+    if not ordinary(G, f):  # extreme scale: the batch path scales f and the gradients
+        return run(st, x[None, :], f[None, :], t, matrix=False).Y[0]
     gn2 = (G * G).sum(axis=1)
     if not gn2.min() > GRAD_EPS * GRAD_EPS:  # vanishing gradient: the batch path's fallback
         return run(st, x[None, :], f[None, :], t, matrix=False).Y[0]
@@ -152,17 +189,35 @@ def one(st: Settings, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
 # -- batches -----------------------------------------------------------------------------------
 def run(
     st: Settings, X: FloatArray, F: FloatArray, t: float, *, matrix: bool,
-    explicit: bool = False,
+    explicit: bool = False, inv: FloatArray | None = None,
 ) -> Work:
     """``K`` states: select the rows, then solve grouped by the number of normal rows.
 
     ``explicit=True`` is :func:`reference` (explicit ``H``, also stored in ``Work.Hm``);
     otherwise the fast solve.  ``matrix=True`` also forms ``G = H⁻¹ Λ H`` (``Work.G``).
+
+    Scale-safe (**[our choice]**, as the safe rule, :mod:`edsm_qp.modulation.safe`): the rule
+    is homogeneous of degree one in ``(f, ∂_t h, ċ)``, so a row whose ``|f|`` lies outside
+    ``[SCALE_LO, SCALE_HI]`` is computed with ``f`` multiplied by a power of two ``inv``
+    (internal argument; ``∂_t h`` and the obstacle velocities scaled alike) and the answer
+    scaled back (shrunk along its direction to ``SATURATE`` past the float range); gradient
+    rows past :data:`GRAD_HI` are scaled by :func:`tame_rows`.
     """
+    if inv is None:
+        e = exponents(F)
+        if e.any():
+            w = run(st, X, np.ldexp(F, -e[:, None]), t, matrix=matrix, explicit=explicit,
+                    inv=np.ldexp(1.0, -e))
+            w.Y = unscale(w.Y, e)[0]
+            return w
     K, n = X.shape
     l = len(st.upper)
     oset = st.oset
     Hh, Gr, Ht = oset.evaluate_batch(X, t)
+    Gr, Ht = tame_rows(Gr, Ht)
+    Ht0 = Ht  # ∂_t h in the caller's units (the obstacle velocities)
+    if inv is not None:
+        Ht = Ht * inv[:, None]
     gn2 = np.einsum("kij,kij->ki", Gr, Gr)
     zero_grad = ~(gn2 > GRAD_EPS * GRAD_EPS)
     nhat: FloatArray | None
@@ -201,13 +256,13 @@ def run(
             x0 = xi[ks, i0]
             ht0 = Ht[ks, i0]
             eta = 2.0 - x0 if st.scaling.eta_is_two_minus_xi else st.scaling.eta(Hh[ks, i0])
-            Co = st.oset.velocities(t, i0, v, ht0 / g0) if st.free_term else None
+            Co = _velocities(st, t, i0, v, Ht0[ks, i0] / g0, inv, ks) if st.free_term else None
             w.Y[ks] = _one_row(v, F[ks], x0, -(1.0 - x0) * ht0 / g0, eta, Co)
             w.eta[ks] = eta
             return w
         Q = np.zeros((K, 1, n))
         Q[ks, 0] = v
-        _solve(st, w, ks, 1, Q, Q, gnorm, Ht, F, t, matrix, explicit)
+        _solve(st, w, ks, 1, Q, Q, gnorm, Ht, F, t, matrix, explicit, Ht0, inv)
         return w
     if nhat is None:
         nhat = Gr / gnorm[..., None]
@@ -215,8 +270,18 @@ def run(
     for s in range(1, st.m + 1):
         ks = np.flatnonzero(w.nsel == s)
         if ks.size:
-            _solve(st, w, ks, s, Q, A, gnorm, Ht, F, t, matrix, explicit)
+            _solve(st, w, ks, s, Q, A, gnorm, Ht, F, t, matrix, explicit, Ht0, inv)
     return w
+
+
+def _velocities(
+    st: Settings, t: float, i: Any, nh: FloatArray, rate: FloatArray, inv: FloatArray | None,
+    ks: Any,
+) -> FloatArray:
+    """The obstacles' velocities (``rate = ∂_t h / |n|`` in the caller's units), in the units
+    of the scaled rows ``ks`` (``inv``, :func:`run`)."""
+    co = st.oset.velocities(t, i, nh, rate)
+    return co if inv is None else co * inv[ks, None]
 
 
 def _select(
@@ -287,6 +352,7 @@ def _one_row(
 def _solve(
     st: Settings, w: Work, ks: Any, s: int, Q: FloatArray, A: FloatArray, gnorm: FloatArray,
     Ht: FloatArray, F: FloatArray, t: float, matrix: bool, explicit: bool,
+    Ht0: FloatArray, inv: FloatArray | None,
 ) -> None:
     """States ``ks`` with ``s`` normal rows: rows ``[ē; n̂_sel]`` of ``A`` with orthonormal
     span ``Q``; the free space is the complement.  Fills ``w.Y`` (and ``w.G``, ``w.Hm``)."""
@@ -307,7 +373,8 @@ def _solve(
     i0 = idx[:, 0]
     # free rows scale the velocity relative to the nearest selected obstacle (moving sets)
     moving = st.free_term and qd < n
-    Co = st.oset.velocities(t, i0, A[ks, l], Ht[ks, i0] / gnorm[ks, i0]) if moving else None
+    Co = (_velocities(st, t, i0, A[ks, l], Ht0[ks, i0] / gnorm[ks, i0], inv, ks)
+          if moving else None)
     if explicit:
         Yk = _solve_explicit(st, w, ks, idx, Qk, Ak, Fk, lam, c, eta, Co, matrix)
     elif st.beta is None and qd == 1 and not matrix:
