@@ -171,19 +171,14 @@ class SecondOrderSystem:
     def _control_checked(self, x: ArrayLike) -> FloatArray:
         """The fully validated :meth:`control` (its reference)."""
         X, single = as_states(x, "x", self.dim)
-        with np.errstate(over="ignore", invalid="ignore"):  # a huge finite x: inf, no warning
-            u = -self.kp * (X[:, : self.d] - self.goal) - self.kd * X[:, self.d :]
+        u = self._u(X)
         return u[0] if single else u
 
     def __call__(self, x: ArrayLike, t: float = 0.0) -> FloatArray:
         """``[v; u]``: ``(2 d,)`` for one state ``(2 d,)``, ``(K, 2 d)`` for a batch."""
-        if type(x) is np.ndarray and x.dtype is _F8 and x.shape == self._shape1:
-            xs = x.tolist()  # _fast_u inlined (the loops' hot path): the same operations
-            d = self.d
-            v = xs[d:]
-            nkp = self._nkp
-            kd = self.kd
-            out = v + [nkp * (p - g) - kd * w for p, g, w in zip(xs[:d], self._goal, v)]
+        vu = self._fast_u(x)  # type: ignore[arg-type]
+        if vu is not None:
+            out = vu[0] + vu[1]
             if math.isfinite(sum(out)):  # finite [v; u] => finite x (_fast_u)
                 return np.array(out)
         return self._checked(x)
@@ -191,10 +186,13 @@ class SecondOrderSystem:
     def _checked(self, x: ArrayLike) -> FloatArray:
         """The fully validated :meth:`__call__` (its reference)."""
         X, single = as_states(x, "x", self.dim)
-        with np.errstate(over="ignore", invalid="ignore"):  # a huge finite x: inf, no warning
-            u = -self.kp * (X[:, : self.d] - self.goal) - self.kd * X[:, self.d :]
-        out = np.concatenate([X[:, self.d :], u], axis=1)
+        out = np.concatenate([X[:, self.d :], self._u(X)], axis=1)
         return out[0] if single else out
+
+    def _u(self, X: FloatArray) -> FloatArray:
+        """The nominal input of validated states ``X (K, 2 d)``, the checked paths' one formula."""
+        with np.errstate(over="ignore", invalid="ignore"):  # a huge finite x: inf, no warning
+            return -self.kp * (X[:, : self.d] - self.goal) - self.kd * X[:, self.d :]
 
     @property
     def equilibrium(self) -> FloatArray:

@@ -111,10 +111,7 @@ def one(st: Settings, x: FloatArray, f: FloatArray, t: float) -> FloatArray:
         return run(st, x[None, :], f[None, :], t, matrix=False).Y[0]
     oset = st.oset
     h, G, ht = oset.evaluate_one(x, t)
-    # ordinary(G, f), inlined (the hot path); extreme scale: the batch path scales f and G
-    fn = math.hypot(*f.tolist())
-    if not (math.hypot(*G.ravel().tolist()) <= GRAD_HI
-            and (SCALE_LO <= fn <= SCALE_HI or fn == 0.0)):
+    if not ordinary(G, f):  # extreme scale: the batch path scales f and the gradients
         return run(st, x[None, :], f[None, :], t, matrix=False).Y[0]
     gn2 = (G * G).sum(axis=1)
     if not gn2.min() > GRAD_EPS * GRAD_EPS:  # vanishing gradient: the batch path's fallback
